@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 NOTEBOOKS := $(sort $(wildcard notebooks/0*.ipynb))
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: book test env benchmarks store-outputs clean
+.PHONY: book test env benchmarks clean
 
 env: $(STAMP)
 
@@ -29,32 +29,34 @@ test: $(STAMP)
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
 	  $(PY) -m pytest tests shimmylib --nbval-lax _build/nbtest -p no:cacheprovider $(PYTEST_ARGS)
 
-# Execute every notebook with its default (book-quality) parameters, then build the HTML.
+# Execute every notebook with its default (book-quality) parameters into _build/book-run, copying each
+# back over notebooks/ only when it ran to the end (a failing notebook never replaces the committed
+# one, and stops the build), then build the HTML from notebooks/ (book/notebooks links to it). The
+# committed notebooks carry these outputs, so `jupyter-book build book/` alone publishes the same book.
+BOOK_RUN := _build/book-run
 book: $(STAMP)
-	rm -rf book/chapters _build/results && mkdir -p book/chapters
+	rm -rf $(BOOK_RUN) _build/results && mkdir -p $(BOOK_RUN)
 	for nb in $(NOTEBOOKS) notebooks/reproduction.ipynb; do \
 	  SHIMMYLIB_RESULTS=$(CURDIR)/_build/results $(PY) -m papermill --cwd notebooks --progress-bar \
-	    $$nb book/chapters/$$(basename $$nb) || exit 1; \
+	    $$nb $(BOOK_RUN)/$$(basename $$nb) || exit 1; \
+	  cp $(BOOK_RUN)/$$(basename $$nb) $$nb; \
 	done
 	$(VENV)/bin/jupyter-book build book -W -n --keep-going
 	@echo "book: open _build/html/index.html"
-
-# After `make book`: keep the book-quality outputs in the committed notebooks, so that readers see
-# them and nbval's NBVAL_CHECK_OUTPUT cells have stored outputs to compare with.
-store-outputs:
-	for nb in $(NOTEBOOKS) notebooks/reproduction.ipynb; do cp book/chapters/$$(basename $$nb) $$nb; done
 
 benchmarks: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
 
 clean:
-	rm -rf _build book/chapters
+	rm -rf _build
 
-# Headless Chromium for tests/test_book_browser.py, apt-installed when missing (root, or sudo
-# without a password); if that fails the browser tests skip and say so.
+# Headless Chromium and its chromedriver (selenium drives it) for tests/test_book_browser.py,
+# apt-installed when missing (root, or sudo without a password); if that fails the browser tests
+# skip and say so.
 .PHONY: browser-deps
 browser-deps:
-	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	@{ command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1; } && \
+	  command -v chromedriver >/dev/null 2>&1 || \
 	  { $(if $(filter 0,$(shell id -u)),,sudo -n) sh -c 'apt-get update -qq && \
 	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver' >/dev/null 2>&1 || \
 	    echo "browser-deps: could not install chromium; the browser tests will be skipped" >&2; }

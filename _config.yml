@@ -3,16 +3,21 @@ title: "Towed-wheel shimmy and the NLTVA: an open reproduction"
 author: shimmy-nltva developers
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: [_build, "**.ipynb_checkpoints", "**/results/**"]
+# The chapters are the committed notebooks, through the link book/notebooks -> ../notebooks; their
+# side files (results, build folders, checkpoints) are never pages.
+exclude_patterns: [_build, "**/_build", "**.ipynb_checkpoints", "**/results", "**/results/**",
+                   "**/__pycache__", "_ext"]
 
 execute:
-  execute_notebooks: "off"   # the Makefile executes every notebook with papermill first
+  execute_notebooks: "off"   # the book shows the committed outputs; `make book` refreshes them first
 
 parse:
   myst_enable_extensions: [dollarmath, amsmath, colon_fence, deflist]
 
 sphinx:
   extra_extensions: [sphinx-mathjax-offline]   # the module name has hyphens
+  local_extensions:
+    toc_files_exist: book/_ext   # a chapter missing from book/ fails the build (relative to this file)
   config:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]

@@ -1,58 +1,124 @@
-"""Benchmark: the k_nl = 0 limit-cycle branch (Hopf to Hopf, both folds, multipliers) and its fold curve.
+"""Benchmark: the k_nl = 0 limit-cycle branch (lower Hopf point, both folds, upper Hopf point, with
+Floquet multipliers) and the fold curve through the cusp, against a baseline checkout.
 
-Baseline, run in the same process: shooting on the return map of the Poincare section psi = 0
-(:func:`shimmylib.analyses.simulate.periodic_orbit`: Newton with the monodromy from the library's one
-variational propagator) at a sample of the branch's velocities, each started from the neighbouring
-collocation orbit. Both reach the same orbits; the ratio compares the time per
-converged orbit. Usage: ``python benchmarks/bench_continuation.py [quality]``.
+Every measurement runs in a fresh subprocess, alternating between this checkout and the baseline
+(another checkout of the library, e.g. ``git worktree add /tmp/A-base <commit>``, put first on
+``PYTHONPATH``), repeated; the minimum over the repeats is reported. Both run with single-threaded
+BLAS (``OPENBLAS_NUM_THREADS=1``: the blocks are small) and both the wall-clock and the process's
+CPU time are reported: on a shared, oversubscribed machine the CPU time is the steadier measure and
+the ratios are taken from it. Cases:
+
+* ``matched``: NTST = 100, NCOL = 4, ds_max = 0.05 (the settings matched against AUTO-07p);
+* ``book``: the "book" preset of :data:`shimmylib.analyses.limit_cycles.PRESETS`.
+
+Printed per case and checkout: ms per branch point, points per second, branch total, fold-curve total,
+and the folds and cusp found (the two checkouts must agree); then the one-off cost of a fresh process
+(import of :mod:`shimmylib.analyses.limit_cycles` plus building the wheel's system, generated code
+cached on disk). Usage::
+
+    python benchmarks/bench_continuation.py [--baseline /tmp/A-base] [--new .] [--repeat 3] [--cases matched,book]
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
+import subprocess
 import sys
 import time
+from pathlib import Path
 
-import numpy as np
-
-from shimmylib.analyses import hopf, simulate
-from shimmylib.analyses import limit_cycles as lc
-from shimmylib.models.paper import paper_params
+ROOT = Path(__file__).resolve().parents[1]
+CASES = {"matched": dict(quality="book", ntst=100, ncol=4, ds_max=0.05), "book": dict(quality="book")}
 
 
-def main(quality: str = "book") -> None:
+def worker(case: str) -> dict:
+    """Time one branch and its fold curve in this process (after a warm-up run)."""
+    from shimmylib.analyses import hopf
+    from shimmylib.analyses import limit_cycles as lc
+    from shimmylib.models.paper import paper_params
+
+    cfg = dict(CASES[case])
+    quality = cfg.pop("quality")
     p = paper_params(k_nl=0.0)
     hp = hopf.hopf_points(p)[0]
-    lc.cycles_from_hopf(p, hp, (0.05, 40.0), "test", max_steps=3)  # warm-up: symbolic derivatives compiled
-    t0 = time.perf_counter()
-    b = lc.cycles_from_hopf(p, hp, (0.05, 40.0), quality)
-    t_branch = time.perf_counter() - t0
-    folds = [round(s.V, 5) for s in b.points("LPC")]
-    print(f"[{quality}] k_nl = 0 branch: {t_branch:.2f} s, {b.V.size} orbits with multipliers, "
-          f"folds at V = {folds}, ends: {b.status.name}")
+    lc.cycles_from_hopf(p, hp, (0.05, 40.0), "test", max_steps=3)  # warm-up: generated code loaded
+    t0, c0 = time.perf_counter(), time.process_time()
+    b = lc.cycles_from_hopf(p, hp, (0.05, 40.0), quality, **cfg)
+    t1, c1 = time.perf_counter(), time.process_time()
+    folds = [s.V for s in b.points("LPC")]
+    curve = lc.fold_curve(p, b.points("LPC")[1], (-0.1, 0.03), direction=-1, quality=quality, **cfg)
+    t2, c2 = time.perf_counter(), time.process_time()
+    return {"branch_s": t1 - t0, "branch_cpu": c1 - c0, "points": int(b.V.size), "status": b.status.name,
+            "folds": folds, "fold_s": t2 - t1, "fold_cpu": c2 - c1, "fold_points": int(curve.V.size),
+            "fold_status": curve.status.name, "turns": [list(t) for t in curve.turns]}
 
-    large = np.flatnonzero(b.amplitude[1:] > 0.05) + 1  # shooting is ill-posed next to a Hopf point
-    sample = large[np.linspace(0, large.size - 1, 8).astype(int)]
-    t0 = time.perf_counter()
-    worst = 0.0
-    for k in sample:
-        X, T, _ = b.orbit(k - 1).collocation(p).split(b.states[k - 1])
-        up = np.flatnonzero((X[:-1, 0] <= 0) & (X[1:, 0] > 0))[0]  # the section psi = 0, crossed upwards
-        orbit = simulate.periodic_orbit(p, b.V[k], X[up], t_min=0.5 * T, t_max=2 * T)
-        if not orbit.converged:
-            raise RuntimeError(f"baseline shooting failed at V = {b.V[k]}: {orbit.status}")
-        worst = max(worst, abs(orbit.period - b.period[k]) / b.period[k])
-    t_shoot = (time.perf_counter() - t0) / sample.size
-    per_orbit = t_branch / b.V.size
-    print(f"baseline shooting (return map, variational propagator): {t_shoot * 1e3:.1f} ms per orbit "
-          f"vs continuation {per_orbit * 1e3:.1f} ms per orbit (incl. multipliers, events, mesh adaptation): "
-          f"ratio {t_shoot / per_orbit:.1f}x; max relative period difference {worst:.1e}")
 
-    t0 = time.perf_counter()
-    curve = lc.fold_curve(p, b.points("LPC")[1], (-0.1, 0.03), direction=-1, quality=quality)
-    t_fold = time.perf_counter() - t0
-    print(f"[{quality}] fold curve from V = {folds[1]}: {t_fold:.2f} s, {curve.V.size} points, "
-          f"turns at {[(round(V, 4), round(k, 5)) for V, k in curve.turns]}, ends: {curve.status.name}")
+def one_off() -> dict:
+    """Seconds from the start of the imports to a built system (code generation cached)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    from shimmylib.analyses import limit_cycles  # noqa: F401
+    from shimmylib.models import towed_wheel
+    t1, c1 = time.perf_counter(), time.process_time()
+    towed_wheel.system(5)
+    return {"import_s": t1 - t0, "build_s": time.perf_counter() - t1, "cpu_s": time.process_time() - c0,
+            "import_cpu": c1 - c0}
+
+
+def _run(path: Path, mode: str, case: str = "") -> dict:
+    # -P: the script's folder is not put on sys.path, so PYTHONPATH alone picks the checkout
+    env = dict(os.environ, PYTHONPATH=str(path), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-P", __file__, "--worker", mode, case], env=env, cwd=path,
+                         capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", default="/tmp/A-base", help="checkout of the code before the change")
+    ap.add_argument("--new", default=str(ROOT), help="checkout of the code to measure (default: this one)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cases", default="matched,book")
+    ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        mode, case = args.worker
+        print(json.dumps(worker(case) if mode == "case" else one_off()))
+        return
+    base = Path(args.baseline)
+    checkouts = {"new": Path(args.new)} | ({"baseline": base} if (base / "shimmylib").is_dir() else {})
+    if "baseline" not in checkouts:
+        print(f"no baseline checkout at {base}: timing this checkout only")
+    for case in args.cases.split(","):
+        runs: dict[str, list[dict]] = {}
+        for _ in range(args.repeat):
+            for name, path in checkouts.items():  # interleaved
+                runs.setdefault(name, []).append(_run(path, "case", case))
+        best = {name: {key: (min(r[key] for r in rs) if key.endswith(("_s", "_cpu")) else rs[0][key])
+                       for key in rs[0]} for name, rs in runs.items()}
+        print(f"[{case}] {CASES[case]} (minimum of {args.repeat}; CPU time, wall time in brackets)")
+        for name, r in best.items():
+            ms = 1e3 * r["branch_cpu"] / r["points"]
+            print(f"  {name:8s}: branch {r['branch_cpu']:6.2f} s [{r['branch_s']:6.2f} s], {r['points']} points, "
+                  f"{ms:5.1f} ms/point [{1e3 * r['branch_s'] / r['points']:5.1f}], {1e3 / ms:6.1f} points/s "
+                  f"({r['status']}); folds V = {[round(v, 9) for v in r['folds']]}")
+            print(f"  {'':8s}  fold curve {r['fold_cpu']:6.2f} s [{r['fold_s']:6.2f} s], {r['fold_points']} points "
+                  f"({r['fold_status']}), turns {[[round(x, 9) for x in t] for t in r['turns']]}")
+        if "baseline" in best:
+            n, b = best["new"], best["baseline"]
+            print(f"  speed-up vs baseline (CPU time): {b['branch_cpu'] / n['branch_cpu']:.2f}x branch "
+                  f"({(b['branch_cpu'] / b['points']) / (n['branch_cpu'] / n['points']):.2f}x per point), "
+                  f"{b['fold_cpu'] / n['fold_cpu']:.2f}x fold curve")
+    costs: dict[str, list[dict]] = {name: [] for name in checkouts}
+    for _ in range(args.repeat):
+        for name, path in checkouts.items():
+            costs[name].append(_run(path, "one_off"))
+    for name, rs in costs.items():
+        r = min(rs, key=lambda c: c["cpu_s"])
+        print(f"one-off cost of a fresh process ({name}): {r['cpu_s']:.2f} s CPU (import {r['import_cpu']:.2f} s); "
+              f"wall: import {r['import_s']:.2f} s + system build {r['build_s']:.2f} s (generated code cached)")
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    main()

@@ -1,34 +1,42 @@
-"""The book as a reader sees it: every page rendered in headless Chromium and checked.
+"""The book as a reader sees it: every page rendered in headless Chromium (selenium) and checked.
 
-The checks themselves (:mod:`book_browser`) are first shown to fail on pages made broken on purpose;
-then the real book is checked. The book checked is, in order of preference, ``$SHIMMYLIB_BOOK_HTML``,
-``_build/html`` (left by ``make book``), or a small book built here from test-quality notebooks
-(:func:`book_browser.build_small_book`: every chapter's text and math, the model page, the first chapter and the
-reproduction page executed), so ``make test`` needs no book build first. Screenshots go to
-``$SHIMMYLIB_SCREENSHOTS`` or ``_build/screenshots``. Without Chromium (``make browser-deps``
-installs it) the rendering tests are skipped, the static checks still run.
+The checks themselves (:mod:`book_browser`) are first shown to fail on pages made broken on purpose
+(static checks on the DOM, then layout checks in the browser); then the book is checked: the one at
+``$SHIMMYLIB_BOOK_HTML`` if set, else a small book built here
+(:func:`book_browser.build_small_book`: every chapter with its committed outputs, the model page, the
+first chapter and the reproduction page freshly executed at test quality), so ``make test`` needs no book build first.
+The full book is checked after ``make book`` with ``python tests/book_browser.py check _build/html``.
+Screenshots go to ``$SHIMMYLIB_SCREENSHOTS`` or ``_build/screenshots``. Without Chromium,
+chromedriver or selenium (``make browser-deps`` installs the first two) the rendering tests are
+skipped; the static checks still run.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib as mpl
 import pytest
+from matplotlib.font_manager import FontProperties
+from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).parent))
 import book_browser as bb  # noqa: E402  (a tool next to this file, not a package)
+sys.path.insert(0, str(bb.ROOT / "book" / "_ext"))
+import toc_files_exist  # noqa: E402  (the book's Sphinx extension)
 
 ROOT = bb.ROOT
-CHROMIUM = bb.find_chromium()
-needs_chromium = pytest.mark.skipif(
-    CHROMIUM is None, reason="Chromium not found: `make browser-deps` (apt-get install chromium "
-    "chromium-driver) installs it; the static page checks still ran")
+NO_BROWSER = bb.browser_missing()
+needs_browser = pytest.mark.skipif(NO_BROWSER is not None, reason=f"{NO_BROWSER}; the static page checks still ran")
 
 GOOD_BODY = """<p>A typeset formula <span class="math"><mjx-container class="MathJax">x</mjx-container>
-</span>, a <a href="other.html#sec">link</a> and <img src="fig.png"></p>
-<div class="cell_output"><div class="output text_plain"><pre>42</pre></div></div>"""
+</span>, a <a href="other.html#sec">link</a> and a figure:</p>
+<div class="cell_output"><figure id="fig-a"><img src="fig.png"><figcaption><p>Fig. 1</p></figcaption></figure>
+<div class="output text_plain"><pre>42</pre></div></div>"""
 
 
 def _page(tmp_path: Path, body: str) -> Path:
@@ -61,6 +69,13 @@ def test_a_sound_page_has_no_problems(tmp_path):
     ('<div class="math">\\[x\\]</div>', "not typeset"),
     ('<div class="cell_output"><div class="output traceback"><pre>ValueError Traceback (most recent call '
      "last)</pre></div></div>", "notebook error cell"),
+    ('<div class="cell_output"><pre>&lt;shimmylib.x.Flow object at 0x7f3a2c&gt;</pre></div>', "object repr"),
+    ("<div class=\"cell_output\"><pre>Claim(section='4.3', quantity='V')</pre></div>", "dataclass repr"),
+    ('<div class="cell_output"><pre>array([1., nan])</pre></div>', "NumPy array repr"),
+    ('<p><img src="fig.png"></p>', "figure without a caption: image fig.png"),
+    ('<figure><img src="fig.png"></figure>', "figure without a caption: image fig.png"),
+    ('<div class="cell_output"><figure><div class="plotly-graph-div"></div></figure></div>',
+     "figure without a caption: interactive plot"),
 ])
 def test_each_kind_of_breakage_is_reported(tmp_path, body, expected):
     problems = _problems(tmp_path, GOOD_BODY + body)
@@ -71,31 +86,154 @@ def test_dollars_in_prose_and_code_are_not_tex(tmp_path):
     assert _problems(tmp_path, GOOD_BODY + "<p>it costs $5 or $6</p><pre>echo $$ \\(</pre>") == []
 
 
-@needs_chromium
-def test_chromium_runs_scripts_before_the_checks(tmp_path):
+def test_reprs_in_code_and_prose_and_call_like_names_are_not_flagged(tmp_path):
+    body = ("<p>Claim(section=1, note=2) in prose</p><pre>x = Params(k_a=0.4, e=1)</pre>"
+            '<div class="cell_output"><table><tr><td>LIM(k_nl=-0.15) below the best</td></tr></table></div>')
+    assert _problems(tmp_path, GOOD_BODY + body) == []
+
+
+# --------------------------------------------------------------------------- figure legibility
+def _png(dpi: float | None, width: int = 40) -> bytes:
+    buf = io.BytesIO()
+    Image.new("RGB", (width, 10), "white").save(buf, format="PNG", **({"dpi": (dpi, dpi)} if dpi else {}))
+    return buf.getvalue()
+
+
+def test_png_dpi_reads_the_phys_chunk():
+    assert bb.png_dpi(_png(200)) == pytest.approx(200, abs=0.05)  # stored as whole dots per metre
+    assert bb.png_dpi(_png(None)) is None and bb.png_dpi(b"GIF89a") is None
+
+
+@pytest.mark.parametrize("style", [{"font.size": 12, "xtick.labelsize": "small", "legend.fontsize": 11},
+                                   {"font.size": 9}, {"font.size": 14, "ytick.labelsize": 8.5}])
+def test_smallest_font_is_matplotlibs_own_resolution(style):
+    with mpl.rc_context(style):  # matplotlib resolves every size key itself: the independent answer
+        expected = min(FontProperties(size=mpl.rcParams[k]).get_size_in_points() for k in bb.FONT_SIZE_KEYS)
+    assert bb.style_smallest_font_pt(style) == pytest.approx(expected)
+
+
+def test_the_books_style_is_read():
+    from shimmylib.compendium.plotting import STYLE
+
+    assert bb.style_smallest_font_pt() == bb.style_smallest_font_pt(STYLE) <= STYLE["font.size"]
+    assert bb.style_dpi({"savefig.dpi": "figure", "figure.dpi": 150}) == 150 == bb.style_dpi({"savefig.dpi": 150})
+
+
+def _measure(images: list[dict], body_px: float = 16.0) -> dict:
+    return {"body_font_px": body_px, "scrolls": [], "blocks": [], "images": images}
+
+
+def test_displayed_figure_text_against_the_body_text(tmp_path):
+    (tmp_path / "f.png").write_bytes(_png(200, width=1400))
+    (tmp_path / "nodpi.png").write_bytes(_png(None, width=1400))
+    page = tmp_path / "page.html"
+    img = {"src": "f.png", "natural_width": 1400, "element": "img", "where": "", "text": "", "figure": "fig-x"}
+    # 10 pt at 200 dpi is 27.8 px in the image; shown at half width 13.9 px, above 0.8 * 16 = 12.8 px
+    assert bb.layout_problems(_measure([dict(img, shown_width=700)]), page, 1000, 10, 100) == []
+    small = bb.layout_problems(_measure([dict(img, shown_width=600)]), page, 1000, 10, 100)
+    assert len(small) == 1 and "figure #fig-x" in small[0] and "11.9 px < 80% of body text 16.0 px" in small[0]
+    # without pHYs the default resolution is used: 100 dpi makes the same image twice as small
+    assert bb.layout_problems(_measure([dict(img, src="nodpi.png", shown_width=1000)]), page, 1000, 10, 200) == []
+    assert bb.layout_problems(_measure([dict(img, src="nodpi.png", shown_width=1000)]), page, 1000, 10, 100)
+
+
+# --------------------------------------------------------------------------- in the browser
+@pytest.fixture(scope="module")
+def browser():
+    with bb.Browser() as b:
+        yield b
+
+
+@needs_browser
+def test_the_browser_runs_scripts_before_the_checks(tmp_path, browser):
     script = "<script>document.getElementById('t').textContent = 'typeset'</script>"
     page = _page(tmp_path, '<p id="t">\\(x\\)</p><p>\\[y\\]</p>' + script)
-    problems = bb.page_problems(bb.render_dom(CHROMIUM, page), page, tmp_path)
+    browser.load(page, 1000)
+    problems = bb.page_problems(browser.dom(), page, tmp_path)
     assert any(r"\[ \]" in p for p in problems) and not any(r"\( \)" in p for p in problems), problems
 
 
+def _layout(tmp_path: Path, browser, body: str, width: int = 1000, article: str = "width:800px") -> list[str]:
+    (tmp_path / "f.png").write_bytes(_png(200, width=1400))
+    page = tmp_path / "layout.html"
+    page.write_text(f'<html><head><style>figure {{margin:0}}</style></head><body style="margin:0;font-size:16px">'
+                    f'<article class="bd-article" style="{article}"><p>Body text.</p>{body}</article></body></html>')
+    browser.load(page, width)
+    assert browser.driver.execute_script("return window.innerWidth") == width
+    return bb.layout_problems(browser.measure(), page, width, 10, 200)
+
+
+SOUND_LAYOUT = """<pre style="overflow:auto">short code</pre>
+<div class="cell_output"><div class="output" style="overflow-x:auto"><table><tr><td>1</td></tr></table></div></div>
+<figure id="fig-ok"><img src="f.png" style="width:700px"><figcaption>ok</figcaption></figure>
+<p>math <span style="display:inline-flex;overflow:hidden">x<mjx-assistive-mml style="position:absolute;
+left:40px;width:200px;clip:rect(1px,1px,1px,1px)">x</mjx-assistive-mml></span> with hidden MathML</p>
+<div style="width:5000px" hidden>collapsed, not measured</div>"""
+
+
+@needs_browser
+def test_a_sound_layout_has_no_problems(tmp_path, browser):
+    assert _layout(tmp_path, browser, SOUND_LAYOUT) == []
+
+
+@needs_browser
+@pytest.mark.parametrize("body, expected", [
+    ('<pre id="long" style="overflow:auto">' + "x = 1  " * 200 + "</pre>",
+     "overflows its box (cut off or scrolls): pre#long"),
+    ('<div class="output" id="tab" style="overflow-x:auto"><table><tr>' + "<td>column_value</td>" * 80
+     + "</tr></table></div>", "overflows its box (cut off or scrolls): div#tab.output"),
+    ('<p id="word" style="width:200px">' + "a" * 300 + "</p>", "wider than its container: p#word"),
+    ('<div id="box"><div style="width:1200px">wide</div></div>', "wider than its container: div#box"),
+    ('<figure id="fig-small"><img src="f.png" style="width:300px"><figcaption>c</figcaption></figure>',
+     "figure text too small: figure #fig-small"),
+])
+def test_each_kind_of_layout_problem_is_reported(tmp_path, browser, body, expected):
+    problems = _layout(tmp_path, browser, SOUND_LAYOUT + body)
+    assert len(problems) == 1 and expected in problems[0], problems
+    assert problems[0].startswith("[1000 px]")
+
+
+@needs_browser
+def test_layout_is_measured_at_the_window_width(tmp_path, browser):
+    # half the window: 500 px at 1000 px shows 10 pt (27.8 px at 200 dpi) at 9.9 px, 700 px at 13.9 px
+    body = '<figure id="fig-w"><img src="f.png" style="width:50vw"><figcaption>c</figcaption></figure>'
+    narrow, wide = (_layout(tmp_path, browser, body, w, article="") for w in (1000, 1400))
+    assert len(narrow) == 1 and "shown 500 px wide = 9.9 px" in narrow[0] and wide == []
+
+
+# --------------------------------------------------------------------------- the table of contents
+def test_missing_toc_documents():
+    found = {"intro", "notebooks/00_model"}
+    assert toc_files_exist.missing_toc_documents(["intro", "notebooks/00_model.ipynb", "notebooks/08_x"], found,
+                                                 [".md", ".ipynb"]) == ["notebooks/08_x"]
+
+
+def test_a_chapter_missing_from_the_book_fails_a_plain_build(tmp_path):
+    (tmp_path / "book").mkdir()
+    (tmp_path / "_config.yml").write_text((ROOT / "_config.yml").read_text())
+    (tmp_path / "book" / "_ext").symlink_to(ROOT / "book" / "_ext")
+    (tmp_path / "book" / "_toc.yml").write_text("format: jb-book\nroot: intro\nchapters:\n- file: notebooks/gone\n")
+    (tmp_path / "book" / "intro.md").write_text("# Intro\n\nText.\n")
+    jb = Path(sys.executable).parent / "jupyter-book"
+    res = subprocess.run([str(jb), "build", "book"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert res.returncode != 0 and "notebooks/gone" in res.stdout + res.stderr, res.stdout[-2000:]
+
+
+# --------------------------------------------------------------------------- the book
 def _book_html(tmp_path_factory) -> Path:
     explicit = os.environ.get("SHIMMYLIB_BOOK_HTML")
     if explicit:
         return Path(explicit)
-    built = ROOT / "_build" / "html"
-    if (built / "index.html").is_file():
-        return built
     dest = Path(os.environ.get("SHIMMYLIB_SMALL_BOOK", tmp_path_factory.mktemp("small-book")))
     return bb.build_small_book(dest)
 
 
-@needs_chromium
+@needs_browser
 def test_every_page_of_the_book_renders_cleanly(tmp_path_factory):
     html = _book_html(tmp_path_factory)
     shots = Path(os.environ.get("SHIMMYLIB_SCREENSHOTS", ROOT / "_build" / "screenshots"))
-    report = bb.check_book(html, CHROMIUM, shots)
-    assert "intro.html" in report and any(p.startswith("chapters/") for p in report), sorted(report)
+    report = bb.check_book(html, shots)
+    assert "intro.html" in report and any(p.startswith("notebooks/") for p in report), sorted(report)
     bad = {page: problems for page, problems in report.items() if problems}
     assert not bad, f"problems in the book at {html}:\n" + "\n".join(
         f"  {page}: {p}" for page, problems in bad.items() for p in problems)

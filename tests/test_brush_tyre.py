@@ -92,15 +92,37 @@ def test_hopf_points_solve_the_exact_equation():
 
 
 # ----------------------------------------------------------------------------- semi-discretisation
+@pytest.mark.parametrize("scheme", bt.SCHEMES)
 @pytest.mark.parametrize("tyre", [STRING, BRUSH], ids=["string", "brush"])
-def test_system_jacobian_is_the_upwind_generator(tyre):
+def test_system_jacobian_is_the_upwind_generator(tyre, scheme):
     N = 6
-    s = bt.system(N, absorber=True, leading_edge=tyre.leading_edge)
+    s = bt.system(N, absorber=True, leading_edge=tyre.leading_edge, scheme=scheme)
     assert s.n == 4 + N + tyre.leading_edge  # 5 + N for the string with absorber
     par = bt.parameters(WITH_ABSORBER, tyre, 3.0)
-    assert np.allclose(s.jac(np.zeros(s.n), par), ds.upwind_generator(N, 3.0, WITH_ABSORBER, tyre),
+    assert np.allclose(s.jac(np.zeros(s.n), par), ds.upwind_generator(N, 3.0, WITH_ABSORBER, tyre, scheme),
                        rtol=1e-13, atol=1e-12)
     assert np.allclose(s.f(np.zeros(s.n), par), 0.0)
+
+
+@pytest.mark.parametrize("scheme, order", [("upwind1", 1), ("upwind2", 2)])
+def test_transport_stencil_differentiates_polynomials_to_its_order(scheme, order):
+    """h * derivative of x**order is exact at every node; of x**(order + 1) it is not."""
+    N = 8
+    h = 0.8 / N
+    x = h * np.arange(N + 1)
+    S = bt.transport_stencil(N, scheme)
+    assert np.allclose(S @ x**order / h, order * x[1:] ** (order - 1), atol=1e-12)
+    assert not np.allclose(S @ x ** (order + 1) / h, (order + 1) * x[1:] ** order, atol=1e-6)
+    with pytest.raises(ValueError, match="scheme"):
+        bt.transport_stencil(N, "centred")
+
+
+def test_second_order_upwind_converges_at_second_order_with_the_absorber():
+    conv = ds.convergence(WITH_ABSORBER, STRING, [10, 20, 40, 80], np.geomspace(1.0, 40.0, 40), scheme="upwind2")
+    assert conv.exact.shape == (4,)  # (2.80, 4.32) and (6.06, 17.13)
+    assert np.all(np.diff(conv.error, axis=0) < 0)
+    assert np.all((1.7 < conv.order) & (conv.order < 2.3)), conv.order
+    assert np.all(conv.error[1] / conv.exact < 1e-3)  # N = 20: within 0.1 % of the exact delay equation
 
 
 def test_upwind_hopf_speed_converges_at_first_order():

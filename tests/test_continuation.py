@@ -383,3 +383,90 @@ def test_period_doubling_of_an_exact_flip_is_located():
     for u, obs in zip(br.points, br.observations):
         flip = obs["multipliers"][np.argmin(np.abs(obs["multipliers"] + np.exp(2 * np.pi * u[-1])))]
         assert flip == pytest.approx(-np.exp(2 * np.pi * u[-1]), rel=1e-8)
+
+
+@pytest.mark.parametrize("parameters, n_columns", [(True, 0), (False, 0), (False, 1), (True, 2)])
+def test_condensed_solves_match_the_assembled_matrix(parameters, n_columns):
+    """The condensed factorisation solves ``A x = b`` and ``A^T x = b`` with the bordered Jacobian
+    assembled independently (sparse COO, dense solve) and gives the sign of its determinant."""
+    c = 0.8
+    coll = Collocation(normal_form(c), [0.1], [0], ntst=12, ncol=4)
+    rng = np.random.default_rng(3)
+    tau, x = circle(1.0)
+    u = coll.from_samples(tau, x * (1 + 0.1 * np.cos(6 * np.pi * tau)), 7.0, np.array([0.1]))
+    coll.set_reference(u + 0.01 * rng.standard_normal(u.size))
+    J = coll.jacobian(u).toarray()
+    if not parameters:
+        J = J[:, : coll.period_index + 1]
+    columns = rng.standard_normal((J.shape[0], n_columns))
+    rows = rng.standard_normal((J.shape[1] + n_columns - J.shape[0], J.shape[1] + n_columns))
+    M = np.vstack([np.hstack([J, columns]), rows])
+    lu = coll.factor(u, rows=rows, columns=columns, parameters=parameters)
+    b = rng.standard_normal(M.shape[0])
+    np.testing.assert_allclose(lu.solve(b), np.linalg.solve(M, b), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(lu.solve(b, trans="T"), np.linalg.solve(M.T, b), rtol=1e-10, atol=1e-10)
+    assert lu.det_sign() == np.linalg.slogdet(M)[0]
+    if rows.shape[0]:
+        flipped = rows.copy()
+        flipped[-1] *= -1
+        assert coll.factor(u, rows=flipped, columns=columns, parameters=parameters).det_sign() == -lu.det_sign()
+    with pytest.raises(ValueError, match="rows"):
+        coll.factor(u, rows=rows[:, :-1], columns=columns, parameters=parameters)
+
+
+def test_condensed_maps_are_the_linearised_collocation_equations():
+    """The local maps of the condensation solve the linearised collocation equations of each interval
+    with the period and parameter fixed: applied to any first node they zero the collocation rows."""
+    coll = Collocation(normal_form(0.5), [0.0], [0], ntst=8, ncol=3)
+    tau, x = circle(1.0)
+    u = coll.from_samples(tau, x, 7.0, np.array([0.0]))
+    A = coll.blocks(u)[0]  # (ntst, ncol, n, ncol + 1, n)
+    maps = coll.condensed(u).maps  # (ntst, ncol, n, n)
+    x0 = np.random.default_rng(1).standard_normal((coll.ntst, coll.n))
+    nodes = np.concatenate([x0[:, None], np.einsum("icab,ib->ica", maps, x0)], axis=1)  # (ntst, ncol + 1, n)
+    rows = np.einsum("icajb,ijb->ica", A, nodes)
+    assert np.max(np.abs(rows)) < 1e-10 * np.max(np.abs(A))
+
+
+def test_permutation_parity_counts_inversions():
+    from shimmylib.engines.continuation.arclength import permutation_parity
+
+    rng = np.random.default_rng(0)
+    for size in (1, 2, 3, 10, 37):
+        for _ in range(5):
+            perm = rng.permutation(size)
+            inversions = sum(int(perm[i] > perm[j]) for i in range(size) for j in range(i + 1, size))
+            assert permutation_parity(perm) == (-1) ** inversions
+
+
+def test_hopf_test_function_has_the_products_sign_without_overflow():
+    from shimmylib.engines.continuation.equilibria import hopf_test
+
+    rng = np.random.default_rng(3)
+    for n in (2, 3, 5, 8):
+        lam = rng.normal(size=n) + 0j
+        lam[:2] = complex(rng.normal(), 2.0), 0j
+        lam[1] = lam[0].conjugate()
+        i, j = np.triu_indices(n, 1)
+        assert np.sign(hopf_test(lam)) == np.sign(np.real(np.prod(lam[i] + lam[j])))
+    lam = -np.linspace(50.0, 100.0, 60) + 0j  # 1770 factors of about -150: the plain product overflows
+    assert np.isfinite(hopf_test(lam)) and np.sign(hopf_test(lam)) == (-1) ** (60 * 59 // 2)
+    assert hopf_test(np.array([1j, -1j, -3.0])) == 0.0
+
+
+def test_hopf_point_is_found_among_many_fast_decaying_states():
+    """A Hopf normal form plus 28 decoupled states decaying at 40-100/s: the plain eigenvalue-pair
+    product (378 factors) leaves the float range; the Hopf point must still be found at mu = 0."""
+    mu, x, y = sp.symbols("mu x y")
+    z = sp.symbols("z0:28")
+    rates = np.linspace(40.0, 100.0, 28)
+    exprs = [mu * x - y - x * (x**2 + y**2), x + mu * y - y * (x**2 + y**2)]
+    exprs += [-float(r) * zi for r, zi in zip(rates, z)]
+    system = from_sympy([x, y, *z], [mu], exprs, name="hopf_plus_fast")
+    problem = EquilibriumProblem(system, [-0.3], 0)
+    u0 = np.concatenate([np.zeros(30), [-0.3]])
+    t0 = np.zeros(31)
+    t0[-1] = 1.0
+    br = continuation(problem, u0, t0, Settings(ds=0.07, ds_max=0.1, bounds=(-0.5, 0.4), max_steps=50))
+    hopf = [s for s in br.special if s.kind == "Hopf"]
+    assert len(hopf) == 1 and abs(hopf[0].u[-1]) < 1e-8

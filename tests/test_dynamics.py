@@ -160,3 +160,55 @@ def test_classification_of_a_blow_up_is_divergent_and_bad_settings_are_refused()
     for name, value in (("max_extensions", -1), ("max_seconds", 0.0), ("max_returns", 0), ("t_record", math.inf)):
         with pytest.raises(ValueError, match=name):
             ClassifySettings(**{name: value})
+
+
+# --------------------------------------------------------------------------- compiled fields and steps
+def test_a_system_flow_steps_in_compiled_code_and_agrees_with_scipys_dop853():
+    """The compiled DOP853 of a System flow against SciPy's own on the same field, and the exact cycle."""
+    from shimmylib.engines.dynamics.kernels import KernelDOP853
+    from shimmylib.engines.dynamics.flows import _solver
+
+    flow = Flow.from_system(HOPF, [0.25])
+    assert isinstance(_solver(flow, "DOP853", 0.0, np.array([0.3, 0.1]), 10.0, 1e-10, 1e-12, np.inf), KernelDOP853)
+    ours = integrate(flow, [0.3, 0.1], (0.0, 40.0), t_eval=np.linspace(0.0, 40.0, 81), rtol=1e-10, atol=1e-12)
+    plain = Flow(flow.fun, 2, flow.jac)  # the same field without its kernel: SciPy's DOP853
+    theirs = integrate(plain, [0.3, 0.1], (0.0, 40.0), t_eval=np.linspace(0.0, 40.0, 81), rtol=1e-10, atol=1e-12)
+    assert ours.status is theirs.status is Status.COMPLETED and ours.n_steps == theirs.n_steps
+    np.testing.assert_allclose(ours.x, theirs.x, rtol=0, atol=1e-12)
+    assert np.hypot(*ours.x_last) == pytest.approx(0.5, abs=1e-9)  # on the cycle r = sqrt(mu)
+
+
+def test_a_compiled_field_that_blows_up_is_divergent():
+    t = sp.Symbol("t")
+    blow = from_sympy([t], [MU], [MU * t**2])  # x' = x^2 from x = 1: x = 1 / (1 - t)
+    flow = Flow.from_system(blow, [1.0])
+    assert flow.kernel is not None
+    traj = integrate(flow, [1.0], (0.0, 2.0), bound=1e6)
+    assert traj.status is Status.DIVERGED and 1.0 - traj.t_last == pytest.approx(1e-6, rel=3e-3)
+    with np.errstate(over="ignore"):
+        assert integrate(flow, [1e200], (0.0, 2.0)).status is Status.DIVERGED  # an overflowing field
+
+
+def test_compiled_variational_equations_agree_with_the_assembled_ones():
+    """tangent_system's kernel against (f, J V) assembled from the flow, and the exact multipliers."""
+    from shimmylib.engines.dynamics.variational import tangent_system, variational_flow
+
+    flow = Flow.from_system(HOPF, [0.25])
+    z = np.array([0.3, -0.7, 1.0, 2.0, -0.5, 0.25])
+    compiled = variational_flow(flow, 2)
+    assembled = variational_flow(Flow(flow.fun, 2, flow.jac), 2)
+    assert compiled.kernel is not None and assembled.kernel is None
+    np.testing.assert_allclose(compiled.fun(0.0, z), assembled.fun(0.0, z), rtol=1e-14, atol=1e-15)
+    assert tangent_system(HOPF, 2).n == 6
+    run = monodromy(flow, [0.5, 0.0], 2 * math.pi)
+    np.testing.assert_allclose(np.sort(np.abs(np.linalg.eigvals(run.V))), [math.exp(-math.pi), 1.0], atol=1e-8)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_cheap_stiffness_bound_gives_the_eigenvalue_verdict(seed):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((4, 4)) * rng.uniform(0.1, 10.0)
+    flow = linear(A)
+    rate = flow.rate(0.0, np.zeros(4))
+    for level in (0.5 * rate, rate * (1 - 1e-9), rate * (1 + 1e-9), 2.0 * rate, np.abs(A).sum(axis=1).max()):
+        assert flow.rate_exceeds(0.0, np.zeros(4), level) == (rate > level)

@@ -192,3 +192,18 @@ def test_stop_rules_put_the_convergence_cube_on_three_dynin_cells():
     np.testing.assert_allclose(rules.cell_half, 1.5 * width / 1001, rtol=1e-14)
     np.testing.assert_allclose(rules.upper, np.minimum(integrity.SHIMMY_BOX[1], integrity.SHIMMY_LIMITS))
     assert isinstance(batched.Outcome(int(batched.ESCAPED)), batched.Outcome)
+
+
+def test_the_slow_transient_grid_reuses_exactly_the_series_without_slow_runs(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
+    est = DynIn(n_runs=6, t_final=300.0)
+    args = (P, [-0.15, 0.0], [0.6, 7.0])
+    plain = integrity.lim_grid(*args, est, seeds=(0, 1), workers=1, progress=False)
+    slow_est = est.replace(slow_as_converging=True)
+    direct = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False)
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "again"))
+    reused = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False, reuse=plain)
+    assert (plain["per_seed"][4] > 0).any() and (plain["per_seed"][4] == 0).any()  # both branches taken
+    np.testing.assert_array_equal(reused["per_seed"], direct["per_seed"])
+    with pytest.raises(ValueError, match="reuse"):
+        integrity.lim_grid(*args, est, seeds=(0, 1), workers=1, progress=False, reuse=plain)

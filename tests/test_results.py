@@ -1,6 +1,7 @@
 """Recorded claims, the reproduction table, the on-disk cache and notebook parameter checks."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -16,8 +17,9 @@ def test_claims_are_written_atomically_and_read_back(tmp_path):
     rec.value("n", np.int64(3))
     data = json.loads((tmp_path / "nb.json").read_text())
     assert [c["quantity"] for c in data["claims"]] == ["y", "x"] and data["values"] == {"n": 3}
-    table = results.reproduction_table(tmp_path)
-    assert list(table.agrees) == ["NO", "NO"] and set(table.tolerance) == {"1.0% rel."}
+    rows = results.load_claims(tmp_path)
+    assert [r["verdict"] for r in rows] == [False, False]
+    assert {results.tolerance_text(r) for r in rows} == {"1.0% rel."}
     assert not list(tmp_path.glob(".*tmp"))  # no temporary files left behind
 
 
@@ -29,9 +31,51 @@ def test_qualitative_claims_need_an_explicit_verdict(tmp_path):
     assert not results.Claim("s", "q", paper=1.0, ours=float("nan"), rel_tol=1.0).verdict()
 
 
-def test_empty_results_directory_is_an_error(tmp_path):
-    with pytest.raises(FileNotFoundError, match="run the notebooks"):
-        results.reproduction_table(tmp_path)
+def test_files_written_before_the_new_fields_still_load(tmp_path):
+    old = {"notebook": "nb", "values": {}, "claims": [
+        {"section": "3.1", "quantity": "x", "paper": 1.0, "ours": 1.2, "rel_tol": 0.01, "abs_tol": 0.0,
+         "agrees": None, "note": "", "verdict": False},
+        {"section": "4", "quantity": "q", "paper": "a", "ours": "a", "rel_tol": 0.0, "abs_tol": 0.0,
+         "agrees": True, "note": "n", "verdict": True}]}
+    (tmp_path / "nb.json").write_text(json.dumps(old))
+    x, q = results.load_claims(tmp_path)
+    assert (x["beyond_paper"], x["check"], x["cause"], x["verdict"]) == (False, False, "", False)
+    assert q["verdict"] is True and x["anchor"] == results.claim_anchor("x") != q["anchor"]
+    del old["claims"][0]["ours"]
+    (tmp_path / "nb.json").write_text(json.dumps(old))
+    with pytest.raises(ValueError, match="nb.json"):
+        results.load_claims(tmp_path)
+
+
+def test_beyond_the_paper_claims_need_no_paper_value(tmp_path):
+    rec = results.Recorder("08", directory=tmp_path)
+    assert rec.claim("8", "brush tyre v_min", paper=None, ours=0.31, beyond_paper=True).verdict() is None
+    assert rec.claim("8", "two solvers agree", paper=None, ours=1e-9, beyond_paper=True, agrees=True).verdict()
+    with pytest.raises(ValueError, match="verdict"):
+        rec.claim("4.1", "no paper value", paper=None, ours=0.31)
+    row, tested = results.load_claims(tmp_path)
+    assert row["beyond_paper"] and row["verdict"] is None and tested["verdict"] is True
+    assert results.tolerance_text(row) == "" and results.tolerance_text(tested) == "qualitative"
+
+
+def test_claims_mark_their_cell_in_a_kernel_only(tmp_path, monkeypatch, capsys):
+    shown = []
+    rec = results.Recorder("nb", directory=tmp_path)
+    rec.claim("3.1", "x", paper=1.0, ours=1.0, rel_tol=0.1)
+    assert capsys.readouterr().out == ""  # no kernel: nothing displayed
+
+    class Kernel:
+        kernel = object()
+
+    import IPython
+    import IPython.display
+
+    monkeypatch.setattr(IPython, "get_ipython", lambda: Kernel())
+    monkeypatch.setattr(IPython.display, "publish_display_data", shown.append)
+    rec.claim("3.1", "k_nl = 0: fold (V = 13.3)", paper=1.0, ours=1.0, rel_tol=0.1)
+    anchor = results.claim_anchor("k_nl = 0: fold (V = 13.3)")
+    assert shown == [{"text/html": f'<span id="{anchor}"></span>'}]
+    assert re.fullmatch(r"claim-[a-z0-9-]+-[0-9a-f]{6}", anchor) and anchor != results.claim_anchor("x")
 
 
 def test_cache_computes_once_per_key(tmp_path):

@@ -135,39 +135,10 @@ def stability_chart(p: Params, tyre: bt.BrushTyre, e_values: ArrayLike, V_grid: 
 
 
 # --------------------------------------------------------------------------- semi-discretisation
-def upwind_generator(N: int, V: float, p: Params, tyre: bt.BrushTyre) -> np.ndarray:
-    """The Jacobian at ``x = 0`` of :func:`shimmylib.models.brush_tyre.system` ``(N)``, assembled
-    numerically (first-order upwind, trapezoidal forces); equals ``system(N).jac(0, par)``."""
-    a, sig, k, e, L = tyre.a, tyre.sigma, tyre.k, p.e, 2 * tyre.a
-    h = L / N
-    xi = h * np.arange(N + 1)
-    n0 = 2 if p.absorber is None else 4
-    iq = n0 + np.arange(N + 1)
-    A = np.zeros((n0 + N + 1, n0 + N + 1))
-    A[0, 1] = 1.0
-    A[iq, 0] = V
-    A[iq, 1] = e - a + xi
-    A[iq[1:], iq[1:]] = -V / h
-    A[iq[1:], iq[:-1]] = V / h
-    A[iq[0], iq[0]] = -V / sig if tyre.leading_edge else 0.0
-    w = np.full(N + 1, h)
-    w[[0, -1]] = h / 2
-    moment = k * w * (a - xi - e)
-    if tyre.leading_edge:
-        moment[0] += k * sig * (a + sig - e)
-        moment[-1] -= k * sig * (a + sig + e)
-    A[1, iq] = moment / p.I_t
-    A[1, :2] += np.array([-p.k_psi, -p.c_psi]) / p.I_t
-    if p.absorber is not None:
-        ab = p.absorber
-        torque = np.array([ab.k_a, ab.c_a, -ab.k_a, -ab.c_a])
-        A[1, :4] -= torque / p.I_t
-        A[2, 3] = 1.0
-        A[3, :4] = torque / ab.I_a
-    if not tyre.leading_edge:
-        keep = np.delete(np.arange(A.shape[0]), iq[0])
-        A = A[np.ix_(keep, keep)]
-    return A
+def upwind_generator(N: int, V: float, p: Params, tyre: bt.BrushTyre, scheme: str = "upwind1") -> np.ndarray:
+    """The Jacobian at ``x = 0`` of :func:`shimmylib.models.brush_tyre.system` ``(N, scheme=scheme)``
+    (:func:`shimmylib.models.brush_tyre.semidiscrete_matrix`); equals ``system(N).jac(0, par)``."""
+    return bt.semidiscrete_matrix(N, V, p, tyre, scheme)
 
 
 def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[tuple[float, float]], *,
@@ -238,7 +209,7 @@ class Convergence:
 
 
 def convergence(p: Params, tyre: bt.BrushTyre, N: Sequence[int], V_grid: ArrayLike,
-                matrix: Callable[[int, float], np.ndarray] | None = None) -> Convergence:
+                matrix: Callable[[int, float], np.ndarray] | None = None, scheme: str = "upwind1") -> Convergence:
     """Hopf speeds of the ``N``-cell semi-discretisation versus the exact delay equation.
 
     Parameters
@@ -252,8 +223,10 @@ def convergence(p: Params, tyre: bt.BrushTyre, N: Sequence[int], V_grid: ArrayLi
     matrix : callable, optional
         ``matrix(N, V)``, the semi-discrete Jacobian at ``x = 0``; default :func:`upwind_generator`
         (pass ``lambda N, V: system(N).jac(zeros, parameters(p, tyre, V))`` to use the System).
+    scheme : str
+        Transport scheme of the default matrix (:data:`shimmylib.models.brush_tyre.SCHEMES`).
     """
-    matrix = matrix or (lambda n, v: upwind_generator(n, v, p, tyre))
+    matrix = matrix or (lambda n, v: upwind_generator(n, v, p, tyre, scheme))
     points = hopf_points(p, tyre, V_grid)
     exact = np.array([h.V for h in points])
     guesses = [(h.V, h.omega) for h in points]

@@ -82,10 +82,11 @@ class Quality:
                             t_final=self.t_final).replace(**changes)
 
 
-#: The notebooks' quality levels; "paper" is Fig. 10's resolution (21 x 15 cells per panel, 80 runs).
+#: The notebooks' quality levels. "book" and "paper" both draw Fig. 10 at the paper's resolution (21 x 15
+#: cells per panel, 80 runs per series); "paper" keeps the smallest of three series per cell, "book" runs one.
 QUALITY: dict[str, Quality] = {
     "test": Quality(n_k_nl=3, n_V=2, n_runs=24, t_final=300.0, n_seeds=2, n_directions=32, n_bisect=6),
-    "book": Quality(n_k_nl=9, n_V=6, n_runs=80, t_final=2000.0, n_seeds=2, n_directions=128, n_bisect=8),
+    "book": Quality(n_k_nl=21, n_V=15, n_runs=80, t_final=2000.0, n_seeds=1, n_directions=128, n_bisect=8),
     "paper": Quality(n_k_nl=21, n_V=15, n_runs=80, t_final=2000.0, n_seeds=3, n_directions=512, n_bisect=10),
 }
 
@@ -154,8 +155,8 @@ def _grid_task(task: tuple) -> list[tuple[float, ...]]:
 
 
 def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBisection | None = None,
-             seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4,
-             progress: bool = True) -> dict[str, np.ndarray]:
+             seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4, progress: bool = True,
+             reuse: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """LIM of the trivial equilibrium over a (k_nl, V) grid, every cell from several seeds, cached on disk.
 
     Each stable cell ``(i, j)`` is estimated once per base seed ``s`` in ``seeds``, with the seed
@@ -166,6 +167,11 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     on ``workers`` local processes (one Numba thread each) through
     :func:`shimmylib.compendium.executors.map_progress`, or in this process with ``workers=1``.
 
+    ``reuse`` serves an estimator with ``slow_as_converging=True``: it is the grid of the same cells
+    and seeds from the same estimator with ``slow_as_converging=False``. A (cell, seed) whose series
+    there had no slow run (``per_seed`` row 4 is zero) is copied from it, since the two rules then
+    decide every run alike and the series are identical; only the others are computed.
+
     Returns
     -------
     dict of arrays, each of shape ``(len(k_nl), len(V))`` unless stated
@@ -173,13 +179,15 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
         ``(len(k_nl), len(V), len(seeds))``, each seed's estimate); ``spread`` (largest over smallest
         estimate minus 1); ``lower_bound`` (largest certified bound); ``limited_by_box`` (bool, of the
         smallest estimate); ``n_undecided``, ``n_slow`` (undecided runs and those still decaying,
-        summed over the seeds); ``stable`` (bool).
+        summed over the seeds); ``stable`` (bool); ``per_seed`` (shape ``(5, len(k_nl), len(V),
+        len(seeds))``: each seed's radius, lower bound, limited_by_box, undecided and slow runs).
 
     Raises
     ------
     ValueError
-        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty, or the grids are
-        not one-dimensional.
+        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty, the grids are
+        not one-dimensional, or ``reuse`` does not fit (other axes, or an estimator without
+        ``slow_as_converging``).
     """
     estimator = estimator or DynIn()
     for name, value in (("workers", workers), ("chunk", chunk)):
@@ -193,20 +201,29 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
         raise ValueError("k_nl and V must be one-dimensional")
     if p.n_states != 5:
         raise ValueError("lim_grid needs a parameter set with an absorber")
+    if reuse is not None and not (estimator.slow_as_converging and np.array_equal(reuse["k_nl"], k_nl)
+                                  and np.array_equal(reuse["V"], V)
+                                  and reuse["per_seed"].shape[-1] == len(seeds)):
+        raise ValueError("reuse must be the grid of the same k_nl, V and seeds, for an estimator with "
+                         "slow_as_converging=True")
     description = dict(p=p.replace(k_nl=0.0), k_nl=k_nl, V=V, estimator=estimator, seeds=seeds)
 
     def compute() -> dict[str, np.ndarray]:
         stable = np.asarray(is_stable(p, V[None, :], grid={"k_nl": k_nl[:, None]}))
         stable = np.broadcast_to(stable, (len(k_nl), len(V)))
+        out = np.full((5, len(k_nl), len(V), len(seeds)), np.nan)
+        same = np.zeros(out.shape[1:], bool)
+        if reuse is not None:
+            same = stable[..., None] & (reuse["per_seed"][4] == 0)
+            out[:, same] = reuse["per_seed"][:, same]
         todo = [(i, j, s) for s in range(len(seeds)) for i in range(len(k_nl)) for j in range(len(V))
-                if stable[i, j]]
+                if stable[i, j] and not same[i, j, s]]
         chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
         threads = 1 if workers > 1 else 0
         tasks = [(p, [(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V))) for i, j, s in c], estimator, threads)
                  for c in chunks]
         results = map_progress(_grid_task, tasks, jobs=min(workers, max(len(tasks), 1)),
                                desc=f"LIM grid ({type(estimator).__name__})", progress=progress)
-        out = np.full((5, len(k_nl), len(V), len(seeds)), np.nan)
         for c, values in zip(chunks, results):
             for (i, j, s), vals in zip(c, values):
                 out[:, i, j, s] = vals
@@ -216,7 +233,7 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
         return {"k_nl": k_nl, "V": V, "radius": radius, "radius_seeds": out[0],
                 "spread": np.max(out[0], axis=2) / radius - 1.0, "lower_bound": np.max(out[1], axis=2),
                 "limited_by_box": limited & stable, "n_undecided": np.sum(out[3], axis=2),
-                "n_slow": np.sum(out[4], axis=2), "stable": stable}
+                "n_slow": np.sum(out[4], axis=2), "stable": stable, "per_seed": out}
 
     return cached_arrays("lim_grid", description, compute)
 

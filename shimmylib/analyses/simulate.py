@@ -6,7 +6,7 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
 
 * :func:`shimmy_flow` is the wheel's :class:`~shimmylib.models.towed_wheel.system` as a
   :class:`~shimmylib.engines.dynamics.Flow` at ``(p, V)`` (:meth:`~shimmylib.engines.dynamics.Flow.from_system`):
-  field and exact Jacobian from the model's generated code, nothing written here.
+  field (its Numba kernel) and exact Jacobian from the model's generated code, nothing written here.
 * :func:`simulate` and :func:`poincare_section` integrate it (:func:`~shimmylib.engines.dynamics.integrate`:
   a step and wall-clock budget, a switch to an implicit method where the tyre lag makes the run stiff,
   and a :class:`~shimmylib.engines.dynamics.Status` verdict on every run).
@@ -21,19 +21,26 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
 * :func:`velocity_sweep` is continuation by simulation: ``V`` is stepped along a grid and every run
   starts from the state where the previous one ended, so it follows one attractor until it vanishes
   (run it up and down to see hysteresis); results are cached by :mod:`shimmylib.compendium.cache`.
+* :func:`run_many` runs independent calls (the sweeps of several ``k_nl`` and directions, the cycle
+  branches of several ``k_nl``) in parallel local processes through
+  :func:`shimmylib.compendium.executors.map_progress`; the results do not depend on how many.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.signal import find_peaks
 from tqdm import tqdm
 
 from ..compendium.cache import cached_arrays
+from ..compendium.executors import map_progress
 from ..engines.continuation.floquet import nontrivial
 from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, PeriodicOrbit, Section, Status,
                                 Trajectory, check_state, classify_attractor, integrate, section_crossings, shoot_periodic_orbit)
@@ -43,7 +50,7 @@ from ..models.parameters import Params, check_velocity
 __all__ = ["PSI_SECTION", "PRESETS", "ALGORITHM_VERSIONS", "MAX_SAMPLES", "SweepSettings", "shimmy_flow", "simulate",
            "poincare_section",
            "classify", "velocity_sweep", "periodic_orbit", "cycle_branch", "neimark_sacker_velocities",
-           "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios"]
+           "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope", "run_many"]
 
 #: Versions of the cached algorithms: part of every cache key, raised when a change alters results.
 ALGORITHM_VERSIONS: dict[str, int] = {"velocity_sweep": 2, "cycle_branch": 3}
@@ -409,6 +416,27 @@ def branch_amplitude(branch: dict[str, np.ndarray] | None, V: float) -> float:
     return float(np.interp(V, Vc, Ac)) if Vc.min() <= V <= Vc.max() else np.nan
 
 
+def envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The upper and lower envelope of a sampled oscillation: its local maxima and minima.
+
+    Parameters
+    ----------
+    t, y : ndarray (m,)
+        Sample times and values (e.g. ``psi`` of a :func:`simulate` run with ``dt``).
+
+    Returns
+    -------
+    (t_max, y_max, t_min, y_min) : ndarrays
+        Times and values of the interior local maxima and minima, in time order.
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if t.ndim != 1 or t.shape != y.shape:
+        raise ValueError(f"t and y must be 1-D arrays of one length, got shapes {t.shape} and {y.shape}")
+    top, _ = find_peaks(y)
+    bottom, _ = find_peaks(-y)
+    return t[top], y[top], t[bottom], y[bottom]
+
+
 def neighbour_cycle_ratios(run: dict[str, np.ndarray]) -> list[tuple[float, float, float]]:
     """``(ratio, V_torus, V_cycle)`` for every torus of a sweep whose neighbouring grid velocity is periodic.
 
@@ -422,3 +450,37 @@ def neighbour_cycle_ratios(run: dict[str, np.ndarray]) -> list[tuple[float, floa
         if abs(j - i) == 1:
             out.append((float(run["amplitude"][i] / run["amplitude"][j]), float(run["V"][i]), float(run["V"][j])))
     return out
+
+
+# --------------------------------------------------------------------------- independent runs in parallel
+#: The functions :func:`run_many` accepts: each call is independent of the others and cached.
+_PARALLEL = ("velocity_sweep", "cycle_branch")
+
+
+def _apply(name: str, call: Mapping) -> dict[str, np.ndarray]:
+    return globals()[name](**call)
+
+
+def run_many(function: Callable, calls: Sequence[Mapping], *, jobs: int | None = None) -> list[dict[str, np.ndarray]]:
+    """``[function(**call) for call in calls]`` with the calls spread over ``jobs`` local processes.
+
+    Parameters
+    ----------
+    function : callable
+        :func:`velocity_sweep` or :func:`cycle_branch` (independent runs, each cached).
+    calls : sequence of mapping
+        Keyword arguments of each call.
+    jobs : int, optional
+        Worker processes (default ``os.cpu_count()``, at most one per call); 1 runs in this process.
+
+    Returns
+    -------
+    list of dict
+        The results in the order of ``calls``, whatever the number of jobs.
+    """
+    name = getattr(function, "__name__", None)
+    if name not in _PARALLEL or globals()[name] is not function:
+        raise ValueError(f"function must be one of {[f'simulate.{n}' for n in _PARALLEL]}, got {function!r}")
+    calls = [dict(call, progress=False) for call in calls]
+    jobs = min(jobs or (os.cpu_count() or 1), max(len(calls), 1))
+    return map_progress(functools.partial(_apply, name), calls, jobs=jobs, progress=False)

@@ -3,22 +3,29 @@
 Each executed notebook records *claims*: a number the paper states, the value we computed, and the
 tolerance within which we call them in agreement. Claims are written to one JSON file per notebook
 (``<results dir>/<notebook>.json``), atomically, so a half-written file is never read. The
-reproduction page collects every file into one table. Nothing on that page is typed by hand.
+reproduction page (:mod:`shimmylib.compendium.reproduction`) collects every file. Nothing on that
+page is typed by hand.
+
+When a claim is recorded inside a Jupyter kernel, the recording cell also gets a tiny invisible HTML
+output, ``<span id="claim-...">`` (:func:`claim_anchor`), so that the reproduction page can link each
+row to the cell that made it.
 
 The results directory is ``$SHIMMYLIB_RESULTS`` if set, else ``./results``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
-from dataclasses import asdict, dataclass
+import re
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from .cache import atomic_write_text
 
-__all__ = ["Claim", "Recorder", "results_dir", "load_claims", "reproduction_table"]
+__all__ = ["Claim", "Recorder", "results_dir", "claim_anchor", "load_claims", "tolerance_text"]
 
 
 def results_dir() -> Path:
@@ -28,10 +35,25 @@ def results_dir() -> Path:
 
 @dataclass(frozen=True)
 class Claim:
-    """One numeric statement of the paper, checked.
+    """One statement of the paper (or of ours), checked.
 
-    ``rel_tol`` and ``abs_tol`` define agreement as in :func:`math.isclose`. ``paper`` may be None for
-    a qualitative claim, which then carries ``agrees`` explicitly (from a computed test) and a ``note``.
+    Fields
+    ------
+    section : the paper's section the claim belongs to (``"4.1"``), or any label for claims beyond it.
+    quantity : what is compared, unique within a notebook (recording the same quantity again replaces it).
+    paper, ours : the paper's value and ours; numbers, or text for a qualitative claim.
+    rel_tol, abs_tol : agreement as in :func:`math.isclose` when both values are numbers.
+    agrees : an explicit verdict (from a computed test); required when a value is not a number.
+    note : what we found and where the evidence is; the reproduction page shows it as a footnote.
+    beyond_paper : a result the paper does not state (another tyre model, a wider range). ``paper`` is
+        then None, or a number of the paper given for comparison. Such claims are tallied on their
+        own, never as agreements or differences with the paper; ``agrees``, if given, is the verdict
+        of our own test, and with ``paper`` None and no ``agrees`` there is no verdict (None).
+    check : a diagnostic of ours, not a statement of the paper: the explanation of a difference (a
+        model variant that reproduces the paper's number) or a cross-check between two methods. Shown
+        apart as a check and never counted as an agreement.
+    cause : the key of the cause a difference is filed under on the reproduction page (see
+        :data:`shimmylib.compendium.reproduction.CAUSES`); empty to use the page's own mapping.
     """
 
     section: str
@@ -42,15 +64,32 @@ class Claim:
     abs_tol: float = 0.0
     agrees: bool | None = None
     note: str = ""
+    beyond_paper: bool = False
+    check: bool = False
+    cause: str = ""
 
-    def verdict(self) -> bool:
+    def verdict(self) -> bool | None:
+        """Whether ours agrees with the paper (or passes our own test); None only for a claim
+        ``beyond_paper`` with nothing to compare with. Raises ValueError for an ill-formed claim."""
         if self.agrees is not None:
             return bool(self.agrees)
+        if self.beyond_paper and self.paper is None:
+            return None
         if not isinstance(self.paper, (int, float)) or not isinstance(self.ours, (int, float)):
             raise ValueError(f"claim {self.quantity!r}: numeric values or an explicit verdict needed")
         if not math.isfinite(self.ours):
             return False
         return math.isclose(self.ours, self.paper, rel_tol=self.rel_tol, abs_tol=self.abs_tol)
+
+
+def claim_anchor(quantity: str) -> str:
+    """The HTML id of a claim's recording cell: ``claim-<slug>-<hash>``, stable for a given ``quantity``.
+
+    >>> claim_anchor("k_nl = 0: left fold of cycles V")
+    'claim-k-nl-0-left-fold-of-cycles-v-5d9635'
+    """
+    slug = re.sub(r"[^a-z0-9]+", "-", quantity.lower()).strip("-")[:48].rstrip("-")
+    return f"claim-{slug}-{hashlib.sha1(quantity.encode()).hexdigest()[:6]}"
 
 
 class Recorder:
@@ -69,13 +108,19 @@ class Recorder:
         self.values: dict[str, object] = {}
 
     def claim(self, section: str, quantity: str, paper, ours, *, rel_tol: float = 0.0,
-              abs_tol: float = 0.0, agrees: bool | None = None, note: str = "") -> Claim:
-        """Record (or replace, by ``quantity``) one claim and return it with its verdict checked."""
-        ours = _plain(ours)
-        c = Claim(section, quantity, _plain(paper), ours, rel_tol, abs_tol, agrees, note)
+              abs_tol: float = 0.0, agrees: bool | None = None, note: str = "",
+              beyond_paper: bool = False, check: bool = False, cause: str = "") -> Claim:
+        """Record (or replace, by ``quantity``) one claim and return it with its verdict checked.
+
+        The fields are those of :class:`Claim`. In a Jupyter kernel the cell also gets the claim's
+        anchor (an empty ``<span>`` with the id :func:`claim_anchor` gives).
+        """
+        c = Claim(section, quantity, _plain(paper), _plain(ours), rel_tol, abs_tol,
+                  None if agrees is None else bool(agrees), note, bool(beyond_paper), bool(check), cause)
         c.verdict()  # fail now, in the notebook, if the claim is ill-formed
         self.claims = [k for k in self.claims if k.quantity != quantity] + [c]
         self._write()
+        _emit_anchor(claim_anchor(quantity))
         return c
 
     def value(self, name: str, value) -> None:
@@ -90,6 +135,17 @@ class Recorder:
         atomic_write_text(self.path, json.dumps(payload, indent=1, sort_keys=True))
 
 
+def _emit_anchor(anchor: str) -> None:
+    """Display ``<span id=anchor>`` as an HTML-only output, in a Jupyter kernel only (else nothing)."""
+    try:
+        from IPython import get_ipython
+        from IPython.display import publish_display_data
+    except ImportError:  # pragma: no cover - IPython is part of the notebook environment
+        return
+    if getattr(get_ipython(), "kernel", None) is not None:
+        publish_display_data({"text/html": f'<span id="{anchor}"></span>'})
+
+
 def _plain(x):
     """Convert NumPy scalars to Python numbers for JSON."""
     if hasattr(x, "item") and getattr(x, "shape", None) == ():
@@ -97,32 +153,35 @@ def _plain(x):
     return x
 
 
+_CLAIM_FIELDS = [f.name for f in fields(Claim)]
+
+
 def load_claims(directory: Path | str | None = None) -> list[dict]:
-    """Every recorded claim, each a dict with the :class:`Claim` fields plus ``notebook`` and ``verdict``."""
+    """Every recorded claim, each a dict with the :class:`Claim` fields plus ``notebook``, ``verdict``
+    and ``anchor``.
+
+    Files written before a field existed are read with that field's default (``beyond_paper`` and
+    ``check`` False, ``cause`` empty); keys that are not fields are dropped.
+    """
     rows = []
     for path in sorted(Path(directory or results_dir()).glob("*.json")):
         data = json.loads(path.read_text())
-        rows += [c | {"notebook": data["notebook"]} for c in data.get("claims", [])]
+        for c in data.get("claims", []):
+            try:
+                claim = Claim(**{k: c[k] for k in _CLAIM_FIELDS if k in c})
+            except TypeError as err:
+                raise ValueError(f"{path}: a claim lacks a required field ({err})") from None
+            rows.append(asdict(claim) | {"notebook": data["notebook"], "verdict": claim.verdict(),
+                                         "anchor": claim_anchor(claim.quantity)})
     return rows
 
 
-def reproduction_table(directory: Path | str | None = None):
-    """The reproduction page's table as a pandas DataFrame, one row per claim, ordered by section."""
-    import pandas as pd
-
-    rows = load_claims(directory)
-    if not rows:
-        raise FileNotFoundError(f"no recorded claims in {directory or results_dir()}: run the notebooks first")
-    df = pd.DataFrame(rows)
-    df["tolerance"] = [_tol_text(r) for r in rows]
-    df["agrees"] = df["verdict"].map({True: "yes", False: "NO"})
-    cols = ["section", "quantity", "paper", "ours", "tolerance", "agrees", "note"]
-    return df.sort_values(["section", "notebook"], kind="stable")[cols].reset_index(drop=True)
-
-
-def _tol_text(row: dict) -> str:
+def tolerance_text(row: dict) -> str:
+    """The tolerance of a claim (a :func:`load_claims` row) in words: "0.5% rel.", "qualitative", ..."""
     if row.get("agrees") is not None and not row.get("rel_tol") and not row.get("abs_tol"):
         return "qualitative"
+    if not isinstance(row.get("paper"), (int, float)):
+        return ""
     parts = []
     if row.get("rel_tol"):
         parts.append(f"{row['rel_tol']:.1%} rel.")

@@ -71,8 +71,10 @@ spectrally to the characteristic roots (use with :func:`shimmylib.engines.delay.
 
 Nonlinear semi-discretised form
 -------------------------------
-:func:`system` ``(N)``: ``N`` cells of width ``h = L / N``, nodes ``xi_j = j h``; first-order upwind
-differences for the transport, trapezoidal rule for the forces. States
+:func:`system` ``(N)``: ``N`` cells of width ``h = L / N``, nodes ``xi_j = j h``; upwind differences
+for the transport (first order, or second order with ``scheme="upwind2"``: :func:`transport_stencil`),
+trapezoidal rule for the forces (second order). :func:`semidiscrete_matrix` is its Jacobian at ``x = 0``,
+assembled numerically by the same code as the Chebyshev :func:`generator`. States
 ``(psi, psi_dot[, phi, phi_dot][, q_0], q_1, ..., q_N)`` (``q_0 = q_a`` only for the string): size
 ``5 + N`` with the absorber and the string leading edge. Parameters
 ``(V, I_z, m, c_psi, k_psi, e, a[, sigma], k, mu_Fz[, k_a, c_a, I_a, k_nl])``.
@@ -91,8 +93,8 @@ from ..engines.delay import chebyshev, clenshaw_curtis
 from ..engines.system import System, from_sympy
 from .parameters import Params, _real
 
-__all__ = ["BrushTyre", "characteristic_function", "generator", "system", "parameters", "state_names",
-           "pressure_average"]
+__all__ = ["BrushTyre", "characteristic_function", "generator", "SCHEMES", "transport_stencil", "semidiscrete_matrix",
+           "system", "parameters", "state_names", "pressure_average"]
 
 
 @dataclass(frozen=True)
@@ -207,31 +209,28 @@ def characteristic_function(s: ArrayLike, V: float, p: Params, tyre: BrushTyre) 
 
 
 # --------------------------------------------------------------------------- spectral generator
-def generator(m: int, V: float, p: Params, tyre: BrushTyre) -> np.ndarray:
-    """The Chebyshev collocation matrix of the linear PDE-ODE system (degree ``m`` in ``xi``).
+def _linear_matrix(xi: np.ndarray, D: np.ndarray, w: np.ndarray, V: float, p: Params, tyre: BrushTyre) -> np.ndarray:
+    """The linear PDE-ODE system discretised on the nodes ``xi`` (``xi[0] = 0``, ``xi[-1] = L``).
 
-    States ``(psi, psi_dot[, phi, phi_dot], q(xi_0), ..., q(xi_m))`` with ``xi_0 = 0`` (the leading
-    edge: its ODE for the string, dropped for the brush where ``q(0) = 0``) and ``xi_m = L``; the
-    interior rows collocate ``q_t = -V q_xi + V psi + (e - a + xi) psi_dot`` with the Chebyshev
-    derivative, the forces use Clenshaw-Curtis weights. Shape ``(n0 + m + 1, ...)`` (``n0`` = 2 or 4;
-    one row fewer for the brush).
+    ``D`` (shape ``(len(xi) - 1, len(xi))``) gives ``q_xi`` at the nodes ``xi[1:]`` from the node
+    values; ``w`` are quadrature weights on the nodes. States ``(psi, psi_dot[, phi, phi_dot], q(xi_0),
+    ..., q(xi_m))``, the leading-edge state dropped for the brush (``q(0) = 0``).
     """
-    a, sig, k, e, L = tyre.a, tyre.sigma, tyre.k, p.e, 2 * tyre.a
-    nodes, D = chebyshev(m, (0.0, L))
-    xi, D = nodes[::-1], D[::-1, ::-1]  # xi_0 = 0 (leading edge) ... xi_m = L
-    w = clenshaw_curtis(m, (0.0, L))[::-1]
+    a, sig, k, e = tyre.a, tyre.sigma, tyre.k, p.e
+    m = xi.size - 1
     n0 = 2 if p.absorber is None else 4
     iq = n0 + np.arange(m + 1)
     A = np.zeros((n0 + m + 1, n0 + m + 1))
     A[0, 1] = 1.0
     A[iq, 0] = V
     A[iq, 1] = e - a + xi
-    A[iq[1:, None], iq[None, :]] = -V * D[1:, :]
+    A[iq[1:, None], iq[None, :]] = -V * D
     if tyre.leading_edge:
         A[iq[0], iq[0]] = -V / sig
     moment = k * w * (a - xi - e)
-    moment[0] += k * sig * (a + sig - e)
-    moment[-1] -= k * sig * (a + sig + e)
+    if tyre.leading_edge:
+        moment[0] += k * sig * (a + sig - e)
+        moment[-1] -= k * sig * (a + sig + e)
     A[1, iq] = moment / p.I_t
     A[1, :2] += np.array([-p.k_psi, -p.c_psi]) / p.I_t
     if p.absorber is not None:
@@ -244,6 +243,57 @@ def generator(m: int, V: float, p: Params, tyre: BrushTyre) -> np.ndarray:
         keep = np.delete(np.arange(A.shape[0]), iq[0])
         A = A[np.ix_(keep, keep)]
     return A
+
+
+def generator(m: int, V: float, p: Params, tyre: BrushTyre) -> np.ndarray:
+    """The Chebyshev collocation matrix of the linear PDE-ODE system (degree ``m`` in ``xi``).
+
+    States ``(psi, psi_dot[, phi, phi_dot], q(xi_0), ..., q(xi_m))`` with ``xi_0 = 0`` (the leading
+    edge: its ODE for the string, dropped for the brush where ``q(0) = 0``) and ``xi_m = L``; the
+    interior rows collocate ``q_t = -V q_xi + V psi + (e - a + xi) psi_dot`` with the Chebyshev
+    derivative, the forces use Clenshaw-Curtis weights. Shape ``(n0 + m + 1, ...)`` (``n0`` = 2 or 4;
+    one row fewer for the brush).
+    """
+    L = 2 * tyre.a
+    nodes, D = chebyshev(m, (0.0, L))
+    xi, D = nodes[::-1], D[::-1, ::-1]  # xi_0 = 0 (leading edge) ... xi_m = L
+    return _linear_matrix(xi, D[1:, :], clenshaw_curtis(m, (0.0, L))[::-1], V, p, tyre)
+
+
+#: Transport schemes of the semi-discretisation: first-order upwind, and second-order upwind
+#: (three-point one-sided stencil, with the centred stencil at the first node after the leading edge).
+SCHEMES = ("upwind1", "upwind2")
+
+
+def transport_stencil(N: int, scheme: str = "upwind1") -> np.ndarray:
+    """``h`` times the derivative stencil: ``q_xi(xi_j) ~ (S @ q)[j - 1] / h`` for ``j = 1..N``.
+
+    Shape ``(N, N + 1)``, exact small integers or halves (so the symbolic model keeps exact rationals).
+    ``upwind1``: ``q_j - q_{j-1}``; ``upwind2``: ``(3 q_j - 4 q_{j-1} + q_{j-2}) / 2`` for ``j >= 2``
+    and ``(q_2 - q_0) / 2`` at ``j = 1`` (second order everywhere).
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    if not isinstance(N, (int, np.integer)) or N < 2:
+        raise ValueError(f"N must be an integer >= 2, got {N!r}")
+    S = np.zeros((N, N + 1))
+    j = np.arange(1, N + 1)
+    if scheme == "upwind1":
+        S[j - 1, j], S[j - 1, j - 1] = 1.0, -1.0
+        return S
+    S[0, 2], S[0, 0] = 0.5, -0.5
+    j = j[1:]
+    S[j - 1, j], S[j - 1, j - 1], S[j - 1, j - 2] = 1.5, -2.0, 0.5
+    return S
+
+
+def semidiscrete_matrix(N: int, V: float, p: Params, tyre: BrushTyre, scheme: str = "upwind1") -> np.ndarray:
+    """The Jacobian at ``x = 0`` of :func:`system` ``(N, scheme=scheme)``, assembled numerically
+    (``N`` cells, the transport ``scheme``, trapezoidal forces)."""
+    h = 2 * tyre.a / N
+    w = np.full(N + 1, h)
+    w[[0, -1]] = h / 2
+    return _linear_matrix(h * np.arange(N + 1), transport_stencil(N, scheme) / h, w, V, p, tyre)
 
 
 # --------------------------------------------------------------------------- semi-discretised nonlinear model
@@ -263,7 +313,8 @@ def state_names(N: int, absorber: bool, leading_edge: bool) -> tuple[str, ...]:
 
 
 @functools.cache
-def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: int = 15) -> System:
+def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: int = 15,
+           scheme: str = "upwind1") -> System:
     """The semi-discretised nonlinear wheel on a finite-contact tyre as a :class:`System`.
 
     Parameters
@@ -276,14 +327,15 @@ def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: 
         String tyre (``q_0`` a state, parameter ``sigma``); False for the pure brush (``q_0 = 0``).
     sharpness : int
         Odd exponent ``n >= 3`` of the smooth friction limit.
+    scheme : str
+        Transport scheme, one of :data:`SCHEMES` (see :func:`transport_stencil`).
 
     Returns
     -------
     System
         States :func:`state_names`; parameters as :func:`parameters` gives them.
     """
-    if not isinstance(N, (int, np.integer)) or N < 2:
-        raise ValueError(f"N must be an integer >= 2, got {N!r}")
+    stencil = [[sp.Rational(v).limit_denominator(2) for v in row] for row in transport_stencil(N, scheme)]
     if not isinstance(sharpness, (int, np.integer)) or sharpness < 3 or sharpness % 2 == 0:
         raise ValueError(f"sharpness must be an odd integer >= 3, got {sharpness!r}")
     names = state_names(N, absorber, leading_edge)
@@ -309,7 +361,8 @@ def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: 
         rows_q.append(-speed[0] * q[0] / P["sigma"] + source[0])
     for j in range(1, N + 1):
         slide = slide_factor * q[j] ** sharpness / pbar[j - 1] ** sharpness
-        rows_q.append(-speed[j] * (q[j] - q[j - 1]) / h + source[j] - slide)
+        dq = sum(c * qk for c, qk in zip(stencil[j - 1], q) if c != 0)
+        rows_q.append(-speed[j] * dq / h + source[j] - slide)
     trap = [h / 2] + [h] * (N - 1) + [h / 2]
     moment = k * sum(wj * (a - xj - e) * qj for wj, xj, qj in zip(trap, xi, q))
     if leading_edge:
@@ -326,5 +379,6 @@ def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: 
     psi_ddot = (moment - P["c_psi"] * psi_dot - P["k_psi"] * psi - torque) / I_t
     exprs = [psi_dot, psi_ddot] + rows_abs + rows_q
     kind = "string" if leading_edge else "brush"
-    return from_sympy(x, par, exprs, name=f"towed wheel, {kind} tyre, N={N}{', NLTVA' if absorber else ''}")
+    label = f"towed wheel, {kind} tyre, N={N}{'' if scheme == 'upwind1' else ', ' + scheme}{', NLTVA' if absorber else ''}"
+    return from_sympy(x, par, exprs, name=label)
 

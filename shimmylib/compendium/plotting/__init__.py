@@ -3,24 +3,62 @@
 Plotting never computes: every function here takes arrays that the analysis modules produced.
 Chapter-specific figures live in submodules of this package (``plotting.stability``, ...), all built
 on :func:`figure` and the palette below.
+
+Sizes, for the book's layout and for the browser check of the built pages:
+
+* :data:`CONTENT_WIDTH_IN` (7 in) is the widest figure :func:`figure` draws: the book's content width.
+  At most :data:`MAX_PANELS_PER_ROW` (2) panels sit side by side; more panels wrap onto more rows.
+* :data:`SMALLEST_FONT_PT` (10 pt) is the smallest text the style draws (tick labels, legends,
+  colour-bar labels); titles, axis labels and annotations are 11 pt. Never pass a smaller
+  ``fontsize``. The displayed size of that text, in CSS pixels, is
+  ``SMALLEST_FONT_PT / 72 * DPI * displayed_width_px / image_width_px``.
+* :data:`DPI` (200) is both ``figure.dpi`` and ``savefig.dpi``: Jupyter's inline backend saves at
+  ``figure.dpi`` (with ``bbox_inches="tight"``), so a 7 in figure is about 1400 px wide.
 """
 
 from __future__ import annotations
 
+import math
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Iterator, Sequence
 
 import matplotlib as mpl
 import matplotlib.pyplot as plt
+import matplotlib.ticker as mticker
+import matplotlib.transforms as mtransforms
+import numpy as np
 
-__all__ = ["STYLE", "COLORS", "use_style", "figure", "mark_stable_unstable"]
+__all__ = ["STYLE", "COLORS", "CONTENT_WIDTH_IN", "MAX_PANELS_PER_ROW", "SMALLEST_FONT_PT", "DPI",
+           "use_style", "figure", "mark_stable_unstable", "log_ticks", "legend_below"]
+
+#: Widest figure (inches): the book's content width. :func:`figure` never exceeds it.
+CONTENT_WIDTH_IN = 7.0
+#: Most panels side by side at :data:`CONTENT_WIDTH_IN`; more panels go onto more rows.
+MAX_PANELS_PER_ROW = 2
+#: Smallest font size (points) of any text the style draws: ticks, legends, colour bars.
+SMALLEST_FONT_PT = 10.0
+#: Resolution (dots per inch) of figures on screen and saved: figure.dpi = savefig.dpi.
+DPI = 200
+_BODY_FONT_PT = 11.0
+_PANEL_HEIGHT_IN = 3.2  # height of one row of panels
+_SINGLE_WIDTH_IN = 5.6  # a lone panel: narrower than the column, so it is not stretched flat
+_BELOW_AXES_IN = 0.5  # room under an axes for its tick labels and axis label (inches)
 
 #: The rcParams every chapter figure uses.
 STYLE: dict = {
-    "figure.dpi": 110,
-    "savefig.dpi": 150,
-    "figure.figsize": (6.4, 4.0),
-    "font.size": 10,
+    "figure.dpi": DPI,
+    "savefig.dpi": DPI,
+    "savefig.bbox": "tight",
+    "figure.figsize": (_SINGLE_WIDTH_IN, _PANEL_HEIGHT_IN),
+    "font.size": _BODY_FONT_PT,
+    "axes.titlesize": _BODY_FONT_PT,
+    "axes.labelsize": _BODY_FONT_PT,
+    "figure.titlesize": _BODY_FONT_PT,
+    "figure.labelsize": _BODY_FONT_PT,
+    "xtick.labelsize": SMALLEST_FONT_PT,
+    "ytick.labelsize": SMALLEST_FONT_PT,
+    "legend.fontsize": SMALLEST_FONT_PT,
+    "legend.title_fontsize": SMALLEST_FONT_PT,
     "axes.grid": True,
     "grid.alpha": 0.3,
     "axes.spines.top": False,
@@ -30,18 +68,19 @@ STYLE: dict = {
     "lines.linewidth": 1.6,
 }
 
-#: Semantic colours, shared by every chapter.
+#: Semantic colours, shared by every chapter: one meaning per colour across the book.
 COLORS = {
-    "stable": "#d9e6f2",      # shaded stable region of stability charts
+    "stable": "#d9e6f2",      # shaded stable region of stability charts (light blue)
     "unstable": "white",
-    "boundary": "black",
+    "boundary": "black",      # exact stability boundaries
     "analytic": "#c2185b",    # magenta: normal-form / closed-form results
     "numeric": "black",       # continuation / numerical results
     "wheel_only": "0.35",     # dashed reference: the wheel without absorber
     "fold": "#2e7d32",        # green: fold of cycles
     "ns": "#c62828",          # red: Neimark-Sacker
     "quasiperiodic": "#1565c0",
-    "optimum": "#d32f2f",
+    "optimum": "#d32f2f",     # red: our optimum or tuning
+    "paper": "#ff8f00",       # amber: values printed in the paper
 }
 
 
@@ -60,26 +99,123 @@ def _styled() -> Iterator[None]:
 
 def figure(ncols: int = 1, nrows: int = 1, width: float | None = None, height: float | None = None,
            **kwargs):
-    """A styled ``(fig, axes)`` pair; default size grows with the number of panels."""
+    """A styled ``(fig, axes)`` pair at most :data:`CONTENT_WIDTH_IN` wide.
+
+    ``axes`` has the shape :func:`matplotlib.pyplot.subplots` gives for ``(nrows, ncols)`` (squeezed
+    unless ``squeeze=False``), but a row of more than :data:`MAX_PANELS_PER_ROW` panels is wrapped
+    onto several rows, in reading order, so that no panel is shrunk below legibility. ``width``
+    (inches) is capped at the content width; ``height`` (inches) is that of one requested row and
+    grows with the wrapping. Other keywords go to ``subplots``.
+    """
+    if int(ncols) != ncols or int(nrows) != nrows or ncols < 1 or nrows < 1:
+        raise ValueError(f"ncols and nrows must be positive integers, got ncols={ncols!r}, nrows={nrows!r}")
+    per_row = min(int(ncols), MAX_PANELS_PER_ROW)
+    wraps = math.ceil(ncols / per_row)
+    rows = int(nrows) * wraps
+    w = min(width or (_SINGLE_WIDTH_IN if per_row == 1 else CONTENT_WIDTH_IN), CONTENT_WIDTH_IN)
+    h = (height / nrows if height else _PANEL_HEIGHT_IN) * rows
+    squeeze = kwargs.pop("squeeze", True)
+    kwargs.setdefault("layout", "constrained")
+    kwargs.pop("constrained_layout", None)
     with _styled():
-        w = width or 4.2 * ncols + 0.6
-        h = height or 3.4 * nrows
-        fig, axes = plt.subplots(nrows, ncols, figsize=(w, h), constrained_layout=True, **kwargs)
-    return fig, axes
+        fig, grid = plt.subplots(rows, per_row, figsize=(w, h), squeeze=False, **kwargs)
+    axes = np.empty((int(nrows), int(ncols)), dtype=object)
+    for r in range(int(nrows)):
+        for c in range(int(ncols)):
+            axes[r, c] = grid[r * wraps + c // per_row, c % per_row]
+    used = {id(ax) for ax in axes.flat}
+    for ax in grid.flat:
+        if id(ax) not in used:
+            ax.remove()
+    if not squeeze:
+        return fig, axes
+    if axes.size == 1:
+        return fig, axes[0, 0]
+    return fig, (axes.ravel() if 1 in axes.shape else axes)
 
 
 def mark_stable_unstable(ax, x, y, stable, **kwargs) -> None:
     """Draw a branch ``y(x)`` solid where ``stable`` and dashed where not (paper convention)."""
-    import numpy as np
-
     x, y, stable = map(np.asarray, (x, y, stable))
     for flag, ls in ((True, "-"), (False, "--")):
         yy = np.where(stable == flag, y, np.nan)
-        # extend each run by one point so solid and dashed pieces join
+        # each run reaches forward to the first point of the next run, so the pieces join
         edge = np.flatnonzero(np.diff(stable.astype(int)) != 0)
-        for i in edge:
-            yy[i + 1 if stable[i] != flag else i] = y[i + 1 if stable[i] != flag else i]
+        ends = edge[stable[edge] == flag]
+        yy[ends + 1] = y[ends + 1]
         kw = dict(kwargs)
         if not flag:
             kw.pop("label", None)
         ax.plot(x, yy, ls=ls, **kw)
+
+
+def _subs_for(decades: float) -> Sequence[float]:
+    """Mantissas of the labelled log ticks for an axis spanning ``decades``: 3 to about 10 labels."""
+    if decades <= 0.6:
+        return (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)
+    if decades <= 1.5:
+        return (1.0, 2.0, 3.0, 5.0)
+    if decades <= 2.5:
+        return (1.0, 2.0, 5.0)
+    if decades <= 4.5:
+        return (1.0, 3.0)
+    return (1.0,)
+
+
+class _LogTicks(mticker.LogLocator):
+    """Major log ticks whose mantissas follow the visible span, so an axis always has several labels."""
+
+    def tick_values(self, vmin, vmax):
+        if vmin > 0 and vmax > 0 and np.isfinite(vmin) and np.isfinite(vmax):
+            self.set_params(subs=_subs_for(abs(math.log10(vmax / vmin))))
+        return super().tick_values(vmin, vmax)
+
+
+def _plain(value: float, _pos=None) -> str:
+    """A log tick as a plain number (0.05, 20) between 1e-3 and 1e5, else as a power of ten."""
+    if value <= 0:
+        return ""
+    if 1e-3 <= value < 1e5:
+        return f"{value:g}"
+    exponent = math.floor(math.log10(value) + 1e-9)
+    mantissa = value / 10.0 ** exponent
+    head = "" if abs(mantissa - 1.0) < 1e-6 else rf"{mantissa:g}\times"
+    return rf"${head}10^{{{exponent}}}$"
+
+
+def log_ticks(ax, which: str = "both") -> None:
+    """Label a logarithmic axis of ``ax`` with several plain-number ticks (``which``: "x", "y", "both").
+
+    The labelled mantissas adapt to the visible span (1, 1.5, 2, ... within half a decade; 1, 2, 3, 5
+    within 1.5; 1, 2, 5 within 2.5; 1, 3 within 4.5; powers of ten beyond), so a short log axis never carries a single label.
+    Unlabelled minor ticks mark the other mantissas. Call it after setting the axis to log scale.
+    """
+    if which not in ("x", "y", "both"):
+        raise ValueError(f"which must be 'x', 'y' or 'both', got {which!r}")
+    axes = {"x": [ax.xaxis], "y": [ax.yaxis], "both": [ax.xaxis, ax.yaxis]}[which]
+    for axis in axes:
+        if axis.get_scale() != "log":
+            continue
+        axis.set_major_locator(_LogTicks(subs=(1.0,), numticks=12))
+        axis.set_major_formatter(mticker.FuncFormatter(_plain))
+        axis.set_minor_locator(mticker.LogLocator(subs="auto", numticks=12))
+        axis.set_minor_formatter(mticker.NullFormatter())
+
+
+def legend_below(target, handles=None, ncols: int | None = None, **kwargs):
+    """A legend under the axes (or under the whole figure), where it cannot cover a curve.
+
+    ``target`` is an Axes or a Figure (a figure legend collects the first axes' entries unless
+    ``handles`` are given). ``ncols`` defaults to as many columns as fit about three entries per
+    row. Returns the legend.
+    """
+    if handles is None:
+        source = target.axes[0] if isinstance(target, mpl.figure.Figure) else target
+        handles, _ = source.get_legend_handles_labels()
+    ncols = ncols or min(len(handles), 3) or 1
+    if isinstance(target, mpl.figure.Figure):
+        return target.legend(handles=handles, loc="outside lower center", ncols=ncols, **kwargs)
+    # anchored a fixed distance below the axes, clear of the tick labels and the axis label
+    below = target.transAxes + mtransforms.ScaledTranslation(0.0, -_BELOW_AXES_IN, target.figure.dpi_scale_trans)
+    return target.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), bbox_transform=below,
+                         ncols=ncols, **kwargs)

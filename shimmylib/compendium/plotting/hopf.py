@@ -2,21 +2,28 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
 
-from . import COLORS
+from . import COLORS, legend_below, log_ticks
 
 __all__ = ["rho_along_boundary", "criticality_chart", "rho_versus_k_nl"]
+
+_SYMBOLS = {"e": r"mechanical trail $e$", "V": r"towing velocity $V$"}
 
 
 def rho_along_boundary(ax, boundary, labels: tuple[str, ...] = (), colors: tuple[str, ...] = (),
                        ls: str = "-") -> None:
     """Plot ``rho`` of each column of a :class:`~shimmylib.analyses.hopf.HopfBoundary` against its parameter.
 
-    The vertical axis is symmetric-logarithmic so that small values near a sign change stay visible;
-    the line ``rho = 0`` separates supercritical (below) from subcritical (above). Call it again with
-    another boundary and ``ls`` to overlay a variant.
+    The vertical axis is symmetric-logarithmic, linear below a power of ten just under the smallest
+    ``|rho|`` (so the labels ``0`` and ``-10^k`` are a decade apart and small values near a sign
+    change stay visible); the line ``rho = 0`` separates supercritical (below) from subcritical
+    (above). Call it again with another boundary and ``ls`` to overlay a variant; the caller draws
+    the legend (e.g. :func:`~shimmylib.compendium.plotting.legend_below`).
     """
     for k in range(boundary.rho.shape[1]):
         kw = {"label": labels[k] if k < len(labels) else None, "ls": ls}
@@ -24,19 +31,20 @@ def rho_along_boundary(ax, boundary, labels: tuple[str, ...] = (), colors: tuple
             kw["color"] = colors[k]
         ax.plot(boundary.values, boundary.rho[:, k], **kw)
     finite = np.abs(boundary.rho[np.isfinite(boundary.rho)])
-    ax.set_yscale("symlog", linthresh=max(float(np.min(finite)), 1e-6) if finite.size else 1e-6)
+    smallest = max(float(np.min(finite[finite > 0])), 1e-12) if np.any(finite > 0) else 1e-6
+    ax.set_yscale("symlog", linthresh=10.0 ** math.floor(math.log10(smallest)), linscale=0.6)
     ax.axhline(0.0, color=COLORS["boundary"], lw=0.8)
-    ax.set_xlabel(boundary.name)
+    ax.set_xlabel(_SYMBOLS.get(boundary.name, boundary.name))
     ax.set_ylabel(r"$\rho$")
-    if labels:
-        ax.legend()
 
 
-def criticality_chart(ax, boundary, bautin=(), color: str | None = None) -> None:
+def criticality_chart(ax, boundary, bautin=(), color: str | None = None, legend: bool = True) -> list:
     """The Hopf boundary in the (V, parameter) plane: solid where supercritical, dashed where subcritical.
 
     Draws each curve of :meth:`~shimmylib.analyses.hopf.HopfBoundary.curves`, split where the sign of l1
-    changes; Bautin points (``l1 = 0``) are marked with diamonds. V is on a logarithmic axis.
+    changes; Bautin points (``l1 = 0``) are marked with diamonds. V is on a logarithmic axis. The
+    legend (line styles, Bautin points) goes under the axes unless ``legend`` is false; its handles
+    are returned, for a legend shared by several panels.
     """
     color = color or COLORS["boundary"]
     for path in boundary.curves():
@@ -49,29 +57,42 @@ def criticality_chart(ax, boundary, bautin=(), color: str | None = None) -> None
     if len(bautin):
         ax.plot([b.V for b in bautin], [b.value for b in bautin], "D", color=COLORS["analytic"], ms=6, zorder=3)
     ax.set_xscale("log")
-    ax.set_xlabel("V")
-    ax.set_ylabel(boundary.name)
-    handles = [Line2D([], [], color=color, ls="-", label="supercritical"),
-               Line2D([], [], color=color, ls="--", label="subcritical")]
+    log_ticks(ax, "x")
+    ax.set_xlabel(_SYMBOLS["V"])
+    ax.set_ylabel(_SYMBOLS.get(boundary.name, boundary.name))
+    handles = [Line2D([], [], color=color, ls="-", label="supercritical Hopf"),
+               Line2D([], [], color=color, ls="--", label="subcritical Hopf")]
     if len(bautin):
         handles.append(Line2D([], [], color=COLORS["analytic"], marker="D", ls="", label="Bautin point"))
-    ax.legend(handles=handles, loc="lower center")
+    if legend:
+        legend_below(ax, handles)
+    return handles
 
 
-def rho_versus_k_nl(ax, k_nl, rho_0, slope, labels, paper=None) -> None:
+def rho_versus_k_nl(ax, k_nl, rho_0, slope, labels, paper=None, legend: bool = True) -> list:
     """``rho = rho_0 + k_nl slope`` for each Hopf point (ours solid), the paper's lines dashed.
 
     ``paper`` is an optional sequence of ``(rho_0, slope)`` pairs in the same order as ``labels``.
-    The zero of each line (the criticality change) is marked.
+    The zero of each line (the criticality change) is marked: a filled dot for ours, an open one for
+    the paper's. The legend goes under the axes unless ``legend`` is false; its handles are returned.
     """
     k_nl = np.asarray(k_nl)
+    handles = []
     for i, lab in enumerate(labels):
-        (line,) = ax.plot(k_nl, rho_0[i] + k_nl * slope[i], label=f"{lab}")
-        ax.plot(-rho_0[i] / slope[i], 0.0, "o", color=line.get_color())
+        (line,) = ax.plot(k_nl, rho_0[i] + k_nl * slope[i])
+        ax.plot(-rho_0[i] / slope[i], 0.0, "o", color=line.get_color(), ms=6, zorder=4)
         if paper is not None:
-            ax.plot(k_nl, paper[i][0] + k_nl * paper[i][1], ls="--", color=line.get_color(), lw=1.0,
-                    label=f"{lab}, paper Eqs. 13-14")
+            ax.plot(k_nl, paper[i][0] + k_nl * paper[i][1], ls="--", color=line.get_color(), lw=1.0)
+            ax.plot(-paper[i][0] / paper[i][1], 0.0, "o", color=line.get_color(), mfc="white", ms=8, zorder=3)
+        handles.append(Line2D([], [], color=line.get_color(), label=lab))
     ax.axhline(0.0, color=COLORS["boundary"], lw=0.8)
-    ax.set_xlabel(r"$k_{nl}$")
+    ax.set_xlabel(r"cubic absorber stiffness $k_{nl}$")
     ax.set_ylabel(r"$\rho$")
-    ax.legend()
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
+    handles.append(Line2D([], [], color="0.3", marker="o", ms=6, label=r"ours; $\bullet$ where $\rho = 0$"))
+    if paper is not None:
+        handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0, marker="o", mfc="white", ms=8,
+                              label=r"paper, Eqs. (13)-(14); $\circ$ where $\rho = 0$"))
+    if legend:
+        legend_below(ax, handles, ncols=2)
+    return handles

@@ -1,5 +1,7 @@
 """Figures of the simulation chapter: a quasiperiodic motion (Fig. 9) and attractor amplitudes over V.
 
+Every figure is at most 7 in wide with at most two panels side by side (the book's style).
+
 Plotting only: every function takes arrays produced by :mod:`shimmylib.analyses.simulate`.
 """
 
@@ -9,9 +11,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from . import COLORS, figure, mark_stable_unstable
+from . import COLORS, figure, legend_below, mark_stable_unstable
 
-__all__ = ["KIND_STYLE", "quasiperiodic_portrait", "amplitude_sweeps"]
+__all__ = ["KIND_STYLE", "beating_series", "section_portrait", "amplitude_sweeps"]
 
 #: Marker and colour of each attractor kind in the sweep figure.
 KIND_STYLE: dict[str, dict] = {
@@ -24,49 +26,83 @@ KIND_STYLE: dict[str, dict] = {
 }
 
 
-def quasiperiodic_portrait(t: np.ndarray, x: np.ndarray, section: np.ndarray, title: str = ""):
-    """Fig. 9: yaw angle over time, phase portrait and Poincaré section of one motion.
+def beating_series(t: np.ndarray, psi: np.ndarray, envelope: tuple[np.ndarray, ...], zoom: tuple[float, float]):
+    """Fig. 9a, legible: the yaw angle over several beats with its envelope, and a zoomed window.
 
     Parameters
     ----------
-    t : ndarray (m,)
-        Times (s) of the plotted stretch.
-    x : ndarray (5, m)
-        States ``(psi, psi_dot, alpha, phi, phi_dot)`` at ``t``.
-    section : ndarray (5, k)
-        Section points (psi = 0, psi increasing) over the same stretch or longer.
-    title : str
-        Figure title.
+    t, psi : ndarray (m,)
+        Times (s) and yaw angle (rad) of the plotted stretch.
+    envelope : (t_max, psi_max, t_min, psi_min)
+        The local maxima and minima of ``psi`` (as :func:`shimmylib.analyses.simulate.envelope` gives).
+    zoom : (float, float)
+        Time window (s) of the lower panel, marked in the upper one.
 
     Returns
     -------
     (fig, axes)
-        Panels: (a) psi(t), (b) the trajectory in (psi, psi_dot, phi_dot) with the section points,
-        (c) the section points in the (psi_dot, phi_dot) plane.
+        (a) ``psi(t)`` in grey with the envelope (maxima and minima joined) in the quasiperiodic
+        colour; (b) ``psi(t)`` over ``zoom``, where single shimmy oscillations are visible.
     """
-    fig, _ = figure(3, 1, width=13.5, height=4.0)
-    axes = fig.axes
-    axes[1].remove()
-    ax3 = fig.add_subplot(1, 3, 2, projection="3d")
-    axes = [axes[0], ax3, axes[2]]
-    red = COLORS["ns"]
-    axes[0].plot(t, x[0], lw=0.8, color=COLORS["numeric"])
-    axes[0].set(xlabel="t (s)", ylabel=r"$\psi$ (rad)", title="(a) time series")
-    ax3.plot(x[0], x[1], x[4], lw=0.3, color=COLORS["numeric"], alpha=0.5)
-    ax3.scatter(section[0], section[1], section[4], s=4, color=red, depthshade=False)
-    ax3.set(xlabel=r"$\psi$", ylabel=r"$\dot\psi$", zlabel=r"$\dot\varphi$", title="(b) phase space")
-    axes[2].plot(section[1], section[4], ".", ms=3, color=red)
-    axes[2].set(xlabel=r"$\dot\psi$ (rad/s)", ylabel=r"$\dot\varphi$ (rad/s)",
-                title=r"(c) Poincaré section $\psi = 0$")
-    if title:
-        fig.suptitle(title)
+    fig, axes = figure(1, 2, height=5.6)
+    blue = COLORS["quasiperiodic"]
+    t_max, y_max, t_min, y_min = envelope
+    top, bottom = axes
+    top.plot(t, psi, lw=0.4, color="0.7", label=r"$\psi(t)$")
+    top.plot(t_max, y_max, color=blue, label="envelope (maxima, minima)")
+    top.plot(t_min, y_min, color=blue)
+    top.axvspan(*zoom, color=COLORS["paper"], alpha=0.25, lw=0, label="window of (b)")
+    top.set(xlabel="t (s)", ylabel=r"$\psi$ (rad)", title="(a) several beats of the amplitude")
+    legend_below(top, ncols=3)
+    inside = (t >= zoom[0]) & (t <= zoom[1])
+    bottom.plot(t[inside], psi[inside], color=COLORS["numeric"], lw=1.0)
+    bottom.set(xlabel="t (s)", ylabel=r"$\psi$ (rad)", xlim=zoom, title="(b) zoom: single shimmy oscillations")
     return fig, axes
+
+
+def section_portrait(x: np.ndarray, section: np.ndarray):
+    """Fig. 9b-c: the trajectory in phase space and its Poincaré section psi = 0.
+
+    Parameters
+    ----------
+    x : ndarray (5, m)
+        States ``(psi, psi_dot, alpha, phi, phi_dot)`` of the plotted stretch.
+    section : ndarray (5, k)
+        Section points (psi = 0, psi increasing) over the same stretch or longer.
+
+    Returns
+    -------
+    (fig, axes)
+        (a) the trajectory in ``(psi, psi_dot, phi_dot)`` with the section points in red; (b) the
+        section points in the ``(psi_dot, phi_dot)`` plane.
+    """
+    fig, axes = figure(2, 1, height=3.6)
+    axes[0].remove()
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    red = COLORS["ns"]
+    ax3.plot(x[0], x[1], x[4], lw=0.3, color=COLORS["numeric"], alpha=0.4)
+    ax3.scatter(section[0], section[1], section[4], s=4, color=red, depthshade=False)
+    ax3.set_xlabel(r"$\psi$", labelpad=-2)
+    ax3.set_ylabel(r"$\dot\psi$", labelpad=-2)
+    ax3.set_zlabel(r"$\dot\varphi$", labelpad=-3)
+    ax3.set_box_aspect(None, zoom=0.8)  # room for the z label beside panel (b)
+    ax3.tick_params(pad=-2)
+    ax3.locator_params(nbins=4)
+    ax3.set_title("(a) phase space")
+    axes[1].plot(section[1], section[4], ".", ms=3, color=red)
+    axes[1].set(xlabel=r"$\dot\psi$ (rad/s)", ylabel=r"$\dot\varphi$ (rad/s)",
+                title=r"(b) section $\psi = 0$, $\dot\psi > 0$")
+    return fig, [ax3, axes[1]]
 
 
 def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
                      unstable: Sequence[tuple[float, float]],
-                     cycles: Mapping[float, Mapping[str, np.ndarray]] | None = None, V_max: float | None = None):
+                     cycles: Mapping[float, Mapping[str, np.ndarray]] | None = None, V_max: float | None = None,
+                     cycle_label: str = "cycle branch"):
     """Largest |psi| on the attractors found by continuation by simulation, one panel per k_nl.
+
+    Panels go two to a row (:func:`~shimmylib.compendium.plotting.figure`), sharing the amplitude axis;
+    the legend sits below them.
 
     Parameters
     ----------
@@ -77,46 +113,46 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
         Linearly unstable intervals of the trivial equilibrium, shaded grey. Filled markers: the
         first sweep of each panel (upward), open markers: the second (downward).
     cycles : mapping k_nl -> cycle branch, optional
-        Results of :func:`shimmylib.analyses.simulate.cycle_branch` (keys ``V``, ``amplitude``, ``stable``),
-        drawn solid where the cycle is stable and dashed where it is not.
+        Keys ``V``, ``amplitude``, ``stable``, ``converged`` (e.g. a continuation branch), drawn solid
+        where the cycle is stable and dashed where it is not.
     V_max : float, optional
         Right end of the V axis.
+    cycle_label : str
+        Legend label of the cycle branches.
 
     Returns
     -------
     (fig, axes)
     """
     n = len(sweeps)
-    fig, axes = figure(n, 1, width=3.4 * n + 0.6, height=3.4, sharey=True, squeeze=False)
+    fig, axes = figure(n, 1, height=3.0, sharey=True, squeeze=False)
     axes = axes[0]
     for ax, (k_nl, runs) in zip(axes, sweeps.items()):
         for j, (lo, hi) in enumerate(unstable):
-            ax.axvspan(lo, hi, color="0.92", lw=0, label="x = 0 unstable" if j == 0 else None)
-        seen = set()
+            ax.axvspan(lo, hi, color="0.92", lw=0, label="$x = 0$ unstable" if j == 0 else None)
         for run, fill in zip(runs, ("full", "none")):
             for kind, style in KIND_STYLE.items():
                 mask = run["kind"] == kind
-                if not np.any(mask):
-                    continue
-                label = style["label"] if kind not in seen else None
-                seen.add(kind)
-                ax.plot(run["V"][mask], run["amplitude"][mask], ls="none", marker=style["marker"],
-                        color=style["color"], mfc=style["color"] if fill == "full" else "none", ms=5,
-                        label=label)
+                if np.any(mask):
+                    ax.plot(run["V"][mask], run["amplitude"][mask], ls="none", marker=style["marker"],
+                            color=style["color"], mfc=style["color"] if fill == "full" else "none", ms=6,
+                            label=style["label"])
             qp = np.where(run["kind"] == "quasiperiodic", run["amplitude"], np.nan)
             ax.plot(run["V"], qp, color=COLORS["quasiperiodic"], lw=1.0)
         branch = (cycles or {}).get(k_nl)
         if branch is not None and np.any(branch["converged"]):
             ok = branch["converged"]
             mark_stable_unstable(ax, branch["V"][ok], branch["amplitude"][ok], branch["stable"][ok],
-                                 color=COLORS["numeric"], lw=1.0, label="cycle (shooting)")
-        ax.set(title=f"$k_{{nl}}$ = {k_nl:g}", xlabel="V")
+                                 color=COLORS["numeric"], lw=1.0, label=cycle_label)
+        ax.set(title=f"$k_{{nl}} = {k_nl:g}$", xlabel="$V$")
         if V_max is not None:
             ax.set_xlim(0, V_max)
-    axes[0].set_ylabel(r"max $|\psi|$ (rad)")
+        ax.yaxis.set_tick_params(labelleft=True)
+    for ax in axes[::2]:
+        ax.set_ylabel(r"$\max|\psi|$ (rad)")
     entries = {}
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             entries.setdefault(label, handle)
-    fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncols=len(entries), fontsize=8)
+    legend_below(fig, list(entries.values()), ncols=3)
     return fig, axes

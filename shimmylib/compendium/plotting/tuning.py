@@ -11,55 +11,71 @@ import matplotlib.colors as mcolors
 import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
+from matplotlib.lines import Line2D
 
-from . import COLORS, figure
+from . import COLORS, figure, legend_below, log_ticks
+from .stability import boundary_lines, draw_boundaries, stable_patch
 
 __all__ = ["objective_maps_figure", "draw_stability_chart", "stability_charts_figure"]
 
 _LABELS = {"v_max": r"$v_{\max}$", "v_min": r"$v_{\min}$", "width": r"$\Delta v$", "measure": r"$|U|$",
            "e": r"$e$", "gamma": r"$\gamma$", "c_a": r"$c_a$", "k_a": r"$k_a$", "zeta_a": r"$\zeta_a$"}
+#: Axis labels of the stability charts (Figs. 5-6).
+_AXES = {"e": r"mechanical trail $e$", "gamma": r"frequency ratio $\gamma$", "c_a": r"absorber damping $c_a$"}
+#: Markers of Fig. 4: our optimum drawn small and on top of the paper's larger open square.
+_OPTIMUM = dict(marker="o", color=COLORS["optimum"], mec="white", mew=0.8, ms=6, ls="", zorder=5)
+_PAPER = dict(marker="s", mfc="none", mec="white", mew=1.6, ms=13, ls="", zorder=4)
 
 
 def objective_maps_figure(maps: xr.Dataset, optima: Mapping[str, tuple[float, float]] | None = None,
                           reference: Mapping[str, tuple[float, float]] | None = None,
                           zooms: Mapping[str, xr.Dataset] | None = None,
                           names: Sequence[str] = ("v_max", "v_min", "width")):
-    """Fig. 4: one panel per objective over (k_a, c_a), logarithmic colours and axes.
+    """Fig. 4: one row per objective, the map over (k_a, c_a) on the left and its zoom on the right.
 
     Parameters
     ----------
     maps : xarray.Dataset
-        From :func:`shimmylib.analyses.tuning.objective_maps`.
+        From :func:`shimmylib.analyses.tuning.objective_maps`; drawn with logarithmic colours and axes.
     optima : mapping, optional
-        ``objective -> (k_a, c_a)`` marked with a filled dot in that objective's panels.
+        ``objective -> (k_a, c_a)`` marked with a small red dot, on top.
     reference : mapping, optional
-        ``objective -> (k_a, c_a)`` (e.g. the paper's printed tuning) marked with an open square.
+        ``objective -> (k_a, c_a)`` (e.g. the paper's printed tuning) marked with a larger open square.
     zooms : mapping, optional
-        ``objective -> Dataset``: small maps around the optima, drawn in a second row with linear
+        ``objective -> Dataset``: small maps around the optima, drawn in the right column with linear
         colours, where the jumps of the objectives are visible.
     names : sequence of str
-        Objectives to draw, one column each.
+        Objectives to draw, one row each.
 
     Returns
     -------
     (Figure, array of Axes)
+        Axes of shape ``(len(names), 2)`` with zooms, ``(len(names),)`` without. A legend under the
+        figure names the markers and the shading.
     """
-    nrows = 2 if zooms else 1
-    fig, axes = figure(ncols=len(names), nrows=nrows, width=4.0 * len(names) + 0.6, height=3.3 * nrows)
-    axes = np.atleast_2d(axes).reshape(nrows, len(names))
-    for row, source in enumerate([{name: maps for name in names}] + ([zooms] if zooms else [])):
-        for ax, name, letter in zip(axes[row], names, "abcdef"[row * len(names):]):
-            ds = source[name]
-            _map_panel(fig, ax, ds, name, log=(row == 0))
-            for marks, style in ((optima, dict(marker="o", color=COLORS["optimum"], ls="")),
-                                 (reference, dict(marker="s", mfc="none", mec="white", ls="", ms=7))):
+    ncols = 2 if zooms else 1
+    fig, axes = figure(ncols=ncols, nrows=len(names), height=2.75 * len(names), squeeze=False)
+    letters = iter("abcdefghijkl")
+    any_stable = False
+    for row, name in enumerate(names):
+        for col, ds in enumerate([maps] + ([zooms[name]] if zooms else [])):
+            ax = axes[row, col]
+            any_stable |= _map_panel(fig, ax, ds, name, log=(col == 0))
+            for marks, style in ((reference, _PAPER), (optima, _OPTIMUM)):
                 if marks and name in marks:
                     ax.plot(*marks[name], **style)
-            ax.set_title(f"({letter}) {_LABELS[name]}" + (", near the optimum" if row else ""))
-    return fig, axes
+            ax.set_title(f"({next(letters)}) {_LABELS[name]}" + (", near our optimum" if col else ""))
+    handles = [Line2D([], [], **dict(_OPTIMUM, mec=COLORS["optimum"]), label="our optimum (exact)")]
+    if reference:
+        handles.append(Line2D([], [], **dict(_PAPER, mec="black", ms=9), label="tuning printed in the paper"))
+    if any_stable:
+        handles.append(stable_patch("stable at every $V$"))
+    legend_below(fig, handles)
+    return fig, (axes if zooms else axes[:, 0])
 
 
-def _map_panel(fig, ax, ds: xr.Dataset, name: str, log: bool) -> None:
+def _map_panel(fig, ax, ds: xr.Dataset, name: str, log: bool) -> bool:
+    """One objective map; returns whether any cell is stable at every V (shaded)."""
     stable = ds["stable_everywhere"].values
     z = np.where(stable | ~np.isfinite(ds[name].values), np.nan, ds[name].values)
     finite = z[np.isfinite(z)]  # empty where the whole panel is stable at every V
@@ -67,23 +83,18 @@ def _map_panel(fig, ax, ds: xr.Dataset, name: str, log: bool) -> None:
     mesh = ax.pcolormesh(ds["k_a"], ds["c_a"], z.T, shading="nearest", norm=norm, rasterized=True)
     if stable.any():
         ax.contourf(ds["k_a"], ds["c_a"], stable.T.astype(float), levels=[0.5, 1.5], colors=[COLORS["stable"]])
-    fig.colorbar(mesh, ax=ax, label=_LABELS[name])
+    bar = fig.colorbar(mesh, ax=ax, label=_LABELS[name])
     ax.set(xlabel=_LABELS["k_a"], ylabel=_LABELS["c_a"])
     if log:
         ax.set(xscale="log", yscale="log")
-        _plain_log_ticks(ax.xaxis)
-        _plain_log_ticks(ax.yaxis)
+        log_ticks(ax)
+        log_ticks(bar.ax, "y")
     else:
+        for axis in (ax.xaxis, ax.yaxis, bar.ax.yaxis):
+            axis.set_major_locator(mticker.MaxNLocator(nbins=3))
         ax.ticklabel_format(style="plain", useOffset=False)
-        ax.tick_params(axis="x", labelrotation=30)
     ax.grid(False)
-
-
-def _plain_log_ticks(axis) -> None:
-    """Ticks at 1, 2, 5 times powers of ten, labelled as plain numbers."""
-    axis.set_major_locator(mticker.LogLocator(subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(mticker.FormatStrFormatter("%g"))
-    axis.set_minor_formatter(mticker.NullFormatter())
+    return bool(stable.any())
 
 
 def draw_stability_chart(ax, chart: xr.Dataset, name: str,
@@ -91,39 +102,52 @@ def draw_stability_chart(ax, chart: xr.Dataset, name: str,
                          marks: Sequence[float] = (), log_y: bool = False) -> None:
     """Draw one chart from :func:`shimmylib.analyses.tuning.stability_chart` on ``ax``.
 
-    Stable region shaded, the exact boundaries as a black line of points, ``reference`` =
-    ``(values, V_lower, V_upper)`` as dashed curves (the wheel without absorber) and ``marks`` as
-    dotted horizontal lines (tunings discussed in the text). V is on a logarithmic axis, and so is
-    the other axis if ``log_y``.
+    Stable region shaded (from ``chart["stable"]``), the exact boundaries (``chart["boundary"]``, the
+    roots in V of each row) as black curves, ``reference = (values, V_lower, V_upper)`` as a dashed
+    grey curve (the wheel without absorber), closed where it closes inside the chart, and ``marks``
+    as dotted red horizontal lines. V is on a logarithmic axis, and so is the other axis if ``log_y``.
     """
     y, V = chart[name].values, chart["V"].values
     ax.contourf(V, y, chart["stable"].values.astype(float), levels=[0.5, 1.5], colors=[COLORS["stable"]])
-    edge = chart["boundary"].values
-    rows = np.broadcast_to(y[:, None], edge.shape)
-    shown = np.isfinite(edge) & (edge >= V[0]) & (edge <= V[-1])
-    ax.plot(edge[shown], rows[shown], ".", ms=1.2, color=COLORS["boundary"])
+    draw_boundaries(ax, y, chart["boundary"].values, V_range=(V[0], V[-1]), zorder=3)
     if reference is not None:
-        values, lower, upper = reference
-        for curve in (lower, upper):
-            ax.plot(curve, values, "--", color=COLORS["wheel_only"], lw=1.2)
+        values, lower, upper = map(np.asarray, reference)
+        style = dict(ls="--", color=COLORS["wheel_only"], lw=1.2, zorder=2)
+        if np.isfinite(lower[-1]):  # open at the top of the chart: two separate curves
+            for curve in (lower, upper):
+                ax.plot(curve, values, **style)
+        else:
+            boundary_lines(ax, values, lower, upper, **style)
     for level in marks:
-        ax.axhline(level, ls=":", color=COLORS["optimum"], lw=1.0)
-    ax.set(xscale="log", xlim=(V[0], V[-1]), ylim=(y[0], y[-1]), xlabel=r"$V$", ylabel=_LABELS.get(name, name))
-    _plain_log_ticks(ax.xaxis)
+        ax.axhline(level, ls=":", color=COLORS["optimum"], lw=1.2, zorder=2)
+    ax.set(xscale="log", xlim=(V[0], V[-1]), ylim=(y[0], y[-1]), xlabel=r"towing velocity $V$",
+           ylabel=_AXES.get(name, _LABELS.get(name, name)))
     if log_y:
         ax.set_yscale("log")
-        _plain_log_ticks(ax.yaxis)
+    log_ticks(ax)
     ax.grid(False)
 
 
 def stability_charts_figure(charts: Sequence[tuple[xr.Dataset, str]], titles: Sequence[str],
                             references: Sequence | None = None, marks: Sequence[Sequence[float]] | None = None,
-                            log_y: Sequence[bool] | None = None):
-    """Figs. 5 and 6: several stability charts side by side, arguments as in :func:`draw_stability_chart`."""
+                            log_y: Sequence[bool] | None = None, reference_label: str = "wheel alone",
+                            marks_label: str = "tunings discussed in the text"):
+    """Figs. 5 and 6: stability charts, two per row, arguments as in :func:`draw_stability_chart`.
+
+    A legend under the figure names the shading, the exact boundary, the dashed reference
+    (``reference_label``) and the dotted lines (``marks_label``).
+    """
     fig, axes = figure(ncols=len(charts))
     axes = np.atleast_1d(axes)
     for k, (ax, (chart, name), title) in enumerate(zip(axes, charts, titles)):
         draw_stability_chart(ax, chart, name, reference=references[k] if references else None,
                              marks=marks[k] if marks else (), log_y=bool(log_y and log_y[k]))
         ax.set_title(title)
+    handles = [stable_patch("stable"), Line2D([], [], color=COLORS["boundary"], lw=1.4,
+                                              label="exact boundary (roots in $V$)")]
+    if references:
+        handles.append(Line2D([], [], ls="--", color=COLORS["wheel_only"], lw=1.2, label=reference_label))
+    if marks:
+        handles.append(Line2D([], [], ls=":", color=COLORS["optimum"], lw=1.2, label=marks_label))
+    legend_below(fig, handles, ncols=2)
     return fig, axes

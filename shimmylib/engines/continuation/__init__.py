@@ -9,8 +9,8 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.arclength` -- pseudo-arclength predictor-corrector, step control, :class:`StopReason`;
 * :mod:`.equilibria` -- branches of equilibria (LP, Hopf, BP), fold and Hopf curves in two parameters
   (cusp and Bogdanov-Takens points);
-* :mod:`.collocation` -- orthogonal collocation of periodic orbits, sparse exact Jacobian, mesh
-  adaptation;
+* :mod:`.collocation` -- orthogonal collocation of periodic orbits, exact Jacobian blocks, linear
+  solves by condensation of each mesh interval (:class:`CondensedLU`), mesh adaptation;
 * :mod:`.floquet` -- monodromy matrices (condensation of the collocation blocks, variational
   equations) and multipliers;
 * :mod:`.events` -- test functions, :class:`PointKind`, location by bracketing;
@@ -29,7 +29,7 @@ from .arclength import (Branch, ConvergenceWarning, Settings, SolveFailure, Stop
                         correct_at, switch_direction, tangent)
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
-from .collocation import Collocation
+from .collocation import Collocation, CondensedLU
 from .equilibria import EquilibriumProblem, FoldCurve, HopfCurve
 from .events import PointKind, SpecialPoint
 from .field import Field, VectorField
@@ -37,7 +37,7 @@ from .floquet import is_stable, monodromy_collocation, monodromy_variational, mu
 from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hopf_guess,
                        start_from_samples)
 
-__all__ = ["Branch", "Collocation", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
+__all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
            "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PeriodicOrbitProblem", "PointKind",
            "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",

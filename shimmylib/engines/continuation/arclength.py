@@ -17,7 +17,9 @@ A problem is any object with
 
 * ``weights`` (array ``(N + 1,)``) and ``mu_index`` (position of the continuation parameter in ``u``);
 * ``residual(u) -> (N,)`` and ``jacobian(u) -> (N, N + 1)``, a sparse matrix or (for small
-  problems, where sparse bookkeeping would dominate) a dense array;
+  problems, where sparse bookkeeping would dominate) a dense array; a problem with a structured
+  solver also has ``factor(u, rows) -> LU`` (the Jacobian with the rows ``rows``, shape ``(1, N + 1)``,
+  appended, factorised; ``LU.solve(b)`` and ``LU.det_sign()``), used instead of ``jacobian``;
 * ``accept(u, t)``, called once a point is accepted (a periodic orbit moves its phase reference);
 * ``observe(u, t) -> dict`` of per-point data (e.g. multipliers) and ``tests(obs, t) -> dict`` of
   test-function values, whose sign changes :mod:`.events` turns into special points;
@@ -208,30 +210,31 @@ class _LU:
     def det_sign(self) -> float:
         if self.sparse:
             d = self._lu.U.diagonal()
-            return float(np.prod(np.sign(d)) * _parity(self._lu.perm_r) * _parity(self._lu.perm_c))
+            return float(np.prod(np.sign(d)) * permutation_parity(self._lu.perm_r)
+                         * permutation_parity(self._lu.perm_c))
         lu, piv = self._lu
         swaps = np.count_nonzero(piv != np.arange(piv.size))
         return float(np.prod(np.sign(np.diag(lu))) * (-1) ** swaps)
 
 
-def _parity(perm: np.ndarray) -> int:
-    """+1 for an even permutation, -1 for an odd one (by counting cycles)."""
-    perm = np.asarray(perm)
-    seen = np.zeros(perm.size, dtype=bool)
-    cycles = 0
-    for start in range(perm.size):
-        if seen[start]:
-            continue
-        cycles += 1
-        k = start
-        while not seen[k]:
-            seen[k] = True
-            k = perm[k]
+def permutation_parity(perm: np.ndarray) -> int:
+    """+1 for an even permutation of ``0..len(perm)-1``, -1 for an odd one (cycles counted by pointer
+    doubling: each index is labelled by the smallest index of its cycle)."""
+    perm = np.asarray(perm, dtype=np.intp)
+    label, jump = np.arange(perm.size), perm.copy()
+    for _ in range(max(1, int(np.ceil(np.log2(max(perm.size, 2))))) + 1):
+        label = np.minimum(label, label[jump])
+        jump = jump[jump]
+    cycles = np.count_nonzero(label == np.arange(perm.size))
     return 1 if (perm.size - cycles) % 2 == 0 else -1
 
 
 def _augmented(problem, u: np.ndarray, row: np.ndarray) -> _LU:
-    """LU of ``[G_u(u); row]`` (for a sparse ``G_u`` the row is appended to the CSR arrays directly)."""
+    """LU of ``[G_u(u); row]``: the problem's own ``factor`` if it has one; for a sparse ``G_u`` the row
+    is appended to the CSR arrays directly."""
+    factor = getattr(problem, "factor", None)
+    if factor is not None:
+        return factor(u, row[None, :])
     J = problem.jacobian(u)
     if not sps.issparse(J):
         return _LU(np.vstack([J, row]))
@@ -248,6 +251,11 @@ def correct(problem, u_pred: np.ndarray, direction: np.ndarray, settings: Settin
 
     Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise.
     """
+    return _correct(problem, u_pred, direction, settings)[:3]
+
+
+def _correct(problem, u_pred, direction, settings):
+    """:func:`correct`, also returning the factors of the last Newton matrix (None on failure)."""
     row = problem.weights * direction
     u = u_pred.copy()
     with np.errstate(over="ignore", invalid="ignore"):  # divergent iterates are caught below
@@ -259,25 +267,31 @@ def _newton(problem, u, u_pred, row, settings):
         try:
             G = np.append(problem.residual(u), row @ (u - u_pred))
         except (ValueError, SolveFailure) as err:  # the field refuses the iterate (outside its domain)
-            return None, it, f"residual could not be evaluated: {err}"
+            return None, it, f"residual could not be evaluated: {err}", None
         if not np.all(np.isfinite(G)):
-            return None, it, "residual not finite"
+            return None, it, "residual not finite", None
         try:
-            du = _augmented(problem, u, row).solve(-G)
+            lu = _augmented(problem, u, row)
+            du = lu.solve(-G)
         except (RuntimeError, SolveFailure) as err:  # exactly singular matrix, failed inner solve
-            return None, it, f"Jacobian failed ({err})"
+            return None, it, f"Jacobian failed ({err})", None
         u = u + du
         if np.max(np.abs(du)) <= settings.tol * (1 + np.max(np.abs(u))):
             res = np.max(np.abs(problem.residual(u)))
             if res <= max(settings.tol * 1e3, 1e-8):
-                return u, it, ""
-    return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations"
+                return u, it, "", lu
+    return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations", None
 
 
-def tangent(problem, u: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, Any]:
-    """Unit tangent at ``u`` oriented like ``previous``; also returns the LU of the bordered matrix."""
-    row = problem.weights * previous
-    lu = _augmented(problem, u, row)
+def tangent(problem, u: np.ndarray, previous: np.ndarray, lu: Any = None) -> tuple[np.ndarray, Any]:
+    """Unit tangent at ``u`` oriented like ``previous``; also returns the LU of the bordered matrix.
+
+    ``lu``: factors of ``[G_u; w previous^T]`` to reuse, e.g. those of the last Newton step of the
+    corrector that converged to ``u`` (the Jacobian one Newton update, below the tolerance, before
+    ``u``: the tangent then carries an error of that size). None: factorised at ``u``.
+    """
+    if lu is None:
+        lu = _augmented(problem, u, problem.weights * previous)
     rhs = np.zeros(u.size)
     rhs[-1] = 1.0
     t = lu.solve(rhs)
@@ -350,10 +364,10 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
     try:
         for step in range(1, settings.max_steps + 1):
             while True:
-                u_new, iters, why = correct(problem, u + ds * t, t, settings)
+                u_new, iters, why, lu = _correct(problem, u + ds * t, t, settings)
                 if u_new is not None:
                     try:
-                        t_new, lu = tangent(problem, u_new, t)
+                        t_new, lu = tangent(problem, u_new, t, lu)
                     except (RuntimeError, SolveFailure) as err:
                         t_new, why = None, f"tangent failed ({err})"
                     if t_new is not None and problem.weights @ (t * t_new) >= settings.min_cos:

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
 from . import floquet
 from .arclength import SolveFailure, Settings, StopReason, correct
@@ -60,6 +59,7 @@ class FoldCurveProblem:
         self.mu_index = coll.parameter_index(1)
         self.n_orbit = coll.period_index + 1  # columns of A: nodes and period
         self.b = self.c = None
+        self._last: tuple[bytes, tuple[np.ndarray, np.ndarray, float]] | None = None  # _bordered at one z
 
     @property
     def weights(self) -> np.ndarray:
@@ -68,7 +68,7 @@ class FoldCurveProblem:
     def initialise(self, z: np.ndarray) -> None:
         """Borders from approximate null vectors of ``A`` and ``A^T`` at (or near) a fold."""
         self.coll.set_reference(z)
-        lu = spla.splu(self._A(z))
+        lu = self.coll.factor(z, parameters=False)
         rng = np.random.default_rng(0)
         r = rng.standard_normal(self.n_orbit)
         v = lu.solve(r)
@@ -76,19 +76,20 @@ class FoldCurveProblem:
         w = lu.solve(r, trans="T")
         w = lu.solve(w / np.linalg.norm(w), trans="T")
         self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
-
-    def _A(self, z) -> sps.csc_matrix:
-        return self.coll.jacobian(z)[:, : self.n_orbit].tocsc()
+        self._last = None
 
     def _bordered(self, z):
-        A = self._A(z)
-        M = sps.bmat([[A, sps.csr_matrix(self.b[:, None])], [sps.csr_matrix(self.c[None, :]), None]],
-                     format="csc")
-        lu = spla.splu(M)
-        rhs = np.zeros(self.n_orbit + 1)
-        rhs[-1] = 1.0
-        vg, wg = lu.solve(rhs), lu.solve(rhs, trans="T")
-        return vg[:-1], wg[:-1], vg[-1]
+        """``(v, w, g)`` of the bordered system at ``z`` (kept for the last ``z``: the residual and the
+        Jacobian of a Newton step share it)."""
+        key = np.asarray(z, dtype=float).tobytes() + self.coll.par.tobytes()
+        if self._last is None or self._last[0] != key:
+            lu = self.coll.factor(z, rows=np.append(self.c, 0.0)[None, :], columns=self.b[:, None],
+                                  parameters=False)
+            rhs = np.zeros(self.n_orbit + 1)
+            rhs[-1] = 1.0
+            vg, wg = lu.solve(rhs), lu.solve(rhs, trans="T")
+            self._last = (key, (vg[:-1], wg[:-1], vg[-1]))
+        return self._last[1]
 
     def residual(self, z) -> np.ndarray:
         return np.append(self.coll.residual(z), self._bordered(z)[2])
@@ -97,6 +98,11 @@ class FoldCurveProblem:
         v, w, _ = self._bordered(z)
         return sps.vstack([self.coll.jacobian(z), sps.csr_matrix(-self._gradient(z, v, w)[None, :])],
                           format="csr")
+
+    def factor(self, z, rows):
+        """``[jacobian(z); rows]`` factorised by condensation (:meth:`.Collocation.factor`)."""
+        v, w, _ = self._bordered(z)
+        return self.coll.factor(z, rows=np.vstack([-self._gradient(z, v, w), rows]))
 
     def _gradient(self, z, v, w) -> np.ndarray:
         """``d/dz (w^T A(z) v)``, exact; shape ``(n_unknowns,)``."""
@@ -129,6 +135,7 @@ class FoldCurveProblem:
         self.coll.set_reference(z)
         v, w, _ = self._bordered(z)
         self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
+        self._last = None
 
     def observe(self, z, t) -> dict:
         mu = floquet.multipliers(floquet.monodromy_collocation(self.coll, z))

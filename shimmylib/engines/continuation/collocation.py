@@ -15,9 +15,13 @@ The equations are (with ``m = ncol`` Gauss-Legendre points per interval)
   time shift against a reference orbit (the previous point of a branch).
 
 With one free parameter this is one equation short of square, which pseudo-arclength continuation
-supplies. The Jacobian is assembled in COO form from the field's exact Jacobian evaluated at all
-collocation points in one broadcast call. The error at the mesh points decreases like
-``h ** (2 m)`` (superconvergence) and elsewhere like ``h ** (m + 1)``.
+supplies. The Jacobian blocks come from the field's exact Jacobian evaluated at all collocation points
+in one broadcast call. Linear solves with the Jacobian (bordered by the rows and columns a continuation
+problem adds) go through :class:`CondensedLU`: the unknowns inside each mesh interval are eliminated
+locally with batched dense inverses, leaving a sparse system in the mesh-point values and the scalar
+unknowns, factorised once per Jacobian; the same local maps give the monodromy matrix
+(:mod:`.floquet`). The error at the mesh points decreases like ``h ** (2 m)`` (superconvergence) and
+elsewhere like ``h ** (m + 1)``.
 
 References
 ----------
@@ -33,11 +37,12 @@ from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sps
-from scipy.optimize import minimize_scalar
+import scipy.sparse.linalg as spla
 
+from .arclength import permutation_parity
 from .field import Field, VectorField
 
-__all__ = ["VectorField", "Collocation", "lagrange_matrices"]
+__all__ = ["VectorField", "Collocation", "CondensedLU", "lagrange_matrices"]
 
 Array = np.ndarray
 
@@ -57,10 +62,16 @@ def lagrange_matrices(ncol: int) -> tuple[Array, Array, Array, Array]:
     return g, w, _basis(ncol, g, 0), _basis(ncol, g, 1)
 
 
+@functools.cache
+def _monomial_coefficients(ncol: int) -> Array:
+    """``C`` with ``l_j(s) = sum_k C[k, j] s^k`` for the equally spaced nodes ``j / ncol``."""
+    z = np.arange(ncol + 1) / ncol
+    return np.linalg.inv(np.vander(z, ncol + 1, increasing=True))
+
+
 def _basis(ncol: int, s: Array, derivative: int) -> Array:
     """``l_j^{(derivative)}(s)`` for the equally spaced nodes; shape ``(len(s), ncol + 1)``."""
-    z = np.arange(ncol + 1) / ncol
-    C = np.linalg.inv(np.vander(z, ncol + 1, increasing=True))  # l_j(s) = sum_k C[k, j] s^k
+    C = _monomial_coefficients(ncol)
     powers = np.arange(ncol + 1)
     coef = np.ones(ncol + 1)
     for _ in range(derivative):
@@ -129,6 +140,11 @@ class Collocation:
         self.times = np.append(self.times, 1.0)  # node times, (n_nodes,)
         self.weights = np.concatenate([np.full(self.n * self.n_nodes, 1.0 / self.n_nodes),
                                        np.ones(1 + len(self.free))])
+        eye = np.eye(self.n)
+        self._derivative_block = (np.einsum("cj,ab->cajb", self.D, eye)[None]
+                                  / self.h[:, None, None, None, None])  # (ntst, ncol, n, ncol + 1, n)
+        self._last_factor: tuple[Array, Array, CondensedLU] | None = None  # (u, par, factors)
+        self._last_f: tuple[bytes, Array] | None = None
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
         """``(X of shape (n_nodes, n), T, full parameter vector)`` from an unknown vector."""
@@ -149,8 +165,7 @@ class Collocation:
     def at_gauss(self, X: Array) -> tuple[Array, Array]:
         """Values and tau-derivatives at the collocation points, each ``(ntst, ncol, n)``."""
         Xi = self._interval_nodes(X)
-        return (np.einsum("cj,ijk->ick", self.L, Xi),
-                np.einsum("cj,ijk->ick", self.D, Xi) / self.h[:, None, None])
+        return self.L @ Xi, (self.D @ Xi) / self.h[:, None, None]
 
     # ------------------------------------------------------------------ equations
     def set_reference(self, u: Array) -> None:
@@ -165,9 +180,17 @@ class Collocation:
         """The ``n_unknowns - len(free)`` equations: collocation, periodicity, phase."""
         X, T, par = self.split(u)
         xc, dxc = self.at_gauss(X)
-        fc = self.field.f(xc.reshape(-1, self.n).T, par).T.reshape(xc.shape)
-        phase = np.sum(self.h[:, None] * self.gw * np.einsum("ick,ick->ic", xc, self._ref()))
+        fc = self._f_at(xc, par)
+        phase = np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self._ref())
         return np.concatenate([(dxc - T * fc).ravel(), X[0] - X[-1], [phase]])
+
+    def _f_at(self, xc: Array, par: Array) -> Array:
+        """The field at the collocation points ``xc`` (``(ntst, ncol, n)``), kept for the last
+        arguments: a Newton step evaluates the residual and the Jacobian blocks at the same point."""
+        key = xc.tobytes() + par.tobytes()
+        if self._last_f is None or self._last_f[0] != key:
+            self._last_f = (key, self.field.f(xc.reshape(-1, self.n).T, par).T.reshape(xc.shape))
+        return self._last_f[1]
 
     def _ref(self) -> Array:
         if self.reference is None:
@@ -186,10 +209,8 @@ class Collocation:
         xc = self.at_gauss(X)[0]
         flat = xc.reshape(-1, self.n).T
         J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
-        eye = np.eye(self.n)
-        A = (np.einsum("cj,ab->cajb", self.D, eye)[None] / self.h[:, None, None, None, None]
-             - T * np.einsum("icab,cj->icajb", J, self.L))
-        dT = -self.field.f(flat, par).T.reshape(xc.shape)
+        A = self._derivative_block - T * (J[:, :, :, None, :] * self.L[None, :, None, :, None])
+        dT = -self._f_at(xc, par)
         dp = np.stack([-T * self.field.dpar(flat, par, k).T.reshape(xc.shape) for k in self.free]) \
             if self.free else np.zeros((0,) + xc.shape)
         return A, dT, dp
@@ -220,15 +241,87 @@ class Collocation:
         r_list += [n_col + k, n_col + k]
         c_list += [k, (M - 1) * n + k]
         d_list += [np.ones(n), -np.ones(n)]
-        # phase row: d/dX of sum_i h_i sum_c w_c <x(tau_ic), ref_ic>
-        coef = np.einsum("i,c,cj,ick->ijk", self.h, self.gw, self.L, self._ref())
-        node = (np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1))[:, :, None]
-        r_list.append(np.full(coef.size, n_col + n))
-        c_list.append((node * n + np.arange(n)).ravel())
-        d_list.append(coef.ravel())
+        phase = self._phase_row()
+        nz = np.flatnonzero(phase)
+        r_list.append(np.full(nz.size, n_col + n))
+        c_list.append(nz)
+        d_list.append(phase[nz])
         shape = (n_col + n + 1, self.n_unknowns)
         return sps.csr_matrix((np.concatenate(d_list), (np.concatenate(r_list), np.concatenate(c_list))),
                               shape=shape)
+
+    def _phase_row(self) -> Array:
+        """Derivative of the phase condition with respect to the node values, ``(n * n_nodes,)``:
+        ``d/dX`` of ``sum_i h_i sum_c w_c <x(tau_ic), ref_ic>``."""
+        coef = self.h[:, None, None] * (self.L.T @ (self.gw[:, None] * self._ref()))  # (ntst, ncol + 1, n)
+        m, n = self.ncol, self.n
+        row = np.zeros((self.n_nodes, n))
+        row[:-1].reshape(self.ntst, m, n)[:] = coef[:, :m]
+        row[m::m] += coef[:, m]
+        return row.ravel()
+
+    def factor(self, u: Array, rows: Array | None = None, columns: Array | None = None,
+               parameters: bool = True) -> "CondensedLU":
+        """Factors of the Jacobian of :meth:`residual` at ``u``, bordered to a square matrix.
+
+        The matrix has the columns of the node values and the period, then (if ``parameters``) those
+        of the free parameters, then ``columns``; its rows are the residual's (collocation,
+        periodicity, phase), then ``rows``.
+
+        Parameters
+        ----------
+        u : array (n_unknowns,)
+        rows : array (k_r, n_columns), optional
+            Extra rows over every column of the matrix (e.g. the arclength condition).
+        columns : array (n_unknowns - len(free), k_c), optional
+            Extra columns over the residual's rows (their entries in ``rows`` are part of ``rows``).
+        parameters : bool
+            Whether the free parameters' columns are included.
+
+        Raises
+        ------
+        ValueError
+            If the bordered matrix is not square or an argument has the wrong shape.
+        RuntimeError
+            If the matrix is not finite or an interval's block is exactly singular (like SuperLU).
+        """
+        n, M, N, m = self.n, self.n_nodes, self.ntst, self.ncol
+        n_rows = n * N * m + n + 1
+        columns = np.zeros((n_rows, 0)) if columns is None else np.asarray(columns, dtype=float)
+        if columns.ndim != 2 or columns.shape[0] != n_rows:
+            raise ValueError(f"columns must have shape ({n_rows}, k), got {columns.shape}")
+        n_par = len(self.free) if parameters else 0
+        q = 1 + n_par + columns.shape[1]
+        rows = np.zeros((0, n * M + q)) if rows is None else np.atleast_2d(np.asarray(rows, dtype=float))
+        if rows.shape != (q - 1, n * M + q):
+            raise ValueError(f"rows must have shape ({q - 1}, {n * M + q}) to make the matrix square, "
+                             f"got {rows.shape}")
+        A, dT, dp = self.blocks(u)
+        C = np.concatenate([dT.reshape(N, m * n, 1), np.moveaxis(dp[:n_par].reshape(n_par, N, m * n), 0, -1),
+                            columns[: n * N * m].reshape(N, m * n, -1)], axis=2)
+        B = np.zeros((n + 1 + rows.shape[0], n * M + q))
+        B[:n, :n] = np.eye(n)
+        B[:n, n * (M - 1): n * M] = -np.eye(n)
+        B[n, : n * M] = self._phase_row()
+        B[: n + 1, n * M + 1 + n_par:] = columns[n * N * m:]
+        B[n + 1:] = rows
+        lu = CondensedLU(A.reshape(N, m * n, (m + 1) * n), C, B)
+        self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)
+        return lu
+
+    def condensed(self, u: Array, rtol: float = 1e-9) -> "CondensedLU":
+        """The condensation at ``u``, for its local maps: the last :meth:`factor` if it was made at
+        these parameters and mesh and at ``u`` to within ``rtol`` (relative to ``1 + |u|_inf``: the
+        last Newton step of a converged corrector), otherwise a fresh one."""
+        u = np.asarray(u, dtype=float)
+        if self._last_factor is not None:
+            u_last, par, lu = self._last_factor
+            if (np.array_equal(par, self.par)
+                    and np.max(np.abs(u - u_last)) <= rtol * (1 + np.max(np.abs(u)))):
+                return lu
+        A, dT, _ = self.blocks(u)
+        N, m, n = self.ntst, self.ncol, self.n
+        return CondensedLU(A.reshape(N, m * n, (m + 1) * n), dT.reshape(N, m * n, 1), None)
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, u: Array, tau: Array) -> Array:
@@ -252,16 +345,28 @@ class Collocation:
     def maximum(self, u: Array, component: int = 0, absolute: bool = True) -> float:
         """Maximum over the orbit of ``x_component`` (of its modulus if ``absolute``), to round-off.
 
-        The dense samples bracket the maximum; it is then refined on the local polynomial.
+        The dense samples bracket the maximum; it is then found exactly on the local polynomials of
+        the bracket (at a real zero of their derivative or at an end of the bracket).
         """
         tau, x = self.dense(u)
         y = np.abs(x[component]) if absolute else x[component]
         k = int(np.argmax(y))
         lo, hi = tau[max(k - 1, 0)], tau[min(k + 1, len(tau) - 1)]
         sign = np.sign(x[component, k]) if absolute else 1.0
-        res = minimize_scalar(lambda t: -sign * self.evaluate(u, np.array([t]))[component, 0],
-                              bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
-        return float(max(y[k], -res.fun))
+        X = self.split(u)[0][:, component]
+        best = -np.inf
+        first = max(int(np.searchsorted(self.mesh, lo, side="right")) - 1, 0)
+        last = min(int(np.searchsorted(self.mesh, hi, side="left")), self.ntst)
+        C = _monomial_coefficients(self.ncol)
+        for i in range(first, last):  # the one or two intervals of the bracket
+            coef = sign * (C @ X[i * self.ncol: (i + 1) * self.ncol + 1])  # increasing powers of s
+            a = max((lo - self.mesh[i]) / self.h[i], 0.0)
+            b = min((hi - self.mesh[i]) / self.h[i], 1.0)
+            roots = np.roots(np.polynomial.polynomial.polyder(coef)[::-1])
+            s = np.concatenate([[a, b], roots.real[(np.abs(roots.imag) < 1e-12) & (roots.real > a)
+                                                   & (roots.real < b)]])
+            best = max(best, float(np.max(np.polynomial.polynomial.polyval(s, coef))))
+        return float(max(y[k], best))
 
     # ------------------------------------------------------------------ initial data and meshes
     def from_samples(self, tau: Array, x: Array, T: float, par: Array) -> Array:
@@ -291,8 +396,7 @@ class Collocation:
         Xi = self._interval_nodes(X)  # (ntst, m + 1, n)
         m = self.ncol
         # m-th derivative of the local polynomial in tau: m! * leading coefficient / h^m
-        z = np.arange(m + 1) / m
-        lead = np.linalg.inv(np.vander(z, m + 1, increasing=True))[m]  # leading coefficient weights
+        lead = _monomial_coefficients(m)[m]  # leading coefficient weights
         dm = math.factorial(m) * np.einsum("j,ijn->in", lead, Xi) / self.h[:, None] ** m
         mid = 0.5 * (self.h + np.roll(self.h, -1))
         jump = np.linalg.norm(np.roll(dm, -1, axis=0) - dm, axis=1) / mid  # at right mesh point of i
@@ -319,3 +423,171 @@ class Collocation:
         """Node values on the current mesh of the piecewise polynomial with node values ``X``
         (shape ``(n_nodes, n)``) on ``mesh``; shape ``(n_nodes, n)``."""
         return self._evaluate(np.asarray(X), np.asarray(mesh), self.times).T
+
+
+class CondensedLU:
+    """Factors of a bordered collocation matrix, by condensation of every mesh interval.
+
+    The matrix has the unknowns ``[X (n_nodes node values, node-major), y (q scalars)]`` and the rows
+    ``[collocation (ntst blocks of ncol * n rows), bottom (r rows)]``, with ``r = n + q``. Block ``i``
+    of the collocation rows involves the ``ncol + 1`` nodes of interval ``i`` (``A[i]``) and ``y``
+    (``C[i]``); the bottom rows ``B`` are dense. Multiplying block ``i`` by ``K_i^{-1}``, the inverse of
+    its columns of the interior nodes and the last node, expresses these nodes through the first node
+    and ``y``: ``x_{i+1} = M_i x_i + E_i y + ...`` (``M_i`` is the interval's transfer matrix). The
+    interior nodes are eliminated from the bottom rows too, which leaves a sparse system in the
+    ``ntst + 1`` mesh-point values and ``y`` (``(ntst + 1) n + q`` unknowns), factorised by SuperLU with
+    partial pivoting on a fixed sparsity pattern. Its columns are ordered ``x_1, ..., x_ntst, x_0, y``
+    and kept in that order: each transfer equation's identity block is then on the diagonal, and
+    the elimination fills only the columns of ``x_0`` and ``y`` and the bottom rows (the orderings of
+    SuperLU fill far more, because of the dense bottom rows).
+
+    Parameters
+    ----------
+    A : array (ntst, ncol * n, (ncol + 1) * n)
+        Collocation blocks (rows of the interval, columns of its nodes).
+    C : array (ntst, ncol * n, q)
+        The collocation rows' entries in the columns of ``y``.
+    B : array (n + q, n * n_nodes + q), or None
+        Bottom rows; None gives only the local elimination (:attr:`maps`), without solves.
+
+    Raises
+    ------
+    RuntimeError
+        If an entry is not finite or a block ``K_i`` or the condensed matrix is exactly singular.
+    """
+
+    def __init__(self, A: Array, C: Array, B: Array | None):
+        N, mn, width = A.shape
+        self.n = n = width - mn
+        self.m = m = mn // n
+        self.q = q = C.shape[2]
+        if C.shape[:2] != (N, mn) or (B is not None and B.shape != (n + q, n * (N * m + 1) + q)):
+            raise ValueError(f"inconsistent shapes A {A.shape}, C {C.shape}, B {None if B is None else B.shape}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(C)) and (B is None or np.all(np.isfinite(B)))):
+            raise RuntimeError("matrix not finite")
+        self.N, self.r = N, n + q
+        self._K = A[:, :, n:]
+        try:
+            self._Kinv = np.linalg.inv(self._K)
+        except np.linalg.LinAlgError:
+            raise RuntimeError("Factor is exactly singular") from None
+        #: K_i^{-1} [A0_i, C_i]: the interval's nodes 1..m in terms of its first node and y
+        self._F = self._Kinv @ np.concatenate([A[:, :, :n], C], axis=2)  # (N, mn, n + q)
+        k = (m - 1) * n
+        self._F_int, self._F_end = self._F[:, :k], self._F[:, k:]
+        self._B = B
+        if B is not None:
+            Bn = B[:, : n * (N * m + 1)].reshape(self.r, N * m + 1, n)
+            self._B_int = Bn[:, :-1].reshape(self.r, N, m, n)[:, :, 1:].reshape(self.r, N, k)
+            self._B_mesh, self._B_y = Bn[:, ::m], B[:, n * (N * m + 1):]
+        self._lu = None
+
+    @property
+    def maps(self) -> Array:
+        """Maps from the first node of each interval to its other nodes, ``(ntst, ncol, n, n)``; the
+        last of each (``[:, -1]``) is the interval's transfer matrix."""
+        return -self._F[:, :, : self.n].reshape(self.N, self.m, self.n, self.n)
+
+    def _schur(self):
+        """SuperLU factors of the condensed matrix (rows: transfer equations, bottom; columns: mesh
+        points, y), built once."""
+        if self._B is None:
+            raise ValueError("this condensation has no bottom rows: it gives the local maps only")
+        if self._lu is None:
+            N, n, q = self.N, self.n, self.q
+            contrib = np.swapaxes(np.swapaxes(self._B_int, 0, 1) @ self._F_int, 0, 1)  # (r, N, n + q)
+            bottom_mesh = self._B_mesh.copy()
+            bottom_mesh[:, :N] -= contrib[:, :, :n]
+            bottom = np.concatenate([bottom_mesh.reshape(self.r, -1), self._B_y - contrib[:, :, n:].sum(axis=1)],
+                                    axis=1)
+            data = np.concatenate([self._F_end[:, :, :n].ravel(), np.ones(N * n), self._F_end[:, :, n:].ravel(),
+                                   bottom.ravel()])
+            order, S, self._columns = _condensed_pattern(N, n, q)
+            S.data = data[order]  # the fixed pattern's matrix, shared: SuperLU copies what it needs
+            self._lu = spla.splu(S, permc_spec="NATURAL")
+        return self._lu
+
+    def solve(self, b: Array, trans: str = "N") -> Array:
+        """Solution ``x`` of ``A x = b`` (``trans="N"``) or ``A^T x = b`` (``trans="T"``), ``b`` of shape
+        ``(size,)``."""
+        lu = self._schur()
+        N, n, m, q = self.N, self.n, self.m, self.q
+        b = np.asarray(b, dtype=float)
+        nX, nc = n * (N * m + 1), N * m * n
+        k = (m - 1) * n
+        if trans == "N":
+            t = (self._Kinv @ b[:nc].reshape(N, m * n, 1))[:, :, 0]
+            t_int, t_end = t[:, :k], t[:, k:]
+            rhs = np.concatenate([t_end.ravel(), b[nc:] - self._B_int.reshape(self.r, -1) @ t_int.ravel()])
+            s = lu.solve(rhs)[self._columns]
+            mesh, y = s[: (N + 1) * n].reshape(N + 1, n), s[(N + 1) * n:]
+            first = np.concatenate([mesh[:N], np.broadcast_to(y, (N, q))], axis=1)  # (N, n + q)
+            interior = t_int - (self._F_int @ first[:, :, None])[:, :, 0]
+            X = np.empty((N * m + 1, n))
+            X[::m] = mesh
+            X[:-1].reshape(N, m, n)[:, 1:] = interior.reshape(N, m - 1, n)
+            return np.concatenate([X.ravel(), y])
+        if trans != "T":
+            raise ValueError(f"trans must be 'N' or 'T', got {trans!r}")
+        bX = b[:nX].reshape(N * m + 1, n)
+        r_int = bX[:-1].reshape(N, m, n)[:, 1:].reshape(N, k)
+        back = (r_int[:, None, :] @ self._F_int)[:, 0]  # (N, n + q)
+        rhs = np.concatenate([bX[::m].ravel(), b[nX:]])
+        rhs[: N * n] -= back[:, :n].ravel()
+        rhs[(N + 1) * n:] -= back[:, n:].sum(axis=0)
+        permuted = np.empty_like(rhs)
+        permuted[self._columns] = rhs
+        z = lu.solve(permuted, trans="T")
+        z_end, z_bot = z[: N * n].reshape(N, n), z[N * n:]
+        z_int = r_int - (z_bot @ self._B_int.reshape(self.r, -1)).reshape(N, k)
+        rows = (np.concatenate([z_int, z_end], axis=1)[:, None, :] @ self._Kinv)[:, 0]
+        return np.concatenate([rows.ravel(), z_bot])
+
+    def det_sign(self) -> float:
+        """Sign of the determinant of the (uncondensed) matrix."""
+        lu = self._schur()
+        signs = np.linalg.slogdet(self._K)[0]
+        return float(np.prod(signs) * np.prod(np.sign(lu.U.diagonal())) * permutation_parity(lu.perm_r)
+                     * permutation_parity(lu.perm_c) * permutation_parity(self._columns)
+                     * _condensation_parity(self.N, self.n, self.m, self.q))
+
+
+@functools.cache
+def _condensed_pattern(N: int, n: int, q: int) -> tuple[Array, sps.csc_matrix, Array]:
+    """The fixed sparsity pattern of the condensed matrix of :class:`CondensedLU`: the order that
+    sorts its data (transfer blocks, identities, y columns, dense bottom rows) into CSC, a CSC matrix
+    of that pattern (its ``data`` is replaced for each factorisation), and the column of each unknown
+    ``(x_0, ..., x_N, y)`` in the matrix (which has the columns ``x_1, ..., x_N, x_0, y``)."""
+    size = (N + 1) * n + q
+    i, a, b = np.meshgrid(np.arange(N), np.arange(n), np.arange(n), indexing="ij")
+    rows = [(i * n + a).ravel(), np.arange(N * n)]
+    cols = [(i * n + b).ravel(), np.arange(N * n) + n]
+    i, a, ell = np.meshgrid(np.arange(N), np.arange(n), np.arange(q), indexing="ij")
+    rows.append((i * n + a).ravel())
+    cols.append(((N + 1) * n + ell).ravel())
+    r, c = np.meshgrid(np.arange(N * n, size), np.arange(size), indexing="ij")
+    rows.append(r.ravel())
+    cols.append(c.ravel())
+    columns = np.arange(size)
+    columns[: (N + 1) * n] = (columns[: (N + 1) * n] - n) % ((N + 1) * n)
+    rows, cols = np.concatenate(rows), columns[np.concatenate(cols)]
+    order = np.lexsort((rows, cols))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
+    S = sps.csc_matrix((np.zeros(order.size), rows[order], indptr), shape=(size, size))
+    S.has_sorted_indices = S.has_canonical_format = True  # sorted by construction, no duplicates
+    return order, S, columns
+
+
+@functools.cache
+def _condensation_parity(N: int, n: int, m: int, q: int) -> int:
+    """Sign of the row and column reorderings that take the interval-transformed matrix of
+    :class:`CondensedLU` to ``[[I, F], [0, S]]`` form (interior unknowns first)."""
+    k = (m - 1) * n
+    block = np.arange(N)[:, None] * (m * n)
+    row_order = np.concatenate([(block + np.arange(k)).ravel(), (block + k + np.arange(n)).ravel(),
+                                N * m * n + np.arange(n + q)])
+    nodes = np.arange(N * m + 1)
+    interior, mesh = nodes[nodes % m != 0], nodes[nodes % m == 0]
+    node_order = np.concatenate([interior, mesh])
+    col_order = np.concatenate([(node_order[:, None] * n + np.arange(n)).ravel(), n * nodes.size + np.arange(q)])
+    return permutation_parity(row_order) * permutation_parity(col_order)

@@ -48,7 +48,7 @@ from .arclength import StopReason
 from .events import PointKind
 from .field import Field, second_derivatives
 
-__all__ = ["EquilibriumProblem", "FoldCurve", "HopfCurve"]
+__all__ = ["EquilibriumProblem", "FoldCurve", "HopfCurve", "hopf_test"]
 
 Array = np.ndarray
 
@@ -120,9 +120,7 @@ class EquilibriumProblem:
         return {"eigenvalues": np.linalg.eigvals(self.field.jac(x[:, None], par)[:, :, 0])}
 
     def tests(self, obs, t):
-        lam = obs["eigenvalues"]
-        i, j = np.triu_indices(lam.size, 1)
-        return {PointKind.LP: float(t[-1]), PointKind.HOPF: float(np.real(np.prod(lam[i] + lam[j])))}
+        return {PointKind.LP: float(t[-1]), PointKind.HOPF: hopf_test(obs["eigenvalues"])}
 
     def classify(self, kind, u, t, obs):
         if kind != PointKind.HOPF:
@@ -130,6 +128,25 @@ class EquilibriumProblem:
         lam = obs["eigenvalues"]
         k = int(np.argmin(np.abs(lam.real)))
         return PointKind.HOPF if abs(lam[k].imag) > 1e-8 else None
+
+
+def hopf_test(lam: np.ndarray) -> float:
+    """Hopf test function of eigenvalues ``lam`` (shape ``(n,)``): the sign of
+    ``prod_{i<j} (lambda_i + lambda_j)`` times its smallest factor's modulus.
+
+    It changes sign exactly where the product does (a pair crosses the imaginary axis, or a neutral
+    saddle), vanishes linearly there, and neither overflows nor underflows for large ``n`` (the plain
+    product of ``n (n - 1) / 2`` factors does beyond a few tens of states).
+    """
+    i, j = np.triu_indices(lam.size, 1)
+    pair = lam[i] + lam[j]
+    size = np.abs(pair)
+    if size.size == 0:
+        return 1.0
+    if size.min() == 0.0:
+        return 0.0
+    sign = np.sign(np.real(np.prod(pair / size)))
+    return float(sign * size.min())
 
 
 class _TwoParameterCurve:

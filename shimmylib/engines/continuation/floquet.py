@@ -8,7 +8,8 @@ Two independent routes are offered:
 
 * :func:`monodromy_collocation` condenses the linearised collocation equations interval by interval
   (the interior nodes are eliminated, leaving a transfer matrix ``x_{i+1} = M_i x_i`` per interval)
-  and multiplies the transfer matrices: no integration beyond the Newton Jacobian already assembled.
+  and multiplies the transfer matrices: the condensation is the one the linear solves of the
+  continuation use (:class:`.collocation.CondensedLU`), reused when it was made at the same orbit.
 * :func:`monodromy_variational` integrates ``Phi' = f_x(x(t)) Phi`` together with the orbit over one
   period with the variational propagator of :mod:`shimmylib.engines.dynamics.variational`.
 """
@@ -37,10 +38,10 @@ def monodromy_collocation(coll: Collocation, u: np.ndarray) -> np.ndarray:
 
 
 def _local_maps(coll: Collocation, u: np.ndarray) -> np.ndarray:
-    """Per interval, the maps from its first node to its other nodes: ``(ntst, ncol, n, n)``."""
-    n, m = coll.n, coll.ncol
-    A = coll.blocks(u)[0].reshape(coll.ntst, m * n, (m + 1) * n)
-    return -np.linalg.solve(A[:, :, n:], A[:, :, :n]).reshape(coll.ntst, m, n, n)
+    """Per interval, the maps from its first node to its other nodes: ``(ntst, ncol, n, n)``; from the
+    condensation of the collocation blocks (:meth:`.Collocation.condensed`: the Newton or tangent
+    factorisation at ``u`` when there was one)."""
+    return coll.condensed(u).maps
 
 
 def fundamental_nodes(coll: Collocation, u: np.ndarray) -> np.ndarray:

@@ -69,6 +69,11 @@ class PeriodicOrbitProblem:
     def jacobian(self, u):
         return self.coll.jacobian(u)
 
+    def factor(self, u, rows):
+        """The bordered Jacobian ``[G_u; rows]`` factorised by condensation
+        (:meth:`.Collocation.factor`)."""
+        return self.coll.factor(u, rows=rows)
+
     def accept(self, u, t):
         self.coll.set_reference(u)
 

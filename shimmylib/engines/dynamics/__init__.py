@@ -4,7 +4,9 @@ Lyapunov exponents and attractor classification. Nothing here knows about a part
 * :mod:`.flows` -- :class:`Flow` (from a :class:`~shimmylib.engines.system.System` by
   :meth:`Flow.from_system`), :func:`integrate` with its :class:`Budget`, stiffness switch and
   :class:`Status` verdict;
-* :mod:`.variational` -- :func:`propagate`, the state with tangent vectors (monodromy matrices);
+* :mod:`.kernels` -- DOP853 with its steps in compiled code, used for flows bound from a System;
+* :mod:`.variational` -- :func:`propagate`, the state with tangent vectors (monodromy matrices), the
+  variational equations of a System compiled as one (:func:`tangent_system`);
 * :mod:`.sections` -- :class:`Section` and :func:`section_crossings`;
 * :mod:`.shooting` -- periodic orbits by Newton on the return map;
 * :mod:`.lyapunov` -- the largest Lyapunov exponent;
@@ -16,9 +18,11 @@ from .flows import SOLVERS, Budget, Flow, Status, Trajectory, check_state, integ
 from .lyapunov import LyapunovEstimate, largest_lyapunov
 from .sections import Crossings, Section, section_crossings
 from .shooting import PeriodicOrbit, ShootingStatus, shoot_periodic_orbit
-from .variational import ATOL, RTOL, Propagation, PropagationError, monodromy, propagate, variational_flow
+from .variational import (ATOL, RTOL, Propagation, PropagationError, monodromy, propagate, tangent_system,
+                          variational_flow)
 
 __all__ = ["ATOL", "KINDS", "RTOL", "SOLVERS", "Attractor", "Budget", "ClassifySettings", "Crossings", "Flow", "Kind",
            "LyapunovEstimate", "PeriodicOrbit", "Propagation", "PropagationError", "Section", "ShootingStatus",
            "Status", "Trajectory", "check_state", "classify_attractor", "curve_test", "integrate", "largest_lyapunov", "monodromy",
-           "propagate", "section_crossings", "shoot_periodic_orbit", "spectrum_peaks", "variational_flow"]
+           "propagate", "section_crossings", "shoot_periodic_orbit", "spectrum_peaks", "tangent_system",
+           "variational_flow"]

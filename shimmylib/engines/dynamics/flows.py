@@ -22,7 +22,19 @@ the fastest decay rate ``max(-Re lambda(J))`` of the Jacobian (Hairer and Wanner
 Sect. IV.2: the stiffness test of DOPRI5/DOP853). :func:`integrate` evaluates ``h rho`` with the exact
 Jacobian every few steps; when it exceeds half that edge on several consecutive checks, the run goes
 on from the current state with an implicit method (``stiff_method``, BDF by default) and the exact
-Jacobian. The switch is recorded in :attr:`Trajectory.t_stiff`.
+Jacobian. The switch is recorded in :attr:`Trajectory.t_stiff`. Each check first bounds ``rho`` by the
+largest absolute row sum of the Jacobian (``|lambda| <= ||J||_inf``) and computes eigenvalues only
+when that bound does not already settle it (:meth:`Flow.rate_exceeds`), so a run that is far from
+stiff pays one Jacobian evaluation per check.
+
+Speed
+-----
+A flow bound from a :class:`~shimmylib.engines.system.System` evaluates its field with the system's
+Numba kernel (:attr:`~shimmylib.engines.system.System.numba_rhs`, a few microseconds per call instead
+of some thirty for the generated NumPy code) and keeps the system and parameters in :attr:`Flow.bound`,
+from which :func:`~shimmylib.engines.dynamics.variational.variational_flow` compiles the variational
+equations too. The exact Jacobian (generated NumPy code) is evaluated only where it is needed: by the
+stiffness checks and by the implicit method after a switch.
 """
 
 from __future__ import annotations
@@ -39,8 +51,9 @@ from scipy import integrate as _ivp
 from scipy.optimize import brentq
 
 from ..system import System
+from .kernels import KernelDOP853
 
-__all__ = ["Flow", "Status", "Budget", "Trajectory", "check_state", "integrate", "SOLVERS"]
+__all__ = ["Flow", "Status", "Budget", "Trajectory", "check_state", "integrate", "kernel_field", "SOLVERS"]
 
 #: The SciPy solver classes by name; the first three are explicit.
 SOLVERS: dict[str, type] = {"DOP853": _ivp.DOP853, "RK45": _ivp.RK45, "RK23": _ivp.RK23,
@@ -83,12 +96,25 @@ class Flow:
     decay_rate : callable, optional
         ``decay_rate(t, x) -> float``, the fastest decay rate ``max(0, -Re lambda)`` over the
         eigenvalues of the Jacobian, for the stiffness test; computed from ``jac`` when not given.
+    rate_above : callable, optional
+        ``rate_above(t, x, level) -> bool``, whether that decay rate exceeds ``level``: a cheaper
+        form of the stiffness test (see :meth:`rate_exceeds`, used when not given).
+    bound : (System, ndarray (k,)) or None
+        The system and parameter vector the flow was bound from by :meth:`from_system` (None for a
+        flow given by its functions); lets the variational equations be compiled as well.
+    kernel : (callable, ndarray (k,)) or None
+        The Numba kernel ``rhs(x, q, out)`` of ``fun`` and its parameters ``q``, when ``fun`` is one
+        (:func:`kernel_field`); DOP853 then takes its steps in compiled code
+        (:class:`~shimmylib.engines.dynamics.kernels.KernelDOP853`).
     """
 
     fun: Callable[[float, np.ndarray], np.ndarray]
     n: int
     jac: Callable[[float, np.ndarray], np.ndarray] | None = None
     decay_rate: Callable[[float, np.ndarray], float] | None = field(default=None, repr=False)
+    rate_above: Callable[[float, np.ndarray, float], bool] | None = field(default=None, repr=False)
+    bound: tuple | None = field(default=None, repr=False)
+    kernel: tuple | None = field(default=None, repr=False)
 
     @classmethod
     def from_system(cls, system, par: ArrayLike) -> "Flow":
@@ -110,15 +136,16 @@ class Flow:
             raise ValueError(f"par must be a 1-D sequence of finite numbers, got {par!r}")
         n = int(system.n)
         if isinstance(system, System):
-            # the generated functions on Python floats, without System.f's per-call argument checks
-            # (done once here): a solver calls them for one state at every stage, and scalar float
-            # arithmetic is several times faster than NumPy's (an overflow raises, and counts as a
-            # non-finite field)
+            # the field from the system's Numba kernel and the Jacobian from the generated NumPy code
+            # on Python floats, without System.f's per-call argument checks (done once here): a
+            # solver calls the field for one state at every stage (a non-finite result, or a division
+            # by zero, counts as a non-finite field)
             if values.size != system.k:
                 raise ValueError(f"par must hold {system.k} values {list(system.params)} for {system.name}, "
                                  f"got {values.size}")
-            f, J, q = system._compiled("f"), system._compiled("jac"), tuple(values.tolist())
-            return cls(lambda t, x: f(*x.tolist(), *q), n, lambda t, x: J(*x.tolist(), *q))
+            J, q = system._compiled("jac"), tuple(values.tolist())
+            return cls(kernel_field(system.numba_rhs, n, values), n, lambda t, x: J(*x.tolist(), *q),
+                       bound=(system, values), kernel=(system.numba_rhs, values))
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
             return system.f(x[:, None], values)[:, 0]
@@ -142,6 +169,24 @@ class Flow:
         if not np.all(np.isfinite(J)):
             return math.inf
         return max(0.0, float(-np.min(np.linalg.eigvals(J).real)))
+
+    def rate_exceeds(self, t: float, x: np.ndarray, level: float) -> bool:
+        """Whether :meth:`rate` at ``x`` exceeds ``level``, without eigenvalues where a bound decides.
+
+        Every eigenvalue obeys ``|lambda| <= max_i sum_j |J_ij|``, so a Jacobian whose largest
+        absolute row sum is at most ``level`` has a decay rate at most ``level``; only otherwise
+        are the eigenvalues computed. The answer is the same as ``rate(t, x) > level``.
+        """
+        if self.rate_above is not None:
+            return bool(self.rate_above(t, x, level))
+        if self.decay_rate is not None or self.jac is None:
+            return self.rate(t, x) > level
+        J = self.jac(t, x)
+        if not np.all(np.isfinite(J)):
+            return True
+        if float(np.max(np.sum(np.abs(J), axis=1))) <= level:
+            return False
+        return max(0.0, float(-np.min(np.linalg.eigvals(J).real))) > level
 
 
 class Status(enum.Enum):
@@ -242,6 +287,21 @@ class Trajectory:
     def success(self) -> bool:
         """The run ended as asked (``status.ok``)."""
         return self.status.ok
+
+
+def kernel_field(rhs: Callable, n: int, q: ArrayLike) -> Callable[[float, np.ndarray], np.ndarray]:
+    """``fun(t, x) -> ndarray (n,)`` from a Numba kernel ``rhs(x, q, out)`` at the parameters ``q``.
+
+    ``rhs`` has the signature :data:`~shimmylib.engines.basins.batched.FIELD_SIGNATURE` (as
+    :attr:`~shimmylib.engines.system.System.numba_rhs`); ``x`` may be any float array of shape ``(n,)``.
+    """
+    q = np.ascontiguousarray(q, dtype=float)
+
+    def fun(t: float, x: np.ndarray) -> np.ndarray:
+        out = np.empty(n)
+        rhs(np.ascontiguousarray(x, dtype=float), q, out)
+        return out
+    return fun
 
 
 def _escape(bound: float, bounded: int) -> Callable:
@@ -375,7 +435,8 @@ def integrate(flow: Flow, x0: ArrayLike, t_span: tuple[float, float], *, t_eval:
         if solver.status == "finished":
             return run.result(Status.COMPLETED, "", t_stiff)
         if edge is not None and run.n_steps % _STIFF_CHECK_EVERY == 0:
-            stiff_count = stiff_count + 1 if solver.step_size * flow.rate(solver.t, solver.y) > 0.5 * edge else 0
+            h = solver.step_size
+            stiff_count = stiff_count + 1 if h > 0 and flow.rate_exceeds(solver.t, solver.y, 0.5 * edge / h) else 0
             if stiff_count >= _STIFF_CHECKS:
                 t_stiff, edge = solver.t, None
                 try:
@@ -389,6 +450,8 @@ def _solver(flow: Flow, method: str, t0: float, x0: np.ndarray, t1: float, rtol:
     cls = SOLVERS[method]
     implicit = cls in (_ivp.Radau, _ivp.BDF, _ivp.LSODA) and flow.jac is not None
     kwargs = {"jac": _finite(flow.jac, "Jacobian")} if implicit else {}
+    if cls is _ivp.DOP853 and flow.kernel is not None:
+        cls, kwargs = KernelDOP853, {"kernel": flow.kernel, "on_not_finite": _NotFinite}
     return cls(_finite(flow.fun, "field"), t0, x0, t1, rtol=rtol, atol=atol, max_step=max_step, **kwargs)
 
 

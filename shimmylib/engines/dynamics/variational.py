@@ -16,15 +16,19 @@ default accuracy :data:`RTOL` / :data:`ATOL`.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
+import sympy as sp
 from numpy.typing import ArrayLike
 
-from .flows import Budget, Flow, Status, Trajectory, integrate
+from ..system import System, from_sympy
+from .flows import Budget, Flow, Status, Trajectory, integrate, kernel_field
 
-__all__ = ["RTOL", "ATOL", "Propagation", "variational_flow", "propagate", "monodromy", "PropagationError"]
+__all__ = ["RTOL", "ATOL", "Propagation", "variational_flow", "tangent_system", "propagate", "monodromy",
+           "PropagationError"]
 
 #: Default relative and absolute tolerance of every variational integration.
 RTOL: float = 1e-10
@@ -73,7 +77,10 @@ def variational_flow(flow: Flow, k: int) -> Flow:
 
     Its Jacobian is the block-diagonal ``diag(J, ..., J)`` (the term ``d(J V)/dx`` is left out: it only
     slows the Newton iterations of an implicit method, never changes the solution); its decay rate is
-    the state's.
+    the state's. For a flow bound from a :class:`~shimmylib.engines.system.System`
+    (:attr:`Flow.bound`) the augmented field is the Numba kernel of the variational system
+    (:func:`tangent_system`), compiled once per system and ``k``; otherwise it is assembled from
+    ``flow.fun`` and ``flow.jac`` at every call.
     """
     if flow.jac is None:
         raise ValueError("variational equations need the flow's Jacobian (Flow.jac)")
@@ -81,14 +88,38 @@ def variational_flow(flow: Flow, k: int) -> Flow:
         raise ValueError(f"number of tangent vectors k must be a positive integer, got {k!r}")
     n = flow.n
 
-    def fun(t: float, z: np.ndarray) -> np.ndarray:
-        x = z[:n]
-        return np.concatenate([flow.fun(t, x), (flow.jac(t, x) @ z[n:].reshape(n, k)).ravel()])
+    kernel = None
+    if flow.bound is not None:
+        system, par = flow.bound
+        kernel = (tangent_system(system, int(k)).numba_rhs, par)
+        fun = kernel_field(kernel[0], n + n * k, par)
+    else:
+        def fun(t: float, z: np.ndarray) -> np.ndarray:
+            x = z[:n]
+            return np.concatenate([flow.fun(t, x), (flow.jac(t, x) @ z[n:].reshape(n, k)).ravel()])
 
     def jac(t: float, z: np.ndarray) -> np.ndarray:
         return _block(flow.jac(t, z[:n]), k)
 
-    return Flow(fun, n + n * k, jac, decay_rate=lambda t, z: flow.rate(t, z[:n]))
+    return Flow(fun, n + n * k, jac, decay_rate=lambda t, z: flow.rate(t, z[:n]),
+                rate_above=lambda t, z, level: flow.rate_exceeds(t, z[:n], level), kernel=kernel)
+
+
+@functools.lru_cache(maxsize=None)
+def tangent_system(system: System, k: int) -> System:
+    """The variational equations of ``system`` with ``k`` tangent vectors, as a :class:`System`.
+
+    States ``(x, vec V)`` (``n + n k``, ``V`` of shape ``(n, k)`` row-major, its entries named
+    ``_v<i>_<l>``), the same parameters, and the field ``(f(x), J(x) V)`` with the exact symbolic
+    Jacobian ``J``. Built once per system and ``k`` in a process; its Numba kernel is cached on disk.
+    """
+    if not (isinstance(k, int) and k >= 1):
+        raise ValueError(f"number of tangent vectors k must be a positive integer, got {k!r}")
+    x, q = system._symbols
+    n = system.n
+    V = sp.Matrix(n, k, sp.symbols(f"_v0:{n}_0:{k}"))
+    JV = sp.Matrix(system.exprs).jacobian(x) * V
+    return from_sympy([*x, *V], q, [*system.exprs, *JV], name=f"{system.name} with {k} tangent vector(s)")
 
 
 def _block(J: np.ndarray, k: int) -> np.ndarray:

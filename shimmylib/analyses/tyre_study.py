@@ -1,0 +1,608 @@
+"""The paper's questions asked of any wheel model: tuning, Hopf criticality, cycles and LIM by System.
+
+Every function takes a :class:`WheelModel` -- a :class:`~shimmylib.engines.system.System` whose
+straight run is the equilibrium ``x = 0``, with a map from the wheel's :class:`Params` and the towing
+speed ``V`` to its parameter vector -- and uses the engines only (Jacobian eigenvalues, the normal
+form, continuation, basins), so the paper's tyre (:mod:`shimmylib.models.towed_wheel`), the
+semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and the rigid wheel
+(:mod:`shimmylib.models.rigid_wheel`) go through the same code.
+
+* Linear: :func:`abscissa` (largest real part of the Jacobian's eigenvalues at ``x = 0``, batched
+  over speeds), :func:`unstable_ranges` (sign changes on a speed grid, refined by Brent's method),
+  :func:`tuning_objectives` and :func:`optimise_tuning` (``v_max`` / ``v_min`` / ``width`` over the
+  absorber's frequency and damping ratios: a grid, then Nelder-Mead from the best cell).
+* Hopf: :func:`hopf_criticality`, the first Lyapunov coefficient ``l1`` at each end of the unstable
+  ranges and, since ``k_nl`` enters the field only through the cubic torque ``k_nl (psi - phi)**3``
+  (so only the third-derivative tensor, linearly), ``l1`` is affine in ``k_nl`` and the softening
+  that makes the point supercritical is ``k_nl* = -l1(0) / (l1(1) - l1(0))``.
+* Cycles: :func:`cycle_branch` (the continuation engine's periodic orbits from a Hopf point),
+  reduced to speeds, amplitudes and stability; :func:`bistable_ranges`, the speeds where a stable cycle coexists with the stable
+  straight run.
+* Basins: :func:`lim`, the local integrity measure of ``x = 0`` with the basins engine.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.optimize import brentq, minimize
+
+from ..engines import normal_form
+from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem
+from ..engines.continuation import (Collocation, PeriodicOrbitProblem, Settings, continue_orbits, hopf_guess,
+                                     start_from_samples)
+from ..engines.continuation.events import PointKind
+from ..engines.system import System
+from ..models import brush_tyre as bt
+from ..models import rigid_wheel as rw
+from ..models import towed_wheel
+from ..models.parameters import Params, damping_for_ratio, stiffness_for_ratio
+from .limit_cycles import _merge, _subtract  # interval union and difference, shared with the unsafe ranges
+
+__all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_model", "abscissa",
+           "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
+           "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
+           "PRESETS", "MODELS", "model", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
+           "CONCLUSIONS", "conclusions"]
+
+
+@dataclass(frozen=True, eq=False)
+class WheelModel:
+    """A wheel model for the study.
+
+    Attributes
+    ----------
+    name : str
+    system : System
+        With the NLTVA; the straight run is ``x = 0`` for every parameter vector.
+    par : callable
+        ``par(p, V) -> list`` of ``system.k`` values (``V`` a scalar or an array).
+    weights : tuple of float, length n
+        Weights of the LIM distance (the paper's on the wheel and absorber states).
+    box : tuple of float, length n
+        Half-widths of the phase-space box of the LIM.
+    exact_d3 : bool
+        Whether the normal form uses the System's third-derivative tensor (False: central differences
+        of its exact second-derivative tensor, for large semi-discretised models whose symbolic
+        ``d3`` would take minutes to generate).
+    """
+
+    name: str
+    system: System
+    par: Callable[[Params, ArrayLike], list]
+    weights: tuple[float, ...]
+    box: tuple[float, ...]
+    exact_d3: bool = True
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.system.n
+
+
+# the paper's DynIn weights and box on (psi, psi_dot) and (phi, phi_dot); its alpha' entry for the tyre
+_WHEEL = ((1.0, 1 / 20), (math.pi / 4, 1.25 * math.pi))
+_ABS = ((1 / 26, 1 / 466), (10.0, 10.0))
+
+
+def paper_model() -> WheelModel:
+    """The paper's wheel (Magic Formula, straight-tangent relaxation), 5 states."""
+    S = towed_wheel.system(5)
+    w = (_WHEEL[0] + (1.0,) + _ABS[0])
+    b = (_WHEEL[1] + (math.pi / 4,) + _ABS[1])
+    return WheelModel("paper", S, lambda p, V: S.par({"V": V, **p.values()}), w, b)
+
+
+def _patch_model(name: str, N: int, tyre_of: Callable[[Params], bt.BrushTyre], leading_edge: bool,
+                 scheme: str) -> WheelModel:
+    S = bt.system(N, absorber=True, leading_edge=leading_edge, scheme=scheme)
+    nq = S.n - 4
+    # deflections q (tyre radii) weighted like the paper's alpha' times a relaxation length
+    w = _WHEEL[0] + _ABS[0] + (1.0,) * nq
+    b = _WHEEL[1] + _ABS[1] + (1.0,) * nq
+    return WheelModel(name, S, lambda p, V: bt.parameters(p, tyre_of(p), V), w, b, exact_d3=False)
+
+
+def string_model(N: int, scheme: str = "upwind2") -> WheelModel:
+    """The finite-contact string tyre tied to the Magic Formula, ``N`` cells (``5 + N`` states)."""
+    return _patch_model(f"string N={N}", N, bt.BrushTyre.from_magic_formula, True, scheme)
+
+
+def brush_model(N: int, scheme: str = "upwind2") -> WheelModel:
+    """The pure brush tyre with the paper's ``a`` and ``C_fa``, ``N`` cells (``4 + N`` states)."""
+    return _patch_model(f"brush N={N}", N, bt.BrushTyre.brush, False, scheme)
+
+
+def rigid_model() -> WheelModel:
+    """The rigid wheel on a lateral strut ``k_y = C_fa / sigma0`` (5 states ``y, psi, psi_dot, phi, phi_dot``)."""
+    S = rw.system(True)
+    w = (1.0,) + _WHEEL[0] + _ABS[0]
+    b = (1.0,) + _WHEEL[1] + _ABS[1]
+    return WheelModel("rigid", S, lambda p, V: rw.parameters(p, rw.RigidStrut.from_magic_formula(p), V), w, b)
+
+
+# --------------------------------------------------------------------------- linear stability
+def _jacobian_map(model: WheelModel, p: Params) -> Callable[[np.ndarray], np.ndarray]:
+    """``V -> Jacobians at x = 0`` of shape ``(len(V), n, n)`` for the wheel ``p``.
+
+    The Jacobian at the straight run is affine in ``V`` for the wheel models (the speed multiplies
+    the kinematic terms); that is checked at a third speed, and then ``J(V) = J(1) + (V - 1) (J(2) - J(1))``
+    replaces one evaluation of the generated code per speed (the general path is kept for a model
+    where it is not).
+    """
+    S, n = model.system, model.n
+
+    def direct(V: np.ndarray) -> np.ndarray:
+        return np.moveaxis(np.broadcast_to(S.jac(np.zeros((n, V.size)), model.par(p, V)), (n, n, V.size)), -1, 0)
+
+    J = direct(np.array([1.0, 2.0, 5.0]))
+    slope = J[1] - J[0]
+    if np.allclose(J[0] + 4.0 * slope, J[2], rtol=1e-12, atol=1e-12 * (1.0 + np.abs(J).max())):
+        return lambda V: J[0][None] + (V - 1.0)[:, None, None] * slope[None]
+    return direct
+
+
+def _abscissa(jacobians: Callable[[np.ndarray], np.ndarray], V: ArrayLike) -> np.ndarray:
+    V = np.asarray(V, dtype=float)
+    return np.linalg.eigvals(jacobians(V.reshape(-1))).real.max(axis=-1).reshape(V.shape)
+
+
+def abscissa(model: WheelModel, p: Params, V: ArrayLike) -> np.ndarray:
+    """Largest real part of the eigenvalues of the Jacobian at ``x = 0``; shape of ``V``."""
+    return _abscissa(_jacobian_map(model, p), V)
+
+
+def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tuple[float, float]]:
+    """Speed intervals where ``x = 0`` is unstable, ends solved by Brent's method on the abscissa.
+
+    An interval open at the bottom of the grid starts at its first speed; one still open at the top
+    ends at ``inf`` (unbounded as far as the grid can tell). Two crossings between neighbouring grid
+    speeds are missed: the grid must resolve the thinnest interval of interest.
+    """
+    V = np.asarray(V_grid, dtype=float)
+    if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0) or V[0] <= 0:
+        raise ValueError("V_grid must be an increasing 1-D array of positive speeds")
+    jacobians = _jacobian_map(model, p)
+    g = _abscissa(jacobians, V)
+    f = lambda v: float(_abscissa(jacobians, v))
+    cuts = [brentq(f, V[i], V[i + 1], xtol=1e-10 * V[i + 1]) for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
+    ends = [V[0]] + cuts + [math.inf]
+    start = bool(g[0] > 0)
+    return [(float(ends[i]), float(ends[i + 1])) for i in range(len(ends) - 1) if (i % 2 == 0) == start]
+
+
+def tuning_objectives(ranges: Sequence[tuple[float, float]]) -> dict[str, float]:
+    """``v_max = sup U``, ``v_min = inf U`` and ``width = v_max - v_min`` of the unstable set ``U``
+    (``0``, ``inf`` and ``0`` when it is empty, as :mod:`shimmylib.analyses.tuning` does)."""
+    if not ranges:
+        return {"v_max": 0.0, "v_min": math.inf, "width": 0.0}
+    lo, hi = ranges[0][0], ranges[-1][1]
+    return {"v_max": hi, "v_min": lo, "width": hi - lo}
+
+
+_SENSE = {"v_max": 1.0, "v_min": -1.0, "width": 1.0}
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """An absorber tuning and its unstable speed set.
+
+    ``objective`` is what was optimised (``"given"`` for a tuning only evaluated); ``gamma`` and
+    ``zeta_a`` the frequency and damping ratios; ``ranges`` the unstable intervals.
+    """
+
+    objective: str
+    k_a: float
+    c_a: float
+    gamma: float
+    zeta_a: float
+    ranges: tuple[tuple[float, float], ...]
+
+    @property
+    def values(self) -> dict[str, float]:
+        """The three objectives of this tuning."""
+        return tuning_objectives(self.ranges)
+
+
+def _tuned(p: Params, gamma: float, zeta: float) -> Params:
+    ab = p.absorber
+    k_a = float(stiffness_for_ratio(gamma, ab.I_a, p.I_t, p.k_psi))
+    return p.replace(k_a=k_a, c_a=float(damping_for_ratio(zeta, k_a, ab.I_a)))
+
+
+def _ratios(p: Params) -> tuple[float, float]:
+    ab = p.absorber
+    gamma = math.sqrt(ab.k_a * p.I_t / (ab.I_a * p.k_psi))
+    return gamma, ab.c_a / (2 * math.sqrt(ab.I_a * ab.k_a))
+
+
+def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: str = "given") -> Tuning:
+    """The :class:`Tuning` of ``p``'s absorber (unstable ranges on ``V_grid``)."""
+    gamma, zeta = _ratios(p)
+    return Tuning(objective, p.absorber.k_a, p.absorber.c_a, gamma, zeta, tuple(unstable_ranges(model, p, V_grid)))
+
+
+def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayLike, *,
+                    gamma: tuple[float, float] = (0.6, 2.0), zeta: tuple[float, float] = (0.01, 0.5),
+                    n_grid: int = 12, max_evaluations: int = 80) -> Tuning:
+    """The linear absorber (``k_nl`` unchanged) optimising ``objective`` for ``model``.
+
+    A ``n_grid x n_grid`` map over the frequency ratio ``gamma`` and (log-spaced) damping ratio
+    ``zeta_a``, then Nelder-Mead from its best cell (``max_evaluations`` objective evaluations). The
+    objectives jump where a thin unstable interval appears, so the result is the best point found,
+    not a certified optimum; an unbounded range (unstable at the top of ``V_grid``) scores ``inf``.
+    """
+    if objective not in _SENSE:
+        raise ValueError(f"objective must be one of {sorted(_SENSE)}, got {objective!r}")
+    sense = _SENSE[objective]
+
+    def score(g: float, z: float) -> float:
+        if not (gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1]):
+            return math.inf
+        v = tuning_objectives(unstable_ranges(model, _tuned(p, g, z), V_grid))[objective]
+        return sense * v if math.isfinite(v) else math.inf
+
+    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
+    S = np.array([[score(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
+    i, j = np.unravel_index(np.argmin(S), S.shape)
+    x0 = np.array([G[i, j], math.log(Z[i, j])])
+    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
+    best = minimize(lambda u: score(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
+                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
+                             "xatol": 1e-6, "fatol": 1e-8})
+    u = best.x if best.fun <= S[i, j] else x0
+    return evaluate_tuning(model, _tuned(p, float(u[0]), math.exp(u[1])), V_grid, objective)
+
+
+# --------------------------------------------------------------------------- Hopf criticality
+@dataclass(frozen=True)
+class Criticality:
+    """One Hopf point of ``x = 0`` in ``V``: speed, frequency (rad/s), ``l1`` at ``k_nl = 0`` and its slope.
+
+    ``l1(k_nl) = l1 + dl1_dk_nl k_nl`` (:meth:`l1_at`); it vanishes at ``k_nl_critical``, and the point
+    is supercritical (``l1 < 0``) below it when the slope is positive, above it when negative.
+    ``residual`` as in :class:`~shimmylib.engines.normal_form.LyapunovData`.
+    """
+
+    V: float
+    omega: float
+    l1: float
+    dl1_dk_nl: float
+    residual: float
+
+    @property
+    def k_nl_critical(self) -> float:
+        return -self.l1 / self.dl1_dk_nl
+
+    def l1_at(self, k_nl: float) -> float:
+        return self.l1 + self.dl1_dk_nl * k_nl
+
+
+def _third_from_hessian(system: System, par: list, h: float = 1e-4) -> normal_form.Trilinear:
+    """``C(u, v, w)`` at ``x = 0`` by a central difference of the exact Hessian along ``w`` (real and
+    imaginary parts separately); error ``O(h**2)`` times the fourth derivatives."""
+    n = system.n
+
+    def C(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        out = np.zeros(n, dtype=complex)
+        for part, scale in ((w.real, 1.0), (w.imag, 1j)):
+            size = np.linalg.norm(part)
+            if size == 0:
+                continue
+            d = h / size
+            dH = (system.hess(d * part, par) - system.hess(-d * part, par)) / (2 * d)
+            out += scale * np.einsum("ijk,j,k->i", dH, u, v)
+        return out
+
+    return C
+
+
+def _l1(model: WheelModel, par: list) -> normal_form.LyapunovData:
+    x = np.zeros(model.n)
+    if model.exact_d3:
+        return normal_form.lyapunov_coefficient(model.system, x, par)
+    A, D2 = model.system.jac(x, par), model.system.hess(x, par)
+    B = lambda u, v: np.einsum("ijk,j,k->i", D2, u, v)
+    return normal_form.first_lyapunov_coefficient(A, B, _third_from_hessian(model.system, par))
+
+
+def hopf_criticality(model: WheelModel, p: Params, V: float) -> Criticality:
+    """Normal form of ``x = 0`` at the Hopf speed ``V`` (an end of :func:`unstable_ranges`)."""
+    par0 = model.par(p.replace(k_nl=0.0), V)
+    par1 = model.par(p.replace(k_nl=1.0), V)
+    d0, d1 = _l1(model, par0), _l1(model, par1)
+    return Criticality(V=float(V), omega=float(d0.omega), l1=float(d0.l1), dl1_dk_nl=float(d1.l1 - d0.l1),
+                       residual=float(d0.residual))
+
+
+# --------------------------------------------------------------------------- cycles
+class CycleStatus(enum.Enum):
+    """How a cycle branch computation ended."""
+
+    OK = "ok"
+    FAILED = "cycle continuation stopped early"
+
+
+@dataclass(frozen=True)
+class Cycles:
+    """A branch of periodic orbits born at a Hopf point, reduced to what the study needs.
+
+    ``V``, ``amplitude`` (max ``|psi|``, rad), ``period`` and ``stable`` (all Floquet multipliers but
+    the trivial one inside the unit circle) per branch point; ``folds`` the speeds of the located
+    folds (LPC) and ``ns`` those of Neimark-Sacker points; ``stop`` the engine's stop reason.
+    """
+
+    hopf_V: float
+    V: np.ndarray
+    amplitude: np.ndarray
+    period: np.ndarray
+    stable: np.ndarray
+    folds: tuple[float, ...]
+    ns: tuple[float, ...]
+    stop: str
+    status: CycleStatus
+
+
+def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[float, float], *,
+                 ntst: int = 30, ncol: int = 4, ds_max: float = 0.2, max_steps: int = 200,
+                 amplitude: float = 1e-3) -> Cycles:
+    """The cycles born at the Hopf speed ``hopf_V`` (an end of :func:`unstable_ranges`), continued in
+    ``V`` within ``bounds``.
+
+    The engine's pieces are chained as :func:`~shimmylib.engines.continuation.cycles_from_hopf` does,
+    but from the Hopf point solved here (the straight run is ``x = 0`` at every speed, so no
+    equilibrium branch is needed; the branch's own Hopf test, a product over all eigenvalue pairs,
+    over- or underflows for the 25-45 states of the semi-discretised tyre).
+    """
+    S = model.system
+    iV = S.param_index("V")
+    par = np.asarray(model.par(p, hopf_V), dtype=float)
+    coll = Collocation(S, par, [iV], ntst=ntst, ncol=ncol)
+    orbits = PeriodicOrbitProblem(coll, min_amplitude=amplitude / 2)
+    tau, xs, T = hopf_guess(S, np.zeros(S.n), par, amplitude)
+    u0, direction = start_from_samples(orbits, tau, xs, T, par, np.zeros(S.n))
+    br = continue_orbits(orbits, u0, direction, Settings(ds=0.01, ds_max=ds_max, max_steps=max_steps,
+                                                           bounds=bounds, adapt_every=3))
+    ipsi, iu = S.states.index("psi"), coll.parameter_index(0)
+    V = br.column(iu) if br.points else np.zeros(0)
+    amp = np.array([np.max(np.abs(coll.split(u)[0][:, ipsi])) for u in br.points])
+    per = np.array([o["period"] for o in br.observations])
+    stab = np.array([bool(o["stable"]) for o in br.observations], dtype=bool)
+    folds = tuple(float(s.u[iu]) for s in br.special if s.kind is PointKind.LPC)
+    ns = tuple(float(s.u[iu]) for s in br.special if s.kind is PointKind.NS)
+    return Cycles(hopf_V, V, amp, per, stab, folds, ns, br.status.name, CycleStatus.OK if br.ok else CycleStatus.FAILED)
+
+
+def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[Cycles]) -> list[tuple[float, float]]:
+    """Speed intervals where a stable cycle of ``branches`` coexists with the stable straight run.
+
+    The stable stretches of each branch (between consecutive stable points) are merged, and the
+    straight run's ``unstable`` ranges (:func:`unstable_ranges`) are cut out of them.
+    """
+    segments = [(float(min(b.V[i], b.V[i + 1])), float(max(b.V[i], b.V[i + 1])))
+                for b in branches for i in range(len(b.V) - 1) if b.stable[i] and b.stable[i + 1]]
+    return _subtract(_merge(segments), unstable)
+
+
+# --------------------------------------------------------------------------- basins
+def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, seed: int = 0) -> LIMResult:
+    """Local integrity measure of ``x = 0`` at speed ``V`` (basins engine; default ``DynIn()``)."""
+    return (estimator or DynIn()).estimate(_problem(model, p, V), seed)
+
+
+def _problem(model: WheelModel, p: Params, V: float) -> Problem:
+    """The basins engine's problem: ``x = 0`` at ``V`` in the model's box (escape at twice its size)."""
+    box = np.asarray(model.box)
+    space = PhaseSpace(weights=model.weights, lower=-box, upper=box, limits=tuple(2 * box))
+    return Problem(system=model.system, par=np.asarray(model.par(p, V), dtype=float), x_e=np.zeros(model.n),
+                   space=space)
+
+
+# --------------------------------------------------------------------------- the study, per model
+#: Resolutions for the chapter's ``quality``: cells ``N`` of the semi-discretised tyre (second-order
+#: upwind) and the cell counts of its convergence study, speeds of the linear scans, tuning grid and evaluations, the k_nl grid of the cycle study,
+#: continuation steps and mesh, and the LIM cells and DynIn budget.
+PRESETS: dict[str, dict] = {
+    "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "max_evaluations": 80, "k_nl": (0.0, -0.1), "cycle_steps": 40,
+             "ntst": 16, "lim_V": 2, "lim_k_nl": 2, "lim_runs": 4, "t_final": 150.0},
+    "book": {"N": 10, "convergence_N": (5, 10, 20, 40, 80), "n_V": 300, "n_grid": 8, "max_evaluations": 100, "k_nl": (0.0, -0.05, -0.1),
+             "cycle_steps": 120, "ntst": 40, "lim_V": 3, "lim_k_nl": 3, "lim_runs": 24, "t_final": 1000.0},
+    "paper": {"N": 20, "convergence_N": (5, 10, 20, 40, 80, 160), "n_V": 600, "n_grid": 12, "max_evaluations": 200, "k_nl": tuple(np.linspace(0.1, -0.2, 13)),
+              "cycle_steps": 200, "ntst": 30, "lim_V": 15, "lim_k_nl": 21, "lim_runs": 80, "t_final": 2000.0},
+}
+
+#: The models of the study by name: paper, string (finite-contact string tyre), brush, rigid.
+MODELS = ("paper", "string", "brush", "rigid")
+
+
+def model(name: str, N: int = 10) -> WheelModel:
+    """The study's model ``name`` (one of :data:`MODELS`); ``N`` cells for the finite-contact tyres."""
+    if name not in MODELS:
+        raise ValueError(f"model name must be one of {MODELS}, got {name!r}")
+    return {"paper": paper_model, "rigid": rigid_model}[name]() if name in ("paper", "rigid") else \
+        (string_model if name == "string" else brush_model)(N)
+
+
+def speed_grid(n_V: int, V_range: tuple[float, float] = (0.05, 200.0)) -> np.ndarray:
+    """The log-spaced speeds of the linear scans."""
+    return np.geomspace(*V_range, n_V)
+
+
+def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str = "book",
+                 gamma: tuple[float, float] = (0.6, 2.0)) -> dict[str, np.ndarray]:
+    """The optimal linear absorbers of model ``name`` for each objective, and the paper's tuning (``p``'s),
+    searched over the frequency ratios ``gamma`` (and damping ratios 0.01-0.5).
+
+    Returns arrays over ``["given", *objectives]``: ``k_a, c_a, gamma, zeta_a, v_min, v_max, width``
+    and ``ranges`` (padded with NaN, shape ``(len, 4, 2)``: at most four unstable intervals kept).
+    """
+    res = PRESETS[quality]
+    m, V = model(name, res["N"]), speed_grid(res["n_V"])
+    rows = [evaluate_tuning(m, p, V)] + [optimise_tuning(m, p, o, V, gamma=gamma, n_grid=res["n_grid"],
+                                                          max_evaluations=res["max_evaluations"]) for o in objectives]
+    ranges = np.full((len(rows), 4, 2), np.nan)
+    for i, t in enumerate(rows):
+        for j, iv in enumerate(t.ranges[:4]):
+            ranges[i, j] = iv
+    out = {k: np.array([getattr(t, k) for t in rows]) for k in ("k_a", "c_a", "gamma", "zeta_a")}
+    out.update({k: np.array([t.values[k] for t in rows]) for k in ("v_min", "v_max", "width")})
+    return out | {"ranges": ranges, "objective": np.array([t.objective for t in rows])}
+
+
+def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, np.ndarray]:
+    """Every Hopf point of ``x = 0`` (finite ends of :func:`unstable_ranges`) of model ``name`` for ``p``:
+    arrays ``V, omega, l1`` (at ``k_nl = 0``), ``dl1_dk_nl``, ``k_nl_critical``, ``residual``."""
+    res = PRESETS[quality]
+    m, V = model(name, res["N"]), speed_grid(res["n_V"])
+    ends = [v for iv in unstable_ranges(m, p, V) for v in iv if math.isfinite(v) and v > V[0]]
+    cs = [hopf_criticality(m, p, v) for v in ends]
+    return {"V": np.array([c.V for c in cs]), "omega": np.array([c.omega for c in cs]),
+            "l1": np.array([c.l1 for c in cs]), "dl1_dk_nl": np.array([c.dl1_dk_nl for c in cs]),
+            "k_nl_critical": np.array([c.k_nl_critical for c in cs]), "residual": np.array([c.residual for c in cs])}
+
+
+def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str = "book") -> dict[str, np.ndarray]:
+    """Cycle branches from every Hopf point for each ``k_nl`` of the preset, and the bistable ranges.
+
+    Returns the branch points stacked (``k_nl, hopf_V, V, amplitude, stable``, one entry per point),
+    the bistable intervals (``bistable``, shape ``(m, 3)``: ``k_nl, lo, hi``), the stop reasons
+    (``stops``: ``k_nl, hopf_V, ok``), the folds and the Neimark-Sacker points (``folds``, ``ns``:
+    ``k_nl, V``).
+    """
+    res = PRESETS[quality]
+    m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
+    cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable")}
+    bistable, stops, folds, ns = [], [], [], []
+    for k in res["k_nl"]:
+        q = p.replace(k_nl=float(k))
+        unstable = unstable_ranges(m, q, Vg)
+        ends = [v for iv in unstable for v in iv if math.isfinite(v) and bounds[0] < v < bounds[1]]
+        branches = [cycle_branch(m, q, v, bounds, ntst=res["ntst"], max_steps=res["cycle_steps"], ds_max=0.5)
+                    for v in ends]
+        for b in branches:
+            for key, val in (("k_nl", np.full(b.V.size, k)), ("hopf_V", np.full(b.V.size, b.hopf_V)), ("V", b.V),
+                             ("amplitude", b.amplitude), ("stable", b.stable)):
+                cols[key].append(val)
+            stops.append((k, b.hopf_V, float(b.status is CycleStatus.OK)))
+            folds += [(k, f) for f in b.folds]
+            ns += [(k, v) for v in b.ns]
+        bistable += [(k, lo, hi) for lo, hi in bistable_ranges(unstable, branches)]
+    out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
+    return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
+                  "folds": np.array(folds).reshape(-1, 2), "ns": np.array(ns).reshape(-1, 2)}
+
+
+def lim_study(name: str, p: Params, V: Sequence[float], k_nl: Sequence[float], quality: str = "book",
+              seed: int = 0) -> dict[str, np.ndarray]:
+    """LIM of ``x = 0`` of model ``name`` on the grid ``k_nl x V`` (DynIn with the preset's budget);
+    NaN where ``x = 0`` is unstable. Arrays ``V``, ``k_nl`` and ``lim`` (shape ``(len(k_nl), len(V))``)."""
+    res = PRESETS[quality]
+    m = model(name, res["N"])
+    est = DynIn(n_runs=res["lim_runs"], t_final=res["t_final"])
+    out = np.full((len(k_nl), len(V)), np.nan)
+    cells, problems = [], []
+    for i, k in enumerate(k_nl):
+        q = p.replace(k_nl=float(k))
+        for j, v in enumerate(V):
+            if abscissa(m, q, v) < 0:
+                cells.append((i, j))
+                problems.append(_problem(m, q, v))
+    if problems:
+        for (i, j), r in zip(cells, est.estimate(problems, [seed + c for c in range(len(problems))])):
+            out[i, j] = r.radius
+    return {"V": np.asarray(V, dtype=float), "k_nl": np.asarray(k_nl, dtype=float), "lim": out}
+
+
+#: The paper's conclusions, in the order of the chapter's table.
+CONCLUSIONS = ("the absorber greatly enlarges the stable speed range",
+               "large bistable regions exist with a linear absorber",
+               "softening removes them and lowers the shimmy amplitude",
+               "quasiperiodic motion is marginal",
+               "softening raises the LIM (until the static loss of stability)")
+
+
+def _length(bistable: np.ndarray, k: float) -> float:
+    b = bistable[bistable[:, 0] == k]
+    return float(np.sum(b[:, 2] - b[:, 1]))
+
+
+def _cell(holds: bool | None, numbers: str) -> str:
+    word = {True: "holds", False: "does not hold", None: "undecided"}[holds]
+    return f"{word}: {numbers}"
+
+
+def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence[float]) -> list[dict]:
+    """Verdict and numbers of each of :data:`CONCLUSIONS` for each model, from the study's results.
+
+    Parameters (dicts by model name)
+    --------------------------------
+    own : unstable ranges without the absorber.
+    tunes : :func:`tuning_study` results (row 1 is the design tuning used below).
+    cycles : :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
+    lims : :func:`lim_study` results at the design tuning.
+
+    Returns
+    -------
+    list of dict
+        ``model, conclusion, holds`` (True, False, or None where the numbers cannot decide it),
+        ``numbers`` (str) and ``cell`` (the table's text).
+
+    Rules: (1) ``v_max`` of the best absorber is finite and at most half the wheel's own; (2) the
+    bistable length at ``k_nl = 0`` is at least a quarter of the unstable width (undecided when it is
+    not and a branch at ``k_nl = 0`` ended early: the missing part could hold more); (3) some softening of
+    the grid leaves no bistable range and the largest stable-cycle amplitude at the softest ``k_nl`` is
+    below that at 0 (undecided if there is nothing to remove); (4) no Neimark-Sacker point on any
+    computed branch (undecided otherwise: the torus' extent is not computed); (5) the LIM at the first
+    softening of the grid exceeds that at ``k_nl = 0`` at most speeds where both are stable.
+    """
+    soft = sorted(k for k in k_nl if k < 0)[::-1]
+    out = []
+    for m in tunes:
+        t, c, L = tunes[m], cycles[m], lims[m]
+        v_own, v_opt = own[m][-1][1], float(t["v_max"][1])
+        w = float(t["v_max"][1] - t["v_min"][1])
+        rows = []
+        rows.append((math.isfinite(v_opt) and v_opt <= 0.5 * v_own,
+                     f"v_max {v_own:.4g} without, {v_opt:.4g} with the best absorber"
+                     + (f" (onset {own[m][0][0]:.3g} -> {float(t['v_min'][1]):.3g})" if not math.isfinite(v_opt) else "")))
+        L0 = _length(c["bistable"], 0.0)
+        done = c["stops"][c["stops"][:, 0] == 0.0]
+        note = f"; {int(done[:, 2].sum())}/{len(done)} branches complete" if len(done) else ""
+        large = L0 >= 0.25 * w if math.isfinite(w) else L0 > 0
+        complete = bool(len(done)) and bool(done[:, 2].all())
+        rows.append((large if large or complete else None,
+                     f"bistable length {L0:.3g} at k_nl = 0 (unstable width {w:.3g}){note}"))
+        removed = next((k for k in soft if _length(c["bistable"], k) == 0.0), None)
+        amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"]], initial=0.0))
+        if L0 == 0.0:
+            rows.append((None, "no bistable range at k_nl = 0 to remove"))
+        elif not soft:
+            rows.append((None, "no softening computed"))
+        else:
+            holds = removed is not None and amp(soft[-1]) < amp(0.0)
+            rows.append((holds, (f"removed at k_nl = {removed:g}" if removed is not None else
+                                 f"not removed down to k_nl = {soft[-1]:g}")
+                         + f"; largest amplitude {amp(0.0):.3g} -> {amp(soft[-1]):.3g} rad"))
+        ns = c["ns"]
+        rows.append((True, "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
+                    (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
+                     + " (torus extent not computed)"))
+        ks = list(L["k_nl"])
+        if 0.0 in ks and len(ks) > 1:
+            a, b = L["lim"][ks.index(0.0)], L["lim"][1]
+            both = np.isfinite(a) & np.isfinite(b)
+            up = int(np.sum(b[both] > a[both]))
+            rows.append((bool(both.any() and up > both.sum() / 2),
+                         f"LIM higher at k_nl = {ks[1]:g} than at 0 at {up}/{int(both.sum())} speeds"
+                         " (static loss of stability not computed)"))
+        else:
+            rows.append((None, "not computed"))
+        for conclusion, (holds, numbers) in zip(CONCLUSIONS, rows):
+            out.append({"model": m, "conclusion": conclusion, "holds": None if holds is None else bool(holds),
+                        "numbers": numbers, "cell": _cell(None if holds is None else bool(holds), numbers)})
+    return out

@@ -1,0 +1,501 @@
+"""The reproduction page: every recorded claim once, tallied, and the differences grouped by cause.
+
+:class:`ReproductionPage` reads the claims the chapters recorded (:func:`results.load_claims`) and
+sorts each into one of four kinds:
+
+- *agree* and *differ*: a statement of the paper, with our verdict;
+- *check*: a diagnostic of ours (:attr:`Claim.check <shimmylib.compendium.results.Claim>`, or a
+  match in :data:`CHECKS`), such as a model variant that explains a difference or two methods
+  compared; shown apart, never counted as an agreement;
+- *beyond*: a result the paper does not state (``Claim.beyond_paper``).
+
+A statement of the paper checked in two chapters (the same paper number and the same computed value,
+see :func:`merge_repeated`) is one claim: it is counted once and shown once, with a link to each
+chapter. Every difference is filed under a :class:`Cause` (``Claim.cause``, or a match in
+:data:`CAUSES`); a difference no cause matches is shown under "cause not filed".
+
+The page's HTML (:meth:`ReproductionPage.tally_html` and the other ``*_html`` methods) links each row
+to the cell that recorded it, through the anchor :func:`results.claim_anchor` gives and
+:data:`CHAPTER_PAGE`, the one place that says where chapter pages live. Numeric claims get a relative
+difference; notes become numbered footnotes, each distinct note once. The tables are readable at a
+1000 px window and, through a stacked layout, at phone width.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+from dataclasses import dataclass
+from fnmatch import fnmatchcase
+from pathlib import Path
+
+import pandas as pd
+
+from .results import load_claims, results_dir, tolerance_text
+
+__all__ = ["CHAPTER_PAGE", "Cause", "CAUSES", "CHECKS", "SECTION_TITLES", "chapter_link", "claims_frame",
+           "merge_repeated", "relative_difference", "ReproductionPage"]
+
+#: Where a chapter page lives, relative to the reproduction page (the book serves the notebooks from
+#: ``book/notebooks -> ../notebooks``); ``{notebook}`` is the notebook's name without ``.ipynb``.
+CHAPTER_PAGE = "../notebooks/{notebook}.html"
+
+#: Short topic of each section of the paper, for the tally.
+SECTION_TITLES = {
+    "3.1": "stability of the wheel",
+    "3.2": "bifurcations of the wheel",
+    "4.1": "tuning the absorber",
+    "4.2": "Hopf criticality with the absorber",
+    "4.3": "global behaviour with the absorber",
+}
+
+
+@dataclass(frozen=True)
+class Cause:
+    """A reason shared by one or more differences with the paper.
+
+    ``claims`` are ``(notebook, quantity pattern)`` pairs, the pattern in :func:`fnmatch.fnmatchcase`
+    syntax (``*`` for any text, such as a number the quantity embeds); ``notebook`` is the chapter
+    where the cause is explained. ``explanation`` is our reading of the evidence, in words: the
+    numbers are the claims' own.
+    """
+
+    key: str
+    title: str
+    explanation: str
+    notebook: str
+    claims: tuple[tuple[str, str], ...]
+
+    def matches(self, notebook: str, quantity: str) -> bool:
+        return any(nb == notebook and fnmatchcase(quantity, pattern) for nb, pattern in self.claims)
+
+
+#: The causes of the differences, in the order the page shows them (by section of the paper).
+CAUSES = (
+    Cause("fig3a-sign", "No subcritical stretch on the wheel's boundary (Fig. 3a)",
+          "Our rho is negative along the whole stability boundary of the wheel alone, so there is no "
+          "Bautin point. The least negative point is confirmed supercritical by shooting for the stable "
+          "cycle, and the variant with the relaxation length frozen (next cause) gives no positive "
+          "stretch either. What produced the paper's subcritical region is not known.",
+          "02_hopf_analysis",
+          (("02_hopf_analysis", "sign of the Poincare-Lyapunov constant along the wheel's stability boundary*"),)),
+    Cause("rounded-optimum", "The printed optimum is rounded across a jump",
+          "The v_max optimum lies on the edge where a thin unstable interval near V = 9 vanishes. The "
+          "tuning the paper prints, rounded to four digits, lies just on the unstable side of that edge "
+          "in our model, so sup U there is the end of the thin interval. On the good side of the edge "
+          "we find the paper's v_max and its tuning (agreements of 4.1).",
+          "03_nltva_tuning",
+          (("03_nltva_tuning", "v_max at the printed optimal tuning*"),)),
+    Cause("flat-c_a", "v_min is flat in c_a at its optimum",
+          "Along the jump boundary where v_min is largest the objective hardly changes with c_a, so the "
+          "optimal c_a, and zeta_a with it, is poorly determined. The optimal v_min, k_a and gamma agree.",
+          "03_nltva_tuning",
+          (("03_nltva_tuning", "c_a maximising v_min"), ("03_nltva_tuning", "zeta_a maximising v_min"))),
+    Cause("relaxation-length", "Relaxation length in the normal form",
+          "The slopes of rho in k_nl, which come from the absorber's cubic spring, match the paper's. "
+          "The constant parts, which come from the tyre, are a few per cent lower, and the thresholds "
+          "move with them. Holding the relaxation length at sigma0 in the cubic terms, instead of "
+          "letting it shrink with slip as Eq. (1) states, reproduces the paper's numbers (the checks "
+          "below); our results keep Eq. (1) as written.",
+          "02_hopf_analysis",
+          (("02_hopf_analysis", "k_nl at which the * Hopf point changes criticality"),
+           ("02_hopf_analysis", "rho at k_nl = 0 at the * Hopf point*"))),
+    Cause("torus-where-stable", "A torus where the straight run is stable",
+          "The Neimark-Sacker locus crosses the upper stability boundary, so for a small range of "
+          "softening a torus is born at speeds where the straight run is still linearly stable, and "
+          "simulation finds it persisting there next to the stable equilibrium. The paper places every "
+          "quasiperiodic motion inside the unstable range.",
+          "05_quasiperiodicity",
+          (("05_quasiperiodicity", "quasiperiodic motion only where x = 0 is linearly unstable"),)),
+    Cause("torus-amplitude", "Amplitude of the quasiperiodic motion",
+          "For some softening the largest |psi| on a torus exceeds that of the unstable cycle at the same "
+          "speed by more than the bound fixed before the run (the note says where). Against the stable "
+          "cycle next to the torus range the ratio is larger still.",
+          "05_quasiperiodicity",
+          (("05_quasiperiodicity", "quasiperiodic amplitude not much larger than the unstable periodic one"),)),
+    Cause("global-stability", "Global stability at large softening (Fig. 10)",
+          "The paper finds the straight run practically globally stable for a small softening, and a LIM "
+          "that falls at large softening only because of static equilibria. In our maps the LIM does not "
+          "reach the edge of the phase-space box at every speed for any softening computed, and at the "
+          "strongest softenings some runs stay on a sustained oscillation: another attractor.",
+          "06_integrity",
+          (("06_integrity", "a small softening makes the equilibrium practically globally stable*"),
+           ("06_integrity", "no other attractor behind the fall at large softening"))),
+)
+
+#: Recorded claims that are diagnostics of ours, not statements of the paper, for chapters that do
+#: not set ``Claim.check`` themselves: ``(notebook, quantity pattern, key of the cause it explains)``,
+#: the pattern as in :class:`Cause`, the key "" for a cross-check that explains no difference.
+CHECKS = (
+    ("02_hopf_analysis", "* sigma frozen at sigma0 in the cubic terms", "relaxation-length"),
+    ("05_quasiperiodicity", "Neimark-Sacker points: shooting * and collocation * agree", ""),
+)
+
+_UNFILED = Cause("", "Cause not filed", "No cause is filed for these differences yet; each note says "
+                 "what the chapter found.", "", ())
+
+
+def chapter_link(notebook: str, anchor: str = "") -> str:
+    """URL of a chapter page (and a claim's anchor in it), relative to the reproduction page."""
+    return CHAPTER_PAGE.format(notebook=notebook) + (f"#{anchor}" if anchor else "")
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def relative_difference(paper, ours) -> float:
+    """(ours - paper) / |paper| for two numbers; NaN if either is not a number or paper is 0."""
+    if not (_is_number(paper) and _is_number(ours)) or paper == 0:
+        return math.nan
+    return (ours - paper) / abs(paper)
+
+
+def _listed_check(row: dict) -> tuple[str, str, str] | None:
+    return next((c for c in CHECKS if c[0] == row["notebook"] and fnmatchcase(row["quantity"], c[1])), None)
+
+
+def _kind(row: dict) -> str:
+    if row["beyond_paper"]:
+        return "beyond"
+    if row["check"] or _listed_check(row):
+        return "check"
+    return "agree" if row["verdict"] else "differ"
+
+
+def _cause(row: dict) -> str:
+    if row["cause"]:
+        return row["cause"]
+    if listed := _listed_check(row):
+        return listed[2]
+    return next((c.key for c in CAUSES if c.matches(row["notebook"], row["quantity"])), "")
+
+
+def merge_repeated(frame: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
+    """One row per distinct statement of the paper.
+
+    Two rows of kind agree/differ are the same statement when both are numeric, the paper's numbers
+    are equal and ours agree to ``rtol`` (the same quantity computed in two chapters, such as the
+    wheel-alone range in sections 3.1 and 4.1). The first by section and chapter is kept; ``also``
+    lists the ``(notebook, anchor)`` of the others, and the kept row differs if any of them does.
+    """
+    frame = frame.copy()
+    frame["also"] = [[] for _ in range(len(frame))]
+    keep = []
+    for i, row in frame.iterrows():
+        twin = next((j for j in keep if _same_statement(frame.loc[j], row, rtol)), None)
+        if twin is None:
+            keep.append(i)
+            continue
+        frame.at[twin, "also"] = frame.at[twin, "also"] + [(row["notebook"], row["anchor"])]
+        if row["kind"] == "differ":
+            frame.at[twin, "kind"] = "differ"
+            frame.at[twin, "cause"] = frame.at[twin, "cause"] or row["cause"]
+    return frame.loc[keep].reset_index(drop=True)
+
+
+def _same_statement(a: pd.Series, b: pd.Series, rtol: float) -> bool:
+    paper_kinds = {"agree", "differ"}
+    return (a["kind"] in paper_kinds and b["kind"] in paper_kinds and a["notebook"] != b["notebook"]
+            and a["numeric"] and b["numeric"] and a["paper"] == b["paper"]
+            and math.isclose(a["ours"], b["ours"], rel_tol=rtol, abs_tol=0.0))
+
+
+def claims_frame(directory: Path | str | None = None) -> pd.DataFrame:
+    """Every recorded claim once, as a DataFrame ordered by section and chapter.
+
+    Columns: the :class:`~shimmylib.compendium.results.Claim` fields, ``notebook``, ``verdict``,
+    ``anchor``, ``kind`` ("agree", "differ", "check", "beyond"), ``cause`` (a :class:`Cause` key, for
+    differences and checks; "" when none), ``numeric`` (both values numbers), ``rel_diff``
+    (:func:`relative_difference`), ``tolerance``
+    (text) and ``also`` (see :func:`merge_repeated`). Raises FileNotFoundError without claims.
+    """
+    rows = load_claims(directory)
+    if not rows:
+        raise FileNotFoundError(f"no recorded claims in {directory or results_dir()}: run the notebooks first")
+    for row in rows:
+        row["kind"] = _kind(row)
+        row["cause"] = _cause(row)
+        row["numeric"] = _is_number(row["paper"]) and _is_number(row["ours"])
+        row["rel_diff"] = relative_difference(row["paper"], row["ours"])
+        row["tolerance"] = tolerance_text(row)
+    frame = pd.DataFrame(rows).sort_values(["section", "notebook"], kind="stable").reset_index(drop=True)
+    return merge_repeated(frame)
+
+
+# ----------------------------------------------------------------------------------- formatting
+_GREEK = {"alpha": "α", "gamma": "γ", "zeta": "ζ", "rho": "ρ", "sigma": "σ", "psi": "ψ", "phi": "φ",
+          "omega": "ω", "lambda": "λ", "Delta": "Δ"}
+_GREEK_WORD = re.compile(r"\b(" + "|".join(_GREEK) + r")(0|_[A-Za-z0-9]+)?\b")
+_SUBSCRIPT = re.compile(r"\b([A-Za-z])_(nl|max|min|a|z|cr|V|[0-9])\b")
+
+
+def _greek(m: re.Match) -> str:
+    """A Greek name with its suffix as HTML: psi -> ψ, sigma0 -> σ<sub>0</sub>, psi_dot -> ψ̇."""
+    letter, suffix = _GREEK[m[1]], m[2] or ""
+    if suffix == "_dot":
+        return f"<i>{letter}\u0307</i>"
+    return f"<i>{letter}</i>" + (f"<sub>{suffix.lstrip('_')}</sub>" if suffix else "")
+
+
+def _symbols(text: str) -> str:
+    """Escape ``text`` for HTML and write the paper's symbols in it as symbols (k_nl -> k<sub>nl</sub>)."""
+    out = html.escape(str(text), quote=False)
+    out = _GREEK_WORD.sub(_greek, out)
+    return _SUBSCRIPT.sub(lambda m: f"<i>{m[1]}</i><sub>{m[2]}</sub>", out)
+
+
+def _number(x) -> str:
+    if not _is_number(x):
+        return _symbols(x)
+    return f"{x:.6g}".replace("-", "−")
+
+
+def _percent(d: float) -> str:
+    """A relative difference as a signed percentage with two significant digits ("+0.12 %")."""
+    if math.isnan(d):
+        return ""
+    if abs(d) < 5e-6:
+        return "0 %"
+    p = 100 * d
+    text = f"{p:+.0f}" if abs(p) >= 99.5 else f"{float(f'{p:.2g}'):+g}"
+    return f"{text} %".replace("-", "−")
+
+
+def _tolerance(row: pd.Series) -> str:
+    """The tolerance, short: "0.5 %" (relative), "±0.05" (absolute), or the words of :func:`tolerance_text`."""
+    if row["rel_tol"] and not row["abs_tol"]:
+        return f"{row['rel_tol'] * 100:g} %"
+    if row["abs_tol"] and not row["rel_tol"]:
+        return f"±{row['abs_tol']:g}"
+    return row["tolerance"]
+
+
+_CSS = """<style>
+.repro table { width: 100%; border-collapse: collapse; font-size: 0.9em; margin: 0.3em 0 1.2em; }
+.repro th, .repro td { text-align: left; vertical-align: top; padding: 0.3em 0.45em;
+  border-bottom: 1px solid var(--pst-color-border, #ccc); overflow-wrap: break-word; }
+.repro table.tally td:first-child { white-space: nowrap; }
+.repro th { font-weight: 600; }
+.repro td.num, .repro th.num { text-align: right; white-space: nowrap; }
+.repro .muted, .repro .tol { color: var(--pst-color-text-muted, #666); font-size: 0.85em; }
+.repro .tol { display: block; }
+.repro .differ { color: var(--pst-color-danger, #b71c1c); font-weight: 600; }
+.repro .cause { margin: 1em 0 0.2em; }
+.repro ol.notes { font-size: 0.85em; padding-left: 2em; }
+.repro ol.notes li { margin-bottom: 0.35em; }
+@media (max-width: 640px) {
+  .repro table.claims, .repro table.claims tbody { display: block; width: 100%; }
+  .repro table.claims thead, .repro table.claims colgroup { display: none; }
+  .repro table.claims tr { display: block; padding: 0.35em 0;
+    border-bottom: 1px solid var(--pst-color-border, #ccc); }
+  .repro table.claims td { display: inline-block; border: none; padding: 0.1em 0.6em 0.1em 0; }
+  .repro table.claims td.claim { display: block; }
+  .repro table.claims td.text { display: block; }
+  .repro table.claims td[data-label]::before { content: attr(data-label) " "; font-weight: 600;
+    color: var(--pst-color-text-muted, #666); font-size: 0.85em; }
+  .repro .tol { display: inline; }
+  .repro table.tally { font-size: 0.8em; }
+  .repro table.tally th, .repro table.tally td { padding: 0.25em 0.25em; }
+}
+</style>"""
+
+
+class ReproductionPage:
+    """The reproduction page over a folder of recorded claims (default :func:`results.results_dir`).
+
+    ``frame`` is :func:`claims_frame`. The ``*_html`` methods return HTML strings for
+    :class:`IPython.display.HTML`; footnotes are numbered in the order the page shows its parts
+    (differences by cause, agreements by section, checks, beyond the paper).
+    """
+
+    def __init__(self, directory: Path | str | None = None):
+        self.frame = claims_frame(directory)
+        self.causes = self._causes()
+        self.notes = self._number_notes()
+
+    # ------------------------------------------------------------------------- data
+    def _causes(self) -> list[tuple[str, Cause, pd.DataFrame]]:
+        """(letter, cause, differing rows) for every cause with a difference, in page order."""
+        differ = self.frame[self.frame.kind == "differ"]
+        known = {c.key: c for c in CAUSES}
+        order = [c.key for c in CAUSES] + sorted(set(differ.cause) - set(known) - {""}) + [""]
+        groups = []
+        for key in order:
+            rows = differ[differ.cause == key]
+            if len(rows):
+                cause = known.get(key) or (_UNFILED if not key else Cause(key, key, "", "", ()))
+                groups.append((chr(ord("A") + len(groups)), cause, rows))
+        return groups
+
+    def _parts(self) -> list[pd.DataFrame]:
+        """The page's tables in display order (footnote numbering follows it)."""
+        return ([rows for _, _, rows in self.causes]
+                + [self.frame[(self.frame.kind == "agree") & (self.frame.section == s)] for s in self.sections()]
+                + [self.frame[self.frame.kind == "check"], self.frame[self.frame.kind == "beyond"]])
+
+    def _number_notes(self) -> dict[str, int]:
+        notes: dict[str, int] = {}
+        for part in self._parts():
+            for note in part.note:
+                if note and note not in notes:
+                    notes[note] = len(notes) + 1
+        return notes
+
+    def sections(self) -> list[str]:
+        """The sections with claims, in order."""
+        return list(dict.fromkeys(self.frame.section))
+
+    def tally(self) -> pd.DataFrame:
+        """Per section: its topic and the number of distinct claims that agree, differ, are checks of
+        ours, or go beyond the paper; a last row "all" sums them."""
+        counts = pd.crosstab(self.frame.section, self.frame.kind).reindex(
+            index=self.sections(), columns=["agree", "differ", "check", "beyond"], fill_value=0)
+        counts.insert(0, "topic", [self._topic(s) for s in counts.index])
+        counts.loc["all"] = ["", *counts[["agree", "differ", "check", "beyond"]].sum()]
+        return counts.rename(columns={"check": "checks"}).rename_axis("section")
+
+    def _topic(self, section: str) -> str:
+        if section in SECTION_TITLES:
+            return SECTION_TITLES[section]
+        notebooks = self.frame.notebook[self.frame.section == section].unique()
+        return ", ".join(re.sub(r"^\d+_", "", nb).replace("_", " ") for nb in notebooks)
+
+    def cause_of(self, key: str) -> tuple[str, Cause] | None:
+        """(letter, cause) of a cause key shown on the page, or None (also for "", no cause)."""
+        return next(((letter, c) for letter, c, _ in self.causes if key and c.key == key), None)
+
+    # ------------------------------------------------------------------------- HTML
+    def tally_html(self) -> str:
+        """The tally as a table (with the page's style sheet, so call it first)."""
+        t = self.tally()
+        head = "".join(f'<th class="num">{c}</th>' for c in ("agree", "differ", "checks", "beyond"))
+        body = []
+        for section, r in t.iterrows():
+            cells = "".join(f'<td class="num{" differ" if c == "differ" and r[c] else ""}">{r[c]}</td>'
+                            for c in ("agree", "differ", "checks", "beyond"))
+            label = f"<strong>{section}</strong>" if section == "all" else section
+            body.append(f"<tr><td>{label}</td><td>{_symbols(r['topic'])}</td>{cells}</tr>")
+        return (f'{_CSS}<div class="repro"><table class="tally"><thead><tr><th>§</th><th>topic</th>{head}'
+                f'</tr></thead><tbody>{"".join(body)}</tbody></table></div>')
+
+    def differences_html(self) -> str:
+        """Each cause (letter, title, explanation, chapter) followed by its differing claims."""
+        if not self.causes:
+            return '<div class="repro"><p>Every claim of the paper agrees with ours.</p></div>'
+        blocks = []
+        for letter, cause, rows in self.causes:
+            where = (f' <a class="muted" href="{chapter_link(cause.notebook)}">ch. {_chapter(cause.notebook)}</a>'
+                     if cause.notebook else "")
+            blocks.append(f'<p class="cause" id="cause-{letter}"><strong>{letter}. {_symbols(cause.title)}</strong>'
+                          f' ({len(rows)})</p><p>{_symbols(cause.explanation)}{where}</p>'
+                          + self._tables(rows, verdict=False))
+        return f'<div class="repro">{"".join(blocks)}</div>'
+
+    def agreements_html(self) -> str:
+        """The claims that agree, one table per section."""
+        blocks = []
+        for s in self.sections():
+            rows = self.frame[(self.frame.kind == "agree") & (self.frame.section == s)]
+            if len(rows):
+                blocks.append(f'<p class="cause"><strong>{s}</strong> {_symbols(self._topic(s))} ({len(rows)})</p>'
+                              + self._tables(rows, verdict=False))
+        return f'<div class="repro">{"".join(blocks)}</div>'
+
+    def checks_html(self) -> str:
+        """Our own diagnostics, with the cause each explains and their verdicts."""
+        return self._kind_html("check", "No checks recorded.")
+
+    def beyond_html(self) -> str:
+        """Results beyond the paper, with the verdict of our own test where there is one."""
+        return self._kind_html("beyond", "No results beyond the paper are recorded yet.")
+
+    def _kind_html(self, kind: str, empty: str) -> str:
+        rows = self.frame[self.frame.kind == kind]
+        return f'<div class="repro">{self._tables(rows, verdict=True) if len(rows) else f"<p>{empty}</p>"}</div>'
+
+    def notes_html(self) -> str:
+        """The numbered notes."""
+        items = "".join(f'<li id="note-{n}">{_symbols(text)}</li>' for text, n in self.notes.items())
+        return f'<div class="repro"><ol class="notes">{items}</ol></div>' if items else ""
+
+    def summary_html(self) -> str:
+        """The page's findings in a few sentences, with the counts."""
+        t = self.tally().loc["all"]
+        n_paper = t["agree"] + t["differ"]
+        filed = [(letter, c, rows) for letter, c, rows in self.causes if c.key]
+        unfiled = sum(len(rows) for _, c, rows in self.causes if not c.key)
+        causes = "; ".join(f'<a href="#cause-{letter}">{letter}</a>: {_symbols(c.title)} ({len(rows)})'
+                           for letter, c, rows in filed)
+        repeated = sum(len(a) for a in self.frame.also)
+        parts = [f"The chapters record <strong>{n_paper}</strong> distinct statements of the paper: "
+                 f"<strong>{t['agree']}</strong> agree with ours and <strong>{t['differ']}</strong> differ."]
+        if causes:
+            parts.append(f"They have {_count(len(filed), 'cause', 'causes')}: {causes}.")
+        if unfiled:
+            parts.append(f"{_count(unfiled, 'difference has', 'differences have')} no cause filed yet.")
+        if repeated:
+            parts.append(f"{_count(repeated, 'statement is', 'statements are')} checked in a second chapter "
+                         "and counted once.")
+        parts.append(f"{_count(t['checks'], 'row is a check', 'rows are checks')} of our own (not counted), and "
+                     f"{_count(t['beyond'], 'result goes', 'results go')} beyond the paper.")
+        return f'<div class="repro"><p>{" ".join(parts)}</p></div>'
+
+    def _tables(self, rows: pd.DataFrame, verdict: bool) -> str:
+        numeric, text = rows[rows.numeric], rows[~rows.numeric]
+        out = ""
+        if len(numeric):
+            head = ('<th>claim</th><th class="num">paper</th><th class="num">ours</th>'
+                    '<th class="num">Δ <span class="muted">(tol.)</span></th>' + ("<th>✓</th>" if verdict else ""))
+            body = "".join(
+                f'<tr><td class="claim">{self._claim_cell(r)}</td>'
+                f'<td class="num" data-label="paper">{_number(r["paper"])}</td>'
+                f'<td class="num" data-label="ours">{_number(r["ours"])}</td>'
+                f'<td class="num{" differ" if r["kind"] == "differ" else ""}" data-label="Δ">'
+                f'{_percent(r["rel_diff"])} <span class="tol">({_tolerance(r)})</span></td>'
+                + (self._verdict_cell(r) if verdict else "") + "</tr>"
+                for _, r in numeric.iterrows())
+            out += f'<table class="claims"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+        if len(text):
+            paper = any(p is not None for p in text.paper)  # no paper column where the paper states none
+            head = ("<th>claim</th>" + ("<th>paper</th>" if paper else "") + "<th>ours</th>"
+                    + ("<th>✓</th>" if verdict else ""))
+            body = "".join(
+                f'<tr><td class="claim">{self._claim_cell(r)}</td>'
+                + (f'<td class="text" data-label="paper">{"—" if r["paper"] is None else _number(r["paper"])}</td>'
+                   if paper else "")
+                + f'<td class="text" data-label="ours">{_number(r["ours"])}</td>'
+                + (self._verdict_cell(r) if verdict else "") + "</tr>"
+                for _, r in text.iterrows())
+            widths = '<col style="width:48%"><col style="width:21%">' if paper else '<col style="width:55%">'
+            out += (f'<table class="claims text"><colgroup>{widths}<col></colgroup>'
+                    f'<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>')
+        return out
+
+    def _claim_cell(self, r: pd.Series) -> str:
+        links = [f'<a href="{chapter_link(r["notebook"], r["anchor"])}">{_symbols(r["quantity"])}</a>']
+        if r["note"]:
+            n = self.notes[r["note"]]
+            links.append(f'<sup><a href="#note-{n}">{n}</a></sup>')
+        chapters = [f'<a href="{chapter_link(r["notebook"], r["anchor"])}">ch. {_chapter(r["notebook"])}</a>']
+        chapters += [f'<a href="{chapter_link(nb, anchor)}">{_chapter(nb)}</a>' for nb, anchor in r["also"]]
+        extra = ""
+        if r["kind"] == "check" and (shown := self.cause_of(r["cause"])):
+            extra = f', explains <a href="#cause-{shown[0]}">{shown[0]}</a>'
+        return f'{"".join(links)} <span class="muted">({", ".join(chapters)}{extra})</span>'
+
+    @staticmethod
+    def _verdict_cell(r: pd.Series) -> str:
+        mark = {True: "✓", False: '<span class="differ">✗</span>'}.get(r["verdict"], "—")
+        return f'<td data-label="✓">{mark}</td>'
+
+
+def _count(n: int, one: str, many: str) -> str:
+    return f"{n} {one if n == 1 else many}"
+
+
+def _chapter(notebook: str) -> str:
+    """The chapter number of a notebook name ("02_hopf_analysis" -> "2"), or the name itself."""
+    m = re.match(r"(\d+)_", notebook)
+    return str(int(m[1])) if m else notebook

@@ -1,0 +1,98 @@
+"""The shared figure style: sizes for the book's column, panel wrapping, log ticks, exact boundary curves."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from shimmylib.compendium import plotting  # noqa: E402
+from shimmylib.compendium.plotting.stability import boundary_segments  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _close():
+    yield
+    plt.close("all")
+
+
+def test_smallest_font_is_what_the_style_draws():
+    sizes = [plotting.STYLE[k] for k in ("font.size", "xtick.labelsize", "ytick.labelsize", "legend.fontsize",
+                                         "legend.title_fontsize", "axes.labelsize", "axes.titlesize")]
+    assert min(sizes) == plotting.SMALLEST_FONT_PT >= 10
+    assert plotting.STYLE["figure.dpi"] == plotting.STYLE["savefig.dpi"] == plotting.DPI >= 150
+
+
+@pytest.mark.parametrize("ncols, nrows, rows", [(1, 1, 1), (2, 1, 1), (3, 1, 2), (5, 1, 3), (3, 2, 4)])
+def test_figure_never_exceeds_the_column_and_wraps_panels(ncols, nrows, rows):
+    fig, axes = plotting.figure(ncols, nrows, width=13.0, squeeze=False)
+    assert fig.get_size_inches()[0] <= plotting.CONTENT_WIDTH_IN
+    assert axes.shape == (nrows, ncols)  # the shape callers index, whatever the layout
+    assert len(fig.axes) == nrows * ncols  # spare slots of the wrapped grid are removed
+    tops = {round(ax.get_position().y1, 6) for ax in fig.axes}
+    lefts = {round(ax.get_position().x0, 6) for ax in fig.axes}
+    assert len(tops) == rows and len(lefts) <= plotting.MAX_PANELS_PER_ROW
+
+
+def test_figure_squeezes_like_subplots():
+    assert isinstance(plotting.figure()[1], matplotlib.axes.Axes)
+    assert plotting.figure(2)[1].shape == (2,)
+    assert plotting.figure(3)[1].shape == (3,)
+    assert plotting.figure(2, 2)[1].shape == (2, 2)
+    with pytest.raises(ValueError, match="ncols"):
+        plotting.figure(0)
+
+
+@pytest.mark.parametrize("lo, hi", [(0.3, 0.7), (0.05, 200.0), (0.01, 1000.0), (2e-3, 5e-2)])
+def test_log_ticks_label_several_ticks(lo, hi):
+    fig, ax = plotting.figure()
+    ax.plot([lo, hi], [lo, hi])
+    ax.set(xscale="log", xlim=(lo, hi))
+    plotting.log_ticks(ax, "x")
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text() and lo <= t.get_position()[0] <= hi]
+    assert 3 <= len(labels) <= 10, labels
+
+
+def test_legend_below_sits_under_the_axes():
+    fig, ax = plotting.figure()
+    ax.plot([0, 1], [0, 1], label="a")
+    legend = plotting.legend_below(ax)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    assert legend.get_window_extent(renderer).y1 < ax.get_window_extent(renderer).y0
+
+
+def test_boundary_segments_close_an_ellipse_through_its_exact_roots():
+    # an ellipse (log V - 1)^2 / 0.25 + y^2 = 1: two roots per row for |y| < 1, none outside
+    y = np.linspace(-1.2, 1.2, 241)
+    half = 0.5 * np.sqrt(np.clip(1 - y**2, 0, None))
+    roots = np.where(np.abs(y)[:, None] < 1, np.exp(1 + np.array([-1, 1]) * half[:, None]), np.nan)
+    segs = boundary_segments(y, roots)
+    ends = segs.reshape(-1, 2)
+    on = (np.log(ends[:, 0]) - 1) ** 2 / 0.25 + ends[:, 1] ** 2
+    assert np.allclose(on, 1, atol=1e-12)  # every vertex is an exact root
+    caps = segs[segs[:, 0, 1] == segs[:, 1, 1]]  # horizontal segments: the two fold caps
+    assert len(caps) == 2 and np.all(np.abs(caps[:, 0, 1]) > 1 - 0.0101)  # within a row of the tip
+    # closed: every vertex is shared by exactly two segments
+    _, counts = np.unique(np.round(ends, 12), axis=0, return_counts=True)
+    assert np.all(counts == 2)
+
+
+def test_boundary_segments_reject_mismatched_rows():
+    with pytest.raises(ValueError, match="one row per value"):
+        boundary_segments(np.arange(3.0), np.ones((2, 2)))
+
+
+def test_stable_and_unstable_pieces_share_their_junction_points():
+    fig, ax = plt.subplots()
+    x = np.arange(6.0)
+    plotting.mark_stable_unstable(ax, x, x**2, [True, True, False, False, True, True])
+    solid, dashed = ax.lines
+    solid_pts = set(np.flatnonzero(np.isfinite(solid.get_ydata())))
+    dashed_pts = set(np.flatnonzero(np.isfinite(dashed.get_ydata())))
+    assert solid.get_linestyle() == "-" and dashed.get_linestyle() == "--"
+    assert solid_pts & dashed_pts == {2, 4}  # each run reaches one point into the next
+    assert solid_pts | dashed_pts == set(range(6))

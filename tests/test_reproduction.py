@@ -1,0 +1,138 @@
+"""The reproduction page: each claim once, tallies, causes, differences, links and notes."""
+
+import math
+import re
+
+import pytest
+
+from shimmylib.compendium import reproduction as rp
+from shimmylib.compendium.results import Recorder, claim_anchor
+
+
+def _record(tmp_path, notebook, *claims):
+    rec = Recorder(notebook, directory=tmp_path)
+    for section, quantity, paper, ours, kw in claims:
+        rec.claim(section, quantity, paper=paper, ours=ours, **kw)
+
+
+@pytest.fixture
+def page(tmp_path):
+    """Claims shaped like the book's: a value checked in two chapters, a variant that explains a
+    difference, a cross-check, a difference with a known cause, one without, and one beyond the paper."""
+    long_note = "the same long note, recorded for two claims"
+    _record(tmp_path, "01_wheel_stability",
+            ("3.1", "wheel alone: upper end", 89.71, 89.7120, {"rel_tol": 5e-4}),
+            ("3.1", "trail", 1.6, 1.5639, {"abs_tol": 0.05, "note": "paper says larger than 1.6"}))
+    _record(tmp_path, "03_nltva_tuning",
+            ("4.1", "v_max without absorber", 89.71, 89.7120, {"abs_tol": 0.01}),  # the same statement
+            ("4.1", "c_a maximising v_min", 0.01322, 0.013383, {"rel_tol": 0.01, "note": long_note}),
+            ("4.1", "zeta_a maximising v_min", 0.06882, 0.069642, {"rel_tol": 0.01, "note": long_note}),
+            ("4.1", "v_max at the printed optimal tuning k_a = 0.4030", 5.478, 9.0149, {"rel_tol": 0.01,
+                                                                                        "note": "jump"}))
+    _record(tmp_path, "02_hopf_analysis",
+            ("4.2", "k_nl at which the lower (V = 0.7467) Hopf point changes criticality", -0.02599, -0.02502,
+             {"rel_tol": 5e-3, "note": "sigma"}),
+            ("4.2", "k_nl at which the lower (V = 0.7467) Hopf point changes criticality, sigma frozen at sigma0 "
+                    "in the cubic terms", -0.02599, -0.025985, {"rel_tol": 5e-3}),
+            ("4.2", "softening helps", "yes", "yes", {"agrees": True}))
+    _record(tmp_path, "09_new",
+            ("4.3", "something new differs", "a", "b", {"agrees": False, "note": "unexplained"}),
+            ("4.3", "two methods agree", "(method check)", "0.01 apart", {"agrees": True, "check": True}),
+            ("8", "brush tyre: lower end", None, 0.31, {"beyond_paper": True}),
+            ("8", "brush tyre: two solvers agree", None, 1e-9, {"beyond_paper": True, "agrees": True}))
+    return rp.ReproductionPage(tmp_path)
+
+
+def test_a_statement_checked_in_two_chapters_is_one_claim(page):
+    f = page.frame
+    assert "v_max without absorber" not in set(f.quantity)
+    kept = f[f.quantity == "wheel alone: upper end"].iloc[0]
+    assert kept.also == [("03_nltva_tuning", claim_anchor("v_max without absorber"))]
+    assert len(f) == 13 - 1
+
+
+def test_repeats_are_merged_only_for_equal_values_and_a_difference_wins(tmp_path):
+    _record(tmp_path, "a", ("3.1", "x", 1.0, 1.004, {"rel_tol": 0.01}), ("3.1", "y", 2.0, 2.0, {"rel_tol": 0.1}))
+    _record(tmp_path, "b", ("4.1", "x again, stricter", 1.0, 1.004, {"rel_tol": 1e-3}),  # same values, differs
+            ("4.1", "y, other value", 2.0, 2.1, {"rel_tol": 0.1}))                    # another computation
+    f = rp.ReproductionPage(tmp_path).frame
+    assert list(f.quantity) == ["x", "y", "y, other value"]
+    assert list(f.kind) == ["differ", "agree", "agree"]
+
+
+def test_tally_counts_distinct_claims_and_keeps_checks_apart(page):
+    t = page.tally()
+    assert list(t.index) == ["3.1", "4.1", "4.2", "4.3", "8", "all"]
+    assert t.loc["3.1", ["agree", "differ", "checks", "beyond"]].tolist() == [2, 0, 0, 0]
+    assert t.loc["4.1", ["agree", "differ"]].tolist() == [0, 3]
+    # the frozen-sigma variant agrees with the paper but is a check (CHECKS), not an agreement
+    assert t.loc["4.2", ["agree", "differ", "checks"]].tolist() == [1, 1, 1]
+    assert t.loc["4.3", ["agree", "differ", "checks"]].tolist() == [0, 1, 1]
+    assert t.loc["8", "beyond"] == 2 and t.loc["8", "topic"] == "new"
+    assert t.loc["all", ["agree", "differ", "checks", "beyond"]].tolist() == [3, 5, 2, 2]
+    assert t.loc["3.1", "topic"] == rp.SECTION_TITLES["3.1"]
+
+
+def test_differences_are_grouped_by_cause_in_page_order(page):
+    groups = [(letter, cause.key, sorted(rows.quantity)) for letter, cause, rows in page.causes]
+    assert groups == [
+        ("A", "rounded-optimum", ["v_max at the printed optimal tuning k_a = 0.4030"]),
+        ("B", "flat-c_a", ["c_a maximising v_min", "zeta_a maximising v_min"]),
+        ("C", "relaxation-length", ["k_nl at which the lower (V = 0.7467) Hopf point changes criticality"]),
+        ("D", "", ["something new differs"]),
+    ]
+    check = page.frame[page.frame.quantity.str.contains("sigma frozen")].iloc[0]
+    assert check.kind == "check" and check.cause == "relaxation-length"
+    checks = page.checks_html()
+    assert 'explains <a href="#cause-C">C</a>' in checks and checks.count("explains") == 1
+    assert page.cause_of("") is None  # a cross-check explains no difference, not the unfiled group
+
+
+def test_a_cause_set_on_the_claim_wins_over_the_mapping(tmp_path):
+    _record(tmp_path, "03_nltva_tuning", ("4.1", "c_a maximising v_min", 1.0, 2.0,
+                                          {"rel_tol": 0.01, "note": "n", "cause": "relaxation-length"}))
+    (_, cause, _), = rp.ReproductionPage(tmp_path).causes
+    assert cause.key == "relaxation-length"
+
+
+def test_relative_difference():
+    assert math.isclose(rp.relative_difference(0.225, 0.22472), (0.22472 - 0.225) / 0.225)
+    assert math.isclose(rp.relative_difference(-0.02599, -0.02502), (-0.02502 + 0.02599) / 0.02599)
+    assert all(math.isnan(rp.relative_difference(a, b)) for a, b in
+               [("yes", "yes"), (None, 1.0), (1.0, "1"), (True, 1.0), (0.0, 0.003)])
+    assert [rp._percent(d) for d in (0.0012448, -0.0371, 0.6457, 1.393, 0.0)] == [
+        "+0.12 %", "−3.7 %", "+65 %", "+139 %", "0 %"]
+
+
+def test_rows_link_to_the_recording_cell_and_notes_appear_once(page):
+    body = page.differences_html() + page.agreements_html() + page.checks_html() + page.beyond_html()
+    anchor = claim_anchor("c_a maximising v_min")
+    assert f'href="{rp.chapter_link("03_nltva_tuning", anchor)}"' in body
+    assert rp.chapter_link("03_nltva_tuning", anchor) == f"../notebooks/03_nltva_tuning.html#{anchor}"
+    notes = page.notes_html()
+    assert notes.count("the same long note") == 1 and len(page.notes) == 5
+    cited = set(re.findall(r'href="#(note-\d+)"', body))
+    assert cited == set(re.findall(r'id="(note-\d+)"', notes))
+    assert set(re.findall(r'href="#(cause-\w)"', body + page.summary_html())) <= set(
+        re.findall(r'id="(cause-\w)"', page.differences_html()))
+    assert "<i>k</i><sub>nl</sub>" in body and "k_nl" not in body  # symbols, not plain text
+
+
+def test_summary_states_the_distinct_counts(page):
+    text = re.sub(r"<[^>]+>", "", page.summary_html())
+    assert "8 distinct statements of the paper: 3 agree with ours and 5 differ" in text
+    assert "1 statement is checked in a second chapter" in text and "They have 3 causes" in text
+    assert "1 difference has no cause filed yet" in text
+    assert "2 rows are checks of our own" in text and "2 results go beyond" in text
+
+
+def test_beyond_the_paper_claims_have_no_verdict_without_a_test(page):
+    beyond = page.frame[page.frame.kind == "beyond"].set_index("quantity")
+    assert beyond.loc["brush tyre: lower end", "verdict"] is None
+    assert beyond.loc["brush tyre: two solvers agree", "verdict"] is True
+    assert "<th>paper</th>" not in page.beyond_html()  # the paper states none of them
+
+
+def test_no_claims_is_an_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="run the notebooks"):
+        rp.ReproductionPage(tmp_path)

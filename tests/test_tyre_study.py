@@ -1,0 +1,117 @@
+"""The study's generic analyses against independent implementations and formulations."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from shimmylib.analyses import delay_stability as ds
+from shimmylib.analyses import hopf, stability, tyre_study as ts
+from shimmylib.models import brush_tyre as bt
+from shimmylib.models.paper import paper_params
+
+P = paper_params()
+V_GRID = ts.speed_grid(300)
+
+
+def test_paper_model_ranges_are_the_hurwitz_intervals():
+    """Eigenvalue scan + Brent against the Hurwitz polynomials of the stability analysis."""
+    ours = ts.unstable_ranges(ts.paper_model(), P, V_GRID)
+    ref = stability.unstable_intervals(P)
+    assert len(ours) == len(ref) == 2
+    assert np.allclose(ours, [tuple(iv) for iv in ref], rtol=1e-8)
+
+
+def test_string_model_ranges_approach_the_exact_delay_equation():
+    """Second-order semi-discretisation (N = 20) against the characteristic function of the delay equation."""
+    ours = ts.unstable_ranges(ts.string_model(20), P, V_GRID)
+    exact = ds.unstable_ranges(P, bt.BrushTyre.from_magic_formula(P), np.geomspace(1.0, 40.0, 60))
+    assert len(ours) == len(exact) == 2
+    assert np.allclose(ours, exact, rtol=1e-3)
+
+
+def test_jacobian_is_affine_in_speed_and_the_shortcut_matches_the_system():
+    m = ts.rigid_model()
+    V = np.array([0.3, 7.0, 41.0])
+    fast = ts._jacobian_map(m, P)(V)
+    direct = np.moveaxis(m.system.jac(np.zeros((m.n, 3)), m.par(P, V)), -1, 0)
+    assert np.allclose(fast, direct, rtol=1e-12, atol=1e-12)
+
+
+def test_paper_criticality_matches_the_hopf_analysis():
+    """l1 and the critical softening from the generic engine against analyses.hopf (towed-wheel code)."""
+    ours = [ts.hopf_criticality(ts.paper_model(), P, v) for iv in ts.unstable_ranges(ts.paper_model(), P, V_GRID)
+            for v in iv]
+    ref = hopf.hopf_points(P)
+    assert [c.V for c in ours] == pytest.approx([h.V for h in ref], rel=1e-8)
+    assert [c.l1 for c in ours] == pytest.approx([h.l1 for h in ref], rel=1e-6)
+    assert sorted(c.k_nl_critical for c in ours) == pytest.approx(sorted(hopf.critical_k_nl(P)), rel=1e-6)
+
+
+def test_l1_is_affine_in_k_nl():
+    m = ts.paper_model()
+    c = ts.hopf_criticality(m, P, 5.483275764871)
+    for k in (-0.3, 0.7):
+        assert ts._l1(m, m.par(P.replace(k_nl=k), c.V)).l1 == pytest.approx(c.l1_at(k), rel=1e-9)
+    assert c.l1_at(c.k_nl_critical) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_third_derivative_by_hessian_differences_matches_the_exact_tensor():
+    m = ts.string_model(4)
+    V = ts.unstable_ranges(m, P, V_GRID)[0][0]
+    approx = ts.hopf_criticality(m, P, V)
+    exact = ts.hopf_criticality(dataclasses.replace(m, exact_d3=True), P, V)
+    assert approx.l1 == pytest.approx(exact.l1, rel=1e-7)
+    assert approx.dl1_dk_nl == pytest.approx(exact.dl1_dk_nl, rel=1e-7)
+
+
+def test_optimiser_finds_the_tuning_chapter_optimum_on_the_paper_model():
+    """v_max optimum 5.4835 (tuning.optimise_absorber, jump-aware) within 1 %; the paper's tuning is it."""
+    best = ts.optimise_tuning(ts.paper_model(), P, "v_max", V_GRID, n_grid=8, max_evaluations=80)
+    assert best.values["v_max"] == pytest.approx(5.4835, rel=1e-2)
+    assert best.gamma == pytest.approx(1.2696, rel=3e-2)
+    with pytest.raises(ValueError, match="objective"):
+        ts.optimise_tuning(ts.paper_model(), P, "speed", V_GRID)
+
+
+def test_cycle_branch_starts_at_the_hopf_frequency_and_is_bistable_above_v_max():
+    m = ts.paper_model()
+    q = P.replace(k_nl=0.0)
+    c = ts.hopf_criticality(m, q, 5.483275764871)
+    br = ts.cycle_branch(m, q, c.V, (0.3, 20.0), ntst=20, max_steps=120, ds_max=0.5)
+    assert br.status is ts.CycleStatus.OK
+    assert br.period[0] == pytest.approx(2 * math.pi / c.omega, rel=1e-3)
+    assert br.amplitude[0] < 1e-2
+    unsafe = ts.bistable_ranges(ts.unstable_ranges(m, q, V_GRID), [br])
+    assert c.l1 > 0  # subcritical: the large stable cycles outlive the straight run's loss of stability
+    assert [lo for lo, _ in unsafe if lo > 1.0][0] == pytest.approx(c.V, rel=1e-9)
+    assert unsafe[-1][1] == pytest.approx(br.folds[0], rel=1e-3)  # up to the fold of cycles (13.29)
+
+
+def test_bistable_ranges_cut_the_unstable_speeds_out_of_the_stable_cycles():
+    V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    br = ts.Cycles(1.0, V, V, V, np.array([True, True, False, True, True, True]), (), (), "BOUNDS", ts.CycleStatus.OK)
+    assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [br]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)]
+
+
+def test_conclusion_rules_on_synthetic_results():
+    own = {"x": [(0.2, 90.0)]}
+    tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
+    cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
+                 "k_nl": np.array([0.0, 0.0, -0.1, -0.1]), "amplitude": np.array([0.1, 0.8, 0.1, 0.3]),
+                 "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2))}}
+    lims = {"x": {"k_nl": np.array([0.0, -0.05]), "lim": np.array([[0.1, 0.2], [0.3, 0.4]])}}
+    v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
+    assert list(v.values()) == [True, True, True, True, True]
+    cyc["x"]["bistable"] = np.array([[0.0, 5.5, 13.0], [-0.1, 6.0, 7.0]])
+    cyc["x"]["ns"] = np.array([[0.0, 8.0]])
+    v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
+    assert v[ts.CONCLUSIONS[2]] is False and v[ts.CONCLUSIONS[3]] is None
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match="model name"):
+        ts.model("elastic")
+    with pytest.raises(ValueError, match="V_grid"):
+        ts.unstable_ranges(ts.paper_model(), P, [1.0, 0.5])
