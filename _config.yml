@@ -22,6 +22,7 @@ sphinx:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true
+    nb_render_markdown_format: myst   # Markdown outputs (tables, glued text) render $math$
     nb_output_stderr: remove   # progress bars and kernel chatter stay out of the book
 
 html:

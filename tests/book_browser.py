@@ -82,6 +82,7 @@ _RAW_TEX = [
     (re.compile(r"\\begin\{[a-z*]+\}"), r"\begin{...}"),
     (re.compile(r"\$[^$\n]{0,120}?\\[A-Za-z]+[^$\n]{0,120}?\$"), "$...\\cmd...$"),
     (re.compile(r"\$[A-Za-z]_\{?[A-Za-z0-9]+\}?\$"), "$x_y$"),
+    (re.compile(r"\$[^$\n]{0,120}?[_^]\{[^$\n]{0,120}?\$"), "$..._{...}...$"),
 ]
 _FIGURE_REPR = re.compile(r"<Figure size \d+(?:\.\d+)?x\d+(?:\.\d+)? with \d+ Axes>")
 _OUTPUT_REPRS = [

@@ -66,6 +66,7 @@ def test_a_sound_page_has_no_problems(tmp_path):
     ("<p>the speed $$V_{cr}$$</p>", "raw TeX $$"),
     ("<p>inline \\(k_a\\) left</p>", r"raw TeX \( \)"),
     ("<p>softening $k_\\mathrm{nl}$ left</p>", "raw TeX $...\\cmd...$"),
+    ("<p>Largest $|V_{end} - V_{Hopf}|$ over the branches</p>", "raw TeX $..._{...}...$"),
     ('<div class="math">\\[x\\]</div>', "not typeset"),
     ('<div class="cell_output"><div class="output traceback"><pre>ValueError Traceback (most recent call '
      "last)</pre></div></div>", "notebook error cell"),

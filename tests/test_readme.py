@@ -10,8 +10,9 @@ are the only changes made to a command:
   and code path at the fast resolution (the paper resolution takes hours);
 * a ``shimmylib sweep`` that sets no ``quality`` gets ``-p quality test`` added, for the same reason.
 
-Not run: the ``make book`` / ``make test`` lines (they are the build itself) and commands with a
-placeholder (``...``, or an upper-case name such as ``HOST``), each listed as a skip with its reason.
+Not run: the ``make book`` / ``make test`` lines (they are the build itself), the commands that
+check the built book (they need ``make book`` first; the browser test checks a small book) and
+commands with a placeholder (``...``, or an upper-case name such as ``HOST``), each listed as a skip with its reason.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ def plan(command: str) -> tuple[str, str]:
     """``("run", command as run)``, or ``("skip", reason)`` for a command this test does not run."""
     if command.startswith("make "):
         return "skip", "the build entry point itself (make book / make test), not an example"
+    if "_build/html" in command:
+        return "skip", f"needs the book that `make book` builds (run after it): {command}"
     if "..." in command.split() or re.search(r"\b[A-Z]{3,}\b", command):
         return "skip", f"has a placeholder, not a runnable command: {command}"
     command = command.replace("-p quality paper", "-p quality test")

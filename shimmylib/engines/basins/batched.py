@@ -44,6 +44,7 @@ from numba import types
 from numpy.typing import ArrayLike
 from sympy.printing.pycode import PythonCodePrinter
 
+from ..rk import stage_state
 from ..storage import atomic_write_text, cache_dir
 
 __all__ = ["Outcome", "UNDECIDED", "CONVERGED", "CERTIFIED", "ESCAPED", "FAILED", "STATUS_NAMES",
@@ -296,11 +297,7 @@ def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper
         if t + h > t_final:
             h = t_final - t
         for s in range(1, 7):
-            for i in range(n):
-                acc = 0.0
-                for j in range(s):
-                    acc += A[s, j] * k[j, i]
-                stage[i] = y[i] + h * acc
+            stage_state(y, h, A, k, s, stage)
             rhs(stage, q, k[s])
         # stage 7 is the new solution (FSAL)
         err = 0.0

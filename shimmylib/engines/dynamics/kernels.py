@@ -23,6 +23,8 @@ import numpy as np
 from scipy.integrate import DOP853
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from ..rk import stage_state
+
 __all__ = ["KernelDOP853"]
 
 _N_STAGES = _dop.N_STAGES
@@ -45,11 +47,7 @@ def _attempt_py(rhs, q, y, f, h, A, B, E3, E5, K, y_new, rtol, atol):
     stage = np.empty(n)
     K[0, :] = f
     for s in range(1, stages):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * A[s, j]
-            stage[i] = y[i] + acc * h
+        stage_state(y, h, A, K, s, stage)
         rhs(stage, q, K[s])
     for i in range(n):
         acc = 0.0
