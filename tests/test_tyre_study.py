@@ -2,12 +2,14 @@
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from shimmylib.analyses import delay_stability as ds
 from shimmylib.analyses import hopf, stability, tyre_study as ts
+from shimmylib.engines.continuation import ConvergenceWarning
 from shimmylib.models import brush_tyre as bt
 from shimmylib.models.paper import paper_params
 
@@ -93,6 +95,31 @@ def test_bistable_ranges_cut_the_unstable_speeds_out_of_the_stable_cycles():
     V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     br = ts.Cycles(1.0, V, V, V, np.array([True, True, False, True, True, True]), (), (), "BOUNDS", ts.CycleStatus.OK)
     assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [br]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)]
+    # orbits beyond the model's validity limit (load > 1) do not count, stable or not
+    cut = dataclasses.replace(br, load=np.array([0.1, 0.2, 0.3, 0.5, 0.9, 2.0]))
+    assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [cut]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)]
+    assert cut.first_invalid == 5 and br.first_invalid is None
+
+
+def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
+    m = ts.rigid_model()
+    q = P.replace(k_a=1.1109, c_a=0.035827, k_nl=-0.1)  # the chapter's best v_min tuning, softened
+    (hopf_V, _), = ts.unstable_ranges(m, q, V_GRID)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the engine's warning is for branches that failed, not this one
+        br = ts.cycle_branch(m, q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60, ds_max=0.5)
+    assert br.stop == "MESH_FAILURE" and br.status is ts.CycleStatus.INVALID
+    assert br.load[0] < 1e-2 and br.load[-1] > 10  # the wheel would slide long before the mesh fails
+    i = br.first_invalid
+    assert br.valid[:i].all() and 0.02 < br.amplitude[i] < 0.1
+    # subcritical (k_nl below k_nl* = -0.057): the branch turns back to lower speeds, unstable
+    assert not br.stable[1:].any() and br.V[-1] < hopf_V
+    assert ts.bistable_ranges(ts.unstable_ranges(m, q, V_GRID), [br]) == []
+    # the same branch without the friction limit is a numerical failure, and says so
+    with pytest.warns(ConvergenceWarning, match="MESH_FAILURE"):
+        bare = ts.cycle_branch(dataclasses.replace(m, load=None), q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60,
+                               ds_max=0.5)
+    assert bare.status is ts.CycleStatus.FAILED and bare.load is None and bare.valid.all()
 
 
 def test_conclusion_rules_on_synthetic_results():
@@ -108,6 +135,14 @@ def test_conclusion_rules_on_synthetic_results():
     cyc["x"]["ns"] = np.array([[0.0, 8.0]])
     v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
     assert v[ts.CONCLUSIONS[2]] is False and v[ts.CONCLUSIONS[3]] is None
+    # no bistable range at k_nl = 0 on a branch that ended beyond the validity limit: decided
+    cyc["x"] |= {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]),
+                 "limit": np.array([[0.0, 5.0, 5.2, 0.04]])}
+    r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[ts.CONCLUSIONS[1]]
+    assert r["holds"] is False and "limit exceeded from V = 5.2" in r["numbers"]
+    cyc["x"]["stops"] = np.array([[0.0, 5.0, 0.0]])  # a numerical failure leaves it open
+    assert {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[
+        ts.CONCLUSIONS[1]] is None
 
 
 def test_bad_arguments_are_named():
@@ -115,3 +150,13 @@ def test_bad_arguments_are_named():
         ts.model("elastic")
     with pytest.raises(ValueError, match="V_grid"):
         ts.unstable_ranges(ts.paper_model(), P, [1.0, 0.5])
+
+
+def test_a_thin_interval_between_two_grid_speeds_is_found_at_its_abscissa_peak():
+    """The paper's tuning leaves a thin unstable interval [8.883, 9.015]; on a grid 20 times coarser
+    than its width only the located abscissa maximum shows it. Reference: the Hurwitz intervals."""
+    coarse = np.concatenate([np.geomspace(0.3, 8.0, 15), np.geomspace(10.0, 100.0, 10)])
+    ours = ts.unstable_ranges(ts.paper_model(), P, coarse)
+    ref = [tuple(iv) for iv in stability.unstable_intervals(P)]
+    assert len(ours) == len(ref) == 2
+    assert np.allclose(ours, ref, rtol=1e-8)

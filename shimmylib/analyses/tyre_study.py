@@ -25,17 +25,18 @@ from __future__ import annotations
 
 import enum
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq, minimize
+from scipy.optimize import brentq, minimize, minimize_scalar
 
 from ..engines import normal_form
 from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem
-from ..engines.continuation import (Collocation, PeriodicOrbitProblem, Settings, continue_orbits, hopf_guess,
-                                     start_from_samples)
+from ..engines.continuation import (Collocation, ConvergenceWarning, PeriodicOrbitProblem, Settings, continue_orbits,
+                                     hopf_guess, start_from_samples)
 from ..engines.continuation.events import PointKind
 from ..engines.system import System
 from ..models import brush_tyre as bt
@@ -70,6 +71,11 @@ class WheelModel:
         Whether the normal form uses the System's third-derivative tensor (False: central differences
         of its exact second-derivative tensor, for large semi-discretised models whose symbolic
         ``d3`` would take minutes to generate).
+    load : callable or None
+        ``load(p, x, V) -> float``: over the states ``x`` (shape ``(n, m)``) at speed ``V``, the
+        largest ratio of a force to the limit beyond which the model does not apply (the rigid
+        wheel: contact force over the friction limit; the model holds where it is at most 1). None:
+        the model has no such limit in the study (the tyres saturate their own forces).
     """
 
     name: str
@@ -78,6 +84,7 @@ class WheelModel:
     weights: tuple[float, ...]
     box: tuple[float, ...]
     exact_d3: bool = True
+    load: Callable[[Params, np.ndarray, float], float] | None = None
 
     @property
     def n(self) -> int:
@@ -123,7 +130,9 @@ def rigid_model() -> WheelModel:
     S = rw.system(True)
     w = (1.0,) + _WHEEL[0] + _ABS[0]
     b = (1.0,) + _WHEEL[1] + _ABS[1]
-    return WheelModel("rigid", S, lambda p, V: rw.parameters(p, rw.RigidStrut.from_magic_formula(p), V), w, b)
+    strut = rw.RigidStrut.from_magic_formula
+    par = lambda p, V: rw.parameters(p, strut(p), V)
+    return WheelModel("rigid", S, par, w, b, load=lambda p, x, V: rw.friction_load(x, par(p, V), strut(p)))
 
 
 # --------------------------------------------------------------------------- linear stability
@@ -157,20 +166,42 @@ def abscissa(model: WheelModel, p: Params, V: ArrayLike) -> np.ndarray:
     return _abscissa(_jacobian_map(model, p), V)
 
 
+def _refine_peaks(f: Callable[[float], float], V: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Add to the grid ``V`` (values ``g = f(V)``) the located maximum of ``f`` next to every interior
+    grid point where ``g`` is negative and a local maximum, so that a positive peak between grid
+    speeds shows as a sign change."""
+    peaks = [i for i in range(1, V.size - 1) if g[i] < 0 and g[i] >= g[i - 1] and g[i] >= g[i + 1]]
+    extra = []
+    for i in peaks:
+        best = minimize_scalar(lambda v: -f(v), bounds=(V[i - 1], V[i + 1]), method="bounded",
+                               options={"xatol": 1e-10 * V[i + 1]})
+        if -best.fun > 0:
+            extra.append((best.x, -best.fun))
+    if not extra:
+        return V, g
+    order = np.argsort(np.concatenate([V, [v for v, _ in extra]]))
+    return (np.concatenate([V, [v for v, _ in extra]])[order],
+            np.concatenate([g, [h for _, h in extra]])[order])
+
+
 def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tuple[float, float]]:
     """Speed intervals where ``x = 0`` is unstable, ends solved by Brent's method on the abscissa.
 
     An interval open at the bottom of the grid starts at its first speed; one still open at the top
-    ends at ``inf`` (unbounded as far as the grid can tell). Two crossings between neighbouring grid
-    speeds are missed: the grid must resolve the thinnest interval of interest.
+    ends at ``inf`` (unbounded as far as the grid can tell). A thin interval that lies between two
+    grid speeds is found where the grid sees a negative local maximum of the abscissa: the
+    maximum is located between the neighbouring speeds (bounded Brent) and, if positive, both
+    crossings are solved on either side of it. An interval whose abscissa peak is not a local
+    maximum on the grid is still missed: the grid must resolve the shape of the abscissa.
     """
     V = np.asarray(V_grid, dtype=float)
     if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0) or V[0] <= 0:
         raise ValueError("V_grid must be an increasing 1-D array of positive speeds")
     jacobians = _jacobian_map(model, p)
-    g = _abscissa(jacobians, V)
     f = lambda v: float(_abscissa(jacobians, v))
-    cuts = [brentq(f, V[i], V[i + 1], xtol=1e-10 * V[i + 1]) for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
+    V, g = _refine_peaks(f, V, _abscissa(jacobians, V))
+    cuts = [brentq(f, V[i], V[i + 1], xtol=1e-10 * V[i + 1])
+            for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
     ends = [V[0]] + cuts + [math.inf]
     start = bool(g[0] > 0)
     return [(float(ends[i]), float(ends[i + 1])) for i in range(len(ends) - 1) if (i % 2 == 0) == start]
@@ -326,6 +357,7 @@ class CycleStatus(enum.Enum):
 
     OK = "ok"
     FAILED = "cycle continuation stopped early"
+    INVALID = "cycle continuation stopped beyond the model's validity limit"
 
 
 @dataclass(frozen=True)
@@ -334,7 +366,8 @@ class Cycles:
 
     ``V``, ``amplitude`` (max ``|psi|``, rad), ``period`` and ``stable`` (all Floquet multipliers but
     the trivial one inside the unit circle) per branch point; ``folds`` the speeds of the located
-    folds (LPC) and ``ns`` those of Neimark-Sacker points; ``stop`` the engine's stop reason.
+    folds (LPC) and ``ns`` those of Neimark-Sacker points; ``stop`` the engine's stop reason;
+    ``load`` the model's :attr:`WheelModel.load` per point (None for a model without one).
     """
 
     hopf_V: float
@@ -346,6 +379,18 @@ class Cycles:
     ns: tuple[float, ...]
     stop: str
     status: CycleStatus
+    load: np.ndarray | None = None
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Per point: whether the orbit stays within the model's validity (``load <= 1``)."""
+        return np.ones(self.V.size, dtype=bool) if self.load is None else self.load <= 1.0
+
+    @property
+    def first_invalid(self) -> int | None:
+        """Index of the first point beyond the validity limit (None if there is none)."""
+        out = np.flatnonzero(~self.valid)
+        return int(out[0]) if out.size else None
 
 
 def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[float, float], *,
@@ -355,9 +400,14 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     ``V`` within ``bounds``.
 
     The engine's pieces are chained as :func:`~shimmylib.engines.continuation.cycles_from_hopf` does,
-    but from the Hopf point solved here (the straight run is ``x = 0`` at every speed, so no
-    equilibrium branch is needed; the branch's own Hopf test, a product over all eigenvalue pairs,
-    over- or underflows for the 25-45 states of the semi-discretised tyre).
+    but from the Hopf point solved here: the straight run is ``x = 0`` at every speed, so no
+    equilibrium branch is needed.
+
+    Where the model has a :attr:`WheelModel.load`, it is evaluated on every orbit; a branch that
+    the engine could not continue and whose last orbit is beyond the limit (``load > 1``) ends with
+    :attr:`CycleStatus.INVALID`: it ended where the model no longer describes the wheel, and is
+    complete as far as the model reaches (the engine's :class:`ConvergenceWarning` is then not
+    passed on; it is for :attr:`CycleStatus.FAILED`).
     """
     S = model.system
     iV = S.param_index("V")
@@ -366,8 +416,10 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     orbits = PeriodicOrbitProblem(coll, min_amplitude=amplitude / 2)
     tau, xs, T = hopf_guess(S, np.zeros(S.n), par, amplitude)
     u0, direction = start_from_samples(orbits, tau, xs, T, par, np.zeros(S.n))
-    br = continue_orbits(orbits, u0, direction, Settings(ds=0.01, ds_max=ds_max, max_steps=max_steps,
-                                                           bounds=bounds, adapt_every=3))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        br = continue_orbits(orbits, u0, direction, Settings(ds=0.01, ds_max=ds_max, max_steps=max_steps,
+                                                               bounds=bounds, adapt_every=3))
     ipsi, iu = S.states.index("psi"), coll.parameter_index(0)
     V = br.column(iu) if br.points else np.zeros(0)
     amp = np.array([np.max(np.abs(coll.split(u)[0][:, ipsi])) for u in br.points])
@@ -375,17 +427,26 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     stab = np.array([bool(o["stable"]) for o in br.observations], dtype=bool)
     folds = tuple(float(s.u[iu]) for s in br.special if s.kind is PointKind.LPC)
     ns = tuple(float(s.u[iu]) for s in br.special if s.kind is PointKind.NS)
-    return Cycles(hopf_V, V, amp, per, stab, folds, ns, br.status.name, CycleStatus.OK if br.ok else CycleStatus.FAILED)
+    load = None if model.load is None else \
+        np.array([model.load(p, coll.split(u)[0].T, float(u[iu])) for u in br.points])
+    status = CycleStatus.OK if br.ok else \
+        CycleStatus.INVALID if load is not None and load.size and load[-1] > 1.0 else CycleStatus.FAILED
+    for w in caught:
+        if status is not CycleStatus.INVALID or not issubclass(w.category, ConvergenceWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return Cycles(hopf_V, V, amp, per, stab, folds, ns, br.status.name, status, load)
 
 
 def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[Cycles]) -> list[tuple[float, float]]:
     """Speed intervals where a stable cycle of ``branches`` coexists with the stable straight run.
 
-    The stable stretches of each branch (between consecutive stable points) are merged, and the
-    straight run's ``unstable`` ranges (:func:`unstable_ranges`) are cut out of them.
+    The stable stretches of each branch within the model's validity (between consecutive stable,
+    valid points: :attr:`Cycles.valid`) are merged, and the straight run's ``unstable`` ranges
+    (:func:`unstable_ranges`) are cut out of them.
     """
+    ok = [b.stable & b.valid for b in branches]
     segments = [(float(min(b.V[i], b.V[i + 1])), float(max(b.V[i], b.V[i + 1])))
-                for b in branches for i in range(len(b.V) - 1) if b.stable[i] and b.stable[i + 1]]
+                for b, g in zip(branches, ok) for i in range(len(b.V) - 1) if g[i] and g[i + 1]]
     return _subtract(_merge(segments), unstable)
 
 
@@ -469,15 +530,19 @@ def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, 
 def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str = "book") -> dict[str, np.ndarray]:
     """Cycle branches from every Hopf point for each ``k_nl`` of the preset, and the bistable ranges.
 
-    Returns the branch points stacked (``k_nl, hopf_V, V, amplitude, stable``, one entry per point),
-    the bistable intervals (``bistable``, shape ``(m, 3)``: ``k_nl, lo, hi``), the stop reasons
-    (``stops``: ``k_nl, hopf_V, ok``), the folds and the Neimark-Sacker points (``folds``, ``ns``:
-    ``k_nl, V``).
+    Returns the branch points stacked (``k_nl, hopf_V, V, amplitude, stable, valid``, one entry per
+    point; ``valid``: within the model's validity limit, :attr:`Cycles.valid`), the bistable
+    intervals (``bistable``, shape ``(m, 3)``: ``k_nl, lo, hi``), the stop reasons (``stops``:
+    ``k_nl, hopf_V, ok``, ``ok`` = 1 for a branch complete within the model's validity:
+    :attr:`CycleStatus.OK` or :attr:`CycleStatus.INVALID`), the first orbit of each branch beyond
+    the validity limit (``limit``: ``k_nl, hopf_V, V, amplitude``), the last orbit of each branch
+    (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit), the
+    folds and the Neimark-Sacker points (``folds``, ``ns``: ``k_nl, V``).
     """
     res = PRESETS[quality]
     m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
-    cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable")}
-    bistable, stops, folds, ns = [], [], [], []
+    cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable", "valid")}
+    bistable, stops, limit, last, folds, ns = [], [], [], [], [], []
     for k in res["k_nl"]:
         q = p.replace(k_nl=float(k))
         unstable = unstable_ranges(m, q, Vg)
@@ -486,14 +551,19 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
                     for v in ends]
         for b in branches:
             for key, val in (("k_nl", np.full(b.V.size, k)), ("hopf_V", np.full(b.V.size, b.hopf_V)), ("V", b.V),
-                             ("amplitude", b.amplitude), ("stable", b.stable)):
+                             ("amplitude", b.amplitude), ("stable", b.stable), ("valid", b.valid)):
                 cols[key].append(val)
-            stops.append((k, b.hopf_V, float(b.status is CycleStatus.OK)))
+            stops.append((k, b.hopf_V, float(b.status is not CycleStatus.FAILED)))
+            if b.V.size:
+                last.append((k, b.hopf_V, b.V[-1], b.amplitude[-1], math.nan if b.load is None else b.load[-1]))
+            if b.first_invalid is not None:
+                limit.append((k, b.hopf_V, b.V[b.first_invalid], b.amplitude[b.first_invalid]))
             folds += [(k, f) for f in b.folds]
             ns += [(k, v) for v in b.ns]
         bistable += [(k, lo, hi) for lo, hi in bistable_ranges(unstable, branches)]
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
     return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
+                  "limit": np.array(limit).reshape(-1, 4), "ends": np.array(last).reshape(-1, 5),
                   "folds": np.array(folds).reshape(-1, 2), "ns": np.array(ns).reshape(-1, 2)}
 
 
@@ -554,11 +624,14 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
 
     Rules: (1) ``v_max`` of the best absorber is finite and at most half the wheel's own; (2) the
     bistable length at ``k_nl = 0`` is at least a quarter of the unstable width (undecided when it is
-    not and a branch at ``k_nl = 0`` ended early: the missing part could hold more); (3) some softening of
-    the grid leaves no bistable range and the largest stable-cycle amplitude at the softest ``k_nl`` is
-    below that at 0 (undecided if there is nothing to remove); (4) no Neimark-Sacker point on any
-    computed branch (undecided otherwise: the torus' extent is not computed); (5) the LIM at the first
-    softening of the grid exceeds that at ``k_nl = 0`` at most speeds where both are stable.
+    not and a branch at ``k_nl = 0`` ended early: the missing part could hold more; a branch that
+    ended beyond the model's validity limit, :attr:`CycleStatus.INVALID`, is complete as far as the
+    model reaches, and only its orbits within the limit count); (3) some softening of the grid
+    leaves no bistable range and the largest stable-cycle amplitude (within the validity limit) at
+    the softest ``k_nl`` is below that at 0 (undecided if there is nothing to remove); (4) no
+    Neimark-Sacker point on any computed branch (undecided otherwise: the torus' extent is not
+    computed); (5) the LIM at the first softening of the grid exceeds that at ``k_nl = 0`` at most
+    speeds where both are stable.
     """
     soft = sorted(k for k in k_nl if k < 0)[::-1]
     out = []
@@ -573,12 +646,18 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         L0 = _length(c["bistable"], 0.0)
         done = c["stops"][c["stops"][:, 0] == 0.0]
         note = f"; {int(done[:, 2].sum())}/{len(done)} branches complete" if len(done) else ""
+        cut = c.get("limit", np.zeros((0, 4)))
+        cut = cut[cut[:, 0] == 0.0]
+        if len(cut):
+            note += "; friction limit exceeded from V = " + ", ".join(
+                f"{v:.3g} (yaw {a:.2g} rad)" for v, a in cut[:, 2:])
         large = L0 >= 0.25 * w if math.isfinite(w) else L0 > 0
         complete = bool(len(done)) and bool(done[:, 2].all())
         rows.append((large if large or complete else None,
                      f"bistable length {L0:.3g} at k_nl = 0 (unstable width {w:.3g}){note}"))
         removed = next((k for k in soft if _length(c["bistable"], k) == 0.0), None)
-        amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"]], initial=0.0))
+        valid = c.get("valid", np.ones(c["stable"].shape, dtype=bool))
+        amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"] & valid], initial=0.0))
         if L0 == 0.0:
             rows.append((None, "no bistable range at k_nl = 0 to remove"))
         elif not soft:

@@ -56,7 +56,8 @@ from numpy.typing import ArrayLike
 from ..engines.system import System, compile_array, from_sympy
 from .parameters import Params, _real
 
-__all__ = ["RigidStrut", "system", "parameters", "contact_force", "critical_speeds", "characteristic_coefficients"]
+__all__ = ["RigidStrut", "system", "parameters", "contact_force", "friction_load", "critical_speeds",
+           "characteristic_coefficients"]
 
 
 @dataclass(frozen=True)
@@ -170,6 +171,15 @@ def contact_force(x: ArrayLike, par: list) -> np.ndarray:
     if x.shape[0] not in (3, 5):
         raise ValueError(f"x must have 3 or 5 rows, got shape {x.shape}")
     return _force(x.shape[0] == 5)(*x, *[np.asarray(v, dtype=float) for v in par])[0]
+
+
+def friction_load(x: ArrayLike, par: list, strut: RigidStrut) -> float:
+    """Largest ``|lambda| / (mu F_z)`` over the states ``x`` (shape ``(n, m)``, ``par`` as :func:`parameters`).
+
+    Above 1 the contact force that keeps the wheel rolling exceeds the friction limit somewhere on
+    ``x``: the wheel would slide there, and this model does not describe it.
+    """
+    return float(np.max(np.abs(contact_force(x, par)))) / strut.mu_Fz
 
 
 def characteristic_coefficients(p: Params, strut: RigidStrut, V: ArrayLike) -> np.ndarray:
