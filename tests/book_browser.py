@@ -115,7 +115,9 @@ const article = document.querySelector('article.bd-article') || document.querySe
 const cells = [...article.querySelectorAll('.cell')];
 const SKIP = 'mjx-assistive-mml, .visually-hidden, .sr-only, svg, .copybtn, script, style, ' + arguments[0];
 const visible = el => el.getClientRects().length > 0 && getComputedStyle(el).visibility !== 'hidden';
-const ignored = el => el.closest(SKIP) !== null
+// an inline formula's own box (span.math) is not a container: accents such as \\dot spill a pixel
+// past it; a formula that really runs past the column is caught at the paragraph holding it
+const ignored = el => el.closest(SKIP) !== null || el.closest('span.math') !== null
                       || (el.closest('mjx-container') !== null && el.tagName !== 'MJX-CONTAINER');
 function describe(el) {
   let name = el.tagName.toLowerCase() + (el.id ? '#' + el.id : '');
