@@ -24,7 +24,6 @@ Timings on a shared machine are noisy: the load average before and after and the
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import os
 import resource
@@ -61,14 +60,12 @@ def _measure(every: int, workers: int, out: str) -> None:
     t1, c1 = time.perf_counter(), _cpu()
     grid = integrity.lim_grid(paper_params(), k_nl, V, DynIn(), seeds=(0,), workers=workers, progress=False)
     times["dynin_s"], times["dynin_cpu"] = time.perf_counter() - t1, _cpu() - c1
-    reuse = {"reuse": grid} if "reuse" in inspect.signature(integrity.lim_grid).parameters else {}
     t2, c2 = time.perf_counter(), _cpu()
     slow = integrity.lim_grid(paper_params(), k_nl, V, DynIn(slow_as_converging=True), seeds=(0,),
-                              workers=workers, progress=False, **reuse)
+                              workers=workers, progress=False)
     times["slow_s"], times["slow_cpu"] = time.perf_counter() - t2, _cpu() - c2
     np.save(out, np.stack([grid["radius"], slow["radius"]]))
-    print(json.dumps(times | {"cells": int(np.sum(grid["stable"])), "total": int(grid["stable"].size),
-                              "reused": bool(reuse)}))
+    print(json.dumps(times | {"cells": int(np.sum(grid["stable"])), "total": int(grid["stable"].size)}))
 
 
 def _run(checkout: Path, every: int, workers: int) -> tuple[dict, np.ndarray]:
@@ -96,8 +93,7 @@ def _report(label: str, stats: dict, every: int) -> dict[str, float]:
             | {"cpu": stats["cpu_s"] * scale})
     print(f"{label} [{stats['code']}]: {stats['cells']} stable cells of {stats['total']}; DynIn map "
           f"{stats['dynin_s']:.1f} s ({stats['dynin_cpu']:.1f} s CPU), slow-transient map {stats['slow_s']:.1f} s "
-          f"({stats['slow_cpu']:.1f} s CPU) "
-          f"({'reusing the series without slow runs' if stats['reused'] else 'computed in full'}); process "
+          f"({stats['slow_cpu']:.1f} s CPU); process "
           f"{stats['wall_s']:.1f} s wall, {stats['cpu_s']:.1f} s CPU (import {stats['import_s']:.1f} s); load "
           f"average {stats['load'][0]:.1f} -> {stats['load'][1]:.1f}")
     if every > 1:

@@ -94,12 +94,12 @@ def test_hopf_points_solve_the_exact_equation():
 # ----------------------------------------------------------------------------- semi-discretisation
 @pytest.mark.parametrize("scheme", bt.SCHEMES)
 @pytest.mark.parametrize("tyre", [STRING, BRUSH], ids=["string", "brush"])
-def test_system_jacobian_is_the_upwind_generator(tyre, scheme):
+def test_system_jacobian_is_the_semidiscrete_matrix(tyre, scheme):
     N = 6
     s = bt.system(N, absorber=True, leading_edge=tyre.leading_edge, scheme=scheme)
     assert s.n == 4 + N + tyre.leading_edge  # 5 + N for the string with absorber
     par = bt.parameters(WITH_ABSORBER, tyre, 3.0)
-    assert np.allclose(s.jac(np.zeros(s.n), par), ds.upwind_generator(N, 3.0, WITH_ABSORBER, tyre, scheme),
+    assert np.allclose(s.jac(np.zeros(s.n), par), bt.semidiscrete_matrix(N, 3.0, WITH_ABSORBER, tyre, scheme),
                        rtol=1e-13, atol=1e-12)
     assert np.allclose(s.f(np.zeros(s.n), par), 0.0)
 

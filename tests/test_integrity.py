@@ -201,9 +201,13 @@ def test_the_slow_transient_grid_reuses_exactly_the_series_without_slow_runs(tmp
     plain = integrity.lim_grid(*args, est, seeds=(0, 1), workers=1, progress=False)
     slow_est = est.replace(slow_as_converging=True)
     direct = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False)
-    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "again"))
-    reused = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False, reuse=plain)
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "alone"))
+    alone = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False)
     assert (plain["per_seed"][4] > 0).any() and (plain["per_seed"][4] == 0).any()  # both branches taken
-    np.testing.assert_array_equal(reused["per_seed"], direct["per_seed"])
-    with pytest.raises(ValueError, match="reuse"):
-        integrity.lim_grid(*args, est, seeds=(0, 1), workers=1, progress=False, reuse=plain)
+    # every (cell, seed) of the reusing grid equals the slow estimator run on it directly
+    cells = [(i, j, s) for i in range(2) for j in range(2) for s in range(2) if plain["stable"][i, j]]
+    seeded = [(args[1][i], args[2][j], integrity.grid_seed((0, 1)[s], i, j, 2)) for i, j, s in cells]
+    full = integrity._grid_task((P, seeded, slow_est, 0))
+    for (i, j, s), values in zip(cells, full):
+        np.testing.assert_array_equal(direct["per_seed"][:, i, j, s], values)
+    np.testing.assert_array_equal(alone["per_seed"], direct["per_seed"])  # same with a cold cache

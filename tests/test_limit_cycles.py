@@ -296,3 +296,11 @@ def test_cached_branch_of_a_parameter_set_without_hopf_points_says_so():
     assert hopf.hopf_points(stable_wheel) == []
     with pytest.raises(ValueError, match="0 Hopf point"):
         lc.cached_branch(stable_wheel, 0, (0.05, 40.0), "test")
+
+
+def test_interval_union_and_difference():
+    from shimmylib.analyses.limit_cycles import merge_intervals, subtract_intervals
+
+    assert merge_intervals([(3.0, 4.0), (0.0, 1.0), (0.5, 2.0), (2.0, 2.5)]) == [(0.0, 2.5), (3.0, 4.0)]
+    assert subtract_intervals([(0.0, 10.0)], [(1.0, 2.0), (5.0, 12.0)]) == [(0.0, 1.0), (2.0, 5.0)]
+    assert subtract_intervals([(1.0, 2.0)], [(0.0, 3.0)]) == []

@@ -94,5 +94,5 @@ def test_stable_and_unstable_pieces_share_their_junction_points():
     solid_pts = set(np.flatnonzero(np.isfinite(solid.get_ydata())))
     dashed_pts = set(np.flatnonzero(np.isfinite(dashed.get_ydata())))
     assert solid.get_linestyle() == "-" and dashed.get_linestyle() == "--"
-    assert solid_pts & dashed_pts == {2, 4}  # each run reaches one point into the next
+    assert solid_pts & dashed_pts == {1, 4}  # the dashed run takes the stable point on each side
     assert solid_pts | dashed_pts == set(range(6))

@@ -106,3 +106,10 @@ def test_python_examples_run(tmp_path):
     result = subprocess.run([sys.executable, str(script)], cwd=tmp_path,
                             capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
+    # the "Your own model" example prints the Hopf point, the fold of cycles and the LIM: its exact
+    # answers are mu = 0, mu = -1/4 and the unstable cycle's radius at mu = -0.1, from
+    # mu + r^2 - r^4 = 0 (the LIM estimate is the distance of a non-returning point: not below it)
+    hopf, fold, lim = map(float, result.stdout.split()[-3:])
+    radius = ((1 - (1 + 4 * -0.1) ** 0.5) / 2) ** 0.5
+    assert abs(hopf) < 1e-8 and abs(fold + 0.25) < 1e-6
+    assert radius * (1 - 1e-3) <= lim <= radius * 1.02

@@ -74,7 +74,7 @@ def test_friction_load_of_a_massless_wheel_is_the_strut_force_over_the_limit():
     # m = m_y = c_y = 0: nothing to accelerate, so the y-equation reads k_y y = lambda cos(psi)
     strut = rw.RigidStrut(k_y=STRUT.k_y, mu_Fz=2.0)
     par = rw.parameters(paper_params(), strut, 3.0)
-    par[2] = 0.0  # m (Params insists on a positive mass)
+    par[rw.system(True).param_index("m")] = 0.0  # Params insists on a positive mass
     x = np.random.default_rng(1).uniform(-0.6, 0.6, (5, 9))
     expected = np.max(np.abs(strut.k_y * x[0] / np.cos(x[1]))) / strut.mu_Fz
     assert rw.friction_load(x, par, strut) == pytest.approx(expected, rel=1e-12)

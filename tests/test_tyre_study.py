@@ -56,7 +56,8 @@ def test_l1_is_affine_in_k_nl():
     c = ts.hopf_criticality(m, P, 5.483275764871)
     for k in (-0.3, 0.7):
         assert ts._l1(m, m.par(P.replace(k_nl=k), c.V)).l1 == pytest.approx(c.l1_at(k), rel=1e-9)
-    assert c.l1_at(c.k_nl_critical) == pytest.approx(0.0, abs=1e-15)
+    # the zero of the affine fit is where the normal form itself changes sign
+    assert ts._l1(m, m.par(P.replace(k_nl=c.k_nl_critical), c.V)).l1 == pytest.approx(0.0, abs=1e-9)
 
 
 def test_third_derivative_by_hessian_differences_matches_the_exact_tensor():

@@ -25,7 +25,7 @@ from ..models import brush_tyre as bt
 from ..models.parameters import Params
 
 __all__ = ["chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "hopf_points", "unstable_ranges",
-           "stability_chart", "upwind_generator", "semidiscrete_hopf", "Convergence", "convergence"]
+           "stability_chart", "semidiscrete_hopf", "Convergence", "convergence"]
 
 
 def chebyshev_size(V: float, tyre: bt.BrushTyre, omega: float = 8.0, lo: int = 32, hi: int = 160) -> int:
@@ -135,12 +135,6 @@ def stability_chart(p: Params, tyre: bt.BrushTyre, e_values: ArrayLike, V_grid: 
 
 
 # --------------------------------------------------------------------------- semi-discretisation
-def upwind_generator(N: int, V: float, p: Params, tyre: bt.BrushTyre, scheme: str = "upwind1") -> np.ndarray:
-    """The Jacobian at ``x = 0`` of :func:`shimmylib.models.brush_tyre.system` ``(N, scheme=scheme)``
-    (:func:`shimmylib.models.brush_tyre.semidiscrete_matrix`); equals ``system(N).jac(0, par)``."""
-    return bt.semidiscrete_matrix(N, V, p, tyre, scheme)
-
-
 def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[tuple[float, float]], *,
                       tol: float = 1e-10, max_steps: int = 20) -> np.ndarray:
     """Speeds where an eigenvalue of ``matrix(V)`` crosses the imaginary axis, one per guess.
@@ -221,12 +215,12 @@ def convergence(p: Params, tyre: bt.BrushTyre, N: Sequence[int], V_grid: ArrayLi
     V_grid : array_like
         Speeds bracketing the exact Hopf points (see :func:`hopf_points`).
     matrix : callable, optional
-        ``matrix(N, V)``, the semi-discrete Jacobian at ``x = 0``; default :func:`upwind_generator`
+        ``matrix(N, V)``, the semi-discrete Jacobian at ``x = 0``; default :func:`shimmylib.models.brush_tyre.semidiscrete_matrix`
         (pass ``lambda N, V: system(N).jac(zeros, parameters(p, tyre, V))`` to use the System).
     scheme : str
         Transport scheme of the default matrix (:data:`shimmylib.models.brush_tyre.SCHEMES`).
     """
-    matrix = matrix or (lambda n, v: upwind_generator(n, v, p, tyre, scheme))
+    matrix = matrix or (lambda n, v: bt.semidiscrete_matrix(n, v, p, tyre, scheme))
     points = hopf_points(p, tyre, V_grid)
     exact = np.array([h.V for h in points])
     guesses = [(h.V, h.omega) for h in points]

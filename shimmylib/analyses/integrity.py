@@ -155,8 +155,8 @@ def _grid_task(task: tuple) -> list[tuple[float, ...]]:
 
 
 def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBisection | None = None,
-             seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4, progress: bool = True,
-             reuse: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+             seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4,
+             progress: bool = True) -> dict[str, np.ndarray]:
     """LIM of the trivial equilibrium over a (k_nl, V) grid, every cell from several seeds, cached on disk.
 
     Each stable cell ``(i, j)`` is estimated once per base seed ``s`` in ``seeds``, with the seed
@@ -167,10 +167,10 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     on ``workers`` local processes (one Numba thread each) through
     :func:`shimmylib.compendium.executors.map_progress`, or in this process with ``workers=1``.
 
-    ``reuse`` serves an estimator with ``slow_as_converging=True``: it is the grid of the same cells
-    and seeds from the same estimator with ``slow_as_converging=False``. A (cell, seed) whose series
-    there had no slow run (``per_seed`` row 4 is zero) is copied from it, since the two rules then
-    decide every run alike and the series are identical; only the others are computed.
+    For an estimator with ``slow_as_converging=True`` the grid of the same estimator with
+    ``slow_as_converging=False`` is computed first (or read from the cache): a (cell, seed) whose
+    series there had no slow run (``per_seed`` row 4 is zero) is copied from it, since the two rules
+    then decide every run alike and the series are identical; only the others are computed.
 
     Returns
     -------
@@ -185,9 +185,8 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     Raises
     ------
     ValueError
-        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty, the grids are
-        not one-dimensional, or ``reuse`` does not fit (other axes, or an estimator without
-        ``slow_as_converging``).
+        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty, or the grids are
+        not one-dimensional.
     """
     estimator = estimator or DynIn()
     for name, value in (("workers", workers), ("chunk", chunk)):
@@ -201,11 +200,6 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
         raise ValueError("k_nl and V must be one-dimensional")
     if p.n_states != 5:
         raise ValueError("lim_grid needs a parameter set with an absorber")
-    if reuse is not None and not (estimator.slow_as_converging and np.array_equal(reuse["k_nl"], k_nl)
-                                  and np.array_equal(reuse["V"], V)
-                                  and reuse["per_seed"].shape[-1] == len(seeds)):
-        raise ValueError("reuse must be the grid of the same k_nl, V and seeds, for an estimator with "
-                         "slow_as_converging=True")
     description = dict(p=p.replace(k_nl=0.0), k_nl=k_nl, V=V, estimator=estimator, seeds=seeds)
 
     def compute() -> dict[str, np.ndarray]:
@@ -213,9 +207,11 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
         stable = np.broadcast_to(stable, (len(k_nl), len(V)))
         out = np.full((5, len(k_nl), len(V), len(seeds)), np.nan)
         same = np.zeros(out.shape[1:], bool)
-        if reuse is not None:
-            same = stable[..., None] & (reuse["per_seed"][4] == 0)
-            out[:, same] = reuse["per_seed"][:, same]
+        if getattr(estimator, "slow_as_converging", False):
+            plain = lim_grid(p, k_nl, V, estimator.replace(slow_as_converging=False), seeds, workers,
+                             chunk, progress)["per_seed"]
+            same = stable[..., None] & (plain[4] == 0)
+            out[:, same] = plain[:, same]
         todo = [(i, j, s) for s in range(len(seeds)) for i in range(len(k_nl)) for j in range(len(V))
                 if stable[i, j] and not same[i, j, s]]
         chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]

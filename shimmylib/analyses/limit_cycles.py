@@ -39,7 +39,7 @@ from . import hopf, stability
 
 __all__ = ["PRESETS", "SWEEP_K_NL", "preset", "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
            "LocusCurve", "Crossing", "cycles_from_hopf", "fold_curve", "ns_curve", "unsafe_ranges", "crossings",
-           "crossing", "crossing_k_nl", "cached_branch", "cached_locus"]
+           "crossing", "crossing_k_nl", "cached_branch", "cached_locus", "merge_intervals", "subtract_intervals"]
 
 #: Discretisation and step control for each notebook quality. ``ntst``/``ncol``: mesh intervals and
 #: collocation points; ``ds``/``ds_max``: arclength steps; ``amplitude0``: max |psi| (rad) of the first
@@ -414,10 +414,11 @@ def unsafe_ranges(p: Params, branches: list[CycleBranch]) -> list[tuple[float, f
             first, last = b.V[start], b.V[stop - 1]
             ends = [first, last, bounds.get(start - 1, first), bounds.get(stop - 1, last)]
             pieces.append((float(min(ends)), float(max(ends))))
-    return _subtract(_merge(pieces), stability.unstable_intervals(p))
+    return subtract_intervals(merge_intervals(pieces), stability.unstable_intervals(p))
 
 
-def _merge(iv: list[tuple[float, float]]) -> list[tuple[float, float]]:
+def merge_intervals(iv: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The union of intervals ``iv`` as sorted, disjoint ``(low, high)`` pairs (touching ones joined)."""
     out: list[tuple[float, float]] = []
     for a, b in sorted(iv):
         if out and a <= out[-1][1]:
@@ -427,7 +428,9 @@ def _merge(iv: list[tuple[float, float]]) -> list[tuple[float, float]]:
     return out
 
 
-def _subtract(iv, holes):
+def subtract_intervals(iv: Sequence[tuple[float, float]],
+                       holes: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The parts of intervals ``iv`` outside every interval of ``holes`` (empty pieces dropped)."""
     out = []
     for a, b in iv:
         segs = [(a, b)]

@@ -454,11 +454,8 @@ def neighbour_cycle_ratios(run: dict[str, np.ndarray]) -> list[tuple[float, floa
 
 # --------------------------------------------------------------------------- independent runs in parallel
 #: The functions :func:`run_many` accepts: each call is independent of the others and cached.
-_PARALLEL = ("velocity_sweep", "cycle_branch")
-
-
-def _apply(name: str, call: Mapping) -> dict[str, np.ndarray]:
-    return globals()[name](**call)
+def _apply(function: Callable, call: Mapping) -> dict[str, np.ndarray]:
+    return function(**call)
 
 
 def run_many(function: Callable, calls: Sequence[Mapping], *, jobs: int | None = None) -> list[dict[str, np.ndarray]]:
@@ -478,9 +475,8 @@ def run_many(function: Callable, calls: Sequence[Mapping], *, jobs: int | None =
     list of dict
         The results in the order of ``calls``, whatever the number of jobs.
     """
-    name = getattr(function, "__name__", None)
-    if name not in _PARALLEL or globals()[name] is not function:
-        raise ValueError(f"function must be one of {[f'simulate.{n}' for n in _PARALLEL]}, got {function!r}")
+    if function not in (velocity_sweep, cycle_branch):
+        raise ValueError(f"function must be simulate.velocity_sweep or simulate.cycle_branch, got {function!r}")
     calls = [dict(call, progress=False) for call in calls]
     jobs = min(jobs or (os.cpu_count() or 1), max(len(calls), 1))
-    return map_progress(functools.partial(_apply, name), calls, jobs=jobs, progress=False)
+    return map_progress(functools.partial(_apply, function), calls, jobs=jobs, progress=False)

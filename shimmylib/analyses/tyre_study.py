@@ -42,8 +42,10 @@ from ..engines.system import System
 from ..models import brush_tyre as bt
 from ..models import rigid_wheel as rw
 from ..models import towed_wheel
-from ..models.parameters import Params, damping_for_ratio, stiffness_for_ratio
-from .limit_cycles import _merge, _subtract  # interval union and difference, shared with the unsafe ranges
+from ..models.parameters import (Params, damping_for_ratio, damping_ratio, frequency_ratio,
+                                 stiffness_for_ratio)
+from . import tuning
+from .limit_cycles import merge_intervals, subtract_intervals
 
 __all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_model", "abscissa",
            "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
@@ -209,14 +211,13 @@ def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tup
 
 def tuning_objectives(ranges: Sequence[tuple[float, float]]) -> dict[str, float]:
     """``v_max = sup U``, ``v_min = inf U`` and ``width = v_max - v_min`` of the unstable set ``U``
-    (``0``, ``inf`` and ``0`` when it is empty, as :mod:`shimmylib.analyses.tuning` does)."""
-    if not ranges:
-        return {"v_max": 0.0, "v_min": math.inf, "width": 0.0}
-    lo, hi = ranges[0][0], ranges[-1][1]
-    return {"v_max": hi, "v_min": lo, "width": hi - lo}
+    given as sorted intervals (empty-set values as :class:`shimmylib.analyses.tuning.UnstableSet`)."""
+    U = tuning.UnstableSet(tuple(ranges))
+    return {name: U.objective(name) for name in _SENSE}
 
 
-_SENSE = {"v_max": 1.0, "v_min": -1.0, "width": 1.0}
+#: The objectives this study optimises, with their sense (+1 minimised, -1 maximised) from tuning.
+_SENSE = {name: float(tuning.OBJECTIVES[name]) for name in ("v_max", "v_min", "width")}
 
 
 @dataclass(frozen=True)
@@ -248,8 +249,8 @@ def _tuned(p: Params, gamma: float, zeta: float) -> Params:
 
 def _ratios(p: Params) -> tuple[float, float]:
     ab = p.absorber
-    gamma = math.sqrt(ab.k_a * p.I_t / (ab.I_a * p.k_psi))
-    return gamma, ab.c_a / (2 * math.sqrt(ab.I_a * ab.k_a))
+    return (float(frequency_ratio(ab.k_a, ab.I_a, p.I_t, p.k_psi)),
+            float(damping_ratio(ab.c_a, ab.k_a, ab.I_a)))
 
 
 def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: str = "given") -> Tuning:
@@ -447,7 +448,7 @@ def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[
     ok = [b.stable & b.valid for b in branches]
     segments = [(float(min(b.V[i], b.V[i + 1])), float(max(b.V[i], b.V[i + 1])))
                 for b, g in zip(branches, ok) for i in range(len(b.V) - 1) if g[i] and g[i + 1]]
-    return _subtract(_merge(segments), unstable)
+    return subtract_intervals(merge_intervals(segments), unstable)
 
 
 # --------------------------------------------------------------------------- basins
@@ -575,13 +576,9 @@ def lim_study(name: str, p: Params, V: Sequence[float], k_nl: Sequence[float], q
     m = model(name, res["N"])
     est = DynIn(n_runs=res["lim_runs"], t_final=res["t_final"])
     out = np.full((len(k_nl), len(V)), np.nan)
-    cells, problems = [], []
-    for i, k in enumerate(k_nl):
-        q = p.replace(k_nl=float(k))
-        for j, v in enumerate(V):
-            if abscissa(m, q, v) < 0:
-                cells.append((i, j))
-                problems.append(_problem(m, q, v))
+    stable = abscissa(m, p, np.asarray(V, dtype=float)) < 0  # linear: the same for every k_nl
+    cells = [(i, j) for i in range(len(k_nl)) for j in np.flatnonzero(stable)]
+    problems = [_problem(m, p.replace(k_nl=float(k_nl[i])), V[j]) for i, j in cells]
     if problems:
         for (i, j), r in zip(cells, est.estimate(problems, [seed + c for c in range(len(problems))])):
             out[i, j] = r.radius
@@ -672,12 +669,13 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
                     (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
                      + " (torus extent not computed)"))
         ks = list(L["k_nl"])
-        if 0.0 in ks and len(ks) > 1:
-            a, b = L["lim"][ks.index(0.0)], L["lim"][1]
+        softer = sorted((k for k in ks if k < 0), reverse=True)  # the mildest softening first
+        if 0.0 in ks and softer:
+            a, b = L["lim"][ks.index(0.0)], L["lim"][ks.index(softer[0])]
             both = np.isfinite(a) & np.isfinite(b)
             up = int(np.sum(b[both] > a[both]))
             rows.append((bool(both.any() and up > both.sum() / 2),
-                         f"LIM higher at k_nl = {ks[1]:g} than at 0 at {up}/{int(both.sum())} speeds"
+                         f"LIM higher at k_nl = {softer[0]:g} than at 0 at {up}/{int(both.sum())} speeds"
                          " (static loss of stability not computed)"))
         else:
             rows.append((None, "not computed"))

@@ -3,7 +3,8 @@
 An explicit Runge-Kutta stage's state is ``y + h * sum_j A[s, j] k_j``; written once here as a
 Numba function that the two integrators' kernels inline. Numba's on-disk cache does not track a
 cached function's callees in other files: after changing this function, touch
-``basins/batched.py`` and ``dynamics/kernels.py`` so that their kernels are recompiled.
+``basins/batched.py`` so that its disk-cached kernel is recompiled (``dynamics/kernels.py``
+compiles per process and is never stale).
 """
 
 from __future__ import annotations

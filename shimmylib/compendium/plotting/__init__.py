@@ -27,9 +27,10 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker as mticker
 import matplotlib.transforms as mtransforms
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["STYLE", "COLORS", "CONTENT_WIDTH_IN", "MAX_PANELS_PER_ROW", "SMALLEST_FONT_PT", "DPI",
-           "use_style", "figure", "mark_stable_unstable", "log_ticks", "legend_below"]
+           "use_style", "figure", "mark_stable_unstable", "stable_unstable_parts", "log_ticks", "legend_below"]
 
 #: Widest figure (inches): the book's content width. :func:`figure` never exceeds it.
 CONTENT_WIDTH_IN = 7.0
@@ -134,19 +135,22 @@ def figure(ncols: int = 1, nrows: int = 1, width: float | None = None, height: f
     return fig, (axes.ravel() if 1 in axes.shape else axes)
 
 
+def stable_unstable_parts(y: ArrayLike, stable: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """``(stable part, unstable part)`` of ``y`` (shape (n,)), NaN elsewhere; each unstable run takes
+    the stable points next to it, so the solid and dashed pieces of a branch join."""
+    y, stable = np.asarray(y, dtype=float), np.asarray(stable, dtype=bool)
+    solid, dashed = np.where(stable, y, np.nan), np.where(stable, np.nan, y)
+    edge = np.flatnonzero(stable[1:] != stable[:-1])
+    ends = np.where(stable[edge], edge, edge + 1)  # the stable point at each change
+    dashed[ends] = y[ends]
+    return solid, dashed
+
+
 def mark_stable_unstable(ax, x, y, stable, **kwargs) -> None:
     """Draw a branch ``y(x)`` solid where ``stable`` and dashed where not (paper convention)."""
-    x, y, stable = map(np.asarray, (x, y, stable))
-    for flag, ls in ((True, "-"), (False, "--")):
-        yy = np.where(stable == flag, y, np.nan)
-        # each run reaches forward to the first point of the next run, so the pieces join
-        edge = np.flatnonzero(np.diff(stable.astype(int)) != 0)
-        ends = edge[stable[edge] == flag]
-        yy[ends + 1] = y[ends + 1]
-        kw = dict(kwargs)
-        if not flag:
-            kw.pop("label", None)
-        ax.plot(x, yy, ls=ls, **kw)
+    solid, dashed = stable_unstable_parts(y, stable)
+    ax.plot(x, solid, ls="-", **kwargs)
+    ax.plot(x, dashed, ls="--", **{k: v for k, v in kwargs.items() if k != "label"})
 
 
 def _subs_for(decades: float) -> Sequence[float]:

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from . import COLORS, _styled, figure
+from . import COLORS, _styled, figure, legend_below, stable_unstable_parts
 
 __all__ = ["k_nl_colors", "k_nl_label", "draw_branch", "draw_normal_form", "wheel_alone_figure",
            "hopf_neighbourhood_figure", "branches_3d", "branches_3d_interactive", "offline_html",
@@ -65,17 +65,6 @@ def k_nl_label(k_nl: float) -> str:
     return rf"$k_{{nl}} = {k_nl:g}$"
 
 
-def _split(y: np.ndarray, stable: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(stable part, unstable part)`` of ``y``, NaN elsewhere; each unstable run takes the stable
-    point next to it, so the solid and dashed pieces of a branch join."""
-    y, stable = np.asarray(y, dtype=float), np.asarray(stable, dtype=bool)
-    solid, dashed = np.where(stable, y, np.nan), np.where(stable, np.nan, y)
-    for i in np.flatnonzero(stable[1:] != stable[:-1]):
-        j = i if stable[i] else i + 1
-        dashed[j] = y[j]
-    return solid, dashed
-
-
 def _special_points(branches: Iterable, kinds: Sequence[str] | None = None):
     """``kind -> (V, k_nl, amplitude, located)`` arrays over all branches (kinds that occur only)."""
     found: dict[str, list] = {}
@@ -97,7 +86,7 @@ def draw_branch(ax, branch, color: str = COLORS["numeric"], lw: float = 2.2, spe
 
     ``xlim`` keeps only the special points inside it (markers are not clipped by the axes).
     """
-    solid, dashed = _split(branch.amplitude, branch.stable)
+    solid, dashed = stable_unstable_parts(branch.amplitude, branch.stable)
     ax.plot(branch.V, solid, color=color, lw=lw)
     ax.plot(branch.V, dashed, color=color, lw=lw, ls="--")
     if not special:
@@ -174,7 +163,7 @@ def wheel_alone_figure(branch, normal_forms: Sequence[tuple[np.ndarray, np.ndarr
     handles = [Line2D([], [], color=COLORS["numeric"], lw=2.2, label="continuation, stable cycles"),
                Line2D([], [], color=COLORS["analytic"], lw=1.6, label="normal form"),
                Line2D([], [], ls="", marker="D", mfc="white", mec="black", ms=5, label="Hopf point")]
-    fig.legend(handles=handles, loc="outside lower center", ncols=3)
+    legend_below(fig, handles, ncols=3)
     return fig, axes
 
 
@@ -216,7 +205,7 @@ def hopf_neighbourhood_figure(branches: Mapping[float, object],
         ax.set_ylabel(None)
     handles = [Line2D([], [], color=colors[k], lw=2.2, label=k_nl_label(k)) for k in sorted(branches)]
     handles += _style_handles(branches.values(), normal_form=True)
-    fig.legend(handles=handles, loc="outside lower center", ncols=3)
+    legend_below(fig, handles, ncols=3)
     return fig, axes
 
 
@@ -243,7 +232,7 @@ def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, 
 
     for b in branches:
         color = COLORS["numeric"] if colors is None else colors[b.k_nl]
-        solid, dashed = _split(np.where(_inside(b.V, V_max), b.amplitude, np.nan), b.stable)
+        solid, dashed = stable_unstable_parts(np.where(_inside(b.V, V_max), b.amplitude, np.nan), b.stable)
         k = np.full(b.V.shape, b.k_nl)
         ax.plot(b.V, k, solid, color=color, lw=1.4)
         ax.plot(b.V, k, dashed, color=color, lw=1.4, ls="--")
@@ -268,7 +257,7 @@ def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, 
     handles = [h for h in handles if h.get_label() != "Hopf point"]
     handles += [Line2D([], [], color=_locus_color(kind), lw=2.0, label=_LOCUS_LABEL[kind])
                 for kind in sorted({c.kind for c in loci})]
-    fig.legend(handles=handles, loc="outside lower center", ncols=3)
+    legend_below(fig, handles, ncols=3)
     return fig, ax
 
 
@@ -296,7 +285,7 @@ def branches_3d_interactive(branches: Sequence, loci: Sequence = (),
         color = COLORS["numeric"] if colors is None else colors[b.k_nl]
         name = f"k<sub>nl</sub> = {b.k_nl:g}"
         keep = _inside(b.V, V_max)
-        for z, dash, state in zip(_split(np.where(keep, b.amplitude, np.nan), b.stable), ("solid", "dash"),
+        for z, dash, state in zip(stable_unstable_parts(np.where(keep, b.amplitude, np.nan), b.stable), ("solid", "dash"),
                                   ("stable", "unstable")):
             if not np.isfinite(z).any():
                 continue
@@ -365,7 +354,7 @@ def loci_plane(loci: Sequence, hopf_V: Sequence[float] = (), branch_k_nl: Sequen
         handles.append(Line2D([], [], color="0.4", ls=":", lw=1.2, label="Hopf velocities"))
     if len(branch_k_nl):
         handles.append(Line2D([], [], color="0.6", lw=1.0, label="$k_{nl}$ of a branch (its colour)"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=3)
+    legend_below(fig, handles, ncols=3)
     return fig, ax
 
 
@@ -404,5 +393,5 @@ def unsafe_ranges_figure(k_nl: Sequence[float], ranges: Sequence[Sequence[tuple[
                               label="no unsafe range at this $k_{nl}$"))
     if len(loci):
         handles.append(Line2D([], [], color=COLORS["fold"], lw=1.4, label=_LOCUS_LABEL["LPC"]))
-    fig.legend(handles=handles, loc="outside lower center", ncols=2)
+    legend_below(fig, handles, ncols=2)
     return fig, ax

@@ -22,7 +22,7 @@ import xarray as xr
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from . import COLORS, figure
+from . import COLORS, figure, legend_below
 
 __all__ = ["VMAX_CMAP", "optimal_values_figure", "optimal_tuning_figure", "trail_ratio_map_figure",
            "retuning_figure", "critical_softening_figure"]
@@ -122,7 +122,7 @@ def optimal_values_figure(optima: xr.Dataset, wheel_only: Mapping[str, float]):
     handles = _objective_handles(optima, shaded, hollow=False)
     handles.insert(len(optima["objective"]), Line2D([], [], color="0.3", ls="--", lw=1.2,
                                                     label="wheel alone (objective's colour)"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=2)
+    legend_below(fig, handles, ncols=2)
     return fig, ax
 
 
@@ -157,7 +157,7 @@ def optimal_tuning_figure(optima: xr.Dataset):
     axes[0].set_ylabel(r"optimal $\gamma = \omega_a / \omega_1$")
     axes[1].set_ylabel(r"optimal $\zeta_a$")
     _log_y(axes[1], subs=(1.0, 2.0, 3.0, 5.0))
-    fig.legend(handles=_objective_handles(optima, shaded, hollow), loc="outside lower center", ncols=2)
+    legend_below(fig, _objective_handles(optima, shaded, hollow), ncols=2)
     return fig, axes
 
 
@@ -215,7 +215,7 @@ def trail_ratio_map_figure(optima: xr.Dataset, wheel_stable_trail: float):
     handles = [Patch(color=COLORS["stable"], label=_STABLE_LABEL)]
     if edge.any():
         handles.append(Patch(facecolor="white", edgecolor="0.5", label="optimum on the search-box edge"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=2)
+    legend_below(fig, handles, ncols=2)
     return fig, ax
 
 
@@ -303,5 +303,5 @@ def critical_softening_figure(ratio: np.ndarray, k_nl: Mapping[str, np.ndarray],
     axes[0].set_ylabel(r"critical $k_{nl}$")
     if relative:
         axes[1].set_ylabel(r"critical $k_{nl} / k_a$")
-    fig.legend(handles=handles, loc="outside lower center", ncols=2)
+    legend_below(fig, handles, ncols=2)
     return fig, axes

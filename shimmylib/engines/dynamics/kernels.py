@@ -22,38 +22,36 @@ import numba
 import numpy as np
 from scipy.integrate import DOP853
 from scipy.integrate._ivp import dop853_coefficients as _dop
+from scipy.integrate._ivp.rk import MAX_FACTOR as _MAX_FACTOR
+from scipy.integrate._ivp.rk import MIN_FACTOR as _MIN_FACTOR
+from scipy.integrate._ivp.rk import SAFETY as _SAFETY
 
 from ..rk import stage_state
 
 __all__ = ["KernelDOP853"]
 
 _N_STAGES = _dop.N_STAGES
-_A = np.ascontiguousarray(_dop.A[:_N_STAGES, :_N_STAGES])
-_B = np.ascontiguousarray(_dop.B)
+# the stage coefficients plus, as the last row, the weights B of the new state (A[12, :12] == B)
+_A = np.ascontiguousarray(_dop.A[:_N_STAGES + 1, :_N_STAGES])
+assert np.array_equal(_A[_N_STAGES], _dop.B)
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
-# the step-size control constants of scipy.integrate._ivp.rk, which this solver keeps
-_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 
 
-def _attempt_py(rhs, q, y, f, h, A, B, E3, E5, K, y_new, rtol, atol):
+def _attempt_py(rhs, q, y, f, h, A, E3, E5, K, y_new, rtol, atol):
     """One trial step of size ``h`` from ``y`` (field ``f``): fills ``K`` (13, n) and ``y_new``.
 
     Returns ``(error_norm, finite)``: DOP853's combined 5th/3rd-order error norm (as SciPy's
     ``_estimate_error_norm``) and whether every stage and the new state are finite.
     """
     n = y.shape[0]
-    stages = A.shape[0]
+    stages = A.shape[1]
     stage = np.empty(n)
     K[0, :] = f
     for s in range(1, stages):
         stage_state(y, h, A, K, s, stage)
         rhs(stage, q, K[s])
-    for i in range(n):
-        acc = 0.0
-        for j in range(stages):
-            acc += K[j, i] * B[j]
-        y_new[i] = y[i] + h * acc
+    stage_state(y, h, A, K, stages, y_new)  # the last row of A holds the weights B
     rhs(y_new, q, K[stages])
     finite = True
     err5, err3 = 0.0, 0.0
@@ -86,8 +84,8 @@ def _trial(rhs):
     binding on disk, so each process compiles it once (one to three seconds).
     """
     @numba.njit
-    def trial(q, y, f, h, A, B, E3, E5, K, y_new, rtol, atol):
-        return _attempt(rhs, q, y, f, h, A, B, E3, E5, K, y_new, rtol, atol)
+    def trial(q, y, f, h, A, E3, E5, K, y_new, rtol, atol):
+        return _attempt(rhs, q, y, f, h, A, E3, E5, K, y_new, rtol, atol)
     return trial
 
 
@@ -122,7 +120,7 @@ class KernelDOP853(DOP853):
             h_abs = abs(h)
             y_new = np.empty_like(y)
             try:
-                error_norm, finite = self._trial(self._q, y, self.f, h, _A, _B, _E3, _E5, self.K, y_new,
+                error_norm, finite = self._trial(self._q, y, self.f, h, _A, _E3, _E5, self.K, y_new,
                                                  float(self.rtol), float(self.atol))
             except ArithmeticError as err:  # a division by zero inside the field
                 raise self._not_finite(f"the field is not finite near max |x| = {np.max(np.abs(y)):.3g} ({err})")
