@@ -3,7 +3,10 @@
 For the paper's wheel (5 states), the rigid wheel (5 states) and the semi-discretised string tyre at
 N cells (5 + N states), one run times, in the same process:
 
-* a linear scan: the unstable speed ranges on 300 speeds (:func:`tyre_study.unstable_ranges`);
+* a linear scan: the unstable speed ranges on 300 speeds (:func:`tyre_study.unstable_ranges`), and
+  the part of it spent tracking the modes across the grid and locating their peaks (what finds thin
+  intervals on a flank of the abscissa: :func:`tyre_study.track_modes`), with, as the baseline of
+  the same run, the plain batched eigenvalue scan it starts from;
 * a cycle branch: 40 continuation steps from the Hopf point that closes the first unstable range
   (its onset for the rigid wheel; collocation, 20 x 4);
 * a LIM batch: DynIn with 8 runs, ``t_final = 200``, at a stable speed just beyond that Hopf point.
@@ -21,6 +24,8 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
+
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models.paper import paper_params
@@ -36,13 +41,18 @@ def timed(fn) -> float:
 
 
 def costs(m: ts.WheelModel) -> dict[str, float]:
-    """Seconds of the three computations for model ``m`` at the paper's tuning (the first call warms)."""
+    """Seconds of each computation for model ``m`` at the paper's tuning (the first call warms)."""
     lo, hi = ts.unstable_ranges(m, P, V_GRID)[0]
     hopf_V, V_lim = (hi, 1.05 * hi) if hi < float("inf") else (lo, 0.9 * lo)
     est = DynIn(n_runs=8, t_final=200.0)
     warm = timed(lambda: ts.lim(m, P, V_lim, DynIn(n_runs=1, t_final=1.0)))
+    J = ts._jacobian_map(m, P)
+    eig = lambda: np.linalg.eigvals(J(V_GRID))
+    lam = eig()
     return {"warm-up (s)": warm,
             "linear scan": timed(lambda: ts.unstable_ranges(m, P, V_GRID)),
+            "eigenvalue scan": timed(eig),
+            "mode tracking": timed(lambda: ts._mode_peaks(J, V_GRID, ts.track_modes(V_GRID, lam))),
             "cycle branch": timed(lambda: ts.cycle_branch(m, P, hopf_V, (0.3, 40.0), ntst=20, max_steps=40,
                                                           ds_max=0.5)),
             "LIM batch": timed(lambda: ts.lim(m, P, V_lim, est))}
@@ -54,9 +64,11 @@ def main(Ns: list[int]) -> None:
     n0, base = results["paper"]
     print(f"{'model':>14} {'states':>6} " + " ".join(f"{k:>22}" for k in base))
     for name, (n, c) in results.items():
-        cells = [f"{c[k]:8.2f} s" + ("" if k.startswith("warm") else f" ({c[k] / n / (base[k] / n0):5.2f} x/state)")
+        cells = [f"{c[k]:8.3f} s" + ("" if k.startswith("warm") else f" ({c[k] / n / (base[k] / n0):5.2f} x/state)")
                  for k in c]
         print(f"{name:>14} {n:>6} " + " ".join(f"{s:>22}" for s in cells))
+    print("mode tracking / eigenvalue scan, same run: "
+          + ", ".join(f"{name} {c['mode tracking'] / c['eigenvalue scan']:.2f}" for name, (_, c) in results.items()))
 
 
 if __name__ == "__main__":

@@ -103,3 +103,65 @@ def test_one_compiled_integrator_serves_every_field():
     b = integrate(other, [[1.0, 0.0, 0.0]], np.zeros(3), 1.0, rules, rtol=1e-10, atol=1e-10)
     assert a.x_end[0, 0] == pytest.approx(math.exp(-1.0), rel=1e-8)
     assert b.x_end[0, 0] == pytest.approx(math.exp(-2.0), rel=1e-8)
+
+
+def _linear_regime(rates_matrix, weights, t_final):
+    from shimmylib.engines.basins.batched import LinearRegime
+    return LinearRegime.make(rates_matrix, weights, t_final)
+
+
+@pytest.mark.parametrize("t_final, predicted", [(20.0, True), (8.0, True), (6.5, False)])
+def test_linear_regime_stop_of_an_exact_decay_fires_only_before_the_exact_entry_time(t_final, predicted):
+    """x' = -x from x = (1, 0, 0) enters the box |x_i| <= 1e-3 at t = ln 1000 = 6.91 exactly."""
+    from shimmylib.engines.basins.batched import PREDICTED
+
+    rules = StopRules.make(3, lower=-5, upper=5, cell_half=1e-3)
+    linear = _linear_regime(-np.eye(3), np.ones(3), t_final)
+    res = integrate(FIELD, [[1.0, 0, 0]], np.zeros(3), t_final, rules, linear=linear, rtol=1e-8, atol=1e-10)
+    full = integrate(FIELD, [[1.0, 0, 0]], np.zeros(3), t_final, rules, rtol=1e-8, atol=1e-10)
+    assert full.status[0] == (CONVERGED if t_final > math.log(1000) else UNDECIDED)
+    assert bool(res.status[0] == PREDICTED) is predicted and res.converged[0] == full.converged[0]
+    if predicted:  # stopped before entering the box, at most one check interval after a bound allows it
+        assert res.t_end[0] < full.t_end[0] and res.n_steps[0] < full.n_steps[0]
+
+
+@pytest.mark.parametrize("margin", [-0.5, 0.5])
+def test_linear_regime_stop_waits_out_the_slow_nonlinear_decay_near_the_basin_boundary(margin):
+    """r' = -r + r^3 from r0 = 0.999 crawls at first: the linear rate would predict entry far too early."""
+    from shimmylib.engines.basins.batched import PREDICTED
+
+    r0, c = 0.999, 1e-3
+    t_entry = 0.5 * math.log((1 / c**2 - 1) / (1 / r0**2 - 1))  # exact time of |x_0| = c
+    rules = StopRules.make(3, lower=-5, upper=5, cell_half=c)
+    t_final = t_entry + margin
+    linear = _linear_regime(-np.eye(3), np.ones(3), t_final)
+    res = integrate(FIELD, [[r0, 0, 0]], [1.0, 1.0, 1.0], t_final, rules, linear=linear, rtol=1e-10, atol=1e-12)
+    if margin < 0:
+        assert res.status[0] == UNDECIDED and res.t_end[0] == pytest.approx(t_final)
+    else:
+        assert res.status[0] in (CONVERGED, PREDICTED)
+
+
+def test_linear_regime_stop_on_the_wheel_only_shortens_runs_that_enter_the_cube():
+    """Runs of the paper's wheel from a DynIn-like spread of radii, with and without the stop."""
+    from shimmylib.analyses.integrity import shimmy_problem
+    from shimmylib.engines.basins.batched import PREDICTED
+    from shimmylib.engines.basins.lim import DynIn, lyapunov_matrix, stop_rules
+
+    rng = np.random.default_rng(5)
+    for k_nl, V in ((0.0, 0.5), (-0.05, 7.0)):
+        problem = shimmy_problem(paper_params(k_nl=k_nl), V)
+        rules = stop_rules(problem, DynIn())
+        w = np.asarray(problem.space.weights)
+        z = rng.standard_normal((24, 5)) / np.sqrt(w)
+        x0 = z / np.sqrt(np.sum(w * z**2, axis=1, keepdims=True)) * rng.uniform(0.01, 0.4, (24, 1))
+        P = lyapunov_matrix(problem)[1]
+        linear = _linear_regime(problem.jacobian(), w, 2000.0)
+        full = integrate(problem.system.numba_rhs, x0, problem.par, 2000.0, rules, P=P)
+        fast = integrate(problem.system.numba_rhs, x0, problem.par, 2000.0, rules, P=P, linear=linear)
+        predicted = fast.status == PREDICTED
+        assert predicted.sum() >= 4
+        assert np.all(full.status[predicted] == CONVERGED) and np.all(fast.t_end[predicted] < full.t_end[predicted])
+        # every other run is the same run, to the last bit
+        for name in ("status", "t_end", "d_min", "x_closest", "x_end", "n_steps", "late_ratio"):
+            np.testing.assert_array_equal(getattr(fast, name)[~predicted], getattr(full, name)[~predicted])

@@ -202,3 +202,27 @@ def test_issue_reproducer_a_truncated_cycle_branch_entry_is_recomputed(tmp_path,
     assert str(entry) in str(record[0].message)
     np.testing.assert_array_equal(again.V, first.V)
     np.testing.assert_array_equal(again.amplitude, first.amplitude)
+
+
+def test_a_module_file_is_found_without_importing_its_package(package):
+    assert cache._module_file("fpkg.helper").name == "helper.py"
+    assert cache._module_file("fpkg").name == "__init__.py"
+    assert cache._module_file("fpkg.helper.step") is None and cache._module_file("fpkg.missing") is None
+    assert not [m for m in sys.modules if m == "fpkg" or m.startswith("fpkg.")]
+
+
+def test_parsed_modules_are_remembered_on_disk_and_a_garbled_memo_is_parsed_again(tmp_path, monkeypatch, package):
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "cache"))
+    algo = importlib.import_module("fpkg.algo")
+    first = cache.code_fingerprint(algo.solve)
+    memos = sorted((tmp_path / "cache" / "code_digests").glob("*.json"))
+    assert len(memos) == 2  # fpkg.algo and fpkg.helper
+    cache._module_digest.cache_clear()  # as a fresh process would
+    assert cache.code_fingerprint(algo.solve) == first
+    for memo, damage in zip(memos, ["[3, {", '[3, ["fpkg.helper"]]']):
+        memo.write_text(damage)
+    cache._module_digest.cache_clear()
+    assert cache.code_fingerprint(algo.solve) == first
+    assert all(memo.read_text().startswith('["') for memo in memos)  # rewritten
+    algo = package("helper.py", "def step(x):\n    return x + 2\n")
+    assert cache.code_fingerprint(algo.solve) != first

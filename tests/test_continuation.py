@@ -17,8 +17,8 @@ import pytest
 import sympy as sp
 
 from shimmylib.engines.continuation import (Collocation, ConvergenceWarning, EquilibriumProblem, Field, FoldCurve,
-                                            HopfCurve, PeriodicOrbitProblem, PointKind, Settings, StopReason,
-                                            VectorField, continuation, continue_orbits, correct, correct_at,
+                                            FoldCurveProblem, HopfCurve, PeriodicOrbitProblem, PointKind, Settings,
+                                            StopReason, VectorField, continuation, continue_orbits, correct, correct_at,
                                             monodromy_collocation, monodromy_variational, multipliers, nontrivial,
                                             start_from_samples, switch_direction)
 from shimmylib.engines.system import from_sympy
@@ -470,3 +470,46 @@ def test_hopf_point_is_found_among_many_fast_decaying_states():
     br = continuation(problem, u0, t0, Settings(ds=0.07, ds_max=0.1, bounds=(-0.5, 0.4), max_steps=50))
     hopf = [s for s in br.special if s.kind == "Hopf"]
     assert len(hopf) == 1 and abs(hopf[0].u[-1]) < 1e-8
+
+
+def test_fold_of_cycles_gradient_is_the_derivative_of_the_test_function():
+    """The row ``g_z`` of the fold curve's Newton matrix (exact, from second derivatives) matches
+    central differences of the test function ``g`` (the last residual, defined off the curve too)
+    along random directions."""
+    x, y, mu, c = sp.symbols("x y mu c")
+    r2 = x**2 + y**2
+    g, w = mu + r2 - r2**2, 1 + c * x
+    system = from_sympy([x, y], [mu, c], [x * g - y * w, y * g + x * w])
+    coll = Collocation(system, [-0.25, 0.3], [0, 1], ntst=10, ncol=3)
+    tau, xs = circle(np.sqrt(0.5))
+    z = coll.from_samples(tau, xs * (1 + 0.1 * np.cos(2 * np.pi * tau)), 2 * np.pi, np.array([-0.25, 0.3]))
+    problem = FoldCurveProblem(coll)
+    problem.initialise(z)
+    grad = problem.gradient(z)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        d = rng.standard_normal(z.size)
+        h = 1e-6
+        fd = (problem.residual(z + h * d)[-1] - problem.residual(z - h * d)[-1]) / (2 * h)
+        assert grad @ d == pytest.approx(fd, rel=1e-6, abs=1e-9)
+
+
+def test_lapack_and_kernel_condensations_agree(monkeypatch):
+    """The two factorisations of the intervals' blocks (LAPACK for large blocks, the compiled kernel
+    for small ones) give the same solves, plain and transposed, and the same determinant sign."""
+    from shimmylib.engines.continuation import condensation
+
+    coll = Collocation(normal_form(0.8), [0.1], [0], ntst=12, ncol=4)
+    tau, x = circle(1.0)
+    u = coll.from_samples(tau, x * (1 + 0.1 * np.cos(6 * np.pi * tau)), 7.0, np.array([0.1]))
+    coll.set_reference(u)
+    rows = np.random.default_rng(4).standard_normal((1, coll.n_unknowns))
+    b = np.random.default_rng(5).standard_normal(coll.n_unknowns)
+    kernel = coll.factor(u, rows=rows)
+    monkeypatch.setattr(condensation, "LAPACK_SIZE", 1)
+    coll.set_mesh(coll.mesh)  # forget the last factors
+    lapack = coll.factor(u, rows=rows)
+    for trans in ("N", "T"):
+        np.testing.assert_allclose(lapack.solve(b, trans), kernel.solve(b, trans), rtol=1e-12, atol=1e-12)
+    assert lapack.det_sign() == kernel.det_sign()
+    np.testing.assert_allclose(lapack.maps, kernel.maps, rtol=1e-12, atol=1e-12)

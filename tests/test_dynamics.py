@@ -212,3 +212,14 @@ def test_the_cheap_stiffness_bound_gives_the_eigenvalue_verdict(seed):
     rate = flow.rate(0.0, np.zeros(4))
     for level in (0.5 * rate, rate * (1 - 1e-9), rate * (1 + 1e-9), 2.0 * rate, np.abs(A).sum(axis=1).max()):
         assert flow.rate_exceeds(0.0, np.zeros(4), level) == (rate > level)
+
+
+def test_a_bound_flow_derives_its_kernel_from_the_system_it_is_bound_to():
+    from shimmylib.engines.dynamics.variational import tangent_system, variational_flow
+
+    flow = Flow.from_system(HOPF, [0.25])
+    system, par = flow.bound
+    assert system is HOPF and flow.kernel[0] is HOPF.numba_rhs and flow.kernel[1] is par
+    tangent = variational_flow(flow, 2)
+    assert tangent.bound[0] is tangent_system(HOPF, 2) and tangent.kernel[0] is tangent_system(HOPF, 2).numba_rhs
+    assert Flow(flow.fun, 2, flow.jac).kernel is None

@@ -211,3 +211,21 @@ def test_the_slow_transient_grid_reuses_exactly_the_series_without_slow_runs(tmp
     for (i, j, s), values in zip(cells, full):
         np.testing.assert_array_equal(direct["per_seed"][:, i, j, s], values)
     np.testing.assert_array_equal(alone["per_seed"], direct["per_seed"])  # same with a cold cache
+
+
+def test_the_linear_regime_stop_leaves_every_wheel_series_unchanged():
+    """DynIn with and without the PREDICTED stop on cells from both panels, near and far from the Hopf
+    points, and for both rules on slow transients: the same runs return, so the series and the LIMs are
+    identical; the stop shortens returning runs only."""
+    cells = [(0.0, 0.5), (-0.1, 0.72), (0.05, 6.0), (-0.05, 9.8), (-0.15, 14.0)]
+    for slow in (False, True):
+        full = DynIn(n_runs=30, linear_stop=False, slow_as_converging=slow)
+        problems = [integrity.shimmy_problem(P.replace(k_nl=k), V) for k, V in cells]
+        seeds = list(range(len(cells)))
+        for a, b in zip(full.estimate(problems, seeds), full.replace(linear_stop=True).estimate(problems, seeds)):
+            assert a.radius == b.radius and np.array_equal(a.x0, b.x0) and np.array_equal(a.returned, b.returned)
+            np.testing.assert_array_equal(a.d_min[~a.returned], b.d_min[~b.returned])
+            predicted = b.status == batched.PREDICTED
+            assert np.all(a.status[predicted] == batched.CONVERGED)
+            assert np.all(b.t_end[predicted] < a.t_end[predicted])
+        assert predicted.any()

@@ -156,9 +156,15 @@ def test_collocation_multipliers_match_variational_equations(linear_absorber):
     assert np.allclose(np.abs(m), np.abs(b.multipliers[k]), atol=1e-6)
 
 
-def test_neimark_sacker_points_have_multipliers_on_the_unit_circle():
+@pytest.fixture(scope="module")
+def soft_absorber():
+    """The branch from the lowest Hopf point at k_nl = -0.1, which loses stability at two NS points."""
     p = paper_params(k_nl=-0.1)
-    b = lc.cycles_from_hopf(p, hopf.hopf_points(p)[0], V_range=(0.05, 40.0), quality="test")
+    return p, lc.cycles_from_hopf(p, hopf.hopf_points(p)[0], V_range=(0.05, 40.0), quality="test")
+
+
+def test_neimark_sacker_points_have_multipliers_on_the_unit_circle(soft_absorber):
+    p, b = soft_absorber
     ns = b.points("NS")
     assert len(ns) == 2 and b.ok
     for s in ns:
@@ -194,6 +200,62 @@ def test_crossing_of_the_fold_curve_is_located_on_the_curve(linear_absorber, rig
                                                                                      right_fold_curve.k_nl[j])
     assert lc.crossing_k_nl(right_fold_curve, V_H) == c.k_nl
     assert lc.crossing(right_fold_curve, 100.0) is None and math.isnan(lc.crossing_k_nl(right_fold_curve, 100.0))
+
+
+def _polyline_locus(V, k_nl) -> lc.LocusCurve:
+    """A synthetic NS locus through the points ``(V, k_nl)`` (no orbits: its crossings are given)."""
+    n = len(V)
+    return lc.LocusCurve(kind="NS", V=np.array(V, float), k_nl=np.array(k_nl, float), amplitude=np.zeros(n),
+                         period=np.ones(n), turns=[], status=StopReason.BOUNDS, reason="", params=paper_params(),
+                         orbits=np.zeros((n, 1)), mesh=np.linspace(0.0, 1.0, 2), ncol=1)
+
+
+def _crossing(k_nl: float, i: int) -> lc.Crossing:
+    return lc.Crossing(5.5, k_nl, math.nan, math.nan, True, (i, i + 1))
+
+
+# A polyline that starts above V = 5.5, dips below, comes back above and turns in k_nl there (top at
+# -0.03), dips below again and ends above. Its crossings of V = 5.5 by linear interpolation on each
+# segment, worked out by hand: (5.7, -0.11)-(5.2, -0.10) at -0.106; (5.0, -0.08)-(5.6, -0.06) at
+# -0.08 + 0.02 * 5/6; (5.8, -0.05)-(5.3, -0.055) at -0.053; (5.4, -0.04)-(5.9, -0.02) at -0.036.
+_POLYLINE = ([6.0, 5.7, 5.2, 5.0, 5.6, 6.0, 5.8, 5.3, 5.4, 5.9, 6.1],
+             [-0.12, -0.11, -0.10, -0.08, -0.06, -0.03, -0.05, -0.055, -0.04, -0.02, -0.01])
+_POLYLINE_CROSSINGS = [_crossing(-0.106, 1), _crossing(-0.08 + 0.02 * 5 / 6, 3), _crossing(-0.053, 6),
+                       _crossing(-0.036, 8)]
+
+
+@pytest.mark.parametrize("V, k_nl, found, expected", [
+    # the three pieces above: the first from the locus's start (open below), the middle one with the
+    # top of the turn, the last to the locus's end (open above)
+    (*_POLYLINE, _POLYLINE_CROSSINGS, [(None, -0.106), (-0.08 + 0.02 * 5 / 6, -0.03), (-0.036, None)]),
+    # all above: open where the computed locus ends, closed at a turn inside it
+    ([5.6, 5.9, 6.0], [-0.1, -0.09, -0.08], [], [(None, None)]),
+    ([5.6, 5.9, 6.0], [-0.1, -0.05, -0.08], [], [(None, -0.05)]),
+    # all below, and a locus whose one point on V is its end: nothing beyond V
+    ([5.0, 5.2], [-0.1, -0.09], [], []),
+    ([5.0, 5.5], [-0.1, -0.09], [_crossing(-0.09, 0)], []),
+])
+def test_locus_spans_beyond_a_velocity_on_a_synthetic_locus(monkeypatch, V, k_nl, found, expected):
+    monkeypatch.setattr(lc, "crossings", lambda curve, V_target: found if V_target == 5.5 else [])
+    spans = lc.locus_spans_beyond(_polyline_locus(V, k_nl), 5.5)
+    assert len(spans) == len(expected)
+    for got, want in zip(spans, expected):
+        assert [g is None for g in got] == [w is None for w in want]
+        assert [g for g in got if g is not None] == pytest.approx([w for w in want if w is not None], abs=1e-15)
+
+
+def test_ns_locus_lies_beyond_the_upper_hopf_velocity_between_its_crossings(soft_absorber):
+    """On the wheel's NS locus every point beyond V_H has its k_nl inside the one span found."""
+    p, b = soft_absorber
+    locus = lc.ns_curve(p, b.points("NS")[0], (-0.12, 0.0), +1, "test")
+    V_H = stability.unstable_intervals(p)[0][1]
+    found = lc.crossings(locus, V_H)
+    assert len(found) == 2 and all(c.located for c in found)
+    spans = lc.locus_spans_beyond(locus, V_H)
+    assert spans == [tuple(sorted(c.k_nl for c in found))]
+    beyond = locus.k_nl[locus.V > V_H]
+    assert beyond.size and np.all((spans[0][0] <= beyond) & (beyond <= spans[0][1]))
+    assert lc.locus_spans_beyond(locus, 100.0) == []
 
 
 def test_unsafe_ranges_lie_between_folds_and_hopf_points(linear_absorber):

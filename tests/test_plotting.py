@@ -96,3 +96,52 @@ def test_stable_and_unstable_pieces_share_their_junction_points():
     assert solid.get_linestyle() == "-" and dashed.get_linestyle() == "--"
     assert solid_pts & dashed_pts == {1, 4}  # the dashed run takes the stable point on each side
     assert solid_pts | dashed_pts == set(range(6))
+
+
+def _branch(points):
+    """A synthetic cycle branch over 1 <= V <= 10 with special points ``(kind, V, located)``."""
+    from shimmylib.analyses.limit_cycles import CycleBranch, CyclePoint
+    from shimmylib.engines.continuation import PointKind, StopReason
+
+    V = np.linspace(1.0, 10.0, 10)
+    special = [CyclePoint(PointKind(kind), v, 0.1, 1.0, np.ones(3), int(v) - 1, located) for kind, v, located in points]
+    return CycleBranch(V=V, period=np.ones(10), amplitude=0.1 * np.ones(10), stable=V < 5,
+                       multipliers=np.ones((10, 3)), special_points=special, status=StopReason.REACHED_EQUILIBRIUM,
+                       reason="", k_nl=0.0, states=np.zeros((10, 1)), meshes=np.zeros((10, 2)))
+
+
+def _labels(fig):
+    return [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+
+
+def test_branch_legends_name_only_the_special_points_drawn():
+    from shimmylib.compendium.plotting import continuation as plot
+
+    b = _branch([("Hopf", 1.0, True), ("LPC", 2.0, True), ("NS", 8.0, False), ("Hopf", 10.0, True)])
+    names = {kind: label for kind, (_, _, label) in plot._SPECIAL.items()}
+    # Fig. 7: a window holding the Hopf point and the fold only
+    fig, _ = plot.hopf_neighbourhood_figure({0.0: b}, [{}], [((0.5, 3.0), "(a)")], (0.0, 0.2), {0.0: "black"})
+    labels = _labels(fig)
+    assert names["Hopf"] in labels and names["LPC"] in labels
+    assert names["NS"] not in labels and "detected, not located" not in labels
+    # Fig. 8a draws folds and NS points, never Hopf points; the NS point, only detected, is open
+    fig, ax = plot.branches_3d([b], colors={0.0: "black"})
+    labels = _labels(fig)
+    assert names["LPC"] in labels and names["NS"] in labels and "detected, not located" in labels
+    assert names["Hopf"] not in labels
+    faces = [tuple(c.get_facecolor()[0]) for c in ax.collections]
+    assert matplotlib.colors.to_rgba("white") in faces
+    # cut off before the NS point: neither it nor the open marker is named
+    fig, _ = plot.branches_3d([b], colors={0.0: "black"}, V_max=5.0)
+    labels = _labels(fig)
+    assert names["NS"] not in labels and "detected, not located" not in labels
+
+
+def test_log_ticks_label_ratios_as_percentages():
+    fig, ax = plotting.figure()
+    ax.plot([0.01, 0.2], [1, 2])
+    ax.set(xscale="log", xlim=(0.01, 0.2))
+    plotting.log_ticks(ax, "x", percent=True)
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert "1%" in labels and "10%" in labels and all(text.endswith("%") for text in labels)

@@ -1,12 +1,19 @@
-"""The reproduction page: each claim once, tallies, causes, differences, links and notes."""
+"""The reproduction page: each claim once, tallies, causes, differences, links and notes; and the
+committed chapters: every cause a claim names is filed, every difference on the committed page has one."""
 
+import ast
 import math
 import re
+from pathlib import Path
 
+import nbformat
 import pytest
+from bs4 import BeautifulSoup
 
 from shimmylib.compendium import reproduction as rp
 from shimmylib.compendium.results import Recorder, claim_anchor
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
 
 def _record(tmp_path, notebook, *claims):
@@ -18,28 +25,34 @@ def _record(tmp_path, notebook, *claims):
 @pytest.fixture
 def page(tmp_path):
     """Claims shaped like the book's: a value checked in two chapters, a variant that explains a
-    difference, a cross-check, a difference with a known cause, one without, and one beyond the paper."""
+    difference, a cross-check, differences with a cause named at the recording call, one without,
+    and results beyond the paper."""
     long_note = "the same long note, recorded for two claims"
     _record(tmp_path, "01_wheel_stability",
             ("3.1", "wheel alone: upper end", 89.71, 89.7120, {"rel_tol": 5e-4}),
             ("3.1", "trail", 1.6, 1.5639, {"abs_tol": 0.05, "note": "paper says larger than 1.6"}))
     _record(tmp_path, "03_nltva_tuning",
             ("4.1", "v_max without absorber", 89.71, 89.7120, {"abs_tol": 0.01}),  # the same statement
-            ("4.1", "c_a maximising v_min", 0.01322, 0.013383, {"rel_tol": 0.01, "note": long_note}),
-            ("4.1", "zeta_a maximising v_min", 0.06882, 0.069642, {"rel_tol": 0.01, "note": long_note}),
+            ("4.1", "c_a maximising v_min", 0.01322, 0.013383, {"rel_tol": 0.01, "note": long_note,
+                                                                 "cause": "flat-c_a"}),
+            ("4.1", "zeta_a maximising v_min", 0.06882, 0.069642, {"rel_tol": 0.01, "note": long_note,
+                                                                   "cause": "flat-c_a"}),
             ("4.1", "v_max at the printed optimal tuning k_a = 0.4030", 5.478, 9.0149, {"rel_tol": 0.01,
-                                                                                        "note": "jump"}))
+                                                                                        "note": "jump",
+                                                                                        "cause": "rounded-optimum"}))
     _record(tmp_path, "02_hopf_analysis",
             ("4.2", "k_nl at which the lower (V = 0.7467) Hopf point changes criticality", -0.02599, -0.02502,
-             {"rel_tol": 5e-3, "note": "sigma"}),
+             {"rel_tol": 5e-3, "note": "sigma", "cause": "relaxation-length"}),
             ("4.2", "k_nl at which the lower (V = 0.7467) Hopf point changes criticality, sigma frozen at sigma0 "
-                    "in the cubic terms", -0.02599, -0.025985, {"rel_tol": 5e-3}),
-            ("4.2", "softening helps", "yes", "yes", {"agrees": True}))
+                    "in the cubic terms", -0.02599, -0.025985, {"rel_tol": 5e-3, "check": True,
+                                                               "cause": "relaxation-length"}),
+            ("4.2", "softening helps", "yes", "yes", {"agrees": True, "cause": "relaxation-length"}))
     _record(tmp_path, "09_new",
             ("4.3", "something new differs", "a", "b", {"agrees": False, "note": "unexplained"}),
             ("4.3", "two methods agree", "(method check)", "0.01 apart", {"agrees": True, "check": True}),
             ("8", "brush tyre: lower end", None, 0.31, {"beyond_paper": True}),
-            ("8", "brush tyre: two solvers agree", None, 1e-9, {"beyond_paper": True, "agrees": True}))
+            ("8", "brush tyre: two solvers agree", None, 1e-9, {"beyond_paper": True, "agrees": True,
+                                                                "cause": "flat-c_a"}))
     return rp.ReproductionPage(tmp_path)
 
 
@@ -65,7 +78,7 @@ def test_tally_counts_distinct_claims_and_keeps_checks_apart(page):
     assert list(t.index) == ["3.1", "4.1", "4.2", "4.3", "8", "all"]
     assert t.loc["3.1", ["agree", "differ", "checks", "beyond"]].tolist() == [2, 0, 0, 0]
     assert t.loc["4.1", ["agree", "differ"]].tolist() == [0, 3]
-    # the frozen-sigma variant agrees with the paper but is a check (CHECKS), not an agreement
+    # the frozen-sigma variant agrees with the paper but is a check (check=True), not an agreement
     assert t.loc["4.2", ["agree", "differ", "checks"]].tolist() == [1, 1, 1]
     assert t.loc["4.3", ["agree", "differ", "checks"]].tolist() == [0, 1, 1]
     assert t.loc["8", "beyond"] == 2 and t.loc["8", "topic"] == "new"
@@ -85,14 +98,34 @@ def test_differences_are_grouped_by_cause_in_page_order(page):
     assert check.kind == "check" and check.cause == "relaxation-length"
     checks = page.checks_html()
     assert 'explains <a href="#cause-C">C</a>' in checks and checks.count("explains") == 1
+    assert 'see <a href="#cause-B">B</a>' in page.beyond_html()  # a result beyond the paper bearing on B
     assert page.cause_of("") is None  # a cross-check explains no difference, not the unfiled group
 
 
-def test_a_cause_set_on_the_claim_wins_over_the_mapping(tmp_path):
-    _record(tmp_path, "03_nltva_tuning", ("4.1", "c_a maximising v_min", 1.0, 2.0,
-                                          {"rel_tol": 0.01, "note": "n", "cause": "relaxation-length"}))
-    (_, cause, _), = rp.ReproductionPage(tmp_path).causes
-    assert cause.key == "relaxation-length"
+def test_only_the_recording_call_files_a_claim(tmp_path):
+    # the quantity and chapter of a filed difference, recorded without cause= or check=: unfiled, a difference
+    _record(tmp_path, "02_hopf_analysis",
+            ("4.2", "k_nl at which the lower (V = 0.7467) Hopf point changes criticality", 1.0, 2.0,
+             {"rel_tol": 0.01, "note": "n"}),
+            ("4.2", "k_nl at which the lower (V = 0.7467) Hopf point changes criticality, sigma frozen at sigma0 "
+                    "in the cubic terms", 1.0, 2.0, {"rel_tol": 0.01, "note": "m"}))
+    page = rp.ReproductionPage(tmp_path)
+    (_, cause, rows), = page.causes
+    assert cause.key == "" and cause.title == "Cause not filed" and len(rows) == 2
+    assert "2 differences have no cause" in page.summary_html() and page.cause_of("") is None
+
+
+def test_a_cause_key_that_causes_lacks_is_an_error(tmp_path):
+    _record(tmp_path, "03_nltva_tuning",
+            ("4.1", "c_a maximising v_min", 1.0, 2.0, {"rel_tol": 0.01, "note": "n", "cause": "flat-c_a"}),
+            ("4.1", "v_max somewhere", 1.0, 2.0, {"rel_tol": 0.01, "note": "n", "cause": "rounded-optimun"}))
+    _record(tmp_path, "09_new", ("4.3", "two methods agree", "x", "x", {"agrees": True, "check": True,
+                                                                        "cause": "no-such-cause"}))
+    with pytest.raises(ValueError, match="CAUSES lacks") as err:
+        rp.ReproductionPage(tmp_path)
+    message = str(err.value)
+    assert "03_nltva_tuning: 'v_max somewhere' names cause 'rounded-optimun'" in message
+    assert "09_new: 'two methods agree' names cause 'no-such-cause'" in message and "flat-c_a'" not in message
 
 
 def test_relative_difference():
@@ -136,3 +169,59 @@ def test_beyond_the_paper_claims_have_no_verdict_without_a_test(page):
 def test_no_claims_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="run the notebooks"):
         rp.ReproductionPage(tmp_path)
+
+
+def _claim_calls(notebook: Path):
+    """The ``<recorder>.claim(...)`` calls in a notebook's code cells (IPython magics skipped)."""
+    for cell in nbformat.read(notebook, as_version=4).cells:
+        if cell.cell_type == "code":
+            code = "\n".join(line for line in cell.source.splitlines() if not line.lstrip().startswith(("%", "!")))
+            yield from (node for node in ast.walk(ast.parse(code)) if isinstance(node, ast.Call)
+                        and isinstance(node.func, ast.Attribute) and node.func.attr == "claim")
+
+
+def _results(node: ast.expr) -> set[str]:
+    """The string literals an expression can evaluate to: itself, or the branches of ``a if c else b``."""
+    if isinstance(node, ast.IfExp):
+        return _results(node.body) | _results(node.orelse)
+    return {node.value} if isinstance(node, ast.Constant) and isinstance(node.value, str) else set()
+
+
+def _named_causes(notebook: Path) -> set[str]:
+    """The cause keys a notebook's claim calls can pass (non-empty literals of a ``cause=`` argument)."""
+    return {key for call in _claim_calls(notebook) for kw in call.keywords if kw.arg == "cause"
+            for key in _results(kw.value) if key}
+
+
+def test_every_cause_a_chapter_names_is_filed_and_explained_where_it_says():
+    named = {nb.stem: _named_causes(nb) for nb in sorted(NOTEBOOKS.glob("*.ipynb"))}
+    known = {c.key for c in rp.CAUSES}
+    unknown = {nb: keys - known for nb, keys in named.items() if keys - known}
+    assert not unknown, f"claims name causes that reproduction.CAUSES lacks: {unknown}"
+    for cause in rp.CAUSES:  # the chapter that explains a cause records a claim filed under it
+        assert cause.key in named.get(cause.chapter, set()), (
+            f"cause {cause.key!r}: no claim of {cause.chapter} passes cause={cause.key!r}")
+
+
+#: Differences on the committed page knowingly left without a cause (their quantities).
+KNOWINGLY_UNFILED: set[str] = set()
+
+
+def test_every_difference_on_the_committed_page_has_a_known_cause():
+    """The committed reproduction page (the outputs of the book run) files each difference under a cause."""
+    page = nbformat.read(NOTEBOOKS / "reproduction.ipynb", as_version=4)
+    html = next(out["data"]["text/html"] for cell in page.cells if "page.differences_html()" in cell.source
+                for out in cell.get("outputs", []) if "text/html" in out.get("data", {}))
+    as_shown = {BeautifulSoup(rp._symbols(c.title), "html.parser").get_text(): c for c in rp.CAUSES}
+    groups: dict[str, list[str]] = {}  # title as shown -> anchors of its claims
+    for element in BeautifulSoup(html, "html.parser").select_one("div.repro").children:
+        if element.name == "p" and "cause" in element.get("class", []):
+            title = re.sub(r"^[A-Z]\. ", "", element.strong.get_text())
+            groups[title] = []
+        elif element.name == "table":
+            groups[title] += [a["href"].rsplit("#", 1)[1] for a in element.select("td.claim > a")]
+    assert groups and all(groups.values()), groups
+    unfiled = groups.pop(rp._UNFILED.title, [])
+    assert set(groups) <= set(as_shown), f"the committed page shows causes CAUSES lacks: {set(groups) - set(as_shown)}"
+    assert sorted(unfiled) == sorted(claim_anchor(q) for q in KNOWINGLY_UNFILED), (
+        f"differences on the committed page without a cause (anchors): {unfiled}")

@@ -41,9 +41,25 @@ def test_files_written_before_the_new_fields_still_load(tmp_path):
     x, q = results.load_claims(tmp_path)
     assert (x["beyond_paper"], x["check"], x["cause"], x["verdict"]) == (False, False, "", False)
     assert q["verdict"] is True and x["anchor"] == results.claim_anchor("x") != q["anchor"]
+    del old["claims"][0]["verdict"]  # files from before the verdict was stored
+    (tmp_path / "nb.json").write_text(json.dumps(old))
+    assert [r["verdict"] for r in results.load_claims(tmp_path)] == [False, True]
     del old["claims"][0]["ours"]
     (tmp_path / "nb.json").write_text(json.dumps(old))
     with pytest.raises(ValueError, match="nb.json"):
+        results.load_claims(tmp_path)
+
+
+def test_the_stored_verdict_is_written_and_must_match_the_fields(tmp_path):
+    rec = results.Recorder("nb", directory=tmp_path)
+    rec.claim("3.1", "x", paper=1.0, ours=1.004, rel_tol=0.01)
+    rec.claim("4", "q", paper="a", ours="b", agrees=False)
+    path = tmp_path / "nb.json"
+    data = json.loads(path.read_text())
+    assert [c["verdict"] for c in data["claims"]] == [True, False]  # for readers without this module
+    data["claims"][0]["rel_tol"] = 1e-3  # edited by hand: the stored verdict no longer holds
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=r"nb\.json: claim 'x' stores verdict True, but .* give False"):
         results.load_claims(tmp_path)
 
 

@@ -1,10 +1,13 @@
 """Time simulation, Poincaré sections and attractor classification, checked on systems with known answers."""
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
+import sympy as sp
 from scipy.integrate import solve_ivp
 
 from shimmylib import Absorber, Params
@@ -13,10 +16,13 @@ from shimmylib.models.paper import paper_params
 from shimmylib.engines.dynamics import (Budget, ClassifySettings, Flow, Kind, Section, ShootingStatus, Status,
                                         classify_attractor, curve_test, largest_lyapunov, section_crossings,
                                         shoot_periodic_orbit, spectrum_peaks)
-from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, branch_amplitude, classify, cycle_branch,
-                                         neighbour_cycle_ratios, neimark_sacker_velocities, poincare_section,
-                                         run_many, shimmy_flow, simulate, torus_amplitude, torus_velocities,
+from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, QUASI_THRESHOLD, SectionWindows, branch_amplitude,
+                                         classify, cycle_branch, neighbour_cycle_ratios, neimark_sacker_velocities,
+                                         poincare_section, quasi_grid, quasi_study, quasi_verdict, run_many,
+                                         section_windows, shimmy_flow, simulate, sweep_table, sweep_verdicts,
+                                         system_sweep, torus_amplitude, torus_velocities, unstable_cycle_amplitude,
                                          velocity_sweep)
+from shimmylib.engines.system import from_sympy
 
 FAST = ClassifySettings(t_transient=50.0, t_record=300.0, t_lyap=300.0, t_renorm=1.0, dt_sample=0.02)
 
@@ -307,3 +313,134 @@ def test_run_many_gives_the_serial_results_in_order(tmp_path, monkeypatch):
         np.testing.assert_array_equal(ours["amplitude"], serial["amplitude"])
     with pytest.raises(ValueError, match="function"):
         run_many(classify, calls)
+
+
+# --------------------------------------------------------------------------- chapter 5's torus tools, any system
+def two_oscillators_on(mu_2: float, omega_2: float = math.sqrt(2.0)) -> Flow:
+    """The unit cycle (period 2 pi) next to a second oscillator r' = r (mu_2 - r^2) centred at
+    (x_2, x_3) = (2, 0): a torus for mu_2 > 0, the cycle alone (the second one dying out) for mu_2 < 0."""
+    a, b, centre = hopf(omega=1.0, b=0.0), hopf(mu=mu_2, omega=omega_2, b=0.0), np.array([2.0, 0.0])
+    zero = np.zeros((2, 2))
+    return Flow(lambda t, x: np.concatenate([a.fun(t, x[:2]), b.fun(t, x[2:] - centre)]), 4,
+                lambda t, x: np.block([[a.jac(t, x[:2]), zero], [zero, b.jac(t, x[2:] - centre)]]))
+
+
+def test_section_windows_keep_the_spread_of_a_torus_and_lose_that_of_a_dying_second_frequency():
+    # on the torus (mu_2 = 0.25) each return to the section x_1 = 0 samples the second cycle, of radius
+    # 1/2, at an irrational angle: the spread of x_2 is nearly its diameter 1 and never more
+    flow_at = lambda V: two_oscillators_on(V - 1.0)
+    torus = section_windows(flow_at, [1.25], [0.5, 0.0, 2.1, 0.0], 60.0, 200.0, section=Section(1, 0.0, 1),
+                            coordinate=2)
+    assert torus.completed and torus.spread.shape == (3,)
+    assert np.all((torus.spread > 0.97) & (torus.spread < 1.0 + 1e-6)), torus.spread
+    assert torus.torus() and 0.97 < torus.limit() < 1.0 + 1e-6
+    # a path: the torus reached at V = 1.25, then followed to V = 0.9, where the second frequency dies
+    dying = section_windows(flow_at, [1.25, 0.9], [0.5, 0.0, 2.1, 0.0], 60.0, 200.0, section=Section(1, 0.0, 1),
+                            coordinate=2)
+    assert dying.completed and dying.spread[-1] < 1e-3 and not dying.torus()
+    with pytest.raises(ValueError, match="V_path"):
+        section_windows(flow_at, [], [0.5, 0, 0, 0], 1.0, 1.0)
+    with pytest.raises(ValueError, match="t_window"):
+        section_windows(flow_at, [1.2], [0.5, 0, 0, 0], 1.0, -1.0)
+
+
+def test_window_limit_sums_geometrically_shrinking_changes():
+    """Aitken's extrapolation is exact on L + c r^j: the limit L, whatever c and 0 < r < 1."""
+    spread = 0.3 + 0.2 * 0.5 ** np.arange(3)
+    w = SectionWindows(spread, np.ones(3), True)
+    assert w.limit() == pytest.approx(0.3) and w.torus()
+    decaying = SectionWindows(0.2 * 0.5 ** np.arange(3), np.ones(3), True)  # limit 0: no torus
+    assert decaying.limit() == pytest.approx(0.0, abs=1e-12) and not decaying.torus()
+    assert not SectionWindows(spread, np.array([1.0, 0.6, 0.2]), True).torus()  # drifting towards rest
+    assert not SectionWindows(spread, np.ones(3), False).torus()
+
+
+def test_unstable_cycle_amplitude_reads_the_branch_up_to_its_first_fold():
+    @dataclass
+    class Branch:
+        V: np.ndarray
+        amplitude: np.ndarray
+
+    b = Branch(np.array([1.0, 2.0, 3.0, 2.5, 2.0]), np.array([0.0, 0.2, 0.4, 0.6, 0.8]))
+    assert unstable_cycle_amplitude(b, 2.5) == pytest.approx(0.3)  # rising part, not the 0.6 after the fold
+    assert math.isnan(unstable_cycle_amplitude(b, 3.5)) and math.isnan(unstable_cycle_amplitude(b, 0.5))
+
+
+def test_sweep_table_marks_disagreements_between_the_sweeps():
+    up = {"V": np.array([1.0, 2.0]), "kind": np.array(["periodic", "quasiperiodic"])}
+    down = {"V": np.array([2.0, 1.0]), "kind": np.array(["quasiperiodic", "equilibrium"])}
+    assert sweep_verdicts([up, down], 1.0) == "P / E" and sweep_verdicts([up, down], 2.0) == "**Q**"
+    assert sweep_verdicts([up], 3.0) == "-"
+    table = sweep_table({-0.1: [up, down]}, [1.0, 2.0]).splitlines()
+    assert table == ["| $V$ | $k_{nl} = -0.1$ |", "|---|---|", "| 1.00 | P / E |", "| 2.00 | **Q** |"]
+
+
+@dataclass(frozen=True)
+class TwoFrequencies:
+    """A ModelLike: a unit psi cycle and a second oscillator born at V = 2 (r' = r (V - 2 - r^2))."""
+
+    name: str = "two frequencies"
+
+    @property
+    def system(self):
+        psi, w, u, v, V = sp.symbols("psi psi_dot u v V")
+        r1, r2, om = psi ** 2 + w ** 2, u ** 2 + v ** 2, sp.sqrt(2)
+        return from_sympy([psi, w, u, v], [V], [(1 - r1) * psi - w, psi + (1 - r1) * w,
+                                               (V - 2 - r2) * u - om * v, om * u + (V - 2 - r2) * v],
+                          name="two_frequencies")
+
+    def par(self, p, V):
+        return [V]
+
+
+def test_quasi_study_measures_the_torus_range_of_a_system_with_a_known_one(tmp_path, monkeypatch):
+    """The torus exists exactly for V > 2; the measured width is that, to the grid's resolution."""
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
+    # both directions at test quality (its preset sweeps upwards only)
+    monkeypatch.setitem(PRESETS, "test", dataclasses.replace(PRESETS["test"], directions=("up", "down")))
+    unstable, bounds, V_ns = [(1.0, 2.1), (np.nan, np.nan)], (0.1, 10.0), 2.03
+    W = 1.1
+    study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, V_ns]], unstable, bounds,
+                        "test", x0=[0.05, 0.0, 0.05, 0.0], jobs=1)
+    V = study["V"]
+    np.testing.assert_allclose(V, quasi_grid([V_ns, V_ns + 1e-9], QUASI_THRESHOLD * W, 3, 0))
+    # the downward sweep starts on the torus and follows it to V = 2; the upward one comes from the
+    # cycle, where the second oscillation has died out and regrows too slowly to be seen near V = 2
+    torus = (study["up"] == "quasiperiodic") | (study["down"] == "quasiperiodic")
+    assert list(torus) == list(V > 2.0), (study["up"], study["down"])
+    exact = V.max() - 2.0  # the torus' part of the grid span
+    step = float(study["k_step"][0])
+    assert abs(study["k_width"][0] - exact) <= step / 2
+    # beside the "stable" speeds above 2.1: exactly the cells' part there
+    assert study["k_stable"][0] == pytest.approx(V.max() - 2.1)
+    assert float(study["unstable_width"]) == pytest.approx(W)
+    holds, numbers = quasi_verdict(study)  # 0.04 beside the stable run, below 10 % of 1.1
+    assert holds is True and "k_nl = 0: tori over" in numbers
+    # the amplitude of the torus is that of the psi cycle, 1
+    np.testing.assert_allclose(study["amplitude"][V > 2.0], 1.0, rtol=1e-3)
+
+
+def test_quasi_grid_is_fine_near_the_points_and_coarse_between():
+    V = quasi_grid([3.0, 1.0, 1.0 + 1e-6], 0.2, 3, 1)  # the point near 1 twice: once
+    np.testing.assert_allclose(V, [0.8, 1.0, 1.2, 2.0, 2.8, 3.0, 3.2])
+    np.testing.assert_allclose(quasi_grid([0.1], 0.2, 3, 1), [0.1, 0.3])  # V > 0 only
+    assert quasi_grid([], 0.2, 3, 1).size == 0
+
+
+def test_quasi_verdict_thresholds_and_undecided_runs():
+    base = {"unstable_width": np.array(2.0), "threshold": np.array(0.1), "k_k_nl": np.array([-0.1]),
+            "k_width": np.array([1.0]), "k_undecided": np.array([0.0]), "k_undecided_stable": np.array([0.0]),
+            "k_divergent": np.array([0.0]), "k_step": np.array([0.1])}
+    assert quasi_verdict(base | {"k_stable": np.array([0.1])})[0] is True
+    assert quasi_verdict(base | {"k_stable": np.array([0.2])})[0] is False
+    assert quasi_verdict(base | {"k_stable": np.array([0.1]), "k_undecided_stable": np.array([0.15])})[0] is None
+    none = base | {k: np.zeros(0) for k in base if k.startswith("k_")}
+    assert quasi_verdict(none) == (True, "no Neimark-Sacker point on the computed branches")
+
+
+def test_system_sweep_checks_its_inputs():
+    S = TwoFrequencies().system
+    with pytest.raises(ValueError, match="par"):
+        system_sweep(S, [[2.5]], [2.5, 2.6], [0.1, 0, 0, 0])
+    with pytest.raises(ValueError, match="observable"):
+        system_sweep(S, [[2.5]], [2.5], [0.1, 0, 0, 0], observable=4)

@@ -1,5 +1,7 @@
 """The one system interface: exact derivatives of known fields, input checks, the code cache."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -97,3 +99,139 @@ def test_numba_rhs_is_the_same_field():
     HOPF.numba_rhs(np.array([0.3, -0.7]), np.array([0.2, 1.5]), out)
     assert np.allclose(out, HOPF.f([0.3, -0.7], [0.2, 1.5]), rtol=1e-15)
     assert system_module._GENERATOR_VERSION >= 1
+
+
+# --------------------------------------------------------------------------- systems known by their source
+def _hopf_builder(calls: list, omega_sign: int = 1):
+    """A builder of the Hopf normal form (``omega_sign=-1``: another model under the same names)."""
+    def build():
+        calls.append(1)
+        w = omega_sign * W
+        return (X, Y), (MU, W), [MU * X - w * Y - X * (X**2 + Y**2), w * X + MU * Y - Y * (X**2 + Y**2)]
+    return build
+
+
+def _lazy(calls: list, source, omega_sign: int = 1):
+    return system_module.from_source(("x", "y"), ("mu", "omega"), _hopf_builder(calls, omega_sign),
+                                     sources=[source], label="hopf", name="Hopf normal form")
+
+
+@pytest.fixture
+def model_file(tmp_path, monkeypatch):
+    """A fresh cache and a file standing for the model's source."""
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv(system_module.VERIFY_ENV, raising=False)
+    path = tmp_path / "model.py"
+    path.write_text("# the model\n")
+    return path
+
+
+def test_a_source_keyed_system_builds_nothing_when_its_code_is_on_disk(model_file):
+    calls: list = []
+    first = _lazy(calls, model_file)
+    assert first.key == HOPF.key and calls == [1]  # a miss: built, hashed, entry written
+    assert np.allclose(first.f([0.3, -0.7], [0.2, 1.5]), HOPF.f([0.3, -0.7], [0.2, 1.5]), rtol=1e-15)
+    assert np.allclose(first.jac([0.3, -0.7], [0.2, 1.5]), HOPF.jac([0.3, -0.7], [0.2, 1.5]), rtol=1e-15)
+    again = _lazy(calls, model_file)  # as a fresh process would
+    assert np.allclose(again.jac([0.3, -0.7], [0.2, 1.5]), HOPF.jac([0.3, -0.7], [0.2, 1.5]), rtol=1e-15)
+    assert again.key == HOPF.key and calls == [1]
+    assert again.exprs == HOPF.exprs and calls == [1, 1]  # built on demand, and it agrees with its entry
+
+
+def test_editing_a_source_file_gives_a_new_entry(model_file):
+    calls: list = []
+    _lazy(calls, model_file).f([0.3, -0.7], [0.2, 1.5])
+    model_file.write_text("# the model, edited\n")
+    other = _lazy(calls, model_file, omega_sign=-1)
+    assert np.allclose(other.f([1.0, 0.0], [0.0, 1.5]), [-1.0, -1.5]) and len(calls) == 2
+    assert len(list((model_file.parent / "cache" / "systems").glob("model_*.json"))) == 2
+
+
+def test_a_stale_entry_is_found_when_the_expressions_are_built(model_file, monkeypatch):
+    """Same sources, other expressions (what a SymPy upgrade could do): the entry is caught and rewritten."""
+    _lazy([], model_file).f([1.0, 0.0], [-1.0, 1.5])
+    stale = _lazy([], model_file, omega_sign=-1)
+    assert np.allclose(stale.f([1.0, 0.0], [0.0, 1.5]), [-1.0, 1.5])  # the entry's (old) code, unchecked
+    with pytest.warns(system_module.StaleModelWarning, match="rewritten"):
+        stale.exprs
+    assert np.allclose(stale.f([1.0, 0.0], [0.0, 1.5]), [-1.0, -1.5]) and stale.key != HOPF.key
+    assert _lazy([], model_file, omega_sign=-1).key == stale.key  # the rewritten entry
+    monkeypatch.setenv(system_module.VERIFY_ENV, "1")
+    checked = _lazy([], model_file)
+    with pytest.warns(system_module.StaleModelWarning):
+        assert np.allclose(checked.f([1.0, 0.0], [0.0, 1.5]), [-1.0, 1.5])  # checked before any code is loaded
+
+
+@pytest.mark.parametrize("damage", ["{not json", '{"key": 3}', ""])
+def test_a_corrupt_entry_is_rebuilt(model_file, damage):
+    _lazy([], model_file).key
+    (entry,) = (model_file.parent / "cache" / "systems").glob("model_*.json")
+    entry.write_text(damage)
+    calls: list = []
+    s = _lazy(calls, model_file)
+    assert s.key == HOPF.key and calls == [1] and f'"key": "{HOPF.key}"' in entry.read_text()
+
+
+def test_a_truncated_generated_module_is_generated_again(model_file):
+    s = _lazy([], model_file)
+    s.f([0.3, -0.7], [0.2, 1.5])
+    (path,) = (model_file.parent / "cache" / "systems").glob("gen_*_f.py")
+    text = path.read_text()
+    path.write_text(text[:text.index("KEY")])  # valid Python, but not the whole file
+    assert np.allclose(_lazy([], model_file).f([0.3, -0.7], [0.2, 1.5]), HOPF.f([0.3, -0.7], [0.2, 1.5]))
+    assert path.read_text() == text
+
+
+def test_a_builder_that_does_not_match_its_names_is_refused(model_file):
+    s = system_module.from_source(("x", "z"), ("mu", "omega"), _hopf_builder([]), sources=[model_file], label="hopf")
+    with pytest.raises(ValueError, match="not the declared"):
+        s.key
+    with pytest.raises(ValueError, match="distinct names"):
+        system_module.from_source(("x", "x"), (), _hopf_builder([]), sources=[model_file], label="hopf")
+    with pytest.raises(ValueError, match="names"):
+        system_module.from_source((X,), (), _hopf_builder([]), sources=[model_file], label="hopf")
+
+
+def test_the_wheel_in_a_fresh_process_with_its_code_on_disk_imports_no_sympy(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import sys; from shimmylib.models import towed_wheel, brush_tyre, rigid_wheel; "
+            "from shimmylib.models.paper import paper_params; s = towed_wheel.system(5); "
+            "par = [2.0, *paper_params().values().values()]; x = [0.1, 0.2, 0.05, 0.0, 0.1]; "
+            "s.f(x, par); s.jac(x, par); s.dpar(x, par, 'V'); brush_tyre.system(4).key; rigid_wheel.system().key; "
+            "print('sympy' in sys.modules)")
+    env = {**__import__("os").environ, "SHIMMYLIB_CACHE": str(tmp_path)}
+    env.pop(system_module.VERIFY_ENV, None)
+    run = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+           for _ in range(2)]
+    assert [r.stdout.split()[-1] for r in run] == ["True", "False"]
+
+
+def test_editing_a_model_module_changes_its_entry(tmp_path, monkeypatch):
+    """The wheel's entry is keyed by the model package's source: an edited copy gives a new one."""
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
+    copy = tmp_path / "towed_wheel.py"
+    copy.write_text(Path(towed_wheel.__file__).read_text())
+    monkeypatch.setattr(towed_wheel, "SOURCES", (copy,))
+    assert towed_wheel.system.__wrapped__(5).key == towed_wheel.system(5).key
+    entries = lambda: sorted((tmp_path / "systems").glob("model_*.json"))  # noqa: E731
+    before = entries()
+    copy.write_text(copy.read_text() + "\n# edited\n")
+    assert towed_wheel.system.__wrapped__(5).key == towed_wheel.system(5).key  # same expressions, built again
+    assert len(entries()) == len(before) + 1
+
+
+@pytest.mark.parametrize("make", [lambda: HOPF, lambda: towed_wheel.system(5)], ids=["from_sympy", "from_source"])
+def test_a_system_pickles_with_its_definition_only(make):
+    """Systems travel to worker processes; generated code loaded here does not (it would not unpickle)."""
+    import pickle
+
+    s = make()
+    x, par = [0.3, -0.7], [0.2, 1.5]
+    if s.n == 5:
+        x, par = [0.1, -0.2, 0.05, 0.02, 0.3], [2.0, *paper_params(k_nl=-0.05).values().values()]
+    expected = s.jac(x, par)
+    copy = pickle.loads(pickle.dumps(s))
+    assert copy is not s and copy.states == s.states and "_code" not in copy.__dict__
+    assert np.array_equal(copy.jac(x, par), expected)

@@ -129,9 +129,19 @@ def test_conclusion_rules_on_synthetic_results():
     cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
                  "k_nl": np.array([0.0, 0.0, -0.1, -0.1]), "amplitude": np.array([0.1, 0.8, 0.1, 0.3]),
                  "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2))}}
-    lims = {"x": {"k_nl": np.array([0.0, -0.05]), "lim": np.array([[0.1, 0.2], [0.3, 0.4]])}}
+    lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.array([[0.1, 0.2], [0.3, 0.4]]),
+                  "stable": np.ones((2, 2), bool)}}
     v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
     assert list(v.values()) == [True, True, True, True, True]
+    # the static equilibria inside the box bound the LIM: an estimate above their distance fails the rule
+    far = {"x": {"k_nl": lims["x"]["k_nl"], "distance": np.array([np.inf, 0.5]), "box": np.array(0.46)}}
+    near = {"x": far["x"] | {"distance": np.array([np.inf, 0.35])}}
+    assert ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], far)[4]["numbers"].endswith("within the grid")
+    r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], near)[4]
+    assert r["holds"] is False and "LIM / distance there 0.86-1.14" in r["numbers"]
+    # D2's quasiperiodicity verdict replaces rule (4) where given
+    r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], quasi={"x": (False, "a torus over 3 < V < 5")})[3]
+    assert r["holds"] is False and r["cell"] == "does not hold: a torus over 3 < V < 5"
     cyc["x"]["bistable"] = np.array([[0.0, 5.5, 13.0], [-0.1, 6.0, 7.0]])
     cyc["x"]["ns"] = np.array([[0.0, 8.0]])
     v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
@@ -141,9 +151,12 @@ def test_conclusion_rules_on_synthetic_results():
                  "limit": np.array([[0.0, 5.0, 5.2, 0.04]])}
     r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[ts.CONCLUSIONS[1]]
     assert r["holds"] is False and "limit exceeded from V = 5.2" in r["numbers"]
+    # nothing to remove at any softening, every branch complete: not applicable (a decided verdict)
+    r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[ts.CONCLUSIONS[2]]
+    assert r["verdict"] == "n/a" and r["holds"] is None and r["cell"].startswith("not applicable: no bistable")
     cyc["x"]["stops"] = np.array([[0.0, 5.0, 0.0]])  # a numerical failure leaves it open
-    assert {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[
-        ts.CONCLUSIONS[1]] is None
+    r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
+    assert r[ts.CONCLUSIONS[1]]["holds"] is None and r[ts.CONCLUSIONS[2]]["verdict"] is None
 
 
 def test_bad_arguments_are_named():
@@ -161,3 +174,80 @@ def test_a_thin_interval_between_two_grid_speeds_is_found_at_its_abscissa_peak()
     ref = [tuple(iv) for iv in stability.unstable_intervals(P)]
     assert len(ours) == len(ref) == 2
     assert np.allclose(ours, ref, rtol=1e-8)
+
+
+def test_track_modes_follows_crossing_real_parts():
+    """Two real modes V and 2 - V cross at V = 1; per speed the eigenvalues come in either order."""
+    V = np.linspace(0.5, 1.5, 11)
+    lam = np.column_stack([V, 2 - V]).astype(complex)
+    lam[::2] = lam[::2, ::-1]
+    out = ts.track_modes(V, lam)
+    assert np.allclose(np.sort(out[0].real), [0.5, 1.5])
+    assert np.all(np.diff(out.real, axis=0) * np.sign(np.diff(out.real, axis=0)[0]) > 0)  # each column monotone
+
+
+def test_a_thin_interval_on_a_rising_flank_of_the_abscissa_is_found():
+    """The rigid wheel near its best-onset tuning has a thin interval [4.428, 4.481] below its onset
+    4.754. On a grid with no speed between 4.2 and 4.75 the abscissa rises from one grid speed to
+    the next over it (no local maximum of the abscissa): the mode that crosses has one at 4.2.
+    Reference: the sign changes on a grid of 10^5 speeds."""
+    m = ts.rigid_model()
+    q = P.replace(k_a=1.1109118836887812, c_a=0.03582273461382491 * 0.9995)
+    coarse = np.concatenate([np.geomspace(0.3, 4.2, 20), [4.75], np.geomspace(4.9, 100.0, 10)])
+    g = ts.abscissa(m, q, coarse[18:22])
+    assert np.all(np.diff(g) > 0) and g[2] < 0  # a rising flank: the abscissa-peak rule cannot see it
+    ours = ts.unstable_ranges(m, q, coarse)
+    fine = ts.abscissa(m, q, np.linspace(4.0, 5.0, 100001))
+    crossings = np.linspace(4.0, 5.0, 100001)[np.flatnonzero(np.diff(np.sign(fine)))]
+    assert len(ours) == 2 and ours[1][1] == math.inf
+    assert np.allclose([ours[0][0], ours[0][1], ours[1][0]], crossings, atol=2e-5)
+
+
+def test_static_equilibria_match_the_towed_wheel_analysis_and_are_the_absorber_zeros():
+    """Engine Newton on the System against integrity.static_equilibria (SciPy's hybr on the wheel
+    code); for every model the absorber torque vanishes there with the wheel at rest."""
+    from shimmylib.analyses import integrity
+    q = P.replace(k_nl=-0.1)
+    x, d = ts.static_equilibria(ts.paper_model(), q, 8.0)
+    x_ref, d_ref = integrity.static_equilibria(q, 8.0)
+    assert np.allclose(x, x_ref, atol=1e-10) and np.allclose(d, d_ref, rtol=1e-10)
+    for m in (ts.rigid_model(), ts.string_model(4)):
+        x, d = ts.static_equilibria(m, q, 3.0)
+        phi = x[:, m.system.states.index("phi")]
+        assert np.allclose(np.abs(phi), math.sqrt(-q.absorber.k_a / q.absorber.k_nl), rtol=1e-10)
+        assert np.allclose(m.system.f(x.T, m.par(q, 3.0)), 0.0, atol=1e-10)
+    assert ts.static_equilibria(ts.rigid_model(), P, 3.0)[1].size == 0
+
+
+def test_lim_map_cells_agree_with_single_estimates_and_skip_unstable_speeds():
+    """The map's cells are the estimator's on the cell's problem with the grid seed; an unstable
+    speed (the rigid wheel above its onset) is NaN."""
+    from shimmylib.analyses import integrity
+    from shimmylib.engines.basins.lim import DynIn
+    q = P.replace(k_a=1.1109118836887812, c_a=0.03582273461382491)
+    est = DynIn(n_runs=3, t_final=50.0)
+    g = ts.lim_map("rigid", q, [-0.1, 0.0], [2.0, 6.0], est, workers=1)
+    assert np.isnan(g["radius"][:, 1]).all() and not g["stable"][:, 1].any()
+    one = ts.lim(ts.rigid_model(), q.replace(k_nl=0.0), 2.0, est, seed=integrity.grid_seed(0, 1, 0, 2))
+    assert g["radius"][1, 0] == one.radius
+
+
+def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypatch):
+    """Chapter 6's call (its notebook's grid at quality test) fills the cache; the study's map of the
+    paper's wheel at the paper's tuning then reads that entry (computing is made to fail) and is
+    its right panel."""
+    from shimmylib.analyses import integrity
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
+    Q = integrity.QUALITY["test"]
+    k_nl = np.linspace(-0.15, 0.05, Q.n_k_nl)
+    V_all = np.concatenate([np.linspace(0.40, 0.74, Q.n_V), np.linspace(5.6, 14.0, Q.n_V)])
+    ch6 = integrity.lim_grid(P, k_nl, V_all, Q.dynin(), seeds=list(range(Q.n_seeds)), workers=1,
+                             progress=False)
+
+    def no_compute(*args, **kwargs):
+        raise AssertionError("the grid was computed again")
+
+    monkeypatch.setattr(integrity, "map_progress", no_compute)
+    ours = ts.lim_study("paper", P, "test", workers=1)
+    assert np.array_equal(ours["V"], V_all[Q.n_V:])
+    assert np.array_equal(ours["radius"], ch6["radius"][:, Q.n_V:], equal_nan=True)

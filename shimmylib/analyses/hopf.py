@@ -37,11 +37,11 @@ from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
 from ..engines import normal_form as nf
-from ..engines.system import System, from_sympy
+from ..engines.system import System, from_source
+from ..models import SOURCES
 from ..models import towed_wheel as model
 from ..models.paper import paper_params
 from ..models.parameters import Params, check_velocity
@@ -80,12 +80,22 @@ def _frozen_sigma_system(n: int) -> System:
     at least linear in the state, so setting that factor to one changes the third derivatives at
     x = 0 and leaves the Jacobian and the second derivatives there unchanged.
     """
+    wheel = model.system(n)
+    return from_source(wheel.states, wheel.params, functools.partial(_frozen_sigma_equations, n),
+                       sources=(__file__, *SOURCES), label=f"hopf._frozen_sigma_system({n})",
+                       name=f"towed wheel ({n} states), sigma frozen")
+
+
+def _frozen_sigma_equations(n: int) -> tuple:
+    """States, parameters and field of :func:`_frozen_sigma_system`, symbolically."""
+    import sympy as sp
+
     m = model.symbolic_model(n)
     alpha = m.x[2]
     f = m.f.subs({sp.exp(-alpha**2): 1, sp.exp(alpha**2): 1}, simultaneous=True)
     if f.has(sp.exp):
         raise AssertionError("the relaxation length no longer enters the field as exp(-alpha**2)")
-    return from_sympy(m.x, (m.V, *m.params), list(f), name=f"towed wheel ({n} states), sigma frozen")
+    return m.x, (m.V, *m.params), list(f)
 
 
 def _system(p: Params, frozen_sigma: bool) -> System:

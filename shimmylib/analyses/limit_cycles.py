@@ -10,7 +10,10 @@ parameters are picked from it by name (``"V"``, and ``"k_nl"`` for the two-param
   Hopf) as the engine located them.
 * :func:`fold_curve` and :func:`ns_curve` -- the loci of folds of cycles and of Neimark-Sacker points
   in the ``(V, k_nl)`` plane; :func:`crossings` locates where such a locus reaches a given V.
-* :func:`unsafe_ranges` -- the V ranges where the stable equilibrium coexists with a stable cycle.
+* :func:`unsafe_ranges` -- the V ranges where the stable equilibrium coexists with a stable cycle;
+  :func:`locus_spans_beyond` -- the k_nl spans over which a locus lies beyond a given V.
+* :func:`paper_fold_loci` and :func:`paper_ns_locus` -- the loci of Fig. 8 with the settings every
+  chapter uses, so that they share one cached computation.
 
 Every result keeps the engine's discretised orbits (:class:`Orbit`), also when it comes from the
 on-disk cache (:func:`cached_branch`, :func:`cached_locus`), so a cached branch seeds a locus and a
@@ -39,7 +42,9 @@ from . import hopf, stability
 
 __all__ = ["PRESETS", "SWEEP_K_NL", "preset", "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
            "LocusCurve", "Crossing", "cycles_from_hopf", "fold_curve", "ns_curve", "unsafe_ranges", "crossings",
-           "crossing", "crossing_k_nl", "cached_branch", "cached_locus", "merge_intervals", "subtract_intervals"]
+           "crossing", "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus", "merge_intervals",
+           "subtract_intervals", "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
+           "paper_fold_loci", "paper_ns_locus"]
 
 #: Discretisation and step control for each notebook quality. ``ntst``/``ncol``: mesh intervals and
 #: collocation points; ``ds``/``ds_max``: arclength steps; ``amplitude0``: max |psi| (rad) of the first
@@ -662,6 +667,47 @@ def crossing_k_nl(curve: LocusCurve, V: float) -> float:
     return c.k_nl if c is not None and c.located else float("nan")
 
 
+def locus_spans_beyond(locus: LocusCurve, V: float) -> list[tuple[float | None, float | None]]:
+    """The k_nl spans of the pieces of ``locus`` that lie beyond (above) velocity ``V``.
+
+    The :func:`crossings` of the locus with ``V`` (each located on the locus) cut it into pieces,
+    each on one side of ``V``. For every piece at larger ``V`` the span is ``(low, high)``: the least
+    and largest k_nl over its curve points and the crossings that bound it, so the locus has a point
+    beyond ``V`` for every k_nl between them. A bound is None where the piece takes it at an end of
+    the computed locus: the continuation stopped there (at its ``k_nl_range`` or for another
+    ``status``), so the true locus may reach further. A crossing that could not be located
+    contributes its linear interpolation (``Crossing.located`` False; check :func:`crossings` first
+    where that matters).
+
+    Parameters
+    ----------
+    locus : LocusCurve
+        A fold or NS locus (fresh or cached).
+    V : float
+        Towing velocity (m/s), e.g. an upper stability boundary.
+
+    Returns
+    -------
+    list of (float or None, float or None)
+        In curve order; empty if no point of the locus lies beyond ``V``.
+    """
+    found = crossings(locus, V)
+    d = locus.V - V
+    last = locus.V.size - 1
+    starts = [0] + [c.bracket[1] for c in found]  # piece j runs from starts[j] to stops[j]
+    stops = [c.bracket[0] for c in found] + [last]
+    k_cross: list[float | None] = [c.k_nl for c in found]
+    spans = []
+    for start, stop, k_in, k_out in zip(starts, stops, [None] + k_cross, k_cross + [None]):
+        if not np.any(d[start:stop + 1] > 0):
+            continue  # below V, or only a point on it
+        k = [float(v) for v in locus.k_nl[start:stop + 1]] + [v for v in (k_in, k_out) if v is not None]
+        low, high = min(k), max(k)
+        at_end = [float(locus.k_nl[i]) for i in (0, last) if start <= i <= stop]
+        spans.append((None if low in at_end else low, None if high in at_end else high))
+    return spans
+
+
 # --------------------------------------------------------------------------- cached results
 _BRANCH_ARRAYS = ("V", "period", "amplitude", "stable", "multipliers", "states", "meshes")
 
@@ -761,3 +807,65 @@ def cached_locus(p: Params, kind: str, hopf_index: int, point_index: int, k_nl_r
     return LocusCurve(kind=kind, V=d["V"], k_nl=d["k_nl"], amplitude=d["amplitude"], period=d["period"],
                       turns=[tuple(map(float, t)) for t in d["turns"]], status=StopReason(str(d["status"])),
                       reason=str(d["reason"]), params=p, orbits=d["orbits"], mesh=d["mesh"], ncol=int(d["ncol"]))
+
+
+# --------------------------------------------------------------------------- the paper's loci (Fig. 8)
+#: V range of the branches from the lowest Hopf point that the paper's loci start from (chapter 4's).
+BRANCH_V_RANGE: tuple[float, float] = (0.05, 40.0)
+#: k_nl interval of the fold-of-cycles loci, which start at the two folds of the linear absorber.
+FOLD_K_NL_RANGE: tuple[float, float] = (-0.1, 0.03)
+#: k_nl of the branch whose first NS point starts the Neimark-Sacker locus, and the locus's k_nl interval.
+NS_START_K_NL: float = -0.1
+NS_K_NL_RANGE: tuple[float, float] = (-0.12, 0.0)
+
+
+def paper_fold_loci(p: Params, quality: str = "book",
+                    V_range: tuple[float, float] = BRANCH_V_RANGE) -> list[LocusCurve]:
+    """The four fold-of-cycles loci of Fig. 8, cached (:func:`cached_locus`).
+
+    Each of the two folds on the branch from the lowest Hopf point of the linear absorber
+    (``p`` with ``k_nl = 0``) is continued in (V, k_nl) over :data:`FOLD_K_NL_RANGE`, towards
+    softer and towards harder absorbers. Chapters 4 to 6 call this one function, so they share the
+    cached curves.
+
+    Parameters
+    ----------
+    p : Params
+        Wheel and absorber tuning; its ``k_nl`` is replaced by 0.
+    quality : str
+        Key of :data:`PRESETS`.
+    V_range : (float, float)
+        V range of the branch the folds are taken from (:func:`cached_branch`).
+
+    Returns
+    -------
+    list of 4 LocusCurve
+        In the order: left fold softening, left fold hardening, right fold softening (it turns in
+        k_nl at the cusp of cycles, where the right fold ceases to exist), right fold hardening.
+    """
+    p0 = p.replace(k_nl=0.0)
+    return [cached_locus(p0, "LPC", 0, fold, FOLD_K_NL_RANGE, direction, V_range, quality)
+            for fold in (0, 1) for direction in (-1, +1)]
+
+
+def paper_ns_locus(p: Params, quality: str = "book", direction: int = +1,
+                   V_range: tuple[float, float] = BRANCH_V_RANGE) -> LocusCurve:
+    """The Neimark-Sacker locus of Fig. 8, cached (:func:`cached_locus`).
+
+    It starts at the first NS point on the branch from the lowest Hopf point at
+    ``k_nl =`` :data:`NS_START_K_NL` and is continued in (V, k_nl) over :data:`NS_K_NL_RANGE`.
+
+    Parameters
+    ----------
+    p : Params
+        Wheel and absorber tuning; its ``k_nl`` is replaced by :data:`NS_START_K_NL`.
+    quality : str
+        Key of :data:`PRESETS`.
+    direction : {+1, -1}
+        Initial direction in k_nl: +1 towards harder absorbers (over the locus's top and back down
+        through the branch's second NS point), -1 towards softer ones.
+    V_range : (float, float)
+        V range of the branch the NS point is taken from (:func:`cached_branch`).
+    """
+    return cached_locus(p.replace(k_nl=NS_START_K_NL), "NS", 0, 0, NS_K_NL_RANGE, _direction(direction),
+                        V_range, quality)

@@ -21,6 +21,14 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
 * :func:`velocity_sweep` is continuation by simulation: ``V`` is stepped along a grid and every run
   starts from the state where the previous one ended, so it follows one attractor until it vanishes
   (run it up and down to see hysteresis); results are cached by :mod:`shimmylib.compendium.cache`.
+* :func:`system_sweep` is the same sweep for any :class:`~shimmylib.engines.system.System` (the wheel
+  models of :mod:`shimmylib.analyses.tyre_study`); :func:`quasi_study` runs such sweeps around the
+  Neimark-Sacker points of a model and measures the speed ranges of quasiperiodic motion, and
+  :func:`quasi_verdict` decides from them whether that motion is marginal (:data:`QUASI_THRESHOLD`).
+* Chapter 5's torus tools: :func:`section_windows` (does a torus persist? the spread of the section
+  points in consecutive windows, :class:`SectionWindows`), :func:`unstable_cycle_amplitude` (the
+  amplitude of the cycle a torus surrounds, from a continuation branch) and :func:`sweep_table`
+  (the sweeps' verdicts as a Markdown table, :data:`KIND_CODES`).
 * :func:`run_many` runs independent calls (the sweeps of several ``k_nl`` and directions, the cycle
   branches of several ``k_nl``) in parallel local processes through
   :func:`shimmylib.compendium.executors.map_progress`; the results do not depend on how many.
@@ -32,7 +40,7 @@ import functools
 import math
 import os
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,13 +52,18 @@ from ..compendium.executors import map_progress
 from ..engines.continuation.floquet import nontrivial
 from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, PeriodicOrbit, Section, Status,
                                 Trajectory, check_state, classify_attractor, integrate, section_crossings, shoot_periodic_orbit)
+from ..engines.system import System
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_velocity
+from .limit_cycles import merge_intervals, subtract_intervals
 
 __all__ = ["PSI_SECTION", "PRESETS", "ALGORITHM_VERSIONS", "MAX_SAMPLES", "SweepSettings", "shimmy_flow", "simulate",
            "poincare_section",
            "classify", "velocity_sweep", "periodic_orbit", "cycle_branch", "neimark_sacker_velocities",
-           "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope", "run_many"]
+           "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope", "run_many",
+           "system_sweep", "KIND_CODES", "sweep_verdicts", "sweep_table", "unstable_cycle_amplitude", "SectionWindows",
+           "section_windows", "QUASI_THRESHOLD", "QUASI_GRID", "ModelLike", "quasi_grid", "quasi_study",
+           "quasi_verdict"]
 
 #: Versions of the cached algorithms: part of every cache key, raised when a change alters results.
 ALGORITHM_VERSIONS: dict[str, int] = {"velocity_sweep": 2, "cycle_branch": 3}
@@ -250,6 +263,37 @@ def classify(p: Params, V: float, x0: ArrayLike, settings: str | ClassifySetting
 _SWEEP_FIELDS = ("amplitude", "period", "f_1", "f_2", "lyapunov")
 
 
+def _check_velocities(V: ArrayLike) -> np.ndarray:
+    V = np.asarray(V, dtype=float)
+    if V.ndim != 1 or V.size == 0:
+        raise ValueError("V must be a non-empty 1-D array of velocities")
+    for v in V:
+        check_velocity(v)
+    return V
+
+
+def _sweep(flow_at: Callable[[int], Flow], V: np.ndarray, x0: np.ndarray, s: ClassifySettings,
+           t_continue: float, section: Section, observable: int, progress: bool) -> dict[str, np.ndarray]:
+    """The sweep of :func:`velocity_sweep` over the flows ``flow_at(i)`` at ``V[i]`` (any system)."""
+    continued = s.replace(t_transient=t_continue)
+    seed_size = float(np.max(np.abs(x0)))
+    out = {name: np.full(V.size, np.nan) for name in _SWEEP_FIELDS}
+    kinds, statuses, ends = [], [], np.empty((V.size, x0.size))
+    x, fresh = x0, True
+    for i in tqdm(range(V.size), desc="V sweep", disable=not progress, leave=False):
+        att = classify_attractor(flow_at(i), x, section, s if fresh else continued, observable=observable)
+        kinds.append(att.kind)
+        statuses.append(att.status.value)
+        freqs = tuple(att.frequencies) + (np.nan, np.nan)
+        for name, value in zip(_SWEEP_FIELDS, (att.amplitude, att.period, freqs[0], freqs[1], att.lyapunov)):
+            out[name][i] = value
+        ends[i] = att.x_end
+        fresh = (att.kind == "divergent" or not np.all(np.isfinite(att.x_end))
+                 or float(np.max(np.abs(att.x_end))) < seed_size)
+        x = x0 if fresh else att.x_end
+    return {"V": V, "kind": np.array(kinds), "status": np.array(statuses), "x_end": ends, **out}
+
+
 def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | ClassifySettings | None = None,
                    t_continue: float | None = None, progress: bool = True,
                    use_cache: bool = True) -> dict[str, np.ndarray]:
@@ -260,6 +304,7 @@ def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | Class
     the transient; a record that still contracts is extended as usual). A run that ends closer to
     rest than ``x0`` (an equilibrium, a decaying motion) or diverges hands ``x0`` to the next one
     instead: the equilibrium x = 0 is invariant, so a state at rest would never leave it.
+    :func:`system_sweep` does the same for any :class:`~shimmylib.engines.system.System`.
 
     Returns
     -------
@@ -270,38 +315,71 @@ def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | Class
         where not defined); ``lyapunov`` (1/s, NaN where not computed); ``x_end`` has shape
         ``(len(V), n)``.
     """
-    V = np.asarray(V, dtype=float)
-    if V.ndim != 1 or V.size == 0:
-        raise ValueError("V must be a non-empty 1-D array of velocities")
-    for v in V:
-        check_velocity(v)
+    V = _check_velocities(V)
     x0 = _state(p, x0)
     s = _settings(settings)
     t_continue = s.t_transient / 3 if t_continue is None else float(t_continue)
-    continued = s.replace(t_transient=t_continue)
-    seed_size = float(np.max(np.abs(x0)))
 
     def compute() -> dict[str, np.ndarray]:
-        out = {name: np.full(V.size, np.nan) for name in _SWEEP_FIELDS}
-        kinds, statuses, ends = [], [], np.empty((V.size, p.n_states))
-        x, fresh = x0, True
-        for i, v in enumerate(tqdm(V, desc="V sweep", disable=not progress, leave=False)):
-            att = classify(p, v, x, s if fresh else continued)
-            kinds.append(att.kind)
-            statuses.append(att.status.value)
-            freqs = tuple(att.frequencies) + (np.nan, np.nan)
-            for name, value in zip(_SWEEP_FIELDS, (att.amplitude, att.period, freqs[0], freqs[1], att.lyapunov)):
-                out[name][i] = value
-            ends[i] = att.x_end
-            fresh = (att.kind == "divergent" or not np.all(np.isfinite(att.x_end))
-                     or float(np.max(np.abs(att.x_end))) < seed_size)
-            x = x0 if fresh else att.x_end
-        return {"V": V, "kind": np.array(kinds), "status": np.array(statuses), "x_end": ends, **out}
+        return _sweep(lambda i: shimmy_flow(p, V[i]), V, x0, s, t_continue, PSI_SECTION, 0, progress)
 
     if not use_cache:
         return compute()
     return cached_arrays("velocity_sweep", {"p": p, "V": V, "x0": x0, "settings": s, "t_continue": t_continue,
                                             "version": ALGORITHM_VERSIONS["velocity_sweep"]}, compute)
+
+
+def system_sweep(system: System, par: ArrayLike, V: ArrayLike, x0: ArrayLike,
+                 settings: str | ClassifySettings | None = None, *, observable: int = 0,
+                 t_continue: float | None = None, progress: bool = True,
+                 use_cache: bool = True) -> dict[str, np.ndarray]:
+    """:func:`velocity_sweep` for any system: continuation by simulation along ``V``.
+
+    Parameters
+    ----------
+    system : System
+        The model (a :class:`~shimmylib.engines.system.System`, e.g. a
+        :class:`~shimmylib.analyses.tyre_study.WheelModel`'s ``system``).
+    par : array_like (len(V), k)
+        The system's parameter vector at each velocity (row ``i`` at ``V[i]``).
+    V : array_like (m,)
+        Velocities, in the order of the sweep.
+    x0 : array_like (n,)
+        First initial state (and the restart of runs that ended near rest or diverged).
+    settings : str or ClassifySettings, optional
+        A key of :data:`PRESETS` (default ``"book"``) or explicit settings; times in the system's unit.
+    observable : int
+        Index of the state whose largest ``|x|`` is the amplitude; the section is that state
+        crossing 0 upwards (``psi = 0`` with ``psi_dot > 0`` for the wheels).
+    t_continue, progress, use_cache :
+        As in :func:`velocity_sweep`; the cache key holds the system's expression key
+        (:attr:`System.key`) and states, ``par``, ``V``, ``x0`` and the settings.
+
+    Returns
+    -------
+    dict of ndarray
+        The arrays of :func:`velocity_sweep` (``amplitude`` is ``max |x[observable]|``).
+    """
+    V = _check_velocities(V)
+    par = np.asarray(par, dtype=float)
+    if par.shape != (V.size, system.k):
+        raise ValueError(f"par must have shape (len(V), system.k) = {(V.size, system.k)}, got {par.shape}")
+    x0 = check_state(x0, system.n, system.states)
+    if not 0 <= observable < system.n:
+        raise ValueError(f"observable must be a state index of {system.name} (0..{system.n - 1}), got {observable!r}")
+    s = _settings(settings)
+    t_continue = s.t_transient / 3 if t_continue is None else float(t_continue)
+    section = Section(index=observable, level=0.0, direction=1)
+
+    def compute() -> dict[str, np.ndarray]:
+        return _sweep(lambda i: Flow.from_system(system, par[i]), V, x0, s, t_continue, section, observable,
+                      progress)
+
+    if not use_cache:
+        return compute()
+    return cached_arrays("system_sweep", {"system": system.key, "states": list(system.states), "par": par,
+                                          "V": V, "x0": x0, "settings": s, "t_continue": t_continue,
+                                          "observable": observable}, compute)
 
 
 def periodic_orbit(p: Params, V: float, x_guess: ArrayLike, *, t_min: float = 0.5, t_max: float = 20.0,
@@ -349,9 +427,7 @@ def cycle_branch(p: Params, V: ArrayLike, x_start: ArrayLike, progress: bool = T
         multiplier is one of a complex pair, as at a Neimark-Sacker bifurcation); ``stable``
         (bool: ``mu_max < 1``); ``x`` shape ``(len(V), n)``, the cycle's section point.
     """
-    V = np.asarray(V, dtype=float)
-    if V.ndim != 1 or V.size == 0:
-        raise ValueError("V must be a non-empty 1-D array of velocities")
+    V = _check_velocities(V)
     x_start = _state(p, x_start)
 
     def compute() -> dict[str, np.ndarray]:
@@ -452,6 +528,340 @@ def neighbour_cycle_ratios(run: dict[str, np.ndarray]) -> list[tuple[float, floa
     return out
 
 
+#: Short codes of the attractor kinds in the sweep tables: P cycle, **Q** torus, E rest, U undecided,
+#: C chaos, D divergence.
+KIND_CODES: dict[str, str] = {"periodic": "P", "quasiperiodic": "**Q**", "equilibrium": "E", "undecided": "U",
+                              "chaotic": "C", "divergent": "D"}
+
+
+def sweep_verdicts(runs: Sequence[dict[str, np.ndarray]], V: float) -> str:
+    """The :data:`KIND_CODES` of what the ``runs`` (up, down, ...) ended on at ``V``: one code where they
+    agree, ``"up / down"`` where they do not; ``"-"`` if no run visited ``V``."""
+    codes = [KIND_CODES[str(run["kind"][i])] for run in runs for i in np.flatnonzero(np.isclose(run["V"], V))[:1]]
+    if not codes:
+        return "-"
+    return codes[0] if len(set(codes)) == 1 else " / ".join(codes)
+
+
+def sweep_table(sweeps: Mapping[float, Sequence[dict[str, np.ndarray]]], V: ArrayLike) -> str:
+    """A Markdown table: one row per velocity of ``V``, one column per ``k_nl`` of ``sweeps``, each cell the
+    :func:`sweep_verdicts` of that ``k_nl``'s runs (``sweeps[k_nl]`` = its up and down sweeps)."""
+    header = "| $V$ | " + " | ".join(f"$k_{{nl}} = {k:g}$" for k in sweeps) + " |"
+    rule = "|---" * (len(sweeps) + 1) + "|"
+    rows = [f"| {v:.2f} | " + " | ".join(sweep_verdicts(runs, v) for runs in sweeps.values()) + " |"
+            for v in np.asarray(V, dtype=float)]
+    return "\n".join([header, rule, *rows])
+
+
+def unstable_cycle_amplitude(branch, V: float) -> float:
+    """Amplitude of a continuation branch at ``V``, on its rising part from the Hopf point.
+
+    ``branch`` has arrays ``V`` and ``amplitude`` (a :mod:`~shimmylib.analyses.limit_cycles` branch:
+    max |psi|, rad) starting at the Hopf point; the part used runs up to its first turn in ``V``
+    (a fold), where the cycle the tori surround lives. Linear interpolation there; NaN for a ``V``
+    off that part.
+    """
+    Vb, A = np.asarray(branch.V, dtype=float), np.asarray(branch.amplitude, dtype=float)
+    turn = np.flatnonzero(np.diff(Vb) <= 0)
+    stop = turn[0] + 1 if turn.size else Vb.size
+    return float(np.interp(V, Vb[:stop], A[:stop])) if Vb[0] <= V <= Vb[stop - 1] else np.nan
+
+
+@dataclass(frozen=True)
+class SectionWindows:
+    """Spread of one coordinate over the section points in consecutive time windows (:func:`section_windows`).
+
+    Attributes
+    ----------
+    spread, mean : ndarray (n_windows,)
+        ``max - min`` and mean of the coordinate over each window's section points (NaN for a window
+        with fewer than three points, resp. none).
+    completed : bool
+        Whether every integration ran to its end.
+    """
+
+    spread: np.ndarray
+    mean: np.ndarray
+    completed: bool
+
+    def limit(self) -> float:
+        """The spread extrapolated to long times from its last three windows.
+
+        Changes that shrink in a geometric ratio (a torus attracting at one rate) are summed to
+        infinity (Aitken's extrapolation); otherwise the last spread.
+        """
+        if self.spread.size < 3 or not np.all(np.isfinite(self.spread[-3:])):
+            return float(self.spread[-1]) if self.spread.size else np.nan
+        d1, d2 = np.diff(self.spread[-3:])
+        geometric = d1 * d2 > 0 and abs(d2) < abs(d1)
+        return float(self.spread[-1] - d2 ** 2 / (d2 - d1) if geometric else self.spread[-1])
+
+    def torus(self, floor: float = 0.01, steady: float = 0.02) -> bool:
+        """Whether the windows show a persisting torus.
+
+        The run completed; the spread settles (its last change below ``steady`` times its value, or
+        shrinking geometrically) to a :meth:`limit` above ``floor`` (the coordinate's unit); and the
+        section points stay away from rest (every window's mean above half the largest).
+        """
+        if not self.completed or self.spread.size < 3 or not np.all(np.isfinite(self.spread)):
+            return False
+        d1, d2 = np.diff(self.spread[-3:])
+        settles = abs(d2) < steady * self.spread[-1] or (d1 * d2 > 0 and abs(d2) < abs(d1))
+        return bool(settles and self.limit() > floor and np.min(self.mean) > 0.5 * np.max(self.mean))
+
+
+def section_windows(flow_at: Callable[[float], Flow], V_path: Sequence[float], x_start: ArrayLike,
+                    t_settle: float, t_window: float, n_windows: int = 3, *, section: Section = PSI_SECTION,
+                    coordinate: int = 1, rtol: float = 1e-7, atol: float = 1e-9) -> SectionWindows:
+    """Does a torus persist? The section points' spread in consecutive windows, after a path in V.
+
+    The run settles for ``t_settle`` at each velocity of ``V_path``, each from where the last ended
+    (its last section point), and at the last velocity is recorded in ``n_windows`` consecutive
+    windows of ``t_window``. A torus keeps a spread that settles to a positive limit; a motion that
+    decays to rest (or to a cycle: a few repeated points) loses it.
+
+    Parameters
+    ----------
+    flow_at : callable
+        ``flow_at(V) -> Flow``, e.g. ``functools.partial(shimmy_flow, p)``.
+    V_path : sequence of float
+        Velocities, at least one; the last is where the windows are recorded.
+    x_start : array_like (n,)
+        Initial state (near the torus to follow, e.g. a cycle point enlarged a little).
+    t_settle, t_window : float
+        Settling time at each velocity and window length (the flow's time unit, s for the wheels).
+    n_windows : int
+        Number of windows (3 or more for :meth:`SectionWindows.limit`).
+    section : Section
+        Poincaré section (default psi = 0 upwards).
+    coordinate : int
+        State index whose spread is measured (default 1, psi_dot).
+
+    Returns
+    -------
+    SectionWindows
+    """
+    if len(V_path) == 0:
+        raise ValueError("V_path must hold at least one velocity")
+    t_settle, t_window = _positive("t_settle", t_settle), _positive("t_window", t_window)
+    if not (isinstance(n_windows, (int, np.integer)) and n_windows >= 1):
+        raise ValueError(f"n_windows must be a positive integer, got {n_windows!r}")
+    opts = dict(rtol=rtol, atol=atol)
+    x, completed = np.asarray(x_start, dtype=float), True
+    for V in V_path[:-1]:
+        run = section_crossings(flow_at(V), x, (0.0, t_settle), section, **opts)
+        completed &= run.status is Status.COMPLETED and run.P.shape[1] > 0
+        x = run.P[:, -1] if run.P.shape[1] else run.trajectory.x_last
+    flow = flow_at(V_path[-1])
+    settle = integrate(flow, x, (0.0, t_settle), t_eval=[], **opts)
+    completed &= settle.status is Status.COMPLETED
+    record = section_crossings(flow, settle.x_last, (t_settle, t_settle + n_windows * t_window), section, **opts)
+    completed &= record.status is Status.COMPLETED
+    t, P = record
+    windows = [(t > t_settle + j * t_window) & (t <= t_settle + (j + 1) * t_window) for j in range(n_windows)]
+    c = P[coordinate] if P.shape[1] else np.zeros(0)
+    spread = np.array([np.ptp(c[w]) if w.sum() > 2 else np.nan for w in windows])
+    mean = np.array([c[w].mean() if w.any() else np.nan for w in windows])
+    return SectionWindows(spread, mean, bool(completed))
+
+
+# --------------------------------------------------------------------------- quasiperiodic motion near NS points
+#: The bound of "quasiperiodic motion is marginal", fixed before any run: the speeds at which an
+#: attracting torus coexists with a linearly stable straight run (speeds the linear analysis would
+#: call safe) cover less than this fraction of the unstable speed range, at every softening.
+QUASI_THRESHOLD: float = 0.10
+
+#: Sweep grid of :func:`quasi_study` per quality: velocities within ``QUASI_THRESHOLD`` times the
+#: unstable width of each Neimark-Sacker point (``near``) and between consecutive points (``between``).
+QUASI_GRID: dict[str, dict[str, int]] = {"test": {"near": 3, "between": 0}, "book": {"near": 5, "between": 2},
+                                         "paper": {"near": 11, "between": 8}}
+
+
+class ModelLike(Protocol):
+    """What :func:`quasi_study` needs of a model (a :class:`~shimmylib.analyses.tyre_study.WheelModel`)."""
+
+    name: str
+    system: System
+    par: Callable[[Params, ArrayLike], list]
+
+
+def _length(intervals: Sequence[tuple[float, float]]) -> float:
+    return float(sum(hi - lo for lo, hi in intervals))
+
+
+def quasi_grid(ns_V: ArrayLike, half_width: float, near: int, between: int) -> np.ndarray:
+    """Sorted sweep velocities: ``near`` evenly spaced within ``half_width`` of each NS speed in
+    ``ns_V``, and ``between`` evenly spaced inside each gap wider than ``2 half_width`` between
+    consecutive ones; speeds (NS points or grid points) closer than ``1e-3 half_width`` count once,
+    and only those above zero are kept."""
+    ns_V = np.sort(np.asarray(ns_V, dtype=float).ravel())
+    if ns_V.size == 0:
+        return np.zeros(0)
+    tol = 1e-3 * half_width  # one point located twice (from both ends of a branch) is one point
+    ns_V = ns_V[np.concatenate([[True], np.diff(ns_V) > tol])]
+    parts = [np.linspace(v - half_width, v + half_width, near) for v in ns_V]
+    for a, b in zip(ns_V[:-1], ns_V[1:]):
+        if b - a > 2 * half_width:
+            parts.append(np.linspace(a + half_width, b - half_width, between + 2)[1:-1])
+    V = np.sort(np.concatenate(parts))
+    V = V[np.concatenate([[True], np.diff(V) > tol])]
+    return V[V > 0]
+
+
+def _cells(V: np.ndarray) -> np.ndarray:
+    """The ``(len(V), 2)`` speed cells of a sorted grid: between midpoints, the ends at the grid's ends."""
+    mid = 0.5 * (V[1:] + V[:-1])
+    return np.column_stack([np.concatenate([[V[0]], mid]), np.concatenate([mid, [V[-1]]])])
+
+
+def _model_sweep(model: Callable[[], ModelLike], p: Params, V: np.ndarray, x0: np.ndarray,
+                 settings: ClassifySettings, use_cache: bool) -> dict[str, np.ndarray]:
+    """:func:`system_sweep` of ``model()`` at ``p`` along ``V`` (the section and amplitude on ``psi``)."""
+    m = model()
+    par = np.array([m.par(p, v) for v in V], dtype=float)
+    return system_sweep(m.system, par, V, x0, settings, observable=m.system.states.index("psi"),
+                        progress=False, use_cache=use_cache)
+
+
+def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[tuple[float, float]],
+                bounds: tuple[float, float], quality: str = "book", *, x0: ArrayLike | None = None,
+                jobs: int | None = None, use_cache: bool = True) -> dict[str, np.ndarray]:
+    """Where is the motion quasiperiodic near each Neimark-Sacker point? Sweeps by simulation, any model.
+
+    For each softening with located NS points, velocity sweeps (continuation by simulation:
+    :func:`system_sweep`, in the preset's ``directions``: upwards, and downwards too at book and
+    paper quality) run on :func:`quasi_grid` around the points; every
+    run is classified (rest, cycle, torus, ...) by :func:`~shimmylib.engines.dynamics.classify_attractor`
+    with the section ``psi = 0``. A speed is quasiperiodic if either sweep ended on a torus there, and
+    each grid speed stands for its cell (between the midpoints to its neighbours).
+
+    Parameters
+    ----------
+    model : ModelLike or callable
+        A :class:`~shimmylib.analyses.tyre_study.WheelModel` (paper, string / brush tyre, rigid wheel):
+        ``model.system`` has a state ``"psi"``; ``model.par(p, V)`` its parameter vector. Or a
+        picklable function returning one, e.g. ``functools.partial(tyre_study.model, "paper", N)``:
+        then the sweeps run in ``jobs`` processes, each rebuilding the model (a System need not pickle);
+        a model itself runs them in this process.
+    p : Params
+        The wheel and absorber (``k_nl`` is replaced by each softening of ``ns``).
+    ns : array_like (m, 2)
+        ``(k_nl, V)`` of the located NS points (``cycle_study(...)["ns"]``); may be empty.
+    unstable : sequence of (low, high)
+        The speed ranges where ``x = 0`` is linearly unstable (``k_nl`` does not change them).
+    bounds : (low, high)
+        The study's speed range: unstable ranges are clipped to it (the rigid wheel's is unbounded).
+    quality : str
+        A key of :data:`PRESETS` (classifier settings) and of :data:`QUASI_GRID`.
+    x0 : array_like (n,), optional
+        First state of each sweep (default ``psi = 0.05`` rad, the rest zero).
+    jobs : int, optional
+        Processes for the independent sweeps (:func:`run_many`).
+
+    Returns
+    -------
+    dict of ndarray
+        Per grid speed (flattened over the softenings): ``k_nl``, ``V``, ``lo``, ``hi`` (its cell),
+        ``up``, ``down`` (kinds; ``""`` for a direction not run), ``amplitude`` (largest max |psi| of a
+        torus there, NaN if none).
+        Per softening (``k``-prefixed, one entry each): ``k_k_nl``, ``k_width`` (total width of the
+        quasiperiodic cells), ``k_stable`` (their part where ``x = 0`` is linearly stable),
+        ``k_undecided`` (cells with no torus but an undecided run), ``k_undecided_stable``,
+        ``k_divergent`` (cells where a run diverged) and ``k_step`` (largest grid step). Scalars:
+        ``unstable_width`` (clipped to ``bounds``), ``threshold`` (:data:`QUASI_THRESHOLD`).
+    """
+    if quality not in QUASI_GRID:
+        raise ValueError(f"quality must be one of {sorted(QUASI_GRID)}, got {quality!r}")
+    ns = np.asarray(ns, dtype=float).reshape(-1, 2)
+    lo_b, hi_b = bounds
+    # NaN rows (padding of tyre_study.tuning_study's ranges) dropped; an unbounded range clipped
+    ranges = merge_intervals([(float(a), float(b)) for a, b in unstable if not math.isnan(a)])
+    clipped = [(max(a, lo_b), min(b, hi_b)) for a, b in ranges if min(b, hi_b) > max(a, lo_b)]
+    W = _length(clipped)
+    if not W > 0:
+        raise ValueError(f"unstable ranges {unstable!r} leave no width within bounds {bounds!r}")
+    factory = None if hasattr(model, "system") else model
+    built = model if factory is None else factory()
+    S = built.system
+    ipsi = S.states.index("psi")
+    if x0 is None:
+        x0 = np.zeros(S.n)
+        x0[ipsi] = 0.05
+    grid, settings, directions = QUASI_GRID[quality], PRESETS[quality].classify, PRESETS[quality].directions
+    softenings = sorted(set(ns[:, 0].tolist()), reverse=True)
+    grids = {k: quasi_grid(ns[ns[:, 0] == k, 1], QUASI_THRESHOLD * W, grid["near"], grid["between"])
+             for k in softenings}
+    calls = [dict(model=factory, p=p.replace(k_nl=k), V=Vd, x0=x0, settings=settings, use_cache=use_cache)
+             for k in softenings for Vd in [grids[k] if d == "up" else grids[k][::-1] for d in directions]]
+    if factory is None or len(calls) < 2 or jobs == 1:
+        runs = iter([_model_sweep(**(call | {"model": lambda: built})) for call in calls])
+    else:
+        jobs = min(jobs or (os.cpu_count() or 1), len(calls))
+        runs = iter(map_progress(functools.partial(_apply, _model_sweep), calls, jobs=jobs, progress=False))
+    rows = {key: [] for key in ("k_nl", "V", "lo", "hi", "up", "down", "amplitude")}
+    per = {key: [] for key in ("k_k_nl", "k_width", "k_stable", "k_undecided", "k_undecided_stable",
+                               "k_divergent", "k_step")}
+    for k in softenings:
+        V = grids[k]
+        # each direction's kinds and amplitudes on the ascending grid; "" where a direction was not run
+        kinds = {d: np.full(V.size, "", dtype=object) for d in ("up", "down")}
+        amps = []
+        for d in directions:
+            run, order = next(runs), slice(None) if d == "up" else slice(None, None, -1)
+            kinds[d] = run["kind"][order].astype(object)
+            amps.append(np.where(kinds[d] == "quasiperiodic", run["amplitude"][order], np.nan))
+        cells = _cells(V)
+        qp = (kinds["up"] == "quasiperiodic") | (kinds["down"] == "quasiperiodic")
+        undecided = ~qp & ((kinds["up"] == "undecided") | (kinds["down"] == "undecided"))
+        divergent = (kinds["up"] == "divergent") | (kinds["down"] == "divergent")
+        amp = np.fmax.reduce(amps)
+
+        def width(mask: np.ndarray, stable_only: bool = False) -> float:
+            iv = [tuple(c) for c in cells[mask]]
+            return _length(subtract_intervals(iv, clipped) if stable_only else iv)
+
+        for key, val in (("k_nl", np.full(V.size, k)), ("V", V), ("lo", cells[:, 0]), ("hi", cells[:, 1]),
+                         ("up", kinds["up"].astype(str)), ("down", kinds["down"].astype(str)), ("amplitude", amp)):
+            rows[key].append(val)
+        for key, val in (("k_k_nl", k), ("k_width", width(qp)), ("k_stable", width(qp, True)),
+                         ("k_undecided", width(undecided)), ("k_undecided_stable", width(undecided, True)),
+                         ("k_divergent", width(divergent)), ("k_step", float(np.max(np.diff(V), initial=0.0)))):
+            per[key].append(val)
+    out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rows.items()}
+    out |= {key: np.array(v, dtype=float) for key, v in per.items()}
+    return out | {"unstable_width": np.array(W), "threshold": np.array(QUASI_THRESHOLD)}
+
+
+def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
+    """Is quasiperiodic motion marginal? ``(holds, numbers)`` from a :func:`quasi_study` result.
+
+    Marginal (fixed before the runs, after the paper's argument that its tori lie where the straight
+    run is already unsafe): at every softening, the speeds with an attracting torus where ``x = 0`` is
+    linearly stable cover less than :data:`QUASI_THRESHOLD` of the unstable width. ``holds`` is True
+    when that bound is kept even if every undecided run there were a torus, False when the tori alone
+    reach it, None otherwise (the undecided runs decide). No NS point: True (no torus is born).
+    ``numbers`` gives, per softening, the total torus width and its part beside the stable straight
+    run, each as a fraction of the unstable width.
+    """
+    W, thr = float(study["unstable_width"]), float(study["threshold"])
+    ks = study["k_k_nl"]
+    if ks.size == 0:
+        return True, "no Neimark-Sacker point on the computed branches"
+    stable, doubt = study["k_stable"], study["k_stable"] + study["k_undecided_stable"]
+    holds = False if np.any(stable >= thr * W) else True if np.all(doubt < thr * W) else None
+    parts = []
+    for j, k in enumerate(ks):
+        text = (f"k_nl = {k:g}: tori over {study['k_width'][j] / W:.0%} of the unstable width, "
+                f"{stable[j] / W:.0%} beside the stable run")
+        if study["k_undecided"][j] > 0:
+            text += f" ({study['k_undecided'][j] / W:.0%} undecided)"
+        if study["k_divergent"][j] > 0:
+            text += f" ({study['k_divergent'][j] / W:.0%} diverging)"
+        parts.append(text)
+    step = float(np.max(study["k_step"]))
+    return holds, "; ".join(parts) + f" (bound {thr:.0%}; V step up to {step:.2g})"
+
+
 # --------------------------------------------------------------------------- independent runs in parallel
 #: The functions :func:`run_many` accepts: each call is independent of the others and cached.
 def _apply(function: Callable, call: Mapping) -> dict[str, np.ndarray]:
@@ -464,7 +874,7 @@ def run_many(function: Callable, calls: Sequence[Mapping], *, jobs: int | None =
     Parameters
     ----------
     function : callable
-        :func:`velocity_sweep` or :func:`cycle_branch` (independent runs, each cached).
+        :func:`velocity_sweep`, :func:`system_sweep` or :func:`cycle_branch` (independent runs, each cached).
     calls : sequence of mapping
         Keyword arguments of each call.
     jobs : int, optional
@@ -475,8 +885,8 @@ def run_many(function: Callable, calls: Sequence[Mapping], *, jobs: int | None =
     list of dict
         The results in the order of ``calls``, whatever the number of jobs.
     """
-    if function not in (velocity_sweep, cycle_branch):
-        raise ValueError(f"function must be simulate.velocity_sweep or simulate.cycle_branch, got {function!r}")
+    if function not in (velocity_sweep, system_sweep, cycle_branch):
+        raise ValueError(f"function must be simulate.velocity_sweep, system_sweep or cycle_branch, got {function!r}")
     calls = [dict(call, progress=False) for call in calls]
     jobs = min(jobs or (os.cpu_count() or 1), max(len(calls), 1))
     return map_progress(functools.partial(_apply, function), calls, jobs=jobs, progress=False)

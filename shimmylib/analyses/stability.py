@@ -28,16 +28,17 @@ from __future__ import annotations
 import enum
 import functools
 import itertools
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize_scalar
 
 from ..engines.system import compile_array
 from ..models.towed_wheel import jacobian, parameter_values, symbolic_model, system
 from ..models.parameters import Params, check_velocities
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 __all__ = ["equilibrium_jacobian", "eigenvalues", "characteristic_polynomial", "hurwitz_minors",
            "is_stable", "boundary_polynomials", "real_roots", "unstable_segments", "certify_segments",
@@ -62,7 +63,6 @@ _CANCEL = 64 * np.finfo(float).eps  # relative size of a determinant coefficient
 _NOISE = 1e-9  # growth rates below this times max |lambda| are rounding (eigenvalue certification)
 _END_RTOL = 1e-8  # growth rate at an interval end, relative to max |lambda|, that certifies the end
 _CHARPOLY_VERSION = 2  # bump when the symbolic construction of the coefficients changes
-_E_MINUS_A = sp.Symbol("e_minus_a", real=True)
 
 
 class Certificate(enum.IntEnum):
@@ -110,11 +110,17 @@ def _charpoly_affine(n: int):
     once, exactly when ``e`` and ``a`` are close) makes every term that vanishes at ``e = a`` exactly
     zero, so that a root at V = 0 stays at 0 instead of becoming 1e-19.
     """
-    model = symbolic_model(n)
+    def args() -> tuple:  # the model's parameters and e - a, built only if the code is generated
+        import sympy as sp
+
+        return (*symbolic_model(n).params, sp.Symbol("e_minus_a", real=True))
 
     def build() -> sp.Array:
+        import sympy as sp
+
+        model = symbolic_model(n)
         q = dict(zip(model.param_names, model.params))
-        J0 = model.jacobian.subs({s: 0 for s in model.x}).subs(q["a"], q["e"] - _E_MINUS_A)
+        J0 = model.jacobian.subs({s: 0 for s in model.x}).subs(q["a"], q["e"] - args()[-1])
         flat = []
         for c in J0.charpoly(sp.Symbol("lambda")).all_coeffs():
             poly = sp.Poly(sp.expand(c), model.V)
@@ -124,7 +130,7 @@ def _charpoly_affine(n: int):
         return sp.Array(flat)
 
     key = f"stability_charpoly_{_CHARPOLY_VERSION}_{system(n).key}"
-    return compile_array((*model.params, _E_MINUS_A), None, key=key, build=build)
+    return compile_array(args, None, key=key, build=build)
 
 
 def characteristic_polynomial(p: Params, grid: Grid = None) -> np.ndarray:
@@ -534,6 +540,8 @@ def trail_stable_for_all_V(p: Params, bracket: tuple[float, float] = (1.0, 3.0))
 
 def trail_widest_unstable(p: Params, bounds: tuple[float, float] = (0.05, 1.5)) -> tuple[float, float]:
     """Trail e with the widest unstable V range, and that width: ``(e*, V_high - V_low)``."""
+    from scipy.optimize import minimize_scalar
+
     res = minimize_scalar(lambda e: -_width(p, "e", e), bounds=bounds, method="bounded",
                           options={"xatol": 1e-8})
     return float(res.x), float(-res.fun)

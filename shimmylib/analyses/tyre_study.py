@@ -18,7 +18,10 @@ semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and th
 * Cycles: :func:`cycle_branch` (the continuation engine's periodic orbits from a Hopf point),
   reduced to speeds, amplitudes and stability; :func:`bistable_ranges`, the speeds where a stable cycle coexists with the stable
   straight run.
-* Basins: :func:`lim`, the local integrity measure of ``x = 0`` with the basins engine.
+* Basins: :func:`lim`, the local integrity measure of ``x = 0`` with the basins engine;
+  :func:`lim_map` over ``(k_nl, V)`` and :func:`lim_study` (Fig. 10's maps, the paper's wheel read
+  from chapter 6's grid); :func:`static_equilibria`, the equilibria a softening absorber adds, with
+  the engine's Newton corrector, whose distance bounds the LIM.
 """
 
 from __future__ import annotations
@@ -29,29 +32,36 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq, minimize, minimize_scalar
+from scipy.optimize import brentq, linear_sum_assignment, minimize, minimize_scalar
 
+from ..compendium.executors import map_progress
 from ..engines import normal_form
+from ..engines.basins import lim as basins
 from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem
 from ..engines.continuation import (Collocation, ConvergenceWarning, PeriodicOrbitProblem, Settings, continue_orbits,
                                      hopf_guess, start_from_samples)
+from ..engines.continuation.arclength import correct_at
+from ..engines.continuation.equilibria import EquilibriumProblem
 from ..engines.continuation.events import PointKind
 from ..engines.system import System
 from ..models import brush_tyre as bt
 from ..models import rigid_wheel as rw
 from ..models import towed_wheel
+from ..models.paper import FIG10_K_NL, FIG10_V
 from ..models.parameters import (Params, damping_for_ratio, damping_ratio, frequency_ratio,
                                  stiffness_for_ratio)
-from . import tuning
+from . import integrity, tuning
 from .limit_cycles import merge_intervals, subtract_intervals
 
 __all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_model", "abscissa",
            "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
            "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
            "PRESETS", "MODELS", "model", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "conclusions"]
+           "CONCLUSIONS", "VERDICTS", "conclusions", "track_modes", "lim_map", "static_equilibria", "static_study",
+           "box_radius", "LIM_V"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,22 +178,60 @@ def abscissa(model: WheelModel, p: Params, V: ArrayLike) -> np.ndarray:
     return _abscissa(_jacobian_map(model, p), V)
 
 
-def _refine_peaks(f: Callable[[float], float], V: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Add to the grid ``V`` (values ``g = f(V)``) the located maximum of ``f`` next to every interior
-    grid point where ``g`` is negative and a local maximum, so that a positive peak between grid
-    speeds shows as a sign change."""
-    peaks = [i for i in range(1, V.size - 1) if g[i] < 0 and g[i] >= g[i - 1] and g[i] >= g[i + 1]]
-    extra = []
-    for i in peaks:
-        best = minimize_scalar(lambda v: -f(v), bounds=(V[i - 1], V[i + 1]), method="bounded",
-                               options={"xatol": 1e-10 * V[i + 1]})
+def track_modes(V: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """The eigenvalues ``lam`` (shape ``(len(V), n)``, any order per speed) reordered so that column
+    ``j`` follows one mode across the increasing speeds ``V``.
+
+    From speed ``k`` to ``k + 1`` each mode is predicted by linear extrapolation from the two
+    previous speeds (the value itself at the second speed) and the eigenvalues of speed ``k + 1``
+    are assigned to the predictions by the matching of least total distance (Hungarian algorithm),
+    so that modes whose real parts cross keep their identity as long as the grid resolves them.
+    """
+    out = np.array(lam, dtype=complex)
+    for k in range(1, len(V)):
+        guess = out[k - 1] if k == 1 else \
+            out[k - 1] + (out[k - 1] - out[k - 2]) * (V[k] - V[k - 1]) / (V[k - 1] - V[k - 2])
+        _, col = linear_sum_assignment(np.abs(guess[:, None] - out[k][None, :]))
+        out[k] = out[k][col]
+    return out
+
+
+def _mode_peaks(jacobians: Callable[[np.ndarray], np.ndarray], V: np.ndarray, lam: np.ndarray
+                ) -> list[tuple[float, float]]:
+    """The located positive peaks, ``(V, abscissa)``, of every mode's real part between grid speeds.
+
+    ``lam`` are the tracked eigenvalues (:func:`track_modes`). Wherever a mode's real part is a
+    local maximum at an interior grid speed at which the abscissa is negative (above a neighbour by
+    more than ``1e-9 max(1, |lambda|)``: a mode constant in ``V`` shows rounding noise), the mode is followed
+    between the neighbouring speeds (the eigenvalue nearest its quadratic interpolation in ``V``)
+    and the maximum of its real part located by bounded Brent; a positive maximum is returned with
+    the abscissa there (at least that real part, so positive).
+    """
+    g = lam.real.max(axis=1)
+    r = lam.real
+    rise = r[1:-1] - np.minimum(r[:-2], r[2:])  # a maximum above rounding noise (not a constant mode)
+    interior = (r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (rise > 1e-9 * np.maximum(1.0, np.abs(lam[1:-1])))\
+        & (g[1:-1, None] < 0)
+    out, seen = [], set()
+    for k, j in zip(*np.nonzero(interior)):
+        i = k + 1
+        key = (i, round(float(r[i, j]), 12))  # a complex pair: its two members have one real part
+        if key in seen:
+            continue
+        seen.add(key)
+        nodes, values = V[i - 1:i + 2], lam[i - 1:i + 2, j]
+
+        def mode(v: float) -> complex:
+            w = [np.prod([(v - nodes[b]) / (nodes[a] - nodes[b]) for b in range(3) if b != a]) for a in range(3)]
+            ev = np.linalg.eigvals(jacobians(np.array([v]))[0])
+            return ev[np.argmin(np.abs(ev - np.dot(w, values)))]
+
+        # located to 1e-7 V: only its sign matters (Brent solves the crossings on either side to 1e-10 V)
+        best = minimize_scalar(lambda v: -mode(v).real, bounds=(V[i - 1], V[i + 1]), method="bounded",
+                               options={"xatol": 1e-7 * V[i + 1]})
         if -best.fun > 0:
-            extra.append((best.x, -best.fun))
-    if not extra:
-        return V, g
-    order = np.argsort(np.concatenate([V, [v for v, _ in extra]]))
-    return (np.concatenate([V, [v for v, _ in extra]])[order],
-            np.concatenate([g, [h for _, h in extra]])[order])
+            out.append((float(best.x), float(_abscissa(jacobians, best.x))))
+    return out
 
 
 def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tuple[float, float]]:
@@ -191,17 +239,25 @@ def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tup
 
     An interval open at the bottom of the grid starts at its first speed; one still open at the top
     ends at ``inf`` (unbounded as far as the grid can tell). A thin interval that lies between two
-    grid speeds is found where the grid sees a negative local maximum of the abscissa: the
-    maximum is located between the neighbouring speeds (bounded Brent) and, if positive, both
-    crossings are solved on either side of it. An interval whose abscissa peak is not a local
-    maximum on the grid is still missed: the grid must resolve the shape of the abscissa.
+    grid speeds is found where the grid sees a local maximum of the real part of *any* mode (the
+    eigenvalues tracked across the grid, :func:`track_modes`), not only of the abscissa, so an
+    interval on a rising or falling flank of the abscissa is found too: the mode's maximum is
+    located between the neighbouring speeds and, if positive, both crossings are solved on either
+    side of it. An interval whose mode has no local maximum on the grid is still missed: the grid
+    must resolve the shape of each mode's real part.
     """
     V = np.asarray(V_grid, dtype=float)
     if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0) or V[0] <= 0:
         raise ValueError("V_grid must be an increasing 1-D array of positive speeds")
     jacobians = _jacobian_map(model, p)
     f = lambda v: float(_abscissa(jacobians, v))
-    V, g = _refine_peaks(f, V, _abscissa(jacobians, V))
+    lam = track_modes(V, np.linalg.eigvals(jacobians(V)))
+    g = lam.real.max(axis=1)
+    extra = _mode_peaks(jacobians, V, lam)
+    if extra:
+        order = np.argsort(np.concatenate([V, [v for v, _ in extra]]))
+        V = np.concatenate([V, [v for v, _ in extra]])[order]
+        g = np.concatenate([g, [h for _, h in extra]])[order]
     cuts = [brentq(f, V[i], V[i + 1], xtol=1e-10 * V[i + 1])
             for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
     ends = [V[0]] + cuts + [math.inf]
@@ -457,25 +513,127 @@ def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, 
     return (estimator or DynIn()).estimate(_problem(model, p, V), seed)
 
 
-def _problem(model: WheelModel, p: Params, V: float) -> Problem:
-    """The basins engine's problem: ``x = 0`` at ``V`` in the model's box (escape at twice its size)."""
+def _space(model: WheelModel) -> PhaseSpace:
+    """The model's LIM phase space: its weights and box (escape at twice the box)."""
     box = np.asarray(model.box)
-    space = PhaseSpace(weights=model.weights, lower=-box, upper=box, limits=tuple(2 * box))
+    return PhaseSpace(weights=model.weights, lower=-box, upper=box, limits=tuple(2 * box))
+
+
+def _problem(model: WheelModel, p: Params, V: float) -> Problem:
+    """The basins engine's problem: ``x = 0`` at ``V`` in the model's phase space."""
     return Problem(system=model.system, par=np.asarray(model.par(p, V), dtype=float), x_e=np.zeros(model.n),
-                   space=space)
+                   space=_space(model))
+
+
+def box_radius(model: WheelModel) -> float:
+    """The largest LIM measurable in the model's box (the weighted distance of its nearest face)."""
+    return basins.box_radius(_space(model))
+
+
+def _lim_task(task: tuple) -> list[tuple[float, ...]]:
+    """Estimate a chunk of cells ``(k_nl, V, seed)`` of model ``(name, N)`` in one batch."""
+    name, N, p, cells, estimator, threads = task
+    if threads:
+        numba.set_num_threads(threads)
+    m = model(name, N)
+    res = estimator.estimate([_problem(m, p.replace(k_nl=k), V) for k, V, _ in cells], [s for _, _, s in cells])
+    return [(r.radius, r.lower_bound, r.limited_by_box, r.n_undecided) for r in res]
+
+
+def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn, seeds: Sequence[int] = (0,),
+            N: int = 10, workers: int = 2, chunk: int = 4) -> dict[str, np.ndarray]:
+    """LIM of ``x = 0`` of model ``name`` (``N`` cells for a patch tyre) over the grid ``k_nl x V``.
+
+    As :func:`shimmylib.analyses.integrity.lim_grid` for the paper's wheel: each linearly stable
+    cell ``(i, j)`` is estimated once per base seed ``s`` with the seed
+    :func:`~shimmylib.analyses.integrity.grid_seed` ``(s, i, j, len(V))`` and the smallest estimate
+    is kept; chunks of ``chunk`` cells run on ``workers`` processes (one Numba thread each). The
+    cubic spring leaves the linearisation unchanged, so one stability check per speed serves every
+    ``k_nl``; unstable cells are NaN.
+
+    Returns
+    -------
+    dict of arrays of shape ``(len(k_nl), len(V))`` (and the axes ``k_nl``, ``V``)
+        ``radius`` (smallest estimate), ``lower_bound`` (largest certified bound),
+        ``limited_by_box`` (bool: the smallest estimate is the box radius), ``n_undecided`` (summed
+        over seeds) and ``stable`` (bool).
+    """
+    k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
+    if k_nl.ndim != 1 or V.ndim != 1 or not k_nl.size or not V.size:
+        raise ValueError("k_nl and V must be non-empty one-dimensional grids")
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must be a non-empty sequence of integers")
+    m = model(name, N)
+    stable = np.broadcast_to(abscissa(m, p, V) < 0, (k_nl.size, V.size))
+    todo = [(i, j, s) for s in range(len(seeds)) for i, j in zip(*np.nonzero(stable))]
+    chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
+    threads = 1 if workers > 1 else 0
+    tasks = [(name, N, p, [(k_nl[i], V[j], integrity.grid_seed(seeds[s], i, j, V.size)) for i, j, s in c],
+              estimator, threads) for c in chunks]
+    out = np.full((4, k_nl.size, V.size, len(seeds)), np.nan)
+    for c, values in zip(chunks, map_progress(_lim_task, tasks, jobs=min(workers, max(len(tasks), 1)),
+                                              desc=f"LIM map ({name})", progress=False)):
+        for (i, j, s), vals in zip(c, values):
+            out[:, i, j, s] = vals
+    best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
+    return {"k_nl": k_nl, "V": V, "radius": np.min(out[0], axis=2), "lower_bound": np.max(out[1], axis=2),
+            "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
+            "n_undecided": np.sum(out[3], axis=2), "stable": np.array(stable)}
+
+
+def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """The equilibria other than ``x = 0`` that a softening absorber spring adds, and their distance.
+
+    The absorber torque ``k_a d + k_nl d**3`` (``d = psi - phi``) vanishes again at
+    ``d = +-sqrt(-k_a / k_nl)`` for ``k_nl < 0``; from ``phi = -+d`` (other states 0) Newton's method
+    of the continuation engine (:func:`~shimmylib.engines.continuation.arclength.correct_at` on the
+    model's :class:`~shimmylib.engines.continuation.equilibria.EquilibriumProblem`, ``V`` fixed)
+    solves the full equations ``f(x) = 0``.
+
+    Returns
+    -------
+    x : array (m, n)
+        The equilibria (m = 0 for ``k_nl >= 0``, else 2).
+    distance : array (m,)
+        Their distance from ``x = 0`` in the LIM's weighted norm (:attr:`WheelModel.weights`).
+
+    Raises
+    ------
+    RuntimeError
+        If Newton's method does not converge from a guess.
+    """
+    ab = p.absorber
+    if ab is None:
+        raise ValueError("p must have an absorber")
+    if ab.k_nl >= 0:
+        return np.empty((0, model.n)), np.empty(0)
+    S, d = model.system, math.sqrt(-ab.k_a / ab.k_nl)
+    problem = EquilibriumProblem(S, model.par(p, float(V)), S.param_index("V"))
+    xs = []
+    for sign in (1.0, -1.0):
+        guess = np.zeros(S.n)
+        guess[S.states.index("phi")] = -sign * d
+        u, _, reason = correct_at(problem, problem.point(guess), float(V))
+        if u is None:
+            raise RuntimeError(f"{model.name}: no static equilibrium found near phi = {-sign * d:.4g}: {reason}")
+        xs.append(problem.split(u)[0])
+    x = np.array(xs)
+    return x, np.sqrt(np.sum(np.asarray(model.weights) * x**2, axis=1))
 
 
 # --------------------------------------------------------------------------- the study, per model
 #: Resolutions for the chapter's ``quality``: cells ``N`` of the semi-discretised tyre (second-order
 #: upwind) and the cell counts of its convergence study, speeds of the linear scans, tuning grid and evaluations, the k_nl grid of the cycle study,
-#: continuation steps and mesh, and the LIM cells and DynIn budget.
+#: continuation steps and mesh, and the LIM map's speeds and softenings for the string tyre and the
+#: rigid wheel (the estimator, and the paper's wheel's map, are chapter 6's: :func:`lim_study`).
 PRESETS: dict[str, dict] = {
     "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "max_evaluations": 80, "k_nl": (0.0, -0.1), "cycle_steps": 40,
-             "ntst": 16, "lim_V": 2, "lim_k_nl": 2, "lim_runs": 4, "t_final": 150.0},
+             "ntst": 16, "lim_V": 2, "lim_k_nl": 3},
     "book": {"N": 10, "convergence_N": (5, 10, 20, 40, 80), "n_V": 300, "n_grid": 8, "max_evaluations": 100, "k_nl": (0.0, -0.05, -0.1),
-             "cycle_steps": 120, "ntst": 40, "lim_V": 3, "lim_k_nl": 3, "lim_runs": 24, "t_final": 1000.0},
+             "cycle_steps": 120, "ntst": 40, "lim_V": 9, "lim_k_nl": 5},
     "paper": {"N": 20, "convergence_N": (5, 10, 20, 40, 80, 160), "n_V": 600, "n_grid": 12, "max_evaluations": 200, "k_nl": tuple(np.linspace(0.1, -0.2, 13)),
-              "cycle_steps": 200, "ntst": 30, "lim_V": 15, "lim_k_nl": 21, "lim_runs": 80, "t_final": 2000.0},
+              "cycle_steps": 200, "ntst": 30, "lim_V": 15, "lim_k_nl": 21},
 }
 
 #: The models of the study by name: paper, string (finite-contact string tyre), brush, rigid.
@@ -568,21 +726,63 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
                   "folds": np.array(folds).reshape(-1, 2), "ns": np.array(ns).reshape(-1, 2)}
 
 
-def lim_study(name: str, p: Params, V: Sequence[float], k_nl: Sequence[float], quality: str = "book",
-              seed: int = 0) -> dict[str, np.ndarray]:
-    """LIM of ``x = 0`` of model ``name`` on the grid ``k_nl x V`` (DynIn with the preset's budget);
-    NaN where ``x = 0`` is unstable. Arrays ``V``, ``k_nl`` and ``lim`` (shape ``(len(k_nl), len(V))``)."""
-    res = PRESETS[quality]
-    m = model(name, res["N"])
-    est = DynIn(n_runs=res["lim_runs"], t_final=res["t_final"])
-    out = np.full((len(k_nl), len(V)), np.nan)
-    stable = abscissa(m, p, np.asarray(V, dtype=float)) < 0  # linear: the same for every k_nl
-    cells = [(i, j) for i in range(len(k_nl)) for j in np.flatnonzero(stable)]
-    problems = [_problem(m, p.replace(k_nl=float(k_nl[i])), V[j]) for i, j in cells]
-    if problems:
-        for (i, j), r in zip(cells, est.estimate(problems, [seed + c for c in range(len(problems))])):
-            out[i, j] = r.radius
-    return {"V": np.asarray(V, dtype=float), "k_nl": np.asarray(k_nl, dtype=float), "lim": out}
+#: Speed ranges of the LIM maps of the other models: above the string tyre's v_max (Fig. 10's right
+#: panel), below the rigid wheel's onset (no absorber tuning stabilises it above).
+LIM_V = {"string": FIG10_V[1], "rigid": (0.5, 4.5)}
+
+
+def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> dict[str, np.ndarray]:
+    """The LIM map of ``x = 0`` of model ``name`` over ``(k_nl, V)``, with chapter 6's DynIn estimator
+    and seeds at ``quality`` (:data:`shimmylib.analyses.integrity.QUALITY`).
+
+    The paper's wheel: chapter 6's grid itself (:func:`shimmylib.analyses.integrity.lim_grid` on
+    Fig. 10's axes, :data:`~shimmylib.models.paper.FIG10_K_NL` and :data:`~shimmylib.models.paper.FIG10_V`), so for the paper's tuning (``p`` of
+    :func:`shimmylib.models.paper.paper_params`) it is read from chapter 6's cache; its right panel
+    is returned. The others: :func:`lim_map` on ``PRESETS[quality]["lim_k_nl"]`` softenings over
+    :data:`~shimmylib.models.paper.FIG10_K_NL` and ``lim_V`` speeds over :data:`LIM_V`.
+
+    Returns
+    -------
+    dict
+        ``k_nl``, ``V`` and, of shape ``(len(k_nl), len(V))``, ``radius``, ``lower_bound``,
+        ``limited_by_box``, ``n_undecided``, ``stable``.
+    """
+    Q, res = integrity.QUALITY[quality], PRESETS[quality]
+    est, seeds = Q.dynin(), list(range(Q.n_seeds))
+    if name == "paper":
+        k_nl = np.linspace(*FIG10_K_NL, Q.n_k_nl)
+        V = np.concatenate([np.linspace(*FIG10_V[0], Q.n_V), np.linspace(*FIG10_V[1], Q.n_V)])
+        g = integrity.lim_grid(p, k_nl, V, est, seeds, workers=workers, progress=False)
+        right = slice(Q.n_V, None)
+        return {"k_nl": k_nl, "V": V[right]} | {key: g[key][:, right] for key in
+                                                 ("radius", "lower_bound", "limited_by_box", "n_undecided", "stable")}
+    if name not in LIM_V:
+        raise ValueError(f"name must be 'paper' or one of {sorted(LIM_V)}, got {name!r}")
+    return lim_map(name, p, np.linspace(*FIG10_K_NL, res["lim_k_nl"]).round(12), np.linspace(*LIM_V[name], res["lim_V"]),
+                   est, seeds, N=res["N"], workers=workers)
+
+
+def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality: str = "book") -> dict[str, np.ndarray]:
+    """The static equilibria of model ``name`` at speed ``V`` against the softening.
+
+    Returns ``k_nl``; ``distance``, the distance of the nearest equilibrium other than ``x = 0``
+    (:func:`static_equilibria`) for each ``k_nl`` (inf where there is none); ``box``, the model's
+    :func:`box_radius`; and ``k_box``, the softening within the range of ``k_nl`` at which that
+    distance reaches the box radius (Brent's method; NaN if it does not within the range): for
+    softer ``k_nl`` a non-trivial equilibrium, which is not in the basin of ``x = 0``, lies inside
+    the ball the LIM can measure.
+    """
+    m = model(name, PRESETS[quality]["N"])
+    box = box_radius(m)
+    dist = lambda k: float(static_equilibria(m, p.replace(k_nl=float(k)), V)[1].min(initial=math.inf))
+    k_nl = np.asarray(k_nl, dtype=float)
+    negative = k_nl[k_nl < 0]
+    k_box = math.nan
+    soft = (float(negative.min()), float(negative.max())) if negative.size else None
+    if soft and dist(soft[0]) < box < dist(soft[1]):
+        k_box = brentq(lambda k: dist(k) - box, *soft, xtol=1e-10)
+    return {"k_nl": k_nl, "distance": np.array([dist(k) for k in k_nl]), "box": np.array(box),
+            "k_box": np.array(k_box)}
 
 
 #: The paper's conclusions, in the order of the chapter's table.
@@ -598,12 +798,53 @@ def _length(bistable: np.ndarray, k: float) -> float:
     return float(np.sum(b[:, 2] - b[:, 1]))
 
 
-def _cell(holds: bool | None, numbers: str) -> str:
-    word = {True: "holds", False: "does not hold", None: "undecided"}[holds]
-    return f"{word}: {numbers}"
+#: The verdict words of the table; "not applicable" is a decided verdict with nothing to test
+#: (recorded with ``holds`` None, like "undecided", but it is not for want of computation).
+VERDICTS = {True: "holds", False: "does not hold", None: "undecided", "n/a": "not applicable"}
 
 
-def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence[float]) -> list[dict]:
+def _cell(holds: bool | None | str, numbers: str) -> str:
+    return f"{VERDICTS[holds]}: {numbers}"
+
+
+def _lim_verdict(L: dict, static: dict | None) -> tuple[bool | None, str]:
+    """Rule (5) of :func:`conclusions` on one model's LIM map ``L`` and static equilibria ``static``."""
+    ks, R = np.asarray(L["k_nl"]), np.asarray(L["radius"])
+    cols = np.asarray(L["stable"], bool).all(axis=0)
+    i0 = int(np.argmin(np.abs(ks)))
+    soft = ks < ks[i0]
+    if not soft.any() or not cols.any():
+        return None, "no softer k_nl or no stable speed on the LIM map"
+    base, best = R[i0, cols], np.max(R[soft][:, cols], axis=0)
+    up = int(np.sum(best > base))
+    holds = up > cols.sum() / 2
+    k0 = round(float(ks[i0]), 10) + 0.0  # the grid's "0" may carry rounding
+    text = f"best LIM over the softer k_nl above LIM({k0:g}) at {up}/{int(cols.sum())} speeds" \
+           f" (median {np.median(base):.3g} -> {np.median(best):.3g})"
+    if "n_undecided" in L:
+        n = np.asarray(L["n_undecided"])
+        text += f"; runs undecided at t_final: {int(np.nansum(n[i0]))} at k_nl = {k0:g}, " \
+                f"{int(np.nansum(n[soft]))} over the {int(soft.sum())} softer rows"
+    if static is None:
+        return holds, text + "; static equilibria not computed"
+    d, box = np.asarray(static["distance"]), float(static["box"])
+    inside = soft & (d < box)
+    if not inside.any():
+        return holds, text + (f"; the static equilibria stay outside the box (distance >= {d[soft].min():.3g}"
+                              f" > {box:.3g}): no static loss of stability within the grid")
+    ratio = R[inside][:, cols] / d[inside, None]
+    k_first = ks[inside].max()
+    softest = int(np.argmin(ks))
+    falls = int(np.sum(R[softest, cols] < 0.95 * best))
+    bounded = bool(np.nanmax(ratio) <= 1.05)
+    return (holds and bounded, text + f"; static equilibria inside the box from k_nl = {k_first:g}"
+            f" (distance {d[inside].max():.3g} -> {d[inside].min():.3g}), LIM / distance there"
+            f" {np.nanmin(ratio):.2f}-{np.nanmax(ratio):.2f}; LIM at k_nl = {ks[softest]:g} below the best"
+            f" at {falls}/{int(cols.sum())} speeds")
+
+
+def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence[float], statics: dict | None = None,
+                quasi: dict | None = None) -> list[dict]:
     """Verdict and numbers of each of :data:`CONCLUSIONS` for each model, from the study's results.
 
     Parameters (dicts by model name)
@@ -611,13 +852,16 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     own : unstable ranges without the absorber.
     tunes : :func:`tuning_study` results (row 1 is the design tuning used below).
     cycles : :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
-    lims : :func:`lim_study` results at the design tuning.
+    lims : :func:`lim_study` results.
+    statics : :func:`static_study` results on each LIM map's ``k_nl`` (None: not computed).
+    quasi : ``(holds, numbers)`` of conclusion (4) by model, replacing the rule below where given.
 
     Returns
     -------
     list of dict
-        ``model, conclusion, holds`` (True, False, or None where the numbers cannot decide it),
-        ``numbers`` (str) and ``cell`` (the table's text).
+        ``model, conclusion, holds`` (True, False, or None where the numbers cannot decide it or
+        the conclusion does not apply), ``verdict`` (a key of :data:`VERDICTS`), ``numbers`` (str)
+        and ``cell`` (the table's text).
 
     Rules: (1) ``v_max`` of the best absorber is finite and at most half the wheel's own; (2) the
     bistable length at ``k_nl = 0`` is at least a quarter of the unstable width (undecided when it is
@@ -625,10 +869,13 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     ended beyond the model's validity limit, :attr:`CycleStatus.INVALID`, is complete as far as the
     model reaches, and only its orbits within the limit count); (3) some softening of the grid
     leaves no bistable range and the largest stable-cycle amplitude (within the validity limit) at
-    the softest ``k_nl`` is below that at 0 (undecided if there is nothing to remove); (4) no
-    Neimark-Sacker point on any computed branch (undecided otherwise: the torus' extent is not
-    computed); (5) the LIM at the first softening of the grid exceeds that at ``k_nl = 0`` at most
-    speeds where both are stable.
+    the softest ``k_nl`` is below that at 0; not applicable where no ``k_nl`` of the grid has a
+    bistable range and every branch is complete (nothing to remove), undecided where there is none at
+    0 but branches ended early; (4) no Neimark-Sacker point on any computed branch (undecided
+    otherwise: the torus' extent is not computed); (5) at more than half of the stable speeds of the
+    LIM map the best LIM over the softer ``k_nl`` exceeds the LIM at the ``k_nl`` nearest 0, and
+    where the static equilibria (:func:`static_equilibria`) lie inside the box the LIM stays within
+    5 % of their distance (they are not in the basin; a larger estimate would be a sampling error).
     """
     soft = sorted(k for k in k_nl if k < 0)[::-1]
     out = []
@@ -656,7 +903,12 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         valid = c.get("valid", np.ones(c["stable"].shape, dtype=bool))
         amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"] & valid], initial=0.0))
         if L0 == 0.0:
-            rows.append((None, "no bistable range at k_nl = 0 to remove"))
+            none_anywhere = all(_length(c["bistable"], k) == 0.0 for k in [0.0, *soft])
+            every = bool(c["stops"].size) and bool(c["stops"][:, 2].all())
+            rows.append(("n/a" if none_anywhere and every else None,
+                         "no bistable range at k_nl = " + ", ".join(f"{k:g}" for k in [0.0, *soft])
+                         + (f" (all {len(c['stops'])} branches complete)" if every else " (branches ended early)")
+                         + "; largest stable amplitude " + ", ".join(f"{amp(k):.3g}" for k in [0.0, *soft]) + " rad"))
         elif not soft:
             rows.append((None, "no softening computed"))
         else:
@@ -665,21 +917,15 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
                                  f"not removed down to k_nl = {soft[-1]:g}")
                          + f"; largest amplitude {amp(0.0):.3g} -> {amp(soft[-1]):.3g} rad"))
         ns = c["ns"]
-        rows.append((True, "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
-                    (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
-                     + " (torus extent not computed)"))
-        ks = list(L["k_nl"])
-        softer = sorted((k for k in ks if k < 0), reverse=True)  # the mildest softening first
-        if 0.0 in ks and softer:
-            a, b = L["lim"][ks.index(0.0)], L["lim"][ks.index(softer[0])]
-            both = np.isfinite(a) & np.isfinite(b)
-            up = int(np.sum(b[both] > a[both]))
-            rows.append((bool(both.any() and up > both.sum() / 2),
-                         f"LIM higher at k_nl = {softer[0]:g} than at 0 at {up}/{int(both.sum())} speeds"
-                         " (static loss of stability not computed)"))
+        if quasi is not None and m in quasi:
+            rows.append(quasi[m])
         else:
-            rows.append((None, "not computed"))
-        for conclusion, (holds, numbers) in zip(CONCLUSIONS, rows):
-            out.append({"model": m, "conclusion": conclusion, "holds": None if holds is None else bool(holds),
-                        "numbers": numbers, "cell": _cell(None if holds is None else bool(holds), numbers)})
+            rows.append((True, "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
+                        (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
+                         + " (torus extent not computed)"))
+        rows.append(_lim_verdict(L, None if statics is None else statics.get(m)))
+        for conclusion, (verdict, numbers) in zip(CONCLUSIONS, rows):
+            verdict = verdict if verdict in ("n/a", None) else bool(verdict)
+            out.append({"model": m, "conclusion": conclusion, "holds": verdict if isinstance(verdict, bool) else None,
+                        "verdict": verdict, "numbers": numbers, "cell": _cell(verdict, numbers)})
     return out

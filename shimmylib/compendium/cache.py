@@ -5,7 +5,9 @@ settings) and the *code fingerprint* of the function that computes it: a SHA-256
 trees (docstrings and comments left out) of that function's module and of every first-party module
 it imports, directly or indirectly. Editing the algorithm anywhere below the computing function
 therefore gives new keys, with no version number to bump by hand; editing a docstring, a comment
-or the layout of a file does not.
+or the layout of a file does not. Modules are found without being imported, and each parsed module
+is remembered under ``<cache>/code_digests/`` by its bytes, so that a fresh process fingerprints the
+library in milliseconds.
 
 Results are stored as ``.npz`` files under ``$SHIMMYLIB_CACHE`` (default ``~/.cache/shimmylib``),
 ``<cache>/<name>/<key>.npz``, each with a manifest (array names and SHA-256 of their bytes). Files
@@ -75,15 +77,28 @@ def _strip_docstrings(tree: ast.AST) -> ast.AST:
 
 
 def _module_file(name: str) -> Path | None:
-    """The source file of module ``name`` if it is importable and a ``.py`` file, else None."""
+    """The source file of module ``name`` if it is importable and a ``.py`` file, else None.
+
+    Found without importing anything: only the top-level package is located (``find_spec`` of a
+    dotted name would import every parent package, and with them SymPy, Numba or SciPy), and a
+    submodule is the ``.py`` file or package ``__init__.py`` at the matching path below it.
+    """
     module = sys.modules.get(name)
     path = getattr(module, "__file__", None) if module is not None else None
     if path is None:
+        top, _, rest = name.partition(".")
         try:
-            spec = importlib.util.find_spec(name)
+            spec = importlib.util.find_spec(top)
         except (ImportError, ValueError, AttributeError):
             return None
-        path = spec.origin if spec is not None else None
+        if spec is None:
+            return None
+        if not rest:
+            path = spec.origin
+        elif spec.submodule_search_locations:
+            below = Path(list(spec.submodule_search_locations)[0], *rest.split("."))
+            files = [f for f in (below.parent / f"{below.name}.py", below / "__init__.py") if f.is_file()]
+            path = str(files[0]) if files else None
     return Path(path) if path and path.endswith(".py") else None
 
 
@@ -108,16 +123,32 @@ def _imports(tree: ast.AST, module: str, is_package: bool) -> set[str]:
 
 @functools.lru_cache(maxsize=None)
 def _module_digest(name: str) -> tuple[str, tuple[str, ...]]:
-    """``(SHA-256 of the module's docstring-free syntax tree, first-party modules it imports)``."""
+    """``(SHA-256 of the module's docstring-free syntax tree, first-party modules it imports)``.
+
+    Parsing is the slow part, so its result is kept on disk, in ``<cache>/code_digests/``, keyed by
+    the module's name and bytes and the Python version (whose ``ast.dump`` it is); an unreadable
+    memo is parsed again.
+    """
     path = _module_file(name)
     if path is None:
         return "", ()
-    tree = _strip_docstrings(ast.parse(path.read_text(encoding="utf-8")))
-    top = name.partition(".")[0]
-    first_party = {top, "shimmylib"}
-    deps = tuple(sorted(m for m in _imports(tree, name, path.name == "__init__.py")
-                        if m.partition(".")[0] in first_party and m != name and _module_file(m) is not None))
-    return hashlib.sha256(ast.dump(tree).encode()).hexdigest(), deps
+    source, package = path.read_bytes(), path.name == "__init__.py"
+    memo_key = hashlib.sha256(repr((name, package, sys.version_info[:2])).encode() + source).hexdigest()[:32]
+    memo = cache_dir() / "code_digests" / f"{memo_key}.json"
+    try:
+        digest, imported = json.loads(memo.read_text())
+        if not (isinstance(digest, str) and all(isinstance(m, str) for m in imported)):
+            raise TypeError("garbled memo")
+    except (OSError, ValueError, TypeError):
+        tree = _strip_docstrings(ast.parse(source.decode("utf-8")))
+        first_party = {name.partition(".")[0], "shimmylib"}
+        digest = hashlib.sha256(ast.dump(tree).encode()).hexdigest()
+        imported = sorted(m for m in _imports(tree, name, package) if m.partition(".")[0] in first_party and m != name)
+        try:
+            atomic_write_text(memo, json.dumps([digest, imported]))
+        except OSError:  # a read-only cache: parsed again next time
+            pass
+    return digest, tuple(m for m in imported if _module_file(m) is not None)
 
 
 def _module_of(obj: Callable[..., Any] | types.ModuleType | str) -> str:

@@ -4,15 +4,17 @@
 sorts each into one of four kinds:
 
 - *agree* and *differ*: a statement of the paper, with our verdict;
-- *check*: a diagnostic of ours (:attr:`Claim.check <shimmylib.compendium.results.Claim>`, or a
-  match in :data:`CHECKS`), such as a model variant that explains a difference or two methods
-  compared; shown apart, never counted as an agreement;
+- *check*: a diagnostic of ours (``Claim.check``), such as a model variant that explains a
+  difference or two methods compared; shown apart, never counted as an agreement;
 - *beyond*: a result the paper does not state (``Claim.beyond_paper``).
 
 A statement of the paper checked in two chapters (the same paper number and the same computed value,
 see :func:`merge_repeated`) is one claim: it is counted once and shown once, with a link to each
-chapter. Every difference is filed under a :class:`Cause` (``Claim.cause``, or a match in
-:data:`CAUSES`); a difference no cause matches is shown under "cause not filed".
+chapter. The recording call is the one place that says what a claim is: ``rec.claim(..., check=True)``
+for a check, ``rec.claim(..., cause="<key>")`` for the :class:`Cause` in :data:`CAUSES` that a
+difference is filed under; a check names the cause it explains, a result beyond the paper one it bears
+on (its row links to that cause). A difference with no cause is shown under "cause not filed"; a key
+that :data:`CAUSES` lacks is an error (:func:`claims_frame`).
 
 The page's HTML (:meth:`ReproductionPage.tally_html` and the other ``*_html`` methods) links each row
 to the cell that recorded it, through the anchor :func:`results.claim_anchor` gives and
@@ -27,14 +29,13 @@ import html
 import math
 import re
 from dataclasses import dataclass
-from fnmatch import fnmatchcase
 from pathlib import Path
 
 import pandas as pd
 
 from .results import load_claims, results_dir, tolerance_text
 
-__all__ = ["CHAPTER_PAGE", "Cause", "CAUSES", "CHECKS", "SECTION_TITLES", "chapter_link", "claims_frame",
+__all__ = ["CHAPTER_PAGE", "Cause", "CAUSES", "SECTION_TITLES", "chapter_link", "claims_frame",
            "merge_repeated", "relative_difference", "ReproductionPage"]
 
 #: Where a chapter page lives, relative to the reproduction page (the book serves the notebooks from
@@ -55,20 +56,15 @@ SECTION_TITLES = {
 class Cause:
     """A reason shared by one or more differences with the paper.
 
-    ``claims`` are ``(notebook, quantity pattern)`` pairs, the pattern in :func:`fnmatch.fnmatchcase`
-    syntax (``*`` for any text, such as a number the quantity embeds); ``notebook`` is the chapter
-    where the cause is explained. ``explanation`` is our reading of the evidence, in words: the
-    numbers are the claims' own.
+    ``key`` is what a recording call names (``rec.claim(..., cause=key)``); ``chapter`` is the
+    notebook (name without ``.ipynb``) where the cause is explained, "" for none. ``explanation`` is
+    our reading of the evidence, in words: the numbers are the claims' own.
     """
 
     key: str
     title: str
     explanation: str
-    notebook: str
-    claims: tuple[tuple[str, str], ...]
-
-    def matches(self, notebook: str, quantity: str) -> bool:
-        return any(nb == notebook and fnmatchcase(quantity, pattern) for nb, pattern in self.claims)
+    chapter: str
 
 
 #: The causes of the differences, in the order the page shows them (by section of the paper).
@@ -78,62 +74,49 @@ CAUSES = (
           "Bautin point. The least negative point is confirmed supercritical by shooting for the stable "
           "cycle, and the variant with the relaxation length frozen (next cause) gives no positive "
           "stretch either. What produced the paper's subcritical region is not known.",
-          "02_hopf_analysis",
-          (("02_hopf_analysis", "sign of the Poincare-Lyapunov constant along the wheel's stability boundary*"),)),
+          "02_hopf_analysis"),
     Cause("rounded-optimum", "The printed optimum is rounded across a jump",
           "The v_max optimum lies on the edge where a thin unstable interval near V = 9 vanishes. The "
           "tuning the paper prints, rounded to four digits, lies just on the unstable side of that edge "
           "in our model, so sup U there is the end of the thin interval. On the good side of the edge "
           "we find the paper's v_max and its tuning (agreements of 4.1).",
-          "03_nltva_tuning",
-          (("03_nltva_tuning", "v_max at the printed optimal tuning*"),)),
+          "03_nltva_tuning"),
     Cause("flat-c_a", "v_min is flat in c_a at its optimum",
           "Along the jump boundary where v_min is largest the objective hardly changes with c_a, so the "
           "optimal c_a, and zeta_a with it, is poorly determined. The optimal v_min, k_a and gamma agree.",
-          "03_nltva_tuning",
-          (("03_nltva_tuning", "c_a maximising v_min"), ("03_nltva_tuning", "zeta_a maximising v_min"))),
+          "03_nltva_tuning"),
     Cause("relaxation-length", "Relaxation length in the normal form",
           "The slopes of rho in k_nl, which come from the absorber's cubic spring, match the paper's. "
           "The constant parts, which come from the tyre, are a few per cent lower, and the thresholds "
           "move with them. Holding the relaxation length at sigma0 in the cubic terms, instead of "
           "letting it shrink with slip as Eq. (1) states, reproduces the paper's numbers (the checks "
           "below); our results keep Eq. (1) as written.",
-          "02_hopf_analysis",
-          (("02_hopf_analysis", "k_nl at which the * Hopf point changes criticality"),
-           ("02_hopf_analysis", "rho at k_nl = 0 at the * Hopf point*"))),
+          "02_hopf_analysis"),
     Cause("torus-where-stable", "A torus where the straight run is stable",
           "The Neimark-Sacker locus crosses the upper stability boundary, so for a small range of "
           "softening a torus is born at speeds where the straight run is still linearly stable, and "
           "simulation finds it persisting there next to the stable equilibrium. The paper places every "
           "quasiperiodic motion inside the unstable range.",
-          "05_quasiperiodicity",
-          (("05_quasiperiodicity", "quasiperiodic motion only where x = 0 is linearly unstable"),)),
+          "05_quasiperiodicity"),
     Cause("torus-amplitude", "Amplitude of the quasiperiodic motion",
           "For some softening the largest |psi| on a torus exceeds that of the unstable cycle at the same "
           "speed by more than the bound fixed before the run (the note says where). Against the stable "
           "cycle next to the torus range the ratio is larger still.",
-          "05_quasiperiodicity",
-          (("05_quasiperiodicity", "quasiperiodic amplitude not much larger than the unstable periodic one"),)),
+          "05_quasiperiodicity"),
     Cause("global-stability", "Global stability at large softening (Fig. 10)",
           "The paper finds the straight run practically globally stable for a small softening, and a LIM "
           "that falls at large softening only because of static equilibria. In our maps the LIM does not "
           "reach the edge of the phase-space box at every speed for any softening computed, and at the "
           "strongest softenings some runs stay on a sustained oscillation: another attractor.",
-          "06_integrity",
-          (("06_integrity", "a small softening makes the equilibrium practically globally stable*"),
-           ("06_integrity", "no other attractor behind the fall at large softening"))),
+          "06_integrity"),
 )
 
-#: Recorded claims that are diagnostics of ours, not statements of the paper, for chapters that do
-#: not set ``Claim.check`` themselves: ``(notebook, quantity pattern, key of the cause it explains)``,
-#: the pattern as in :class:`Cause`, the key "" for a cross-check that explains no difference.
-CHECKS = (
-    ("02_hopf_analysis", "* sigma frozen at sigma0 in the cubic terms", "relaxation-length"),
-    ("05_quasiperiodicity", "Neimark-Sacker points: shooting * and collocation * agree", ""),
-)
+#: How a row that is not a difference refers to the cause its recording call names, when the page
+#: shows that cause: a check explains it, a result beyond the paper bears on it.
+_CAUSE_WORD = {"check": "explains", "beyond": "see"}
 
 _UNFILED = Cause("", "Cause not filed", "No cause is filed for these differences yet; each note says "
-                 "what the chapter found.", "", ())
+                 "what the chapter found.", "")
 
 
 def chapter_link(notebook: str, anchor: str = "") -> str:
@@ -152,24 +135,22 @@ def relative_difference(paper, ours) -> float:
     return (ours - paper) / abs(paper)
 
 
-def _listed_check(row: dict) -> tuple[str, str, str] | None:
-    return next((c for c in CHECKS if c[0] == row["notebook"] and fnmatchcase(row["quantity"], c[1])), None)
-
-
 def _kind(row: dict) -> str:
     if row["beyond_paper"]:
         return "beyond"
-    if row["check"] or _listed_check(row):
+    if row["check"]:
         return "check"
     return "agree" if row["verdict"] else "differ"
 
 
-def _cause(row: dict) -> str:
-    if row["cause"]:
-        return row["cause"]
-    if listed := _listed_check(row):
-        return listed[2]
-    return next((c.key for c in CAUSES if c.matches(row["notebook"], row["quantity"])), "")
+def _check_causes(rows: list[dict]) -> None:
+    """Raise ValueError naming every claim whose ``cause`` is not a key of :data:`CAUSES`."""
+    known = {c.key for c in CAUSES}
+    bad = [f"{r['notebook']}: {r['quantity']!r} names cause {r['cause']!r}" for r in rows
+           if r["cause"] and r["cause"] not in known]
+    if bad:
+        raise ValueError("claims name causes that CAUSES lacks (known: " + ", ".join(sorted(known)) + "):\n  "
+                         + "\n  ".join(bad))
 
 
 def merge_repeated(frame: pd.DataFrame, rtol: float = 1e-9) -> pd.DataFrame:
@@ -206,17 +187,17 @@ def claims_frame(directory: Path | str | None = None) -> pd.DataFrame:
     """Every recorded claim once, as a DataFrame ordered by section and chapter.
 
     Columns: the :class:`~shimmylib.compendium.results.Claim` fields, ``notebook``, ``verdict``,
-    ``anchor``, ``kind`` ("agree", "differ", "check", "beyond"), ``cause`` (a :class:`Cause` key, for
-    differences and checks; "" when none), ``numeric`` (both values numbers), ``rel_diff``
-    (:func:`relative_difference`), ``tolerance``
-    (text) and ``also`` (see :func:`merge_repeated`). Raises FileNotFoundError without claims.
+    ``anchor``, ``kind`` ("agree", "differ", "check", "beyond"), ``cause`` (the :class:`Cause` key the
+    recording call named; "" when none), ``numeric`` (both values numbers), ``rel_diff``
+    (:func:`relative_difference`), ``tolerance`` (text) and ``also`` (see :func:`merge_repeated`).
+    Raises FileNotFoundError without claims, ValueError for a cause key that :data:`CAUSES` lacks.
     """
     rows = load_claims(directory)
     if not rows:
         raise FileNotFoundError(f"no recorded claims in {directory or results_dir()}: run the notebooks first")
+    _check_causes(rows)
     for row in rows:
         row["kind"] = _kind(row)
-        row["cause"] = _cause(row)
         row["numeric"] = _is_number(row["paper"]) and _is_number(row["ours"])
         row["rel_diff"] = relative_difference(row["paper"], row["ours"])
         row["tolerance"] = tolerance_text(row)
@@ -319,13 +300,10 @@ class ReproductionPage:
     def _causes(self) -> list[tuple[str, Cause, pd.DataFrame]]:
         """(letter, cause, differing rows) for every cause with a difference, in page order."""
         differ = self.frame[self.frame.kind == "differ"]
-        known = {c.key: c for c in CAUSES}
-        order = [c.key for c in CAUSES] + sorted(set(differ.cause) - set(known) - {""}) + [""]
         groups = []
-        for key in order:
-            rows = differ[differ.cause == key]
+        for cause in (*CAUSES, _UNFILED):  # claims_frame has refused keys CAUSES lacks
+            rows = differ[differ.cause == cause.key]
             if len(rows):
-                cause = known.get(key) or (_UNFILED if not key else Cause(key, key, "", "", ()))
                 groups.append((chr(ord("A") + len(groups)), cause, rows))
         return groups
 
@@ -386,8 +364,8 @@ class ReproductionPage:
             return '<div class="repro"><p>Every claim of the paper agrees with ours.</p></div>'
         blocks = []
         for letter, cause, rows in self.causes:
-            where = (f' <a class="muted" href="{chapter_link(cause.notebook)}">ch. {_chapter(cause.notebook)}</a>'
-                     if cause.notebook else "")
+            where = (f' <a class="muted" href="{chapter_link(cause.chapter)}">ch. {_chapter(cause.chapter)}</a>'
+                     if cause.chapter else "")
             blocks.append(f'<p class="cause" id="cause-{letter}"><strong>{letter}. {_symbols(cause.title)}</strong>'
                           f' ({len(rows)})</p><p>{_symbols(cause.explanation)}{where}</p>'
                           + self._tables(rows, verdict=False))
@@ -481,8 +459,8 @@ class ReproductionPage:
         chapters = [f'<a href="{chapter_link(r["notebook"], r["anchor"])}">ch. {_chapter(r["notebook"])}</a>']
         chapters += [f'<a href="{chapter_link(nb, anchor)}">{_chapter(nb)}</a>' for nb, anchor in r["also"]]
         extra = ""
-        if r["kind"] == "check" and (shown := self.cause_of(r["cause"])):
-            extra = f', explains <a href="#cause-{shown[0]}">{shown[0]}</a>'
+        if r["kind"] in _CAUSE_WORD and (shown := self.cause_of(r["cause"])):
+            extra = f', {_CAUSE_WORD[r["kind"]]} <a href="#cause-{shown[0]}">{shown[0]}</a>'
         return f'{"".join(links)} <span class="muted">({", ".join(chapters)}{extra})</span>'
 
     @staticmethod

@@ -6,6 +6,10 @@ tolerance within which we call them in agreement. Claims are written to one JSON
 reproduction page (:mod:`shimmylib.compendium.reproduction`) collects every file. Nothing on that
 page is typed by hand.
 
+Each claim is stored with its :meth:`Claim.verdict` (``"verdict"``), so that a reader without this
+module (a sweep's results table, :func:`shimmylib.compendium.sweep.results_table`) has it;
+:func:`load_claims` recomputes it and refuses a file whose stored verdict contradicts its fields.
+
 When a claim is recorded inside a Jupyter kernel, the recording cell also gets a tiny invisible HTML
 output, ``<span id="claim-...">`` (:func:`claim_anchor`), so that the reproduction page can link each
 row to the cell that made it.
@@ -52,8 +56,10 @@ class Claim:
     check : a diagnostic of ours, not a statement of the paper: the explanation of a difference (a
         model variant that reproduces the paper's number) or a cross-check between two methods. Shown
         apart as a check and never counted as an agreement.
-    cause : the key of the cause a difference is filed under on the reproduction page (see
-        :data:`shimmylib.compendium.reproduction.CAUSES`); empty to use the page's own mapping.
+    cause : the key of the cause (in :data:`shimmylib.compendium.reproduction.CAUSES`) this claim is
+        filed under on the reproduction page when it differs, or, for a ``check``, the cause it
+        explains; empty for none (a difference is then shown as "cause not filed"). The recording call
+        is the only place that files a claim; the page refuses a key that ``CAUSES`` lacks.
     """
 
     section: str
@@ -158,10 +164,13 @@ _CLAIM_FIELDS = [f.name for f in fields(Claim)]
 
 def load_claims(directory: Path | str | None = None) -> list[dict]:
     """Every recorded claim, each a dict with the :class:`Claim` fields plus ``notebook``, ``verdict``
-    and ``anchor``.
+    (:meth:`Claim.verdict`) and ``anchor``.
 
     Files written before a field existed are read with that field's default (``beyond_paper`` and
-    ``check`` False, ``cause`` empty); keys that are not fields are dropped.
+    ``check`` False, ``cause`` empty), and without a stored ``"verdict"``; other keys that are not
+    fields are dropped. Raises ValueError, naming the file and the claim, for a claim that lacks a
+    required field or whose stored verdict is not the one its fields give (a file edited by hand, or
+    written under another rule).
     """
     rows = []
     for path in sorted(Path(directory or results_dir()).glob("*.json")):
@@ -171,7 +180,11 @@ def load_claims(directory: Path | str | None = None) -> list[dict]:
                 claim = Claim(**{k: c[k] for k in _CLAIM_FIELDS if k in c})
             except TypeError as err:
                 raise ValueError(f"{path}: a claim lacks a required field ({err})") from None
-            rows.append(asdict(claim) | {"notebook": data["notebook"], "verdict": claim.verdict(),
+            verdict = claim.verdict()
+            if "verdict" in c and c["verdict"] != verdict:
+                raise ValueError(f"{path}: claim {claim.quantity!r} stores verdict {c['verdict']!r}, but its "
+                                 f"values and tolerances give {verdict!r}")
+            rows.append(asdict(claim) | {"notebook": data["notebook"], "verdict": verdict,
                                          "anchor": claim_anchor(claim.quantity)})
     return rows
 

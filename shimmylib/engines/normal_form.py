@@ -35,7 +35,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import root
 
 from .system import System
 
@@ -396,6 +395,8 @@ def locate_bautin(system: System, x: ArrayLike, par: Sequence[float], free: tupl
         return np.r_[f, lam.real / abs(lam), float(L.l1) / l1_scale]
 
     y0 = np.r_[x0, par0[[i, j]]]
+    from scipy.optimize import root
+
     sol = root(equations, y0, method="hybr", options={"xtol": tol})
     residual = float(np.max(np.abs(equations(sol.x))))
     xs, p = split(sol.x)

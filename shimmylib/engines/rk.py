@@ -1,7 +1,8 @@
 """The inner loop both compiled Runge-Kutta integrators share (basins.batched, dynamics.kernels).
 
 An explicit Runge-Kutta stage's state is ``y + h * sum_j A[s, j] k_j``; written once here as a
-Numba function that the two integrators' kernels inline. Numba's on-disk cache does not track a
+Numba function that the two integrators' kernels inline (``inline="always"``, in Numba's IR: as a
+call it cost about 8 % of a step of the batched integrator). Numba's on-disk cache does not track a
 cached function's callees in other files: after changing this function, touch
 ``basins/batched.py`` so that its disk-cached kernel is recompiled (``dynamics/kernels.py``
 compiles per process and is never stale).
@@ -14,7 +15,7 @@ import numba
 __all__ = ["stage_state"]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def stage_state(y, h, A, k, s, out):
     """Write ``y + h * sum_{j < s} A[s, j] * k[j]`` into ``out``.
 

@@ -22,10 +22,29 @@ broadcast shape as trailing axes: ``f -> (n, ...)``, ``jac -> (n, n, ...)``, ``h
 Generated code
 --------------
 Every tensor is printed as a plain NumPy module (common subexpressions shared) and written once to
-``<cache>/systems/<key>.py``, where the key hashes the expressions, the symbol names and this
-generator's version; a fresh process that asks for the same model imports the module instead of
-differentiating and printing again. Tensors are generated on first use only (the third-derivative
-tensor of a large model is never built unless a normal form asks for it).
+``<cache>/systems/gen_<key>_<tensor>.py``, where the key (:attr:`System.key`) hashes the expressions,
+the symbol names and this generator's version; a fresh process that asks for the same model imports
+the module instead of differentiating and printing again. Tensors are generated on first use only
+(the third-derivative tensor of a large model is never built unless a normal form asks for it). A
+module that cannot be imported, or does not end with its own key (truncated), is generated again.
+
+Models known by their source
+----------------------------
+Building a model's expressions needs SymPy, whose import alone costs most of a fresh process's
+start-up. :func:`from_source` takes, instead of expressions, the state and parameter names, a
+function that builds the expressions, the source files that function reads, and a label for the
+model's structural arguments (number of states, cells, scheme...). Such a system builds nothing and
+imports no SymPy until an expression is needed: its key is read from
+``<cache>/systems/model_<source key>.json``, the *source key* hashing the contents of those files and
+of this module (the code generator), the label and the names. On a miss, or an unreadable entry,
+the expressions are built and hashed, and the entry is written. An entry only names an expression
+key, so generated code stays keyed by expressions. It can point to old code only if the
+expressions change while none of the hashed files does (a SymPy release that builds the same model
+differently, or a builder that reads something outside its files); two checks catch that. With
+``SHIMMYLIB_VERIFY=1`` in the environment, every such system builds its expressions and compares
+the keys before any code is loaded; and whenever a process builds the expressions anyway (a tensor
+not generated yet, a symbolic analysis of the model), it compares too. A mismatch rewrites the entry, drops the code
+loaded under the old key and warns with :class:`StaleModelWarning`.
 
 Example
 -------
@@ -40,30 +59,49 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import importlib.util
+import json
 import math
+import os
 import sys
+import warnings
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
-from sympy.printing.numpy import NumPyPrinter
 
 from .storage import atomic_write_text, cache_dir
 
-__all__ = ["System", "compile_array", "from_sympy"]
+if TYPE_CHECKING:  # SymPy is imported where expressions are built, not by importing this module
+    import sympy as sp
+
+__all__ = ["StaleModelWarning", "System", "compile_array", "from_source", "from_sympy"]
 
 #: Bump when the printed code changes shape, so that old generated modules are not reused.
 _GENERATOR_VERSION = 2
+#: Environment variable that makes every source-keyed system check its entry against its expressions.
+VERIFY_ENV = "SHIMMYLIB_VERIFY"
+
+#: What a model builder returns: state symbols, parameter symbols and one expression per state.
+Model = tuple["tuple[sp.Symbol, ...]", "tuple[sp.Symbol, ...]", "tuple[sp.Expr, ...]"]
+
+
+class StaleModelWarning(RuntimeWarning):
+    """A source-keyed entry named other expressions than the model's builder gives now (it is rewritten)."""
 
 
 def _tensor_source(name: str, entries: Sequence[tuple[int, sp.Expr]], shape: tuple[int, ...],
                    args: Sequence[sp.Symbol]) -> str:
-    """Source of ``name(*args)`` filling the nonzero ``entries`` (flat index, expression) of ``shape``."""
+    """Module source defining ``name(*args)``, which fills the nonzero ``entries`` (flat index,
+    expression) of ``shape``."""
+    import sympy as sp
+    from sympy.printing.numpy import NumPyPrinter
+
     printer = NumPyPrinter({"fully_qualified_modules": False, "allow_unknown_functions": False})
     temps, reduced = sp.cse([e for _, e in entries], symbols=sp.numbered_symbols("_t"))
     arg_names = [f"_a{i}" for i in range(len(args))]
@@ -79,27 +117,53 @@ def _tensor_source(name: str, entries: Sequence[tuple[int, sp.Expr]], shape: tup
     for (i, _), e in zip(entries, reduced):
         lines.append(f"    _out[{i}] = {printer.doprint(e.xreplace(rename))}")
     lines.append(f"    return _out.reshape({shape!r} + _shape)")
-    return "\n".join(lines) + "\n"
+    # only the functions used: ``from numpy import *`` would import numpy.testing and numpy.f2py
+    imports = [f"from {module} import {', '.join(sorted(names))}"
+               for module, names in sorted(printer.module_imports.items())]
+    return "\n".join(["import numpy", *imports, "", ""] + lines) + "\n"
 
 
-def _load(source: str, stem: str):
-    """Import generated ``source`` from the cache folder (writing it first if it is not there)."""
-    path = cache_dir() / "systems" / f"{stem}.py"
-    if not path.exists() or path.read_text() != source:
-        atomic_write_text(path, source)
+def _module_source(array: sp.NDimArray, args: Sequence[sp.Symbol], key: str) -> str:
+    """The generated module of ``g(*args)`` evaluating ``array``; its last line records ``key``."""
+    flat = list(array.reshape(math.prod(array.shape))) if array.rank() > 1 else list(array)
+    entries = [(i, e) for i, e in enumerate(flat) if e != 0]
+    return _tensor_source("g", entries, array.shape, args) + f"\n\nKEY = {key!r}\n"
+
+
+def _import(path: Path, key: str):
+    """``g`` of the generated module at ``path``; :class:`ValueError` unless the file ends with ``key``."""
+    stem = path.stem
     spec = importlib.util.spec_from_file_location(stem, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[stem] = module
     spec.loader.exec_module(module)
-    return module
+    if getattr(module, "KEY", None) != key:
+        raise ValueError(f"{path} is incomplete")
+    return module.g
+
+
+def _generated(key: str, source: Callable[[str], str]) -> Callable:
+    """The function ``g`` of the cached module ``gen_<key>.py``, written from ``source(key)`` if it is
+    missing or unreadable (a corrupt or truncated file is generated again)."""
+    path = cache_dir() / "systems" / f"gen_{key}.py"
+    if path.exists():
+        try:
+            return _import(path, key)
+        except Exception:
+            path.unlink(missing_ok=True)
+    atomic_write_text(path, source(key))
+    return _import(path, key)
 
 
 def _array_key(args: Sequence[sp.Symbol], array: sp.NDimArray) -> str:
+    import sympy as sp
+
     text = repr((_GENERATOR_VERSION, [a.name for a in args], array.shape, sp.srepr(array)))
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def compile_array(args: Sequence[sp.Symbol], array: sp.NDimArray | sp.Matrix | Sequence[sp.Expr], *,
+def compile_array(args: Sequence[sp.Symbol] | Callable[[], Sequence[sp.Symbol]],
+                  array: sp.NDimArray | sp.Matrix | Sequence[sp.Expr] | None, *,
                   key: str | None = None, build: Callable[[], sp.NDimArray] | None = None) -> Callable:
     """Generate (once, cached on disk) a NumPy function ``g(*values)`` of a symbolic array.
 
@@ -108,9 +172,10 @@ def compile_array(args: Sequence[sp.Symbol], array: sp.NDimArray | sp.Matrix | S
 
     Parameters
     ----------
-    args : sequence of sympy.Symbol
+    args : sequence of sympy.Symbol, or a function returning one
         The function's arguments, in order; each may be given a scalar or an array, and the outputs
-        carry the broadcast shape as trailing axes.
+        carry the broadcast shape as trailing axes. A function is called only when code is generated
+        (with ``key`` and ``build``, a cached module is loaded without building any symbol).
     array : sympy array, matrix, sequence of expressions, or None
         What to evaluate; ``g`` returns an array of shape ``array.shape + broadcast shape``.
     key, build : str and callable, optional
@@ -118,28 +183,59 @@ def compile_array(args: Sequence[sp.Symbol], array: sp.NDimArray | sp.Matrix | S
         the array, e.g. a hash of the model and the tensor's name) and a function that builds the
         array only when no generated module with that key is on disk. Give either ``array`` or both.
     """
+    import sympy as sp
+
     if array is None and (key is None or build is None):
         raise ValueError("give array, or both key and build")
+    symbols = args if callable(args) else lambda: args
     if key is None:
         array = sp.Array(array)
-        key = _array_key(args, array)
-    stem = f"gen_{key}"
-    path = cache_dir() / "systems" / f"{stem}.py"
-    if path.exists():
-        try:
-            return _load(path.read_text(), stem).g
-        except Exception:  # a corrupt or truncated file is generated again below
-            path.unlink(missing_ok=True)
-    arr = sp.Array(array if array is not None else build())
-    flat = list(arr.reshape(math.prod(arr.shape))) if arr.rank() > 1 else list(arr)
-    entries = [(i, e) for i, e in enumerate(flat) if e != 0]
-    source = "import numpy\nfrom numpy import *\n\n\n" + _tensor_source("g", entries, arr.shape, args)
-    return _load(source, stem).g
+        key = _array_key(symbols(), array)
+    return _generated(key, lambda k: _module_source(sp.Array(array if array is not None else build()), symbols(), k))
+
+
+def _checked(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Model:
+    """``(states, params, exprs)`` as tuples, or :class:`ValueError` saying what is inconsistent."""
+    import sympy as sp
+
+    states, params = tuple(states), tuple(params)
+    exprs = tuple(sp.sympify(e) for e in exprs)
+    if not states:
+        raise ValueError("states must hold at least one symbol")
+    if len(exprs) != len(states):
+        raise ValueError(f"exprs has {len(exprs)} expressions for {len(states)} states")
+    if not all(isinstance(s, sp.Symbol) for s in states + params):
+        raise ValueError("states and params must be sympy Symbols")
+    _distinct([s.name for s in states + params])
+    free = set().union(*(e.free_symbols for e in exprs)) - set(states) - set(params)
+    if free:
+        raise ValueError(f"exprs use symbols that are neither states nor params: {sorted(map(str, free))}")
+    return states, params, exprs
+
+
+def _distinct(names: Sequence[str]) -> None:
+    if len(set(names)) != len(names):
+        raise ValueError(f"states and params must have distinct names, got {list(names)}")
+
+
+def _verify() -> bool:
+    """Whether ``SHIMMYLIB_VERIFY`` asks source-keyed systems to check their entries."""
+    return os.environ.get(VERIFY_ENV, "") not in ("", "0")
+
+
+def _source_key(sources: Sequence[Path | str], label: str, states: tuple[str, ...], params: tuple[str, ...]) -> str:
+    """Hash of the contents of ``sources`` and of this module, ``label`` and the names (no paths:
+    two checkouts of the same code share entries)."""
+    files = {Path(p).resolve() for p in sources} | {Path(__file__).resolve()}
+    digests = sorted((f.name, hashlib.sha256(f.read_bytes()).hexdigest()) for f in files)
+    text = repr((_GENERATOR_VERSION, digests, label, states, params))
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 @dataclass(frozen=True, eq=False)
 class System:
-    """An autonomous ODE ``dx/dt = f(x, par)`` with exact derivatives; build it with :func:`from_sympy`.
+    """An autonomous ODE ``dx/dt = f(x, par)`` with exact derivatives; build it with :func:`from_sympy`
+    (from expressions) or :func:`from_source` (from a model builder, expressions built when needed).
 
     Attributes
     ----------
@@ -147,17 +243,22 @@ class System:
         State names, in the order of ``x`` (length ``n``).
     params : tuple of str
         Parameter names, in the order of ``par`` (length ``k``).
-    exprs : tuple of sympy.Expr
-        The right-hand side, one expression per state.
     name : str
         A label for messages and file names.
+    exprs : tuple of sympy.Expr
+        The right-hand side, one expression per state (built on first access).
     """
 
     states: tuple[str, ...]
     params: tuple[str, ...]
-    exprs: tuple[sp.Expr, ...]
     name: str = "system"
-    _symbols: tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]] = field(default=((), ()), repr=False)
+    _build: Callable[[], Model] = field(default=None, repr=False)
+    #: ``(source key, label)`` of a system made by :func:`from_source`; None for :func:`from_sympy`.
+    _source: tuple[str, str] | None = field(default=None, repr=False)
+
+    def __getstate__(self) -> dict:
+        """Only the definition is pickled (for a worker process); what was built or loaded is not."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
     # ------------------------------------------------------------------ shape and naming
     @property
@@ -184,19 +285,93 @@ class System:
             raise ValueError(f"missing parameter values for {missing} of {self.name}")
         return [values[p] for p in self.params]
 
-    # ------------------------------------------------------------------ symbolic tensors
+    # ------------------------------------------------------------------ the model and its key
     @functools.cached_property
-    def key(self) -> str:
-        """Hash of the model (expressions and symbol names) and of the code generator."""
+    def _model(self) -> Model:
+        """States, parameters and expressions, built once (a source-keyed system checks its entry)."""
+        states, params, exprs = _checked(*self._build())
+        names = (tuple(s.name for s in states), tuple(s.name for s in params))
+        if names != (self.states, self.params):
+            raise ValueError(f"the builder of {self.name} gives states {names[0]} and parameters {names[1]}, "
+                             f"not the declared {self.states} and {self.params}")
+        object.__setattr__(self, "_model", (states, params, exprs))  # seen by the check below
+        if self._source is not None and "key" in self.__dict__:
+            self._check_entry(self.__dict__["key"])
+        return states, params, exprs
+
+    @property
+    def exprs(self) -> tuple[sp.Expr, ...]:
+        """The right-hand side, one expression per state."""
+        return self._model[2]
+
+    @property
+    def _symbols(self) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+        return self._model[:2]
+
+    def _expression_key(self) -> str:
+        import sympy as sp
+
         text = repr((_GENERATOR_VERSION, self.states, self.params, [sp.srepr(e) for e in self.exprs]))
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     @functools.cached_property
+    def key(self) -> str:
+        """Hash of the model (expressions and symbol names) and of the code generator.
+
+        A :func:`from_source` system reads it from its source-keyed entry without building the
+        expressions (see the module docstring); with ``SHIMMYLIB_VERIFY`` set it builds and checks.
+        """
+        if self._source is None or _verify() or "_model" in self.__dict__:
+            return self._check_entry(None)
+        return self._read_entry() or self._check_entry(None)
+
+    @property
+    def _entry_path(self) -> Path:
+        return cache_dir() / "systems" / f"model_{self._source[0]}.json"
+
+    def _read_entry(self) -> str | None:
+        """The expression key the source-keyed entry names; None if it is missing or garbled."""
+        try:
+            entry = json.loads(self._entry_path.read_text())
+            if entry["states"] == list(self.states) and entry["params"] == list(self.params) \
+                    and isinstance(entry["key"], str):
+                return entry["key"]
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        return None
+
+    def _check_entry(self, used: str | None) -> str:
+        """The expression key; a source-keyed system (re)writes its entry when it names another key,
+        and if code was loaded under another key ``used``, drops that code and warns."""
+        key = self._expression_key()
+        if self._source is None:
+            return key
+        path, written = self._entry_path, self._read_entry()
+        if written != key:
+            if written is not None:
+                warnings.warn(f"{self.name}: the cached entry {path} named expressions {written}, its builder "
+                              f"gives {key}; the entry is rewritten", StaleModelWarning, stacklevel=3)
+            entry = {"key": key, "label": self._source[1], "states": list(self.states), "params": list(self.params)}
+            try:
+                atomic_write_text(path, json.dumps(entry, indent=1))
+            except OSError:  # a read-only cache: the next process builds the expressions again
+                pass
+        if used is not None and used != key:
+            self.__dict__["key"] = key
+            self._code.clear()
+        return key
+
+    # ------------------------------------------------------------------ symbolic tensors
+    @functools.cached_property
     def _jacobian_matrix(self) -> sp.Matrix:
+        import sympy as sp
+
         x, _ = self._symbols
         return sp.Matrix(self.exprs).jacobian(x)
 
     def _symbolic(self, what: str) -> sp.Array:
+        import sympy as sp
+
         x, q = self._symbols
         if what == "f":
             return sp.Array(list(self.exprs))
@@ -215,14 +390,25 @@ class System:
 
     @functools.cached_property
     def _hess_array(self) -> sp.Array:
+        import sympy as sp
+
         x, _ = self._symbols
         return sp.permutedims(sp.derive_by_array(sp.Array(self._jacobian_matrix), x), (1, 2, 0))
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cached_property
+    def _code(self) -> dict[str, Callable]:
+        """Generated functions loaded in this process, by tensor name."""
+        return {}
+
     def _compiled(self, what: str) -> Callable:
         """The generated NumPy function of one tensor (built symbolically only if not on disk)."""
-        x, q = self._symbols
-        return compile_array((*x, *q), None, key=f"{self.key}_{what}", build=lambda: self._symbolic(what))
+        if what not in self._code:
+            def source(key: str) -> str:
+                x, q = self._symbols
+                return _module_source(self._symbolic(what), (*x, *q), key)
+
+            self._code[what] = _generated(f"{self.key}_{what}", source)
+        return self._code[what]
 
     def _eval(self, what: str, x: ArrayLike, par: Sequence[ArrayLike]) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -267,13 +453,18 @@ class System:
     @functools.cached_property
     def numba_rhs(self) -> Callable:
         """The field as a Numba function ``rhs(x, q, out)`` (float64 ``x`` (n,), ``q`` (k,), ``out`` (n,))."""
-        from .basins.batched import compile_field
+        from .basins.batched import cached_field
 
-        x, q = self._symbols
-        # plain positional names, so that a state called ``x`` or ``out`` cannot shadow an argument
-        xs, qs = sp.symbols(f"_x0:{self.n}"), sp.symbols(f"_q0:{self.k}") if self.k else ()
-        rename = dict(zip((*x, *q), (*xs, *qs)))
-        return compile_field([e.xreplace(rename) for e in self.exprs], xs, qs)
+        def build() -> tuple:
+            import sympy as sp
+
+            x, q = self._symbols
+            # plain positional names, so that a state called ``x`` or ``out`` cannot shadow an argument
+            xs, qs = sp.symbols(f"_x0:{self.n}"), sp.symbols(f"_q0:{self.k}") if self.k else ()
+            rename = dict(zip((*x, *q), (*xs, *qs)))
+            return [e.xreplace(rename) for e in self.exprs], xs, qs
+
+        return cached_field(self.key, build)
 
 
 def _argument(value: ArrayLike) -> np.ndarray | np.float64:
@@ -306,19 +497,53 @@ def from_sympy(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: 
         If the lengths differ, a name repeats, or an expression uses a symbol that is neither a state
         nor a parameter.
     """
+    model = _checked(states, params, exprs)
+    return System(states=tuple(s.name for s in model[0]), params=tuple(s.name for s in model[1]), name=name,
+                  _build=functools.partial(_given, model))
+
+
+def _given(model: Model) -> Model:
+    """The builder of a :func:`from_sympy` system (a partial of this pickles, a lambda would not)."""
+    return model
+
+
+def from_source(states: Sequence[str], params: Sequence[str], build: Callable[[], Model], *,
+                sources: Sequence[Path | str], label: str, name: str = "system") -> System:
+    """A :class:`System` whose expressions ``build()`` makes only when they are needed.
+
+    Its generated code is found through an entry keyed by the contents of ``sources`` and of the code
+    generator, ``label`` and the names (see "Models known by their source" in the module docstring),
+    so that a process that finds every tensor it needs on disk imports no SymPy.
+
+    Parameters
+    ----------
+    states, params : sequence of str
+        The names of the states and parameters ``build`` gives, in order (checked when it runs).
+    build : callable
+        Returns ``(state symbols, parameter symbols, expressions)`` as :func:`from_sympy` takes them;
+        a module-level function or a :func:`functools.partial` of one, so that the system pickles.
+    sources : sequence of path
+        Every source file whose content determines what ``build`` returns (the code generator is
+        always included). Editing any of them gives a new entry.
+    label : str
+        Identifies this model among those ``sources`` define: the builder and its structural
+        arguments, e.g. ``"towed_wheel.system(5)"``.
+    name : str
+        A label used in error messages.
+
+    Raises
+    ------
+    ValueError
+        If the names are empty or repeat (at once), or the builder's output is inconsistent or does not
+        match the names (when it runs).
+    """
     states, params = tuple(states), tuple(params)
-    exprs = tuple(sp.sympify(e) for e in exprs)
     if not states:
-        raise ValueError("states must hold at least one symbol")
-    if len(exprs) != len(states):
-        raise ValueError(f"exprs has {len(exprs)} expressions for {len(states)} states")
-    if not all(isinstance(s, sp.Symbol) for s in states + params):
-        raise ValueError("states and params must be sympy Symbols")
-    names = [s.name for s in states + params]
-    if len(set(names)) != len(names):
-        raise ValueError(f"states and params must have distinct names, got {names}")
-    free = set().union(*(e.free_symbols for e in exprs)) - set(states) - set(params)
-    if free:
-        raise ValueError(f"exprs use symbols that are neither states nor params: {sorted(map(str, free))}")
-    return System(states=tuple(s.name for s in states), params=tuple(s.name for s in params), exprs=exprs,
-                  name=name, _symbols=(states, params))
+        raise ValueError("states must hold at least one name")
+    if not all(isinstance(s, str) for s in states + params):
+        raise ValueError("states and params of from_source must be names (str)")
+    _distinct(states + params)
+    if not callable(build):
+        raise TypeError(f"build must be callable, got {build!r}")
+    return System(states=states, params=params, name=name, _build=build,
+                  _source=(_source_key(sources, label, states, params), label))

@@ -84,14 +84,18 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
 from ..engines.delay import chebyshev, clenshaw_curtis
-from ..engines.system import System, from_sympy
+from ..engines.system import System, from_source
+from . import SOURCES
 from .parameters import Params, _real
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 __all__ = ["BrushTyre", "characteristic_function", "generator", "SCHEMES", "transport_stencil", "semidiscrete_matrix",
            "system", "parameters", "state_names", "pressure_average"]
@@ -299,6 +303,8 @@ def semidiscrete_matrix(N: int, V: float, p: Params, tyre: BrushTyre, scheme: st
 # --------------------------------------------------------------------------- semi-discretised nonlinear model
 def pressure_average(N: int) -> list[sp.Rational]:
     """Cell averages (exact rationals) of ``1 - x**2 / a**2`` over the cells ``[xi_{j-1}, xi_j]``, ``j = 1..N``."""
+    import sympy as sp
+
     out = []
     for j in range(1, N + 1):
         u1, u0 = 1 - sp.Rational(2 * (j - 1), N), 1 - sp.Rational(2 * j, N)
@@ -333,15 +339,32 @@ def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: 
     Returns
     -------
     System
-        States :func:`state_names`; parameters as :func:`parameters` gives them.
+        States :func:`state_names`; parameters as :func:`parameters` gives them. Its expressions are
+        built only when needed (not when the generated code is on disk).
     """
-    stencil = [[sp.Rational(v).limit_denominator(2) for v in row] for row in transport_stencil(N, scheme)]
+    transport_stencil(N, scheme)  # checks N and scheme
     if not isinstance(sharpness, (int, np.integer)) or sharpness < 3 or sharpness % 2 == 0:
         raise ValueError(f"sharpness must be an odd integer >= 3, got {sharpness!r}")
-    names = state_names(N, absorber, leading_edge)
-    x = sp.symbols(names, real=True)
-    pnames = ("V", "I_z", "m", "c_psi", "k_psi", "e", "a") + (("sigma",) if leading_edge else ()) + ("k", "mu_Fz")
-    pnames += ("k_a", "c_a", "I_a", "k_nl") if absorber else ()
+    args = (int(N), bool(absorber), bool(leading_edge), int(sharpness), scheme)
+    kind = "string" if leading_edge else "brush"
+    name = f"towed wheel, {kind} tyre, N={N}{'' if scheme == 'upwind1' else ', ' + scheme}{', NLTVA' if absorber else ''}"
+    return from_source(state_names(N, absorber, leading_edge), _parameter_names(absorber, leading_edge),
+                       functools.partial(_equations, *args), sources=SOURCES, label=f"brush_tyre.system{args}", name=name)
+
+
+def _parameter_names(absorber: bool, leading_edge: bool) -> tuple[str, ...]:
+    """Parameter names of :func:`system`, in the order of :func:`parameters`."""
+    names = ("V", "I_z", "m", "c_psi", "k_psi", "e", "a") + (("sigma",) if leading_edge else ()) + ("k", "mu_Fz")
+    return names + (("k_a", "c_a", "I_a", "k_nl") if absorber else ())
+
+
+def _equations(N: int, absorber: bool, leading_edge: bool, sharpness: int, scheme: str) -> tuple:
+    """States, parameters and right-hand sides of :func:`system`, symbolically."""
+    import sympy as sp
+
+    stencil = [[sp.Rational(v).limit_denominator(2) for v in row] for row in transport_stencil(N, scheme)]
+    x = sp.symbols(state_names(N, absorber, leading_edge), real=True)
+    pnames = _parameter_names(absorber, leading_edge)
     par = sp.symbols(pnames, real=True)
     P = dict(zip(pnames, par))
     V, e, a, k = P["V"], P["e"], P["a"], P["k"]
@@ -377,8 +400,5 @@ def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: 
         rows_abs = [phi_dot, torque / P["I_a"]]
     I_t = P["I_z"] + e**2 * P["m"]
     psi_ddot = (moment - P["c_psi"] * psi_dot - P["k_psi"] * psi - torque) / I_t
-    exprs = [psi_dot, psi_ddot] + rows_abs + rows_q
-    kind = "string" if leading_edge else "brush"
-    label = f"towed wheel, {kind} tyre, N={N}{'' if scheme == 'upwind1' else ', ' + scheme}{', NLTVA' if absorber else ''}"
-    return from_sympy(x, par, exprs, name=label)
+    return x, par, [psi_dot, psi_ddot] + rows_abs + rows_q
 

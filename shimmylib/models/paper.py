@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from .parameters import Absorber, Params
 
-__all__ = ["TUNING_V_MAX", "TUNING_V_MIN", "FIG7_K_NL", "FIG8_K_NL", "paper_params"]
+__all__ = ["TUNING_V_MAX", "TUNING_V_MIN", "FIG7_K_NL", "FIG8_K_NL", "FIG10_K_NL", "FIG10_V", "paper_params"]
 
 #: Section 4.1, Fig. 4a: the printed tuning that minimises v_max (k_a, c_a), with I_a = I_z / 20.
 TUNING_V_MAX: tuple[float, float] = (0.4030, 0.01393)
@@ -17,6 +17,10 @@ TUNING_V_MIN: tuple[float, float] = (0.3692, 0.01322)
 #: The k_nl values of the branches drawn in Fig. 7 and Fig. 8.
 FIG7_K_NL: tuple[float, ...] = (-0.1, -0.05926, -0.04421, 0.0, 0.025)
 FIG8_K_NL: tuple[float, ...] = (-0.1, -0.05926, -0.04421, -0.031, -0.025, 0.0, 0.025)
+#: Fig. 10's axes: the k_nl range (-) and the speed ranges (m/s) of its two panels (left: around the
+#: lower Hopf point; right: above the absorber's v_max).
+FIG10_K_NL: tuple[float, float] = (-0.15, 0.05)
+FIG10_V: tuple[tuple[float, float], tuple[float, float]] = ((0.40, 0.74), (5.6, 14.0))
 
 
 def paper_params(k_nl: float = 0.0, tuning: tuple[float, float] = TUNING_V_MAX, **wheel: float) -> Params:

@@ -50,10 +50,10 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
-from ..engines.system import System, compile_array, from_sympy
+from ..engines.system import System, compile_array, from_source
+from . import SOURCES
 from .parameters import Params, _real
 
 __all__ = ["RigidStrut", "system", "parameters", "contact_force", "friction_load", "critical_speeds",
@@ -101,13 +101,21 @@ def parameters(p: Params, strut: RigidStrut, V: ArrayLike) -> list:
     return out
 
 
+def _names(absorber: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """State and parameter names of :func:`system`."""
+    states = ("y", "psi", "psi_dot") + (("phi", "phi_dot") if absorber else ())
+    params = ("V", "I_z", "m", "c_psi", "k_psi", "e", "k_y", "c_y", "m_y") + (("k_a", "c_a", "I_a", "k_nl")
+                                                                            if absorber else ())
+    return states, params
+
+
 @functools.cache
 def _equations(absorber: bool):
     """States, parameters, the field and the contact force, symbolically."""
-    names = ("y", "psi", "psi_dot") + (("phi", "phi_dot") if absorber else ())
+    import sympy as sp
+
+    names, pnames = _names(absorber)
     x = sp.symbols(names, real=True)
-    pnames = ("V", "I_z", "m", "c_psi", "k_psi", "e", "k_y", "c_y", "m_y") + (("k_a", "c_a", "I_a", "k_nl")
-                                                                            if absorber else ())
     par = sp.symbols(pnames, real=True)
     P = dict(zip(pnames, par))
     V, e = P["V"], P["e"]
@@ -150,9 +158,17 @@ def _equations(absorber: bool):
 
 @functools.cache
 def system(absorber: bool = True) -> System:
-    """The rigid wheel as a :class:`System` (states and parameters as in the module docstring)."""
-    x, par, rows, _ = _equations(absorber)
-    return from_sympy(x, par, rows, name=f"rigid towed wheel{' with NLTVA' if absorber else ''}")
+    """The rigid wheel as a :class:`System` (states and parameters as in the module docstring); its
+    expressions are built only when needed (not when the generated code is on disk)."""
+    absorber = bool(absorber)
+    return from_source(*_names(absorber), functools.partial(_field, absorber), sources=SOURCES,
+                       label=f"rigid_wheel.system({absorber})",
+                       name=f"rigid towed wheel{' with NLTVA' if absorber else ''}")
+
+
+def _field(absorber: bool) -> tuple:
+    """States, parameters and field of :func:`system`, symbolically."""
+    return _equations(absorber)[:3]
 
 
 @functools.cache

@@ -19,7 +19,9 @@ With ``d = psi - phi`` and the absorber torque ``T_a = c_a d_dot + k_a d + k_nl 
 The field is written once, symbolically (:func:`symbolic_field`), from the same tyre functions that
 the numeric code uses; :func:`system` makes it a :class:`~shimmylib.engines.system.System`, whose
 generated code gives the field, its Jacobian, its derivatives with respect to any parameter and its
-second and third state derivatives (cached on disk by the model's expressions).
+second and third state derivatives (cached on disk by the model's expressions, and found through
+this package's source so that a process with nothing changed builds no expression and imports no
+SymPy).
 Every numeric function broadcasts: ``x`` has shape ``(n, ...)`` and ``V`` any shape that broadcasts
 against ``x[0]``; outputs carry the broadcast shape as trailing axes.
 """
@@ -28,15 +30,17 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
-from ..engines.system import System, from_sympy
-from . import tyre
+from ..engines.system import System, from_source
+from . import SOURCES, tyre
 from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_velocity
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 __all__ = ["SymbolicModel", "symbolic_model", "parameter_values", "vector_field", "jacobian", "dfdparam",
            "second_derivative", "third_derivative", "numba_field", "system", "STATE_NAMES"]
@@ -80,6 +84,8 @@ class SymbolicModel:
 
 def symbolic_field(with_absorber: bool) -> SymbolicModel:
     """Build Eq. (1) symbolically; ``with_absorber=False`` gives the 3-state wheel of Eq. (4)."""
+    import sympy as sp
+
     names = STATE_NAMES if with_absorber else STATE_NAMES[:3]
     x = sp.symbols(names, real=True)
     V = sp.Symbol("V", positive=True)
@@ -106,11 +112,15 @@ def symbolic_field(with_absorber: bool) -> SymbolicModel:
     return SymbolicModel(x=tuple(x), V=V, params=tuple(params), f=sp.Matrix(rows))
 
 
+def _check_n(n: int) -> None:
+    if n not in (3, 5):
+        raise ValueError(f"the model has 3 or 5 states, not {n}")
+
+
 @functools.cache
 def symbolic_model(n: int) -> SymbolicModel:
     """The cached symbolic model with ``n`` = 3 or 5 states."""
-    if n not in (3, 5):
-        raise ValueError(f"the model has 3 or 5 states, not {n}")
+    _check_n(n)
     return symbolic_field(with_absorber=(n == 5))
 
 
@@ -119,10 +129,19 @@ def system(n: int) -> System:
     """The towed wheel as a :class:`~shimmylib.engines.system.System` with ``par = (V, *parameters)``.
 
     Parameters are in the order of ``symbolic_model(n).params`` (the :class:`Params` fields, then the
-    :class:`Absorber` fields for ``n = 5``); every engine takes this object unchanged.
+    :class:`Absorber` fields for ``n = 5``); every engine takes this object unchanged. The symbolic
+    model is built only when an expression is needed (not when the generated code is on disk).
     """
+    _check_n(n)
+    return from_source(STATE_NAMES[:n], ("V",) + WHEEL_NAMES + (ABSORBER_NAMES if n == 5 else ()),
+                       functools.partial(_system_equations, n), sources=SOURCES, label=f"towed_wheel.system({n})",
+                       name=f"towed wheel ({n} states)")
+
+
+def _system_equations(n: int) -> tuple:
+    """States, parameters ``(V, *params)`` and field of :func:`system` ``(n)``, symbolically."""
     model = symbolic_model(n)
-    return from_sympy(model.x, (model.V, *model.params), list(model.f), name=f"towed wheel ({n} states)")
+    return model.x, (model.V, *model.params), list(model.f)
 
 
 def parameter_values(p: Params, grid: Mapping[str, ArrayLike] | None = None) -> dict[str, Any]:

@@ -9,18 +9,28 @@ implementation.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-import sympy as sp
 
 from .parameters import Params
 
 __all__ = ["SYMBOLIC", "lateral_force", "pneumatic_trail", "aligning_moment", "relaxation_length"]
 
+class _Symbolic:
+    """SymPy's ``sin``, ``cos``, ``atan`` and ``exp`` under NumPy's names (SymPy imported on first use)."""
+
+    def __getattr__(self, name: str) -> Any:
+        import sympy as sp
+
+        functions = {"sin": sp.sin, "cos": sp.cos, "arctan": sp.atan, "exp": sp.exp}
+        if name not in functions:
+            raise AttributeError(f"SYMBOLIC has no function {name!r}; it has {sorted(functions)}")
+        return functions[name]
+
+
 #: SymPy functions under NumPy's names, for building the model symbolically.
-SYMBOLIC = SimpleNamespace(sin=sp.sin, cos=sp.cos, arctan=sp.atan, exp=sp.exp)
+SYMBOLIC = _Symbolic()
 
 
 def _magic(alpha: Any, B: Any, C: Any, E: Any, xp: Any) -> Any:

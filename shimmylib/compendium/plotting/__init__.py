@@ -187,12 +187,19 @@ def _plain(value: float, _pos=None) -> str:
     return rf"${head}10^{{{exponent}}}$"
 
 
-def log_ticks(ax, which: str = "both") -> None:
+def _percent(value: float, _pos=None) -> str:
+    """A log tick of a ratio as a percentage (0.05 -> 5%)."""
+    return f"{100 * value:g}%" if value > 0 else ""
+
+
+def log_ticks(ax, which: str = "both", percent: bool = False) -> None:
     """Label a logarithmic axis of ``ax`` with several plain-number ticks (``which``: "x", "y", "both").
 
     The labelled mantissas adapt to the visible span (1, 1.5, 2, ... within half a decade; 1, 2, 3, 5
-    within 1.5; 1, 2, 5 within 2.5; 1, 3 within 4.5; powers of ten beyond), so a short log axis never carries a single label.
-    Unlabelled minor ticks mark the other mantissas. Call it after setting the axis to log scale.
+    within 1.5; 1, 2, 5 within 2.5; 1, 3 within 4.5; powers of ten beyond), so a short log axis never
+    carries a single label. ``percent`` labels a ratio as a percentage (0.05 as 5%). Unlabelled minor
+    ticks mark the other mantissas. Call it after setting the axis to log scale; ``ax`` may also be
+    the axes of a colour bar.
     """
     if which not in ("x", "y", "both"):
         raise ValueError(f"which must be 'x', 'y' or 'both', got {which!r}")
@@ -201,7 +208,7 @@ def log_ticks(ax, which: str = "both") -> None:
         if axis.get_scale() != "log":
             continue
         axis.set_major_locator(_LogTicks(subs=(1.0,), numticks=12))
-        axis.set_major_formatter(mticker.FuncFormatter(_plain))
+        axis.set_major_formatter(mticker.FuncFormatter(_percent if percent else _plain))
         axis.set_minor_locator(mticker.LogLocator(subs="auto", numticks=12))
         axis.set_minor_formatter(mticker.NullFormatter())
 

@@ -37,6 +37,9 @@ _SPECIAL = {"LPC": ("o", COLORS["fold"], "fold of cycles (LPC)"),
 #: Neimark-Sacker points and normal forms); the linear absorber's place is black when it falls there.
 _PALETTE = ("#5e3c99", "#1f78b4", "#17becf", "#8c8c8c", "#ff7f00", "black", "#8c510a", "#e6ab02")
 
+#: The special points the three-dimensional views (Fig. 8a) draw.
+_3D_KINDS = ("LPC", "NS")
+
 _AMPLITUDE = r"max $|\psi|$ (rad)"
 _LOCUS_LABEL = {"LPC": "fold-of-cycles locus", "NS": "Neimark-Sacker locus"}
 
@@ -105,8 +108,13 @@ def draw_normal_form(ax, V: np.ndarray, amplitude: np.ndarray, stable: bool,
     ax.plot(V, amplitude, color=color, ls="-" if stable else "--", lw=lw)
 
 
-def _style_handles(branches: Iterable, normal_form: bool, xlim=None) -> list:
-    """Legend proxies for what the branches show: line styles and the special points present."""
+def _style_handles(branches: Iterable, normal_form: bool, kinds: Sequence[str] | None = None,
+                   windows: Sequence[tuple[float, float]] | None = None) -> list:
+    """Legend proxies for what the branches show: line styles and the special points drawn.
+
+    Only special points of ``kinds`` (every kind when None) with V inside one of the ``windows``
+    (anywhere when None) get an entry: pass what the figure draws.
+    """
     branches = list(branches)
     handles = [Line2D([], [], color="0.3", lw=2.2, label="stable cycles")]
     if any((~b.stable).any() for b in branches):
@@ -114,8 +122,9 @@ def _style_handles(branches: Iterable, normal_form: bool, xlim=None) -> list:
     if normal_form:
         handles.append(Line2D([], [], color="0.3", lw=1.0, label="normal form (thin)"))
     located = []
-    for kind, (V, _, _, loc) in _special_points(branches).items():
-        inside = np.ones(V.shape, bool) if xlim is None else (V >= xlim[0]) & (V <= xlim[1])
+    for kind, (V, _, _, loc) in _special_points(branches, kinds).items():
+        inside = (np.ones(V.shape, bool) if windows is None
+                  else np.any([(V >= lo) & (V <= hi) for lo, hi in windows], axis=0))
         if inside.any():
             marker, face, label = _SPECIAL.get(kind, ("o", "0.5", kind))
             handles.append(Line2D([], [], ls="", marker=marker, mfc=face, mec="black", ms=6, label=label))
@@ -204,7 +213,7 @@ def hopf_neighbourhood_figure(branches: Mapping[float, object],
     for ax in axes[1:]:
         ax.set_ylabel(None)
     handles = [Line2D([], [], color=colors[k], lw=2.2, label=k_nl_label(k)) for k in sorted(branches)]
-    handles += _style_handles(branches.values(), normal_form=True)
+    handles += _style_handles(branches.values(), normal_form=True, windows=[xlim for xlim, _ in windows])
     legend_below(fig, handles, ncols=3)
     return fig, axes
 
@@ -236,9 +245,10 @@ def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, 
         k = np.full(b.V.shape, b.k_nl)
         ax.plot(b.V, k, solid, color=color, lw=1.4)
         ax.plot(b.V, k, dashed, color=color, lw=1.4, ls="--")
-    for kind, (V, k, amp, _) in _special_points(branches, ("LPC", "NS")).items():
+    for kind, (V, k, amp, located) in _special_points(branches, _3D_KINDS).items():
         keep = _inside(V, V_max)
-        ax.scatter(V[keep], k[keep], amp[keep], color=_SPECIAL[kind][1], edgecolors="black", linewidths=0.5,
+        faces = np.where(located, _SPECIAL[kind][1], "white")  # open where only detected
+        ax.scatter(V[keep], k[keep], amp[keep], color=list(faces[keep]), edgecolors="black", linewidths=0.5,
                    s=22, depthshade=False)
     for c in loci:
         keep = _inside(c.V, V_max)
@@ -253,8 +263,8 @@ def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, 
     if colors is not None:
         handles += [Line2D([], [], color=colors[k], lw=2.0, label=k_nl_label(k))
                     for k in sorted({b.k_nl for b in branches})]
-    handles += _style_handles([b for b in branches], normal_form=False)
-    handles = [h for h in handles if h.get_label() != "Hopf point"]
+    handles += _style_handles(branches, normal_form=False, kinds=_3D_KINDS,
+                              windows=None if V_max is None else [(-np.inf, V_max)])
     handles += [Line2D([], [], color=_locus_color(kind), lw=2.0, label=_LOCUS_LABEL[kind])
                 for kind in sorted({c.kind for c in loci})]
     legend_below(fig, handles, ncols=3)
@@ -294,11 +304,12 @@ def branches_3d_interactive(branches: Sequence, loci: Sequence = (),
                 line=dict(color=color, width=5, dash=dash), name=name, legendgroup=name,
                 showlegend=b.k_nl not in shown, hovertemplate=hover + f"<extra>{state}</extra>"))
             shown.add(b.k_nl)
-    for kind, (V, k, amp, _) in _special_points(branches, ("LPC", "NS")).items():
+    for kind, (V, k, amp, located) in _special_points(branches, _3D_KINDS).items():
         keep = _inside(V, V_max)
+        faces = np.where(located, _SPECIAL[kind][1], "white")  # open where only detected
         fig.add_trace(go.Scatter3d(
             x=V[keep], y=k[keep], z=amp[keep], mode="markers", name=_SPECIAL[kind][2],
-            marker=dict(size=5, color=_SPECIAL[kind][1], line=dict(color="black", width=1)),
+            marker=dict(size=5, color=list(faces[keep]), line=dict(color="black", width=1)),
             hovertemplate=hover + f"<extra>{kind}</extra>"))
     for kind in sorted({c.kind for c in loci}):
         for i, c in enumerate(c for c in loci if c.kind == kind):

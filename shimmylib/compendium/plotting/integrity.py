@@ -30,7 +30,8 @@ def _edges(centres: np.ndarray) -> np.ndarray:
 
 
 def lim_maps(panels: Sequence[Mapping[str, np.ndarray]], hopf: Sequence[float] = (),
-             folds: Sequence[tuple[np.ndarray, np.ndarray]] = (), titles: Sequence[str] = ()):
+             folds: Sequence[tuple[np.ndarray, np.ndarray]] = (), titles: Sequence[str] = (),
+             vmax: float | None = None):
     """Fig. 10: one LIM map over (V, k_nl) per panel (at most two), with the Hopf velocities and folds.
 
     Parameters
@@ -44,10 +45,14 @@ def lim_maps(panels: Sequence[Mapping[str, np.ndarray]], hopf: Sequence[float] =
         Fold-of-cycles curves to overlay, if available.
     titles : sequence of str
         Panel titles.
+    vmax : float, optional
+        Top of the colour scale (same unit as ``radius``), so that several figures share one scale;
+        None: the largest LIM of the panels.
     """
     fig, axes = figure(len(panels), 1, height=3.6)
     axes = np.atleast_1d(axes)
-    vmax = max(float(np.nanmax(g["radius"])) for g in panels)
+    if vmax is None:
+        vmax = max(float(np.nanmax(g["radius"])) for g in panels)
     any_unstable = False
     for k, (ax, g) in enumerate(zip(axes, panels)):
         V_edges, k_edges = _edges(np.asarray(g["V"])), _edges(np.asarray(g["k_nl"]))

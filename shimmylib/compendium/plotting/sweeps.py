@@ -4,10 +4,10 @@ Nothing here computes: every function draws arrays or xarray objects that the no
 from :mod:`shimmylib.analyses.tuning`, :mod:`shimmylib.analyses.hopf` and
 :func:`shimmylib.compendium.sweep.map_grid`.
 
-Conventions: log axes carry labelled ticks at 1, 2 and 5 times each power of ten; every map of
-$v_{\\max}$ uses one colour scale (:data:`VMAX_CMAP` on a logarithmic norm: dark is a small, good
-$v_{\\max}$, yellow a large one), the scale of the tuning chapter's maps; light blue always means
-"stable at every towing speed".
+Conventions: log axes are labelled by :func:`shimmylib.compendium.plotting.log_ticks` (inertia
+ratios as percentages); every map of $v_{\\max}$ uses one colour scale (:data:`VMAX_CMAP` on a
+logarithmic norm: dark is a small, good $v_{\\max}$, yellow a large one), the scale of the tuning
+chapter's maps; light blue always means "stable at every towing speed".
 """
 
 from __future__ import annotations
@@ -16,13 +16,12 @@ from typing import Mapping, Sequence
 
 import matplotlib as mpl
 import matplotlib.colors as mcolors
-import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from . import COLORS, figure, legend_below
+from . import COLORS, figure, legend_below, log_ticks
 
 __all__ = ["VMAX_CMAP", "optimal_values_figure", "optimal_tuning_figure", "trail_ratio_map_figure",
            "retuning_figure", "critical_softening_figure"]
@@ -37,24 +36,15 @@ _OBJECTIVE_STYLE = {"v_max": dict(color="#1f4e79", marker="o", label=r"min $v_{\
 _STABLE_LABEL = "stable at every $V$ possible"
 
 
-def _log_ticks(axis, percent: bool = False, subs: Sequence[float] = (1.0, 2.0, 5.0)) -> None:
-    """Labelled ticks at ``subs`` times each power of ten on a log ``axis`` (an x or y Axis)."""
-    axis.set_major_locator(mticker.LogLocator(subs=subs))
-    axis.set_major_formatter(mticker.FuncFormatter(
-        (lambda x, _: f"{100 * x:g}%") if percent else (lambda x, _: f"{x:g}")))
-    axis.set_minor_locator(mticker.LogLocator(subs=np.arange(2, 10)))
-    axis.set_minor_formatter(mticker.NullFormatter())
-
-
 def _percent_axis(ax) -> None:
     ax.set_xscale("log")
-    _log_ticks(ax.xaxis, percent=True)
+    log_ticks(ax, "x", percent=True)
     ax.set_xlabel(r"inertia ratio $I_a / I_z$")
 
 
-def _log_y(ax, subs: Sequence[float] = (1.0, 2.0, 5.0)) -> None:
+def _log_y(ax) -> None:
     ax.set_yscale("log")
-    _log_ticks(ax.yaxis, subs=subs)
+    log_ticks(ax, "y")
 
 
 def _shade_stable_everywhere(ax, ratio: np.ndarray, everywhere: np.ndarray) -> bool:
@@ -156,7 +146,7 @@ def optimal_tuning_figure(optima: xr.Dataset):
                     marker=style["marker"])
     axes[0].set_ylabel(r"optimal $\gamma = \omega_a / \omega_1$")
     axes[1].set_ylabel(r"optimal $\zeta_a$")
-    _log_y(axes[1], subs=(1.0, 2.0, 3.0, 5.0))
+    _log_y(axes[1])
     legend_below(fig, _objective_handles(optima, shaded, hollow), ncols=2)
     return fig, axes
 
@@ -205,7 +195,7 @@ def trail_ratio_map_figure(optima: xr.Dataset, wheel_stable_trail: float):
             text, color = f"{v:.3g}", "white" if 0.299 * r + 0.587 * g + 0.114 * b < 0.5 else "black"
         ax.annotate(text, (j, i), ha="center", va="center", color=color)
     bar = fig.colorbar(mesh, ax=ax, label=r"optimal $v_{\max}$ (log scale)")
-    _log_ticks(bar.ax.yaxis, subs=(1.0, 2.0, 3.0, 5.0))
+    log_ticks(bar.ax, "y")
     ax.set_xticks(x, [f"{100 * r:.3g}%" for r in ratio], rotation=45)
     ax.set_yticks(y, [f"{v:g}" for v in e])
     ax.set_xlabel(r"inertia ratio $I_a / I_z$")

@@ -14,6 +14,8 @@ and stops on its own as soon as one of these events happens after an accepted st
 * it enters the box ``|x - x_e| <= cell_half`` around the equilibrium ``x_e`` (:data:`CONVERGED`);
 * it enters the sublevel set ``(x - x_e)^T P (x - x_e) <= level`` of a Lyapunov function, given
   per trajectory (:data:`CERTIFIED`);
+* optionally (``linear`` given, :class:`LinearRegime`), it is found in the linear regime of ``x_e`` from
+  which the linearised flow enters the convergence box well before ``t_final`` (:data:`PREDICTED`);
 * the state or the step becomes non-finite or the step underflows (:data:`FAILED`).
 
 A trajectory that reaches ``t_final`` without any of these is :data:`UNDECIDED`. Along the way the
@@ -28,6 +30,7 @@ fresh process (a pool worker, a notebook rerun) loads both from Numba's cache in
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import hashlib
@@ -35,20 +38,22 @@ import importlib.util
 import math
 import sys
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numba
 import numpy as np
-import sympy as sp
 from numba import types
 from numpy.typing import ArrayLike
-from sympy.printing.pycode import PythonCodePrinter
 
 from ..rk import stage_state
 from ..storage import atomic_write_text, cache_dir
 
-__all__ = ["Outcome", "UNDECIDED", "CONVERGED", "CERTIFIED", "ESCAPED", "FAILED", "STATUS_NAMES",
-           "FIELD_SIGNATURE", "StopRules", "BatchResult", "compile_field", "integrate"]
+if TYPE_CHECKING:  # SymPy is imported where a field is generated, not by importing this module
+    import sympy as sp
+
+__all__ = ["Outcome", "UNDECIDED", "CONVERGED", "CERTIFIED", "ESCAPED", "FAILED", "PREDICTED", "STATUS_NAMES",
+           "FIELD_SIGNATURE", "StopRules", "LinearRegime", "BatchResult", "compile_field", "integrate"]
 
 
 class Outcome(enum.IntEnum):
@@ -59,9 +64,10 @@ class Outcome(enum.IntEnum):
     CERTIFIED = 2  #: entered the certified Lyapunov sublevel set
     ESCAPED = 3    #: left the escape box
     FAILED = 4     #: non-finite state, step underflow or step budget exhausted
+    PREDICTED = 5  #: in the linear regime, from which the linear flow enters the box before ``t_final``
 
 
-UNDECIDED, CONVERGED, CERTIFIED, ESCAPED, FAILED = (int(o) for o in Outcome)
+UNDECIDED, CONVERGED, CERTIFIED, ESCAPED, FAILED, PREDICTED = (int(o) for o in Outcome)
 STATUS_NAMES: tuple[str, ...] = tuple(o.name.lower() for o in Outcome)
 
 #: Numba signature of every compiled field ``rhs(x, q, out)``.
@@ -72,6 +78,9 @@ _FIELD_TYPE = types.FunctionType(FIELD_SIGNATURE)
 # --------------------------------------------------------------------------- code generation
 def _source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
     """Python source of ``rhs(x, q, out)`` for the expressions, with common subexpressions shared."""
+    import sympy as sp
+    from sympy.printing.pycode import PythonCodePrinter
+
     printer = PythonCodePrinter({"standard": "python3"})
     temps, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_t"))
     lines = ["import math", "", "", "def rhs(x, q, out):"]
@@ -107,15 +116,43 @@ def compile_field(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
     ``cache=True``, so later processes (pool workers, notebook reruns) load the machine code from
     disk instead of compiling again.
     """
+    source = _checked_source(exprs, states, params)
+    path = cache_dir() / "numba_fields" / f"field_{hashlib.sha256(source.encode()).hexdigest()[:20]}.py"
+    if not path.exists():
+        atomic_write_text(path, source)
+    return _jit(path)
+
+
+def cached_field(key: str, build: Callable[[], tuple[Sequence[sp.Expr], Sequence[sp.Symbol], Sequence[sp.Symbol]]]
+                 ) -> Callable:
+    """:func:`compile_field` of ``build()`` (expressions, states, parameters), found on disk by ``key``.
+
+    ``key`` must identify the expressions (e.g. :attr:`shimmylib.engines.system.System.key`); the file
+    ``<cache>/numba_fields/field_<hash>.py`` hashes it with this module's source, so that a change of
+    the printed code is a new file. ``build`` is called only when that file is missing: a fresh
+    process with the field on disk builds no expression and imports no SymPy.
+    """
+    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    path = cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + own).encode()).hexdigest()[:20]}.py"
+    if not path.exists():
+        atomic_write_text(path, _checked_source(*build()))
+    return _jit(path)
+
+
+def _checked_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
+    """:func:`_source`, after checking the lengths and the free symbols (:class:`ValueError`)."""
+    import sympy as sp
+
     if len(exprs) != len(states):
         raise ValueError(f"{len(exprs)} expressions for {len(states)} states")
     free = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - set(states) - set(params)
     if free:
         raise ValueError(f"expressions use symbols that are neither states nor parameters: {sorted(map(str, free))}")
-    source = _source(exprs, states, params)
-    path = cache_dir() / "numba_fields" / f"field_{hashlib.sha256(source.encode()).hexdigest()[:20]}.py"
-    if not path.exists():
-        atomic_write_text(path, source)
+    return _source(exprs, states, params)
+
+
+def _jit(path: Path) -> Callable:
+    """The Numba field ``rhs`` of the generated module at ``path`` (machine code from Numba's disk cache)."""
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[path.stem] = module  # Numba's disk cache re-imports the module by name
@@ -166,6 +203,104 @@ class StopRules:
         return rules
 
 
+_PER_TRAJECTORY = ("jacobian", "modes_inv", "modes_abs", "mode_norm", "rates", "interval")
+
+
+@dataclass(frozen=True)
+class LinearRegime:
+    """The linearisation ``A = J(x_e)`` of each trajectory's system in modal form, for the :data:`PREDICTED` stop.
+
+    With ``A = M diag(lambda) M^{-1}``, the linear flow from ``x`` is
+    ``x_e + sum_m c_m v_m exp(lambda_m s)``, ``c = M^{-1} (x - x_e)``, so every component obeys
+    ``|x_i(s) - x_e,i| <= sum_m |M_im| |c_m| exp(Re(lambda_m) s)``, a bound that falls monotonically.
+    Every ``interval`` seconds the integrator compares the modal amplitudes ``|c_m|`` with those of the
+    previous check carried forward by the linear flow. A check passes when
+
+    * the weighted sum of the differences is at most ``drift * sigma * dt`` times the weighted size
+      ``sum_m |c_m| ||v_m||`` (``sigma = -max Re(lambda)``, ``dt`` the time since the last check): the
+      nonlinear terms changed the decay rates by at most the fraction ``drift`` of the slowest one;
+    * the nonlinear part of the field here is small: ``||f(x) - A (x - x_e)|| <= remainder *
+      ||A (x - x_e)||`` (weighted norms); and
+    * the bound above, with the decay rates lowered by the fraction ``drift``, lies inside ``shrink``
+      times the convergence box at ``s = (t_final - t) / slack``;
+
+    the run stops as :data:`PREDICTED` after ``checks`` passes in a row.
+
+    This is a numerical judgement, not a proof (the nonlinear terms are measured along the run, not
+    bounded); ``slack`` and ``shrink`` leave the room the measurement needs, and a run stopped this way
+    would, integrated on, enter the convergence box before ``t_final``
+    (``tests/test_batched.py`` and ``tests/test_integrity.py`` check this against full runs).
+
+    Attributes
+    ----------
+    jacobian : array (m, n, n)
+        ``A`` per trajectory.
+    modes_inv : complex array (m, n, n)
+        ``M^{-1}`` per trajectory.
+    modes_abs : array (m, n, n)
+        ``|M_im|`` per trajectory.
+    mode_norm : array (m, n)
+        Weighted norms ``||v_m||`` of the eigenvectors (the stop rules' weights).
+    rates : array (m, n)
+        ``Re(lambda_m)`` (1/s), all negative.
+    interval : array (m,)
+        Time between two checks (s).
+    drift, remainder, shrink, slack : float
+        The tolerances above.
+    checks : int
+        Passes in a row that stop a run.
+    """
+
+    jacobian: np.ndarray
+    modes_inv: np.ndarray
+    modes_abs: np.ndarray
+    mode_norm: np.ndarray
+    rates: np.ndarray
+    interval: np.ndarray
+    drift: float = 0.25
+    remainder: float = 0.05
+    shrink: float = 0.9
+    slack: float = 1.25
+    checks: int = 3
+
+    @classmethod
+    def make(cls, A: ArrayLike, weights: ArrayLike, t_final: float, **tolerances: float) -> "LinearRegime":
+        """The modal form of the Jacobians ``A`` (shape ``(n, n)`` or ``(m, n, n)``) at the equilibrium.
+
+        The check interval is a tenth of the slowest decay time ``1 / sigma``, at least four periods
+        of the slowest oscillation and at most ``t_final / 16``.
+
+        Raises
+        ------
+        ValueError
+            If some ``A`` has an eigenvalue with non-negative real part or is not diagonalisable to
+            working precision (condition number of ``M`` over 1e8).
+        """
+        A = np.asarray(A, dtype=float)
+        A = A[None] if A.ndim == 2 else A
+        lam, M = np.linalg.eig(A)
+        if not np.all(lam.real < 0):
+            raise ValueError("the linear regime needs linearly asymptotically stable equilibria")
+        if not np.all(np.linalg.cond(M) < 1e8):
+            raise ValueError("a Jacobian is not diagonalisable to working precision")
+        slowest = np.argmax(lam.real, axis=1)
+        sigma = -lam.real.max(axis=1)
+        omega = np.abs(lam.imag[np.arange(len(lam)), slowest])
+        periods = np.where(omega > 0, 8 * np.pi / np.where(omega > 0, omega, 1.0), 0.0)  # four of them
+        interval = np.minimum(np.maximum(0.1 / sigma, periods), t_final / 16)
+        w = np.sqrt(np.asarray(weights, dtype=float))
+        return cls(jacobian=np.ascontiguousarray(A),
+                   modes_inv=np.ascontiguousarray(np.linalg.inv(M), dtype=complex),
+                   modes_abs=np.ascontiguousarray(np.abs(M)),
+                   mode_norm=np.ascontiguousarray(np.linalg.norm(w[None, :, None] * M, axis=1)),
+                   rates=np.ascontiguousarray(lam.real), interval=np.ascontiguousarray(interval), **tolerances)
+
+    def take(self, index: ArrayLike) -> "LinearRegime":
+        """The entries ``index`` (any NumPy index on the trajectory axis)."""
+        return dataclasses.replace(self, **{f: np.ascontiguousarray(getattr(self, f)[index])
+                                            for f in _PER_TRAJECTORY})
+
+
 @dataclass(frozen=True)
 class BatchResult:
     """Outcome of :func:`integrate` for ``m`` trajectories.
@@ -173,7 +308,8 @@ class BatchResult:
     Attributes
     ----------
     status : int8 array (m,)
-        One of :data:`UNDECIDED`, :data:`CONVERGED`, :data:`CERTIFIED`, :data:`ESCAPED`, :data:`FAILED`.
+        One of :data:`UNDECIDED`, :data:`CONVERGED`, :data:`CERTIFIED`, :data:`ESCAPED`, :data:`FAILED`,
+        :data:`PREDICTED`.
     t_end : array (m,)
         Time at which each run stopped (``t_final`` for undecided runs).
     x_end : array (m, n)
@@ -201,8 +337,8 @@ class BatchResult:
 
     @property
     def converged(self) -> np.ndarray:
-        """True where the run entered the convergence box or the certified set."""
-        return (self.status == CONVERGED) | (self.status == CERTIFIED)
+        """True where the run entered the convergence box or the certified set, or was predicted to."""
+        return (self.status == CONVERGED) | (self.status == CERTIFIED) | (self.status == PREDICTED)
 
     def take(self, index: ArrayLike) -> "BatchResult":
         """The results of the trajectories ``index`` (any NumPy index on the first axis)."""
@@ -255,17 +391,66 @@ def _wdist2(x, x_e, w):
     return s
 
 
+@numba.njit(cache=True)
+def _linear_stop(y, fy, x_e, w, cell_half, t, t_final, A, Minv, Mabs, mnorm, rates, sigma, tol, amp, amp_prev, dt):
+    """One :class:`LinearRegime` check at ``y`` (field ``fy``): fills ``amp`` with ``|c_m|``; True if it passes.
+
+    ``amp_prev`` holds the amplitudes ``dt`` seconds earlier (``dt <= 0``: no earlier check);
+    ``tol = (drift, remainder, shrink, slack, checks)``.
+    """
+    n = y.shape[0]
+    drift, remainder, shrink, slack = tol[0], tol[1], tol[2], tol[3]
+    for m in range(n):
+        c = 0j
+        for i in range(n):
+            c += Minv[m, i] * (y[i] - x_e[i])
+        amp[m] = abs(c)
+    if dt <= 0.0:
+        return False
+    change = 0.0
+    size = 0.0
+    for m in range(n):
+        change += abs(amp[m] - amp_prev[m] * math.exp(rates[m] * dt)) * mnorm[m]
+        size += amp[m] * mnorm[m]
+    if change > drift * sigma * dt * size:
+        return False
+    linear_part = 0.0
+    rest = 0.0
+    for i in range(n):
+        a = 0.0
+        for j in range(n):
+            a += A[i, j] * (y[j] - x_e[j])
+        linear_part += w[i] * a * a
+        rest += w[i] * (fy[i] - a) ** 2
+    if rest > remainder**2 * linear_part:
+        return False
+    s = (t_final - t) * (1.0 - drift) / slack  # each mode decays at least at (1 - drift) times its rate
+    for i in range(n):
+        bound = 0.0
+        for m in range(n):
+            bound += Mabs[i, m] * amp[m] * math.exp(rates[m] * s)
+        if bound > shrink * cell_half[i]:
+            return False
+    return True
+
+
 # The field arrives as a first-class function of FIELD_SIGNATURE, so these are compiled once for all
 # fields and cached on disk (a dispatcher-typed argument could not be cached).
 @numba.njit(cache=True)
 def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper, cell_half, P, level,
-         A, E, x_end, x_closest):
-    """Integrate one trajectory; returns (status, t_end, d_min, n_steps, late_ratio), fills x_end, x_closest."""
+         A, E, J, Minv, Mabs, mnorm, rates, interval, tol, x_end, x_closest):
+    """Integrate one trajectory; returns (status, t_end, d_min, n_steps, late_ratio), fills x_end, x_closest.
+
+    ``J, Minv, Mabs, mnorm, rates, interval`` are the trajectory's :class:`LinearRegime` entries
+    (``interval <= 0``: no linear-regime stop) and ``tol`` its ``(drift, remainder, shrink, slack, checks)``.
+    """
     n = x0.shape[0]
     k = np.empty((7, n))
     y = x0.copy()
     y_new = np.empty(n)
     stage = np.empty(n)
+    amp = np.empty(n)
+    amp_prev = np.empty(n)
     x_closest[:] = y
     d2_min = _wdist2(y, x_e, w)
     code = _stop_code(y, x_e, lower, upper, cell_half, P, level)
@@ -290,6 +475,13 @@ def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper
     status = UNDECIDED
     v_q3 = 0.0  # largest (x - x_e)^T P (x - x_e) over the third and the last quarter of [0, t_final]
     v_q4 = 0.0
+    t_half, t_q4 = 0.5 * t_final, 0.75 * t_final
+    sigma = math.inf  # the slowest decay rate of the linearisation
+    for m in range(n):
+        sigma = min(sigma, -rates[m])
+    t_check = 0.0 if interval > 0.0 else math.inf
+    t_prev = -1.0
+    passes = 0
     while t < t_final:
         if steps >= max_steps or h < 1e-12 * max(1.0, t):
             status = FAILED
@@ -319,8 +511,9 @@ def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper
         if err <= 1.0:
             t += h
             steps += 1
-            y[:] = y_new
-            k[0, :] = k[6, :]
+            for i in range(n):
+                y[i] = y_new[i]
+                k[0, i] = k[6, i]
             fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** -0.2))
             if rejected:
                 fac = min(fac, 1.0)
@@ -329,10 +522,11 @@ def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper
             d2 = _wdist2(y, x_e, w)
             if d2 < d2_min:
                 d2_min = d2
-                x_closest[:] = y
-            if t >= 0.5 * t_final:
+                for i in range(n):
+                    x_closest[i] = y[i]
+            if t >= t_half:
                 v = _quad(y, x_e, P)
-                if t < 0.75 * t_final:
+                if t < t_q4:
                     v_q3 = max(v_q3, v)
                 else:
                     v_q4 = max(v_q4, v)
@@ -340,6 +534,19 @@ def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper
             if code >= 0:
                 status = code
                 break
+            if t >= t_check:
+                if _linear_stop(y, k[0], x_e, w, cell_half, t, t_final, J, Minv, Mabs, mnorm, rates, sigma, tol, amp,
+                                amp_prev, t - t_prev if t_prev >= 0.0 else -1.0):
+                    passes += 1
+                    if passes >= tol[4]:
+                        status = PREDICTED
+                        break
+                else:
+                    passes = 0
+                for m in range(n):
+                    amp_prev[m] = amp[m]
+                t_prev = t
+                t_check = t + interval
         else:
             h *= max(0.2, 0.9 * err ** -0.2)
             rejected = True
@@ -349,10 +556,12 @@ def _one(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper
 
 
 def _batch_py(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, upper, cell_half, P,
-              level, A, E, status, t_end, x_end, d_min, x_closest, n_steps, late_ratio):
+              level, A, E, J, Minv, Mabs, mnorm, rates, interval, tol, status, t_end, x_end, d_min, x_closest,
+              n_steps, late_ratio):
     for r in numba.prange(x0.shape[0]):
         s, te, dm, ns, lr = _one(rhs, x0[r], q[r], t_final, rtol, atol, h_max, max_steps, x_e, w, lower,
-                             upper, cell_half, P[r], level[r], A, E, x_end[r], x_closest[r])
+                                 upper, cell_half, P[r], level[r], A, E, J[r], Minv[r], Mabs[r], mnorm[r], rates[r],
+                                 interval[r], tol, x_end[r], x_closest[r])
         status[r] = s
         t_end[r] = te
         d_min[r] = dm
@@ -364,14 +573,16 @@ def _batch_py(rhs, x0, q, t_final, rtol, atol, h_max, max_steps, x_e, w, lower, 
 def _batch():
     """The compiled batch kernel (compiled, or loaded from Numba's cache, on first use)."""
     f8, v1, v2, v3 = types.float64, types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+    c3 = types.complex128[:, :, ::1]
     signature = types.void(_FIELD_TYPE, v2, v2, f8, f8, f8, f8, types.int64, v1, v1, v1, v1, v1, v3, v1,
-                           v2, v1, types.int8[::1], v1, v2, v1, v2, types.int64[::1], v1)
+                           v2, v1, v3, c3, v3, v2, v2, v1, v1, types.int8[::1], v1, v2, v1, v2, types.int64[::1], v1)
     return numba.njit(signature, parallel=True, cache=True)(_batch_py)
 
 
 def integrate(rhs: Callable, x0: ArrayLike, q: ArrayLike, t_final: float, rules: StopRules, *,
               P: ArrayLike | None = None, level: ArrayLike = 0.0, rtol: float = 1e-6,
-              atol: float = 1e-6, h_max: float = np.inf, max_steps: int = 10_000_000) -> BatchResult:
+              atol: float = 1e-6, h_max: float = np.inf, max_steps: int = 10_000_000,
+              linear: LinearRegime | None = None) -> BatchResult:
     """Integrate ``m`` trajectories of ``dx/dt = rhs(x, q)`` from ``t = 0`` to at most ``t_final``.
 
     Parameters
@@ -398,6 +609,10 @@ def integrate(rhs: Callable, x0: ArrayLike, q: ArrayLike, t_final: float, rules:
         Largest step.
     max_steps : int
         Accepted steps after which a run is reported as :data:`FAILED`.
+    linear : LinearRegime, optional
+        Linearisations per trajectory (``m`` entries, or one for all): runs found in the linear regime,
+        from which the linear flow enters the convergence box well before ``t_final``, stop as
+        :data:`PREDICTED`. Omitted: no such stop.
 
     Returns
     -------
@@ -419,11 +634,22 @@ def integrate(rhs: Callable, x0: ArrayLike, q: ArrayLike, t_final: float, rules:
     level = np.array(np.broadcast_to(np.asarray(level, float), (m,)), order="C")
     if np.any(level < 0):
         raise ValueError("Lyapunov levels must be non-negative")
+    if linear is None:
+        linear = LinearRegime(jacobian=np.zeros((1, n, n)), modes_inv=np.zeros((1, n, n), complex),
+                              modes_abs=np.zeros((1, n, n)), mode_norm=np.zeros((1, n)), rates=-np.ones((1, n)),
+                              interval=np.zeros(1))  # no check ever falls due
+    if linear.rates.shape[1:] != (n,) or linear.rates.shape[0] not in (1, m):
+        raise ValueError(f"the linear regime is given for {linear.rates.shape[0]} trajectories of "
+                         f"{linear.rates.shape[1]} states, not {m} of {n}")
+    if linear.rates.shape[0] == 1:
+        linear = linear.take(np.zeros(m, int))
     out = BatchResult(status=np.empty(m, np.int8), t_end=np.empty(m), x_end=np.empty((m, n)),
                       d_min=np.empty(m), x_closest=np.empty((m, n)), n_steps=np.empty(m, np.int64),
                       late_ratio=np.empty(m))
     if m:
         _batch()(rhs, x0, q, float(t_final), float(rtol), float(atol), float(h_max), int(max_steps),
                rules.x_e, rules.weights, rules.lower, rules.upper, rules.cell_half, P, level, _A, _E,
+               linear.jacobian, linear.modes_inv, linear.modes_abs, linear.mode_norm, linear.rates,
+               linear.interval, np.array([linear.drift, linear.remainder, linear.shrink, linear.slack, linear.checks]),
                out.status, out.t_end, out.x_end, out.d_min, out.x_closest, out.n_steps, out.late_ratio)
     return out

@@ -43,6 +43,15 @@ classification is the same up to the cell resolution (an argument, not a measure
 first initial condition is uniform in the ball of the box radius (DynIn draws it uniformly in the
 whole box; the series then starts by bisecting along that one ray).
 
+Runs that settle into the linear regime of the equilibrium are stopped as returning once the linear
+flow, with room for the nonlinear terms measured along the run, enters the hypercube well before
+``t_final`` (``linear_stop``, :class:`~shimmylib.engines.basins.batched.LinearRegime`): they would have
+entered it anyway, so the estimates are those of the full runs (checked against them in the tests and
+in ``benchmarks/bench_integrity.py``), at a fraction of the cost of the slow final decay. A ball in which
+a quadratic Lyapunov function provably decreases (:func:`lyapunov_certificate`) would be a proof, but for
+the wheel it lies mostly inside the hypercube (at most about twice its size): the decay rates (down to
+1e-3 1/s) are small against the pointwise size of the nonlinear terms.
+
 The DynIn sequence starts with ``R`` at the box radius and restarts on the sphere of radius
 ``restart_factor * R``. Where the basin reaches the box in most directions, the restart sphere then
 lies just outside the box radius, where the basin of another attractor may cover only a few per cent
@@ -463,6 +472,12 @@ class _Estimator:
         Threshold on :attr:`shimmylib.engines.basins.batched.BatchResult.late_ratio`.
     max_steps : int
         Step budget of one run (a run over it is :attr:`~batched.Outcome.FAILED`).
+    linear_stop : bool
+        Stop a run as returning once it is in the linear regime of the equilibrium and the linear flow
+        enters the convergence hypercube well before ``t_final``
+        (:class:`~shimmylib.engines.basins.batched.LinearRegime`, status ``PREDICTED``). Such runs would
+        have entered the hypercube anyway (checked against full runs in the tests), so the estimates
+        are unchanged; only the runs' ``t_end`` and ``d_end`` are those of the stop.
     """
 
     t_final: float = 2000.0
@@ -474,6 +489,7 @@ class _Estimator:
     slow_as_converging: bool = False
     slow_limit: float = 0.9
     max_steps: int = 10_000_000
+    linear_stop: bool = True
 
     def __post_init__(self) -> None:
         for name in ("t_final", "rtol", "atol", "slow_limit"):
@@ -534,10 +550,17 @@ class _Estimator:
     def _estimate(self, problems: list[Problem], seeds: list[int]) -> list[LIMResult]:
         raise NotImplementedError
 
+    def _linear(self, problems: Sequence[Problem]) -> batched.LinearRegime | None:
+        """The problems' linear regimes for the ``PREDICTED`` stop (None without ``linear_stop``)."""
+        if not self.linear_stop:
+            return None
+        return batched.LinearRegime.make(np.stack([_linearisation(p) for p in problems]),
+                                         problems[0].space.weights, self.t_final)
+
     def _integrate(self, problems: Sequence[Problem], x0: np.ndarray, par: np.ndarray, rules: batched.StopRules,
-                   P: np.ndarray, level: np.ndarray) -> batched.BatchResult:
+                   P: np.ndarray, level: np.ndarray, linear: batched.LinearRegime | None) -> batched.BatchResult:
         return batched.integrate(problems[0].system.numba_rhs, x0, par, self.t_final, rules, P=P, level=level,
-                                 rtol=self.rtol, atol=self.atol, max_steps=self.max_steps)
+                                 rtol=self.rtol, atol=self.atol, max_steps=self.max_steps, linear=linear)
 
 
 def stop_rules(problem: Problem, estimator: _Estimator) -> batched.StopRules:
@@ -642,13 +665,14 @@ class DynIn(_Estimator):
         rules = stop_rules(problems[0], self)
         P = np.stack([lyapunov_matrix(p)[1] for p in problems])  # for late_ratio only
         par = np.stack([p.par for p in problems])
+        linear = self._linear(problems)
         series = [DynInSeries(p, self, np.random.default_rng(s)) for p, s in zip(problems, seeds)]
         N, n = self.n_runs, problems[0].n
         x0s, runs, hist = np.empty((len(problems), N, n)), [], np.empty((len(problems), N))
         for i in range(N):
             x0 = np.stack([s.x0 for s in series])
             x0s[:, i] = x0
-            res = self._integrate(problems, x0, par, rules, P, np.zeros(len(problems)))
+            res = self._integrate(problems, x0, par, rules, P, np.zeros(len(problems)), linear)
             runs.append(res)
             back = returns(res, self)
             for j, s in enumerate(series):
@@ -755,6 +779,8 @@ class RayBisection(_Estimator):
         xe = np.stack([p.x_e for p in problems]).repeat(D, axis=0)
         par = np.stack([p.par for p in problems]).repeat(D, axis=0)
         lo = np.array([c.radius for c in certs]).repeat(D)
+        linear = self._linear(problems)
+        owner = np.arange(G).repeat(D)  # the problem of each direction
         hi = np.full(G * D, box)
         r = hi.copy()  # the first batch tests the box radius itself
         active = np.ones(G * D, bool)
@@ -762,7 +788,8 @@ class RayBisection(_Estimator):
         for step in range(self.n_bisect + 1):
             idx = np.flatnonzero(active)
             x0 = xe[idx] + r[idx, None] * U[idx]
-            res = self._integrate(problems, x0, par[idx], rules, P[idx], level[idx])
+            res = self._integrate(problems, x0, par[idx], rules, P[idx], level[idx],
+                                  None if linear is None else linear.take(owner[idx]))
             back = returns(res, self)
             if step == 0:
                 active[idx[back]] = False  # the basin reaches the box radius along these directions

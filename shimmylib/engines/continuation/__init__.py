@@ -9,8 +9,11 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.arclength` -- pseudo-arclength predictor-corrector, step control, :class:`StopReason`;
 * :mod:`.equilibria` -- branches of equilibria (LP, Hopf, BP), fold and Hopf curves in two parameters
   (cusp and Bogdanov-Takens points);
-* :mod:`.collocation` -- orthogonal collocation of periodic orbits, exact Jacobian blocks, linear
-  solves by condensation of each mesh interval (:class:`CondensedLU`), mesh adaptation;
+* :mod:`.collocation` -- orthogonal collocation of periodic orbits, exact Jacobian blocks, mesh
+  adaptation;
+* :mod:`.condensation` -- linear solves with the collocation matrix by condensation of each mesh
+  interval and an almost block diagonal elimination (:class:`CondensedLU`), in the compiled kernels
+  of :mod:`.kernels`;
 * :mod:`.floquet` -- monodromy matrices (condensation of the collocation blocks, variational
   equations) and multipliers;
 * :mod:`.events` -- test functions, :class:`PointKind`, location by bracketing;

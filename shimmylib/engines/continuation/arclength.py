@@ -18,8 +18,8 @@ A problem is any object with
 * ``weights`` (array ``(N + 1,)``) and ``mu_index`` (position of the continuation parameter in ``u``);
 * ``residual(u) -> (N,)`` and ``jacobian(u) -> (N, N + 1)``, a sparse matrix or (for small
   problems, where sparse bookkeeping would dominate) a dense array; a problem with a structured
-  solver also has ``factor(u, rows) -> LU`` (the Jacobian with the rows ``rows``, shape ``(1, N + 1)``,
-  appended, factorised; ``LU.solve(b)`` and ``LU.det_sign()``), used instead of ``jacobian``;
+  solver has instead ``factor(u, rows) -> LU`` (the Jacobian with the rows ``rows``, shape
+  ``(1, N + 1)``, appended, factorised; ``LU.solve(b)`` and ``LU.det_sign()``), used when present;
 * ``accept(u, t)``, called once a point is accepted (a periodic orbit moves its phase reference);
 * ``observe(u, t) -> dict`` of per-point data (e.g. multipliers) and ``tests(obs, t) -> dict`` of
   test-function values, whose sign changes :mod:`.events` turns into special points;

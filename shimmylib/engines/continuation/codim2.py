@@ -29,7 +29,6 @@ W. Govaerts, *Numerical Methods for Bifurcations of Dynamical Equilibria*, SIAM 
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sps
 
 from . import floquet
 from .arclength import SolveFailure, Settings, StopReason, correct
@@ -94,18 +93,18 @@ class FoldCurveProblem:
     def residual(self, z) -> np.ndarray:
         return np.append(self.coll.residual(z), self._bordered(z)[2])
 
-    def jacobian(self, z) -> sps.csr_matrix:
-        v, w, _ = self._bordered(z)
-        return sps.vstack([self.coll.jacobian(z), sps.csr_matrix(-self._gradient(z, v, w)[None, :])],
-                          format="csr")
-
     def factor(self, z, rows):
-        """``[jacobian(z); rows]`` factorised by condensation (:meth:`.Collocation.factor`)."""
+        """The Jacobian of :meth:`residual` (the collocation system's, then the row ``g_z``) with
+        ``rows`` appended, factorised by condensation (:meth:`.Collocation.factor`; the collocation
+        blocks and their intervals' factors are those of the bordered solve at the same ``z``)."""
         v, w, _ = self._bordered(z)
-        return self.coll.factor(z, rows=np.vstack([-self._gradient(z, v, w), rows]))
+        return self.coll.factor(z, rows=np.vstack([self.gradient(z, v, w), rows]))
 
-    def _gradient(self, z, v, w) -> np.ndarray:
-        """``d/dz (w^T A(z) v)``, exact; shape ``(n_unknowns,)``."""
+    def gradient(self, z, v=None, w=None) -> np.ndarray:
+        """``g_z = -d/dz (w^T A(z) v)``, exact (``v, w`` of the bordered solves at ``z``, by default
+        made here); shape ``(n_unknowns,)``."""
+        if v is None or w is None:
+            v, w, _ = self._bordered(z)
         coll, field = self.coll, self.coll.field
         n, M = coll.n, coll.n_nodes
         X, T, par = coll.split(z)
@@ -114,7 +113,7 @@ class FoldCurveProblem:
         vc = coll.at_gauss(v[: n * M].reshape(M, n))[0].reshape(-1, n).T  # (n, K)
         vT = v[n * M]
         wc = w[: n * coll.ntst * coll.ncol].reshape(-1, n).T  # collocation rows, (n, K)
-        J = field.jac(flat, par)
+        J = np.moveaxis(coll._linearisation(z, 0)[0].reshape(-1, n, n), 0, -1)  # (n, n, K), as factorised
         H = self.hess(flat, par)
         dx = -T * np.einsum("aK,akbK,kK->bK", wc, H, vc) - vT * np.einsum("aK,abK->bK", wc, J)
         grad = np.zeros(coll.n_unknowns)
@@ -129,7 +128,7 @@ class FoldCurveProblem:
             Jp = self.jac_dpar(flat, par, index)
             fp = field.dpar(flat, par, index)
             grad[coll.parameter_index(k)] = np.sum(-T * wc * np.einsum("abK,bK->aK", Jp, vc) - vT * wc * fp)
-        return grad
+        return -grad
 
     def accept(self, z, t) -> None:
         self.coll.set_reference(z)

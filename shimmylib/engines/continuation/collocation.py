@@ -18,10 +18,10 @@ With one free parameter this is one equation short of square, which pseudo-arcle
 supplies. The Jacobian blocks come from the field's exact Jacobian evaluated at all collocation points
 in one broadcast call. Linear solves with the Jacobian (bordered by the rows and columns a continuation
 problem adds) go through :class:`CondensedLU`: the unknowns inside each mesh interval are eliminated
-locally with batched dense inverses, leaving a sparse system in the mesh-point values and the scalar
-unknowns, factorised once per Jacobian; the same local maps give the monodromy matrix
-(:mod:`.floquet`). The error at the mesh points decreases like ``h ** (2 m)`` (superconvergence) and
-elsewhere like ``h ** (m + 1)``.
+locally, leaving a system in the mesh-point values and the scalar unknowns that is solved by a
+structured (almost block diagonal) elimination, in compiled code (:mod:`.condensation`); the same
+local maps give the monodromy matrix (:mod:`.floquet`). The error at the mesh points decreases like
+``h ** (2 m)`` (superconvergence) and elsewhere like ``h ** (m + 1)``.
 
 References
 ----------
@@ -37,9 +37,8 @@ from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
-from .arclength import permutation_parity
+from .condensation import CondensedLU
 from .field import Field, VectorField
 
 __all__ = ["VectorField", "Collocation", "CondensedLU", "lagrange_matrices"]
@@ -140,11 +139,10 @@ class Collocation:
         self.times = np.append(self.times, 1.0)  # node times, (n_nodes,)
         self.weights = np.concatenate([np.full(self.n * self.n_nodes, 1.0 / self.n_nodes),
                                        np.ones(1 + len(self.free))])
-        eye = np.eye(self.n)
-        self._derivative_block = (np.einsum("cj,ab->cajb", self.D, eye)[None]
-                                  / self.h[:, None, None, None, None])  # (ntst, ncol, n, ncol + 1, n)
+        self._Dh = np.ascontiguousarray(self.D[None] / self.h[:, None, None])  # (ntst, ncol, ncol + 1)
         self._last_factor: tuple[Array, Array, CondensedLU] | None = None  # (u, par, factors)
-        self._last_f: tuple[bytes, Array] | None = None
+        self._last_f: tuple[bytes, Array] | None = None  # (key, f at the Gauss points)
+        self._last_linearisation: tuple[bytes, tuple[Array, float, Array, Array]] | None = None
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
         """``(X of shape (n_nodes, n), T, full parameter vector)`` from an unknown vector."""
@@ -197,22 +195,41 @@ class Collocation:
             raise ValueError("no phase reference: call set_reference first")
         return self.reference
 
+    def _linearisation(self, u: Array, n_par: int) -> tuple[Array, float, Array, Array]:
+        """One batched evaluation of the field's derivatives at the collocation points of ``u``.
+
+        Returns the Jacobian ``J`` (ntst, ncol, n, n), the period ``T``, the period column ``-f``
+        (ntst, ncol, n) and the columns of the first ``n_par`` free parameters ``-T df/dpar``
+        (n_par, ntst, ncol, n) of the collocation rows.
+        """
+        X, T, par = self.split(u)
+        key = np.asarray(u, dtype=float).tobytes() + par.tobytes()
+        last = self._last_linearisation
+        if last is not None and last[0] == key and last[1][3].shape[0] >= n_par:
+            J, T, dT, dp = last[1]
+            return J, T, dT, dp[:n_par]
+        xc = self.at_gauss(X)[0]
+        flat = xc.reshape(-1, self.n).T
+        J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
+        dT = -self._f_at(xc, par)
+        dp = np.stack([-T * self.field.dpar(flat, par, k).T.reshape(xc.shape) for k in self.free[:n_par]]) \
+            if n_par else np.zeros((0,) + xc.shape)
+        self._last_linearisation = (key, (J, T, dT, dp))
+        return J, T, dT, dp
+
     def blocks(self, u: Array) -> tuple[Array, Array, Array]:
         """Per-interval derivative blocks of the collocation rows.
 
         Returns ``A`` of shape ``(ntst, ncol, n, ncol + 1, n)`` (derivative of the residual at Gauss
         point ``c`` of interval ``i``, component ``a``, with respect to node ``j`` of the interval,
-        component ``b``), the period column ``(ntst, ncol, n)`` and the free-parameter columns
-        ``(len(free), ntst, ncol, n)``.
+        component ``b``: ``D[c, j] / h_i delta_ab - T J_ic[a, b] L[c, j]``), the period column
+        ``(ntst, ncol, n)`` and the free-parameter columns ``(len(free), ntst, ncol, n)``. (The
+        factorisations assemble the same blocks in compiled code; :meth:`jacobian` uses these.)
         """
-        X, T, par = self.split(u)
-        xc = self.at_gauss(X)[0]
-        flat = xc.reshape(-1, self.n).T
-        J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
-        A = self._derivative_block - T * (J[:, :, :, None, :] * self.L[None, :, None, :, None])
-        dT = -self._f_at(xc, par)
-        dp = np.stack([-T * self.field.dpar(flat, par, k).T.reshape(xc.shape) for k in self.free]) \
-            if self.free else np.zeros((0,) + xc.shape)
+        J, T, dT, dp = self._linearisation(u, len(self.free))
+        eye = np.eye(self.n)
+        A = (self._Dh[:, :, None, :, None] * eye[None, None, :, None, :]
+             - T * (J[:, :, :, None, :] * self.L[None, :, None, :, None]))
         return A, dT, dp
 
     @functools.cached_property
@@ -296,8 +313,8 @@ class Collocation:
         if rows.shape != (q - 1, n * M + q):
             raise ValueError(f"rows must have shape ({q - 1}, {n * M + q}) to make the matrix square, "
                              f"got {rows.shape}")
-        A, dT, dp = self.blocks(u)
-        C = np.concatenate([dT.reshape(N, m * n, 1), np.moveaxis(dp[:n_par].reshape(n_par, N, m * n), 0, -1),
+        J, T, dT, dp = self._linearisation(u, n_par)
+        C = np.concatenate([dT.reshape(N, m * n, 1), np.moveaxis(dp.reshape(n_par, N, m * n), 0, -1),
                             columns[: n * N * m].reshape(N, m * n, -1)], axis=2)
         B = np.zeros((n + 1 + rows.shape[0], n * M + q))
         B[:n, :n] = np.eye(n)
@@ -305,7 +322,11 @@ class Collocation:
         B[n, : n * M] = self._phase_row()
         B[: n + 1, n * M + 1 + n_par:] = columns[n * N * m:]
         B[n + 1:] = rows
-        lu = CondensedLU(A.reshape(N, m * n, (m + 1) * n), C, B)
+        last = self._last_factor
+        if last is not None and np.array_equal(last[0], u) and np.array_equal(last[1], self.par):
+            lu = last[2].rebordered(C, B)  # same blocks, other borders (a fold curve's two systems)
+        else:
+            lu = CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B)
         self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)
         return lu
 
@@ -319,9 +340,8 @@ class Collocation:
             if (np.array_equal(par, self.par)
                     and np.max(np.abs(u - u_last)) <= rtol * (1 + np.max(np.abs(u)))):
                 return lu
-        A, dT, _ = self.blocks(u)
-        N, m, n = self.ntst, self.ncol, self.n
-        return CondensedLU(A.reshape(N, m * n, (m + 1) * n), dT.reshape(N, m * n, 1), None)
+        J, T, dT, _ = self._linearisation(u, 0)
+        return CondensedLU.from_jacobian(J, T, self._Dh, self.L, dT.reshape(self.ntst, -1, 1), None)
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, u: Array, tau: Array) -> Array:
@@ -340,7 +360,9 @@ class Collocation:
         """``(tau, x)`` sampled ``per_interval`` times per mesh interval, ``x`` of shape ``(n, K)``."""
         s = np.arange(per_interval) / per_interval
         tau = np.append((self.mesh[:-1, None] + self.h[:, None] * s).ravel(), 1.0)
-        return tau, self.evaluate(u, tau)
+        X = self.split(u)[0]
+        x = (_basis(self.ncol, s, 0) @ self._interval_nodes(X)).reshape(-1, self.n)  # the same s in every interval
+        return tau, np.concatenate([x, X[-1:]]).T
 
     def maximum(self, u: Array, component: int = 0, absolute: bool = True) -> float:
         """Maximum over the orbit of ``x_component`` (of its modulus if ``absolute``), to round-off.
@@ -423,171 +445,3 @@ class Collocation:
         """Node values on the current mesh of the piecewise polynomial with node values ``X``
         (shape ``(n_nodes, n)``) on ``mesh``; shape ``(n_nodes, n)``."""
         return self._evaluate(np.asarray(X), np.asarray(mesh), self.times).T
-
-
-class CondensedLU:
-    """Factors of a bordered collocation matrix, by condensation of every mesh interval.
-
-    The matrix has the unknowns ``[X (n_nodes node values, node-major), y (q scalars)]`` and the rows
-    ``[collocation (ntst blocks of ncol * n rows), bottom (r rows)]``, with ``r = n + q``. Block ``i``
-    of the collocation rows involves the ``ncol + 1`` nodes of interval ``i`` (``A[i]``) and ``y``
-    (``C[i]``); the bottom rows ``B`` are dense. Multiplying block ``i`` by ``K_i^{-1}``, the inverse of
-    its columns of the interior nodes and the last node, expresses these nodes through the first node
-    and ``y``: ``x_{i+1} = M_i x_i + E_i y + ...`` (``M_i`` is the interval's transfer matrix). The
-    interior nodes are eliminated from the bottom rows too, which leaves a sparse system in the
-    ``ntst + 1`` mesh-point values and ``y`` (``(ntst + 1) n + q`` unknowns), factorised by SuperLU with
-    partial pivoting on a fixed sparsity pattern. Its columns are ordered ``x_1, ..., x_ntst, x_0, y``
-    and kept in that order: each transfer equation's identity block is then on the diagonal, and
-    the elimination fills only the columns of ``x_0`` and ``y`` and the bottom rows (the orderings of
-    SuperLU fill far more, because of the dense bottom rows).
-
-    Parameters
-    ----------
-    A : array (ntst, ncol * n, (ncol + 1) * n)
-        Collocation blocks (rows of the interval, columns of its nodes).
-    C : array (ntst, ncol * n, q)
-        The collocation rows' entries in the columns of ``y``.
-    B : array (n + q, n * n_nodes + q), or None
-        Bottom rows; None gives only the local elimination (:attr:`maps`), without solves.
-
-    Raises
-    ------
-    RuntimeError
-        If an entry is not finite or a block ``K_i`` or the condensed matrix is exactly singular.
-    """
-
-    def __init__(self, A: Array, C: Array, B: Array | None):
-        N, mn, width = A.shape
-        self.n = n = width - mn
-        self.m = m = mn // n
-        self.q = q = C.shape[2]
-        if C.shape[:2] != (N, mn) or (B is not None and B.shape != (n + q, n * (N * m + 1) + q)):
-            raise ValueError(f"inconsistent shapes A {A.shape}, C {C.shape}, B {None if B is None else B.shape}")
-        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(C)) and (B is None or np.all(np.isfinite(B)))):
-            raise RuntimeError("matrix not finite")
-        self.N, self.r = N, n + q
-        self._K = A[:, :, n:]
-        try:
-            self._Kinv = np.linalg.inv(self._K)
-        except np.linalg.LinAlgError:
-            raise RuntimeError("Factor is exactly singular") from None
-        #: K_i^{-1} [A0_i, C_i]: the interval's nodes 1..m in terms of its first node and y
-        self._F = self._Kinv @ np.concatenate([A[:, :, :n], C], axis=2)  # (N, mn, n + q)
-        k = (m - 1) * n
-        self._F_int, self._F_end = self._F[:, :k], self._F[:, k:]
-        self._B = B
-        if B is not None:
-            Bn = B[:, : n * (N * m + 1)].reshape(self.r, N * m + 1, n)
-            self._B_int = Bn[:, :-1].reshape(self.r, N, m, n)[:, :, 1:].reshape(self.r, N, k)
-            self._B_mesh, self._B_y = Bn[:, ::m], B[:, n * (N * m + 1):]
-        self._lu = None
-
-    @property
-    def maps(self) -> Array:
-        """Maps from the first node of each interval to its other nodes, ``(ntst, ncol, n, n)``; the
-        last of each (``[:, -1]``) is the interval's transfer matrix."""
-        return -self._F[:, :, : self.n].reshape(self.N, self.m, self.n, self.n)
-
-    def _schur(self):
-        """SuperLU factors of the condensed matrix (rows: transfer equations, bottom; columns: mesh
-        points, y), built once."""
-        if self._B is None:
-            raise ValueError("this condensation has no bottom rows: it gives the local maps only")
-        if self._lu is None:
-            N, n, q = self.N, self.n, self.q
-            contrib = np.swapaxes(np.swapaxes(self._B_int, 0, 1) @ self._F_int, 0, 1)  # (r, N, n + q)
-            bottom_mesh = self._B_mesh.copy()
-            bottom_mesh[:, :N] -= contrib[:, :, :n]
-            bottom = np.concatenate([bottom_mesh.reshape(self.r, -1), self._B_y - contrib[:, :, n:].sum(axis=1)],
-                                    axis=1)
-            data = np.concatenate([self._F_end[:, :, :n].ravel(), np.ones(N * n), self._F_end[:, :, n:].ravel(),
-                                   bottom.ravel()])
-            order, S, self._columns = _condensed_pattern(N, n, q)
-            S.data = data[order]  # the fixed pattern's matrix, shared: SuperLU copies what it needs
-            self._lu = spla.splu(S, permc_spec="NATURAL")
-        return self._lu
-
-    def solve(self, b: Array, trans: str = "N") -> Array:
-        """Solution ``x`` of ``A x = b`` (``trans="N"``) or ``A^T x = b`` (``trans="T"``), ``b`` of shape
-        ``(size,)``."""
-        lu = self._schur()
-        N, n, m, q = self.N, self.n, self.m, self.q
-        b = np.asarray(b, dtype=float)
-        nX, nc = n * (N * m + 1), N * m * n
-        k = (m - 1) * n
-        if trans == "N":
-            t = (self._Kinv @ b[:nc].reshape(N, m * n, 1))[:, :, 0]
-            t_int, t_end = t[:, :k], t[:, k:]
-            rhs = np.concatenate([t_end.ravel(), b[nc:] - self._B_int.reshape(self.r, -1) @ t_int.ravel()])
-            s = lu.solve(rhs)[self._columns]
-            mesh, y = s[: (N + 1) * n].reshape(N + 1, n), s[(N + 1) * n:]
-            first = np.concatenate([mesh[:N], np.broadcast_to(y, (N, q))], axis=1)  # (N, n + q)
-            interior = t_int - (self._F_int @ first[:, :, None])[:, :, 0]
-            X = np.empty((N * m + 1, n))
-            X[::m] = mesh
-            X[:-1].reshape(N, m, n)[:, 1:] = interior.reshape(N, m - 1, n)
-            return np.concatenate([X.ravel(), y])
-        if trans != "T":
-            raise ValueError(f"trans must be 'N' or 'T', got {trans!r}")
-        bX = b[:nX].reshape(N * m + 1, n)
-        r_int = bX[:-1].reshape(N, m, n)[:, 1:].reshape(N, k)
-        back = (r_int[:, None, :] @ self._F_int)[:, 0]  # (N, n + q)
-        rhs = np.concatenate([bX[::m].ravel(), b[nX:]])
-        rhs[: N * n] -= back[:, :n].ravel()
-        rhs[(N + 1) * n:] -= back[:, n:].sum(axis=0)
-        permuted = np.empty_like(rhs)
-        permuted[self._columns] = rhs
-        z = lu.solve(permuted, trans="T")
-        z_end, z_bot = z[: N * n].reshape(N, n), z[N * n:]
-        z_int = r_int - (z_bot @ self._B_int.reshape(self.r, -1)).reshape(N, k)
-        rows = (np.concatenate([z_int, z_end], axis=1)[:, None, :] @ self._Kinv)[:, 0]
-        return np.concatenate([rows.ravel(), z_bot])
-
-    def det_sign(self) -> float:
-        """Sign of the determinant of the (uncondensed) matrix."""
-        lu = self._schur()
-        signs = np.linalg.slogdet(self._K)[0]
-        return float(np.prod(signs) * np.prod(np.sign(lu.U.diagonal())) * permutation_parity(lu.perm_r)
-                     * permutation_parity(lu.perm_c) * permutation_parity(self._columns)
-                     * _condensation_parity(self.N, self.n, self.m, self.q))
-
-
-@functools.cache
-def _condensed_pattern(N: int, n: int, q: int) -> tuple[Array, sps.csc_matrix, Array]:
-    """The fixed sparsity pattern of the condensed matrix of :class:`CondensedLU`: the order that
-    sorts its data (transfer blocks, identities, y columns, dense bottom rows) into CSC, a CSC matrix
-    of that pattern (its ``data`` is replaced for each factorisation), and the column of each unknown
-    ``(x_0, ..., x_N, y)`` in the matrix (which has the columns ``x_1, ..., x_N, x_0, y``)."""
-    size = (N + 1) * n + q
-    i, a, b = np.meshgrid(np.arange(N), np.arange(n), np.arange(n), indexing="ij")
-    rows = [(i * n + a).ravel(), np.arange(N * n)]
-    cols = [(i * n + b).ravel(), np.arange(N * n) + n]
-    i, a, ell = np.meshgrid(np.arange(N), np.arange(n), np.arange(q), indexing="ij")
-    rows.append((i * n + a).ravel())
-    cols.append(((N + 1) * n + ell).ravel())
-    r, c = np.meshgrid(np.arange(N * n, size), np.arange(size), indexing="ij")
-    rows.append(r.ravel())
-    cols.append(c.ravel())
-    columns = np.arange(size)
-    columns[: (N + 1) * n] = (columns[: (N + 1) * n] - n) % ((N + 1) * n)
-    rows, cols = np.concatenate(rows), columns[np.concatenate(cols)]
-    order = np.lexsort((rows, cols))
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
-    S = sps.csc_matrix((np.zeros(order.size), rows[order], indptr), shape=(size, size))
-    S.has_sorted_indices = S.has_canonical_format = True  # sorted by construction, no duplicates
-    return order, S, columns
-
-
-@functools.cache
-def _condensation_parity(N: int, n: int, m: int, q: int) -> int:
-    """Sign of the row and column reorderings that take the interval-transformed matrix of
-    :class:`CondensedLU` to ``[[I, F], [0, S]]`` form (interior unknowns first)."""
-    k = (m - 1) * n
-    block = np.arange(N)[:, None] * (m * n)
-    row_order = np.concatenate([(block + np.arange(k)).ravel(), (block + k + np.arange(n)).ravel(),
-                                N * m * n + np.arange(n + q)])
-    nodes = np.arange(N * m + 1)
-    interior, mesh = nodes[nodes % m != 0], nodes[nodes % m == 0]
-    node_order = np.concatenate([interior, mesh])
-    col_order = np.concatenate([(node_order[:, None] * n + np.arange(n)).ravel(), n * nodes.size + np.arange(q)])
-    return permutation_parity(row_order) * permutation_parity(col_order)

@@ -109,7 +109,7 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
     ``xtol * ds`` within ``max_iter`` trials (or whose trial points do not converge) is still
     returned with ``located=False``, its ``residual`` telling how well.
     """
-    from .arclength import correct, tangent
+    from .arclength import _correct, tangent
 
     before, after = _values(problem, obs0, t0), _values(problem, obs1, t1)
     found = []
@@ -130,12 +130,12 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
             u = None
             for trial in (s, 0.5 * (a + b), s + 1e-3 * (b - a)):  # the exact zero may be singular
                 s = trial
-                u, _it, _why = correct(problem, u0 + s * t0, t0, settings)
+                u, _it, _why, lu = _correct(problem, u0 + s * t0, t0, settings)
                 if u is not None:
                     break
             if u is None:
                 break
-            t, lu = tangent(problem, u, t0)
+            t, lu = tangent(problem, u, t0, lu)  # the corrector's last factors, as on the branch
             obs = problem.observe(u, t)
             obs["det_sign"] = lu.det_sign()
             fs = _values(problem, obs, t)[name]

@@ -31,10 +31,7 @@ def monodromy_collocation(coll: Collocation, u: np.ndarray) -> np.ndarray:
     nodes and the last node in terms of the first; the last ``n`` rows form the transfer matrix
     ``M_i``, and ``M = M_{ntst-1} ... M_0``.
     """
-    M = np.eye(coll.n)
-    for Mi in _local_maps(coll, u)[:, -1]:
-        M = Mi @ M
-    return M
+    return coll.condensed(u).monodromy()
 
 
 def _local_maps(coll: Collocation, u: np.ndarray) -> np.ndarray:

@@ -15,12 +15,13 @@ criticality. :func:`double_period` starts the period-doubled branch at a period-
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 from . import floquet
-from .arclength import Branch, Settings, StopReason, continuation, correct, tangent
+from .arclength import Branch, Settings, StopReason, _correct, continuation, correct, tangent
 from .collocation import Collocation
 from .events import PointKind
 from .field import Field
@@ -66,9 +67,6 @@ class PeriodicOrbitProblem:
     def residual(self, u):
         return self.coll.residual(u)
 
-    def jacobian(self, u):
-        return self.coll.jacobian(u)
-
     def factor(self, u, rows):
         """The bordered Jacobian ``[G_u; rows]`` factorised by condensation
         (:meth:`.Collocation.factor`)."""
@@ -101,7 +99,7 @@ class PeriodicOrbitProblem:
 
     def tests(self, obs, t) -> dict[str, float]:
         m = floquet.nontrivial(obs["multipliers"])
-        i, j = np.triu_indices(m.size, 1)
+        i, j = _pairs(m.size)
         return {PointKind.LPC: float(t[self.mu_index]),
                 PointKind.NS: float(np.real(np.prod(m[i] * m[j] - 1.0))),
                 PointKind.PD: float(np.real(np.prod(m + 1.0)))}
@@ -153,13 +151,20 @@ class PeriodicOrbitProblem:
         u_new = coll.remesh(u, coll.adapted_mesh(u))
         t_new = np.concatenate([coll.interpolate(t[:k].reshape(coll.n_nodes, coll.n), old).ravel(), t[k:]])
         coll.set_reference(u_new)  # the phase reference on the new mesh's collocation points
-        u_fix, _, _ = correct(self, u_new, t_new, Settings())
+        u_fix, _, _, lu = _correct(self, u_new, t_new, Settings())
         if u_fix is None:
             coll.set_mesh(old)
             coll.set_reference(u)
             return u, t
+        t_fix = tangent(self, u_fix, t_new, lu)[0]  # the corrector's last factors, as on the branch
         coll.set_reference(u_fix)
-        return u_fix, tangent(self, u_fix, t_new)[0]
+        return u_fix, t_fix
+
+
+@functools.cache
+def _pairs(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``i < j`` of ``size`` multipliers (for the NS test's products)."""
+    return np.triu_indices(size, 1)
 
 
 def start_from_samples(problem: PeriodicOrbitProblem, tau: np.ndarray, x: np.ndarray, T: float,

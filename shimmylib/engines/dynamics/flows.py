@@ -31,9 +31,10 @@ Speed
 -----
 A flow bound from a :class:`~shimmylib.engines.system.System` evaluates its field with the system's
 Numba kernel (:attr:`~shimmylib.engines.system.System.numba_rhs`, a few microseconds per call instead
-of some thirty for the generated NumPy code) and keeps the system and parameters in :attr:`Flow.bound`,
-from which :func:`~shimmylib.engines.dynamics.variational.variational_flow` compiles the variational
-equations too. The exact Jacobian (generated NumPy code) is evaluated only where it is needed: by the
+of some thirty for the generated NumPy code) and keeps the system and parameters in :attr:`Flow.bound`
+(the kernel, :attr:`Flow.kernel`, is derived from them), from which
+:func:`~shimmylib.engines.dynamics.variational.variational_flow` compiles the variational equations
+too. The exact Jacobian (generated NumPy code) is evaluated only where it is needed: by the
 stiffness checks and by the implicit method after a switch.
 """
 
@@ -100,12 +101,8 @@ class Flow:
         ``rate_above(t, x, level) -> bool``, whether that decay rate exceeds ``level``: a cheaper
         form of the stiffness test (see :meth:`rate_exceeds`, used when not given).
     bound : (System, ndarray (k,)) or None
-        The system and parameter vector the flow was bound from by :meth:`from_system` (None for a
-        flow given by its functions); lets the variational equations be compiled as well.
-    kernel : (callable, ndarray (k,)) or None
-        The Numba kernel ``rhs(x, q, out)`` of ``fun`` and its parameters ``q``, when ``fun`` is one
-        (:func:`kernel_field`); DOP853 then takes its steps in compiled code
-        (:class:`~shimmylib.engines.dynamics.kernels.KernelDOP853`).
+        The system and parameter vector whose Numba kernel ``fun`` is (:meth:`from_system`, and the
+        variational flows of such a flow); None for a flow given by its functions.
     """
 
     fun: Callable[[float, np.ndarray], np.ndarray]
@@ -114,7 +111,6 @@ class Flow:
     decay_rate: Callable[[float, np.ndarray], float] | None = field(default=None, repr=False)
     rate_above: Callable[[float, np.ndarray, float], bool] | None = field(default=None, repr=False)
     bound: tuple | None = field(default=None, repr=False)
-    kernel: tuple | None = field(default=None, repr=False)
 
     @classmethod
     def from_system(cls, system, par: ArrayLike) -> "Flow":
@@ -145,7 +141,7 @@ class Flow:
                                  f"got {values.size}")
             J, q = system._compiled("jac"), tuple(values.tolist())
             return cls(kernel_field(system.numba_rhs, n, values), n, lambda t, x: J(*x.tolist(), *q),
-                       bound=(system, values), kernel=(system.numba_rhs, values))
+                       bound=(system, values))
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
             return system.f(x[:, None], values)[:, 0]
@@ -154,6 +150,13 @@ class Flow:
             return system.jac(x[:, None], values)[:, :, 0]
 
         return cls(fun, n, jac)
+
+    @property
+    def kernel(self) -> tuple | None:
+        """``(rhs, q)``: the Numba kernel ``rhs(x, q, out)`` that ``fun`` evaluates and its parameters, for a
+        bound flow (None otherwise); DOP853 then takes its steps in compiled code
+        (:class:`~shimmylib.engines.dynamics.kernels.KernelDOP853`)."""
+        return None if self.bound is None else (self.bound[0].numba_rhs, self.bound[1])
 
     def check_state(self, x0: ArrayLike) -> np.ndarray:
         """``x0`` as a float array of shape ``(n,)``; :class:`ValueError` if it is not a finite one."""

@@ -21,10 +21,9 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
-from ..system import System, from_sympy
+from ..system import System, from_source
 from .flows import Budget, Flow, Status, Trajectory, integrate, kernel_field
 
 __all__ = ["RTOL", "ATOL", "Propagation", "variational_flow", "tangent_system", "propagate", "monodromy",
@@ -79,8 +78,9 @@ def variational_flow(flow: Flow, k: int) -> Flow:
     slows the Newton iterations of an implicit method, never changes the solution); its decay rate is
     the state's. For a flow bound from a :class:`~shimmylib.engines.system.System`
     (:attr:`Flow.bound`) the augmented field is the Numba kernel of the variational system
-    (:func:`tangent_system`), compiled once per system and ``k``; otherwise it is assembled from
-    ``flow.fun`` and ``flow.jac`` at every call.
+    (:func:`tangent_system`), compiled once per system and ``k``, and the augmented flow is bound to
+    ``(tangent_system(system, k), par)``; otherwise it is assembled from ``flow.fun`` and ``flow.jac``
+    at every call.
     """
     if flow.jac is None:
         raise ValueError("variational equations need the flow's Jacobian (Flow.jac)")
@@ -88,11 +88,11 @@ def variational_flow(flow: Flow, k: int) -> Flow:
         raise ValueError(f"number of tangent vectors k must be a positive integer, got {k!r}")
     n = flow.n
 
-    kernel = None
+    bound = None
     if flow.bound is not None:
         system, par = flow.bound
-        kernel = (tangent_system(system, int(k)).numba_rhs, par)
-        fun = kernel_field(kernel[0], n + n * k, par)
+        bound = (tangent_system(system, int(k)), par)
+        fun = kernel_field(bound[0].numba_rhs, n + n * k, par)
     else:
         def fun(t: float, z: np.ndarray) -> np.ndarray:
             x = z[:n]
@@ -102,7 +102,7 @@ def variational_flow(flow: Flow, k: int) -> Flow:
         return _block(flow.jac(t, z[:n]), k)
 
     return Flow(fun, n + n * k, jac, decay_rate=lambda t, z: flow.rate(t, z[:n]),
-                rate_above=lambda t, z, level: flow.rate_exceeds(t, z[:n], level), kernel=kernel)
+                rate_above=lambda t, z, level: flow.rate_exceeds(t, z[:n], level), bound=bound)
 
 
 @functools.lru_cache(maxsize=None)
@@ -115,11 +115,21 @@ def tangent_system(system: System, k: int) -> System:
     """
     if not (isinstance(k, int) and k >= 1):
         raise ValueError(f"number of tangent vectors k must be a positive integer, got {k!r}")
+    vectors = tuple(f"_v{i}_{j}" for i in range(system.n) for j in range(k))
+    return from_source(system.states + vectors, system.params, functools.partial(_tangent_equations, system, k),
+                       sources=[__file__], label=f"tangent_system({system.key}, {k})",
+                       name=f"{system.name} with {k} tangent vector(s)")
+
+
+def _tangent_equations(system: System, k: int) -> tuple:
+    """States ``(x, V)``, parameters and field ``(f(x), J(x) V)`` of :func:`tangent_system`, symbolically."""
+    import sympy as sp
+
     x, q = system._symbols
     n = system.n
     V = sp.Matrix(n, k, sp.symbols(f"_v0:{n}_0:{k}"))
     JV = sp.Matrix(system.exprs).jacobian(x) * V
-    return from_sympy([*x, *V], q, [*system.exprs, *JV], name=f"{system.name} with {k} tangent vector(s)")
+    return (*x, *V), q, [*system.exprs, *JV]
 
 
 def _block(J: np.ndarray, k: int) -> np.ndarray:

@@ -1,0 +1,210 @@
+"""Linear solves with a bordered collocation matrix: condensation of every mesh interval, then a
+structured elimination of the system left in the mesh-point values (as AUTO-07p solves it).
+
+:class:`CondensedLU` factorises the matrix of :meth:`.collocation.Collocation.factor`; the work is done
+by the compiled kernels of :mod:`.kernels` (loaded, with Numba, on the first factorisation).
+
+References
+----------
+E. Doedel, H. B. Keller, J.-P. Kernevez, "Numerical analysis and control of bifurcation problems (II)",
+Int. J. Bifurcation and Chaos 1 (1991) 745-772 (condensation of parameters, nested elimination).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import scipy.linalg as sla
+
+from .arclength import permutation_parity
+
+__all__ = ["CondensedLU", "LAPACK_SIZE"]
+
+Array = np.ndarray
+
+#: Interval blocks of at least this size (``ncol * n`` rows) are factorised by LAPACK, one call per
+#: interval (blocked, faster for large systems); smaller ones by the compiled kernel, one call for
+#: all intervals. Both give factors in LAPACK's ``getrf`` layout.
+LAPACK_SIZE = 48
+
+
+@functools.cache
+def _kernels():
+    """The compiled kernels (imported on first use: Numba's import costs a fresh process 0.3 s)."""
+    from . import kernels
+
+    return kernels
+
+
+class CondensedLU:
+    """Factors of a bordered collocation matrix, by condensation of every mesh interval.
+
+    The matrix has the unknowns ``[X (n_nodes node values, node-major), y (q scalars)]`` and the rows
+    ``[collocation (ntst blocks of ncol * n rows), bottom (r rows)]``, with ``r = n + q``. Block ``i``
+    of the collocation rows involves the ``ncol + 1`` nodes of interval ``i`` (``A[i]``) and ``y``
+    (``C[i]``); the bottom rows ``B`` are dense. Multiplying block ``i`` by ``K_i^{-1}``, the inverse of
+    its columns of the interior nodes and the last node (LU factors with partial pivoting), expresses
+    these nodes through the first node and ``y``: ``x_{i+1} = M_i x_i + E_i y + ...`` (``M_i`` is the
+    interval's transfer matrix). The interior nodes are eliminated from the bottom rows too, which
+    leaves a system in the ``ntst + 1`` mesh-point values and ``y``: ``ntst`` transfer equations and
+    the bottom rows. Its mesh points ``x_1, ..., x_{ntst-1}`` are eliminated one after the other, each
+    from the two transfer equations it appears in with partial pivoting (an almost block diagonal
+    elimination) and from the bottom rows, leaving a dense system in ``x_0``, ``x_ntst`` and ``y``
+    (``2 n + q`` unknowns). Every step works on blocks of ``n`` or ``ncol * n`` rows, in compiled code.
+
+    Parameters
+    ----------
+    A : array (ntst, ncol * n, (ncol + 1) * n)
+        Collocation blocks (rows of the interval, columns of its nodes).
+    C : array (ntst, ncol * n, q)
+        The collocation rows' entries in the columns of ``y``.
+    B : array (n + q, n * n_nodes + q), or None
+        Bottom rows; None gives only the local elimination (:attr:`maps`), without solves.
+
+    Raises
+    ------
+    ValueError
+        If the shapes of ``A``, ``C`` and ``B`` do not fit together.
+    RuntimeError
+        If an entry is not finite or a block ``K_i`` or the condensed matrix is exactly singular.
+    """
+
+    def __init__(self, A: Array, C: Array, B: Array | None):
+        N, mn, width = A.shape
+        n = width - mn
+        if n <= 0 or mn % n:
+            raise ValueError(f"A must have shape (ntst, ncol * n, (ncol + 1) * n), got {A.shape}")
+        if not np.all(np.isfinite(A)):
+            raise RuntimeError("matrix not finite")
+        self._setup(N, n, mn // n, C, B)
+        self._K = np.empty((N, mn, mn))
+        self._piv = np.empty((N, mn), dtype=np.int64)
+        #: K_i^{-1} [A0_i, C_i]: the interval's nodes 1..m in terms of its first node and y
+        self._F = np.empty((N, mn, n + self.q))
+        A = np.ascontiguousarray(A, dtype=float)
+        if mn >= LAPACK_SIZE:
+            self._sign_K = _lapack_condense(A, self._C, self._K, self._piv, self._F)
+            return
+        status, self._sign_K = _kernels().condense(A, self._C, self._K, self._piv, self._F)
+        if status:
+            raise RuntimeError("Factor is exactly singular")
+
+    @classmethod
+    def from_jacobian(cls, J: Array, T: float, Dh: Array, L: Array, C: Array, B: Array | None) -> "CondensedLU":
+        """The factors of the collocation matrix whose blocks ``A[i, c, :, j, :] = Dh[i, c, j] I -
+        T J[i, c] L[c, j]`` are assembled in compiled code (:func:`.kernels.collocation_blocks`).
+
+        ``J`` (ntst, ncol, n, n): the field's Jacobian at the Gauss points; ``T``: the period; ``Dh``
+        (ntst, ncol, ncol + 1): the Lagrange polynomials' derivatives at the Gauss points over the
+        interval lengths; ``L`` (ncol, ncol + 1): their values; ``C`` and ``B`` as for the class.
+        """
+        N, m, n = J.shape[:3]
+        if J.shape != (N, m, n, n) or Dh.shape != (N, m, m + 1) or L.shape != (m, m + 1):
+            raise ValueError(f"inconsistent shapes J {J.shape}, Dh {Dh.shape}, L {L.shape}")
+        A = _kernels().collocation_blocks(np.ascontiguousarray(J, dtype=float), float(T),
+                                          np.ascontiguousarray(Dh, dtype=float), np.ascontiguousarray(L, dtype=float))
+        return cls(A, C, B)
+
+    def rebordered(self, C: Array, B: Array | None) -> "CondensedLU":
+        """The factors of the matrix with the same collocation blocks and other scalar columns ``C``
+        and bottom rows ``B``: the intervals' factors are shared, only ``K_i^{-1} C_i`` is new."""
+        lu = CondensedLU.__new__(CondensedLU)
+        lu._setup(self.N, self.n, self.m, C, B)
+        lu._K, lu._piv, lu._sign_K = self._K, self._piv, self._sign_K
+        lu._F = _kernels().rebordered(self._K, self._piv, self._F, lu._C, self.n)
+        return lu
+
+    def _setup(self, N: int, n: int, m: int, C: Array, B: Array | None) -> None:
+        """Check ``C`` and ``B`` against the sizes and keep them (``B`` split as the kernels take it)."""
+        self.N, self.n, self.m, self.q = N, n, m, C.shape[2]
+        q, self.r = self.q, n + self.q
+        if C.shape[:2] != (N, m * n) or (B is not None and B.shape != (n + q, n * (N * m + 1) + q)):
+            raise ValueError(f"inconsistent shapes: C {C.shape}, B {None if B is None else B.shape} for "
+                             f"ntst {N}, ncol {m}, n {n}")
+        if not (np.all(np.isfinite(C)) and (B is None or np.all(np.isfinite(B)))):
+            raise RuntimeError("matrix not finite")
+        self._C = np.ascontiguousarray(C, dtype=float)
+        self._B = None
+        if B is not None:
+            k = (m - 1) * n
+            Bn = B[:, : n * (N * m + 1)].reshape(self.r, N * m + 1, n)
+            self._B = (np.ascontiguousarray(Bn[:, :-1].reshape(self.r, N, m, n)[:, :, 1:].reshape(self.r, N, k)),
+                       np.ascontiguousarray(Bn[:, ::m]), np.ascontiguousarray(B[:, n * (N * m + 1):]))
+        self._elimination: tuple | None = None  # (W, ipiv, Lb, Mf, pivf), made on first use
+        self._sign_S = 0.0
+
+    @property
+    def maps(self) -> Array:
+        """Maps from the first node of each interval to its other nodes, ``(ntst, ncol, n, n)``; the
+        last of each (``[:, -1]``) is the interval's transfer matrix."""
+        return -self._F[:, :, : self.n].reshape(self.N, self.m, self.n, self.n)
+
+    def monodromy(self) -> Array:
+        """The product of the intervals' transfer matrices, ``M_{ntst-1} ... M_0`` (n, n): the
+        monodromy matrix of the linearised collocation equations."""
+        return _kernels().transfer_product(self._F, self.n)
+
+    def _eliminated(self) -> tuple:
+        """Factors of the condensed system (see :func:`.kernels.eliminate`), made once."""
+        if self._B is None:
+            raise ValueError("this condensation has no bottom rows: it gives the local maps only")
+        if self._elimination is None:
+            N, n, q, r = self.N, self.n, self.q, self.r
+            factors = (np.empty((N, 2 * n, 3 * n + q)), np.zeros((N, n), dtype=np.int64), np.empty((N, r, n)),
+                       np.empty((2 * n + q, 2 * n + q)), np.empty(2 * n + q, dtype=np.int64))
+            status, self._sign_S = _kernels().eliminate(self._F, *self._B, *factors)
+            if status:
+                raise RuntimeError("Factor is exactly singular")
+            self._elimination = factors
+        return self._elimination
+
+    def solve(self, b: Array, trans: str = "N") -> Array:
+        """Solution ``x`` of ``A x = b`` (``trans="N"``) or ``A^T x = b`` (``trans="T"``), ``b`` of shape
+        ``(size,)``."""
+        if trans not in ("N", "T"):
+            raise ValueError(f"trans must be 'N' or 'T', got {trans!r}")
+        factors = self._eliminated()
+        b = np.ascontiguousarray(b, dtype=float)
+        size = self.n * (self.N * self.m + 1) + self.q
+        if b.shape != (size,):
+            raise ValueError(f"b must have shape ({size},), got {b.shape}")
+        kernel = _kernels().solve if trans == "N" else _kernels().solve_transposed
+        return kernel(self._K, self._piv, self._F, self._B[0], *factors, b, self.m)
+
+    def det_sign(self) -> float:
+        """Sign of the determinant of the (uncondensed) matrix."""
+        self._eliminated()
+        return float(self._sign_K * self._sign_S * _condensation_parity(self.N, self.n, self.m, self.q))
+
+
+def _lapack_condense(A: Array, C: Array, K: Array, piv: Array, F: Array) -> float:
+    """:func:`.kernels.condense` by LAPACK, interval by interval (same outputs); returns the sign of
+    ``prod_i det K_i``."""
+    n = A.shape[2] - A.shape[1]
+    sign = 1.0
+    for i in range(A.shape[0]):
+        lu, p = sla.lu_factor(A[i, :, n:], check_finite=False)
+        d = np.diag(lu)
+        if np.any(d == 0):
+            raise RuntimeError("Factor is exactly singular")
+        K[i], piv[i] = lu, p
+        F[i] = sla.lu_solve((lu, p), np.concatenate([A[i, :, :n], C[i]], axis=1), check_finite=False)
+        sign *= np.prod(np.sign(d)) * (-1.0) ** np.count_nonzero(p != np.arange(p.size))
+    return float(sign)
+
+
+@functools.cache
+def _condensation_parity(N: int, n: int, m: int, q: int) -> int:
+    """Sign of the row and column reorderings that take the interval-transformed matrix of
+    :class:`CondensedLU` to ``[[I, F], [0, S]]`` form (interior unknowns first; ``S`` with the columns
+    ``x_0, ..., x_N, y``)."""
+    k = (m - 1) * n
+    block = np.arange(N)[:, None] * (m * n)
+    row_order = np.concatenate([(block + np.arange(k)).ravel(), (block + k + np.arange(n)).ravel(),
+                                N * m * n + np.arange(n + q)])
+    nodes = np.arange(N * m + 1)
+    interior, mesh = nodes[nodes % m != 0], nodes[nodes % m == 0]
+    node_order = np.concatenate([interior, mesh])
+    col_order = np.concatenate([(node_order[:, None] * n + np.arange(n)).ravel(), n * nodes.size + np.arange(q)])
+    return permutation_parity(row_order) * permutation_parity(col_order)
