@@ -138,8 +138,29 @@ def test_linear_regime_stop_waits_out_the_slow_nonlinear_decay_near_the_basin_bo
     res = integrate(FIELD, [[r0, 0, 0]], [1.0, 1.0, 1.0], t_final, rules, linear=linear, rtol=1e-10, atol=1e-12)
     if margin < 0:
         assert res.status[0] == UNDECIDED and res.t_end[0] == pytest.approx(t_final)
-    else:
-        assert res.status[0] in (CONVERGED, PREDICTED)
+    else:  # not stopped while r > 1/2 (t < 3.7 s), where the cubic term is at least a quarter of the linear one
+        t_half = 0.5 * math.log((1 / 0.5**2 - 1) / (1 / r0**2 - 1))
+        assert res.status[0] in (CONVERGED, PREDICTED) and res.t_end[0] > t_half
+
+
+def test_a_defective_linearisation_runs_without_the_linear_regime_stop():
+    """A Jordan block (one eigenvector for the double eigenvalue -1) gets no stop, and no error; a
+    diagonalisable Jacobian in the same batch keeps its stop."""
+    from shimmylib.engines.basins.batched import PREDICTED
+
+    jordan = np.array([[-1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    linear = _linear_regime(np.stack([jordan, -np.eye(3)]), np.ones(3), 20.0)
+    assert linear.interval[0] == 0.0 and linear.interval[1] > 0.0
+    field = compile_field([-X[0] + X[1], -X[1], -X[2]], X, M)  # x' = jordan x
+    rules = StopRules.make(3, lower=-5, upper=5, cell_half=1e-3)
+    x0 = [[0.5, 0.5, 0.5]]
+    full = integrate(field, x0, np.zeros(3), 20.0, rules, rtol=1e-8, atol=1e-10)
+    res = integrate(field, x0, np.zeros(3), 20.0, rules, linear=linear.take([0]), rtol=1e-8, atol=1e-10)
+    assert full.status[0] == CONVERGED
+    for name in ("status", "t_end", "x_end", "n_steps"):
+        np.testing.assert_array_equal(getattr(res, name), getattr(full, name))
+    assert integrate(FIELD, [[1.0, 0, 0]], np.zeros(3), 20.0, rules, linear=linear.take([1]),
+                     rtol=1e-8, atol=1e-10).status[0] == PREDICTED
 
 
 def test_linear_regime_stop_on_the_wheel_only_shortens_runs_that_enter_the_cube():

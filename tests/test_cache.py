@@ -211,6 +211,21 @@ def test_a_module_file_is_found_without_importing_its_package(package):
     assert not [m for m in sys.modules if m == "fpkg" or m.startswith("fpkg.")]
 
 
+def test_a_package_directory_wins_over_a_module_of_the_same_name_as_in_python(package):
+    """``fpkg/sub/__init__.py`` and ``fpkg/sub.py`` side by side: the one Python imports is fingerprinted."""
+    import fpkg
+
+    root = Path(fpkg.__file__).parent
+    (root / "sub").mkdir()
+    (root / "sub" / "__init__.py").write_text("WHICH = 'package'\n")
+    (root / "sub.py").write_text("WHICH = 'module'\n")
+    for mod in [m for m in sys.modules if m == "fpkg" or m.startswith("fpkg.")]:
+        del sys.modules[mod]
+    found = cache._module_file("fpkg.sub")
+    assert found == root / "sub" / "__init__.py"
+    assert importlib.import_module("fpkg.sub").WHICH == "package" and Path(sys.modules["fpkg.sub"].__file__) == found
+
+
 def test_parsed_modules_are_remembered_on_disk_and_a_garbled_memo_is_parsed_again(tmp_path, monkeypatch, package):
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "cache"))
     algo = importlib.import_module("fpkg.algo")

@@ -385,14 +385,33 @@ def test_period_doubling_of_an_exact_flip_is_located():
         assert flip == pytest.approx(-np.exp(2 * np.pi * u[-1]), rel=1e-8)
 
 
-@pytest.mark.parametrize("parameters, n_columns", [(True, 0), (False, 0), (False, 1), (True, 2)])
-def test_condensed_solves_match_the_assembled_matrix(parameters, n_columns):
+def with_a_slaved_state(field: VectorField) -> VectorField:
+    """``field`` (2 states) and a third state ``z' = -z + x y`` (odd ``n`` for the permutation parity)."""
+    def f(x, par):
+        return np.concatenate([field.f(x[:2], par), [-x[2] + x[0] * x[1]]])
+
+    def jac(x, par):
+        J = np.zeros((3, 3) + np.shape(x[0]))
+        J[:2, :2] = field.jac(x[:2], par)
+        J[2] = [x[1], x[0], -np.ones_like(x[0])]
+        return J
+
+    return VectorField(3, f, jac, lambda x, par, k: np.concatenate([field.dpar(x[:2], par, k), [np.zeros_like(x[0])]]))
+
+
+@pytest.mark.parametrize("parameters, n_columns, n, ntst", [(True, 0, 2, 12), (False, 0, 2, 12), (False, 1, 2, 12),
+                                                            (True, 2, 2, 12), (True, 0, 3, 12), (False, 1, 3, 12),
+                                                            (True, 2, 3, 11)])
+def test_condensed_solves_match_the_assembled_matrix(parameters, n_columns, n, ntst):
     """The condensed factorisation solves ``A x = b`` and ``A^T x = b`` with the bordered Jacobian
-    assembled independently (sparse COO, dense solve) and gives the sign of its determinant."""
+    assembled independently (sparse COO, dense solve) and gives the sign of its determinant (odd and
+    even ``n`` and ``ntst``: the sign of the elimination's column permutation depends on both)."""
     c = 0.8
-    coll = Collocation(normal_form(c), [0.1], [0], ntst=12, ncol=4)
+    field = normal_form(c) if n == 2 else with_a_slaved_state(normal_form(c))
+    coll = Collocation(field, [0.1], [0], ntst=ntst, ncol=4)
     rng = np.random.default_rng(3)
     tau, x = circle(1.0)
+    x = x if n == 2 else np.vstack([x, 0.5 * x[0] * x[1]])
     u = coll.from_samples(tau, x * (1 + 0.1 * np.cos(6 * np.pi * tau)), 7.0, np.array([0.1]))
     coll.set_reference(u + 0.01 * rng.standard_normal(u.size))
     J = coll.jacobian(u).toarray()
@@ -412,6 +431,15 @@ def test_condensed_solves_match_the_assembled_matrix(parameters, n_columns):
         assert coll.factor(u, rows=flipped, columns=columns, parameters=parameters).det_sign() == -lu.det_sign()
     with pytest.raises(ValueError, match="rows"):
         coll.factor(u, rows=rows[:, :-1], columns=columns, parameters=parameters)
+
+
+@pytest.mark.parametrize("bad", [0.0, np.nan, np.inf])
+def test_a_zero_or_non_finite_pivot_is_a_singular_status(bad):
+    from shimmylib.engines.continuation import kernels
+
+    M = np.array([[bad, 1.0], [0.0, 1.0]])
+    assert kernels._eliminate_columns(M, 2, np.zeros(2, dtype=np.int64)) == (1, 0.0)
+    assert kernels._eliminate_columns(np.array([[2.0, 1.0], [1.0, 1.0]]), 2, np.zeros(2, dtype=np.int64)) == (0, 1.0)
 
 
 def test_condensed_maps_are_the_linearised_collocation_equations():

@@ -218,14 +218,18 @@ def test_the_linear_regime_stop_leaves_every_wheel_series_unchanged():
     points, and for both rules on slow transients: the same runs return, so the series and the LIMs are
     identical; the stop shortens returning runs only."""
     cells = [(0.0, 0.5), (-0.1, 0.72), (0.05, 6.0), (-0.05, 9.8), (-0.15, 14.0)]
+    stops = [True, True, True, False, True]  # at V = 9.8 (next to the Hopf point) the runs converge first
     for slow in (False, True):
         full = DynIn(n_runs=30, linear_stop=False, slow_as_converging=slow)
         problems = [integrity.shimmy_problem(P.replace(k_nl=k), V) for k, V in cells]
         seeds = list(range(len(cells)))
-        for a, b in zip(full.estimate(problems, seeds), full.replace(linear_stop=True).estimate(problems, seeds)):
+        for a, b, stop in zip(full.estimate(problems, seeds), full.replace(linear_stop=True).estimate(problems, seeds),
+                              stops):
             assert a.radius == b.radius and np.array_equal(a.x0, b.x0) and np.array_equal(a.returned, b.returned)
             np.testing.assert_array_equal(a.d_min[~a.returned], b.d_min[~b.returned])
             predicted = b.status == batched.PREDICTED
+            assert predicted.any() or not stop  # every cell away from the Hopf point is shortened
+            assert b.n_predicted == predicted.sum() and a.n_predicted == 0
+            assert (f"{b.n_predicted} run(s) stopped in the linear regime" in b.reason) is bool(b.n_predicted)
             assert np.all(a.status[predicted] == batched.CONVERGED)
             assert np.all(b.t_end[predicted] < a.t_end[predicted])
-        assert predicted.any()

@@ -162,6 +162,38 @@ def test_a_stale_entry_is_found_when_the_expressions_are_built(model_file, monke
         assert np.allclose(checked.f([1.0, 0.0], [0.0, 1.5]), [-1.0, 1.5])  # checked before any code is loaded
 
 
+def test_a_stale_entry_files_the_new_model_under_its_own_key(model_file):
+    """Model A computes f; model B (same sources, other expressions) then generates its Jacobian: that
+    code must be filed under B's key, so that A, built from expressions, still gets its own Jacobian."""
+    x, par = [1.0, 0.0], [0.0, 1.5]
+    jac_a, jac_b = [[-3.0, -1.5], [1.5, -1.0]], [[-3.0, 1.5], [-1.5, -1.0]]  # by hand, omega -> -omega
+    _lazy([], model_file).f(x, par)
+    stale = _lazy([], model_file, omega_sign=-1)
+    with pytest.warns(system_module.StaleModelWarning, match="rewritten"):
+        assert np.allclose(stale.jac(x, par), jac_b, rtol=1e-15)
+    fresh_a = from_sympy([X, Y], [MU, W], [MU * X - W * Y - X * (X**2 + Y**2), W * X + MU * Y - Y * (X**2 + Y**2)])
+    assert np.allclose(fresh_a.jac(x, par), jac_a, rtol=1e-15)
+    assert np.allclose(_lazy([], model_file, omega_sign=-1).jac(x, par), jac_b, rtol=1e-15)
+
+
+@pytest.mark.parametrize("handed", ["numba_rhs", "jac"])
+def test_a_stale_entry_found_after_code_was_handed_out_raises(model_file, handed):
+    """Code of the old expressions held by a caller (a flow) cannot be dropped: a named error, and the
+    system itself then serves the new model."""
+    x, par = [1.0, 0.0], [0.0, 1.5]
+    first = _lazy([], model_file)
+    first.numba_rhs if handed == "numba_rhs" else first.jac(x, par)
+    stale = _lazy([], model_file, omega_sign=-1)
+    stale.numba_rhs if handed == "numba_rhs" else stale._compiled("jac")  # the old model's code, unchecked
+    with pytest.warns(system_module.StaleModelWarning), pytest.raises(system_module.StaleModelError, match=handed):
+        stale.exprs
+    assert np.allclose(stale.jac(x, par), [[-3.0, 1.5], [-1.5, -1.0]], rtol=1e-15)
+    if handed == "numba_rhs":
+        out = np.zeros(2)
+        stale.numba_rhs(np.array(x), np.array(par), out)
+        assert np.allclose(out, [-1.0, -1.5], rtol=1e-15)
+
+
 @pytest.mark.parametrize("damage", ["{not json", '{"key": 3}', ""])
 def test_a_corrupt_entry_is_rebuilt(model_file, damage):
     _lazy([], model_file).key
@@ -200,6 +232,7 @@ def test_the_wheel_in_a_fresh_process_with_its_code_on_disk_imports_no_sympy(tmp
             "from shimmylib.models.paper import paper_params; s = towed_wheel.system(5); "
             "par = [2.0, *paper_params().values().values()]; x = [0.1, 0.2, 0.05, 0.0, 0.1]; "
             "s.f(x, par); s.jac(x, par); s.dpar(x, par, 'V'); brush_tyre.system(4).key; rigid_wheel.system().key; "
+            "from shimmylib.analyses import stability; stability.characteristic_polynomial(paper_params()); "
             "print('sympy' in sys.modules)")
     env = {**__import__("os").environ, "SHIMMYLIB_CACHE": str(tmp_path)}
     env.pop(system_module.VERIFY_ENV, None)

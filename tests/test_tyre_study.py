@@ -131,14 +131,15 @@ def test_conclusion_rules_on_synthetic_results():
                  "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2))}}
     lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.array([[0.1, 0.2], [0.3, 0.4]]),
                   "stable": np.ones((2, 2), bool)}}
-    v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
-    assert list(v.values()) == [True, True, True, True, True]
-    # the static equilibria inside the box bound the LIM: an estimate above their distance fails the rule
+    rows = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])
+    assert [r["holds"] for r in rows] == [True, True, True, None, True]
+    assert rows[3]["verdict"] == "n/a" and rows[4]["numbers"].startswith("raises: yes")  # no NS point: nothing to test
+    # the static equilibria inside the box bound the LIM: an estimate above their distance is estimator error
     far = {"x": {"k_nl": lims["x"]["k_nl"], "distance": np.array([np.inf, 0.5]), "box": np.array(0.46)}}
     near = {"x": far["x"] | {"distance": np.array([np.inf, 0.35])}}
     assert ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], far)[4]["numbers"].endswith("within the grid")
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], near)[4]
-    assert r["holds"] is False and "LIM / distance there 0.86-1.14" in r["numbers"]
+    assert r["holds"] is None and "LIM / distance there 0.86-1.14" in r["numbers"] and "estimator error" in r["numbers"]
     # D2's quasiperiodicity verdict replaces rule (4) where given
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], quasi={"x": (False, "a torus over 3 < V < 5")})[3]
     assert r["holds"] is False and r["cell"] == "does not hold: a torus over 3 < V < 5"
@@ -159,11 +160,71 @@ def test_conclusion_rules_on_synthetic_results():
     assert r[ts.CONCLUSIONS[1]]["holds"] is None and r[ts.CONCLUSIONS[2]]["verdict"] is None
 
 
+def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap():
+    """Rule (5) on hand-made maps: k_nl = 0, a softening before the box (-0.05) and one past it (-0.1)."""
+    own = {"x": [(0.2, 90.0)]}
+    tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
+    cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
+                 "k_nl": np.array([0.0, -0.1]), "amplitude": np.array([0.8, 0.3]),
+                 "stable": np.array([True, True]), "ns": np.zeros((0, 2))}}
+    k = np.array([0.05, 0.0, -0.05, -0.1])
+    L = {"k_nl": k, "radius": np.array([[0.1, 0.1], [0.1, 0.2], [0.3, 0.4], [0.05, 0.06]]),
+         "stable": np.ones((4, 2), bool), "n_undecided": np.zeros((4, 2)), "runs": np.array(10)}
+    st = {"k_nl": k, "distance": np.array([np.inf, np.inf, 0.5, 0.3]), "box": np.array(0.46)}
+
+    def rule(L, st=st):
+        r = ts.conclusions(own, tunes, cyc, {"x": L}, [0.0, -0.1], {"x": st})[4]
+        return r["holds"], r["numbers"]
+
+    holds, text = rule(L)  # raised before the box, but far below the equilibria past it: a dynamic fall
+    assert holds is False and text.startswith("raises: yes") and "capped by static equilibria: no" in text
+    assert "LIM / distance there 0.17-0.20" in text
+    L["radius"][3] = [0.28, 0.29]  # capped by the equilibria past the box
+    assert rule(L)[0] is True
+    rows = ts.lim_rows(L, st)
+    assert rows["inside_box"].tolist() == [False, False, False, True]
+    assert np.allclose(rows["largest_ratio"][3], 0.29 / 0.3) and np.isnan(rows["largest_ratio"][:3]).all()
+    assert np.allclose(rows["median"], [0.1, 0.15, 0.35, 0.285]) and np.allclose(rows["undecided"], 0.0)
+    L["radius"][2] = [0.104, 0.209]  # within the 5 % margin at both speeds: not raised
+    holds, text = rule(L)
+    assert holds is False and text.startswith("raises: no") and "at 0/2 speeds" in text
+    L["radius"][2] = [0.3, 0.4]
+    L["n_undecided"][1] = [3, 0]  # 3 of the 40 runs of the compared rows (0 and -0.05): 7.5 %, decided
+    assert rule(L)[0] is True
+    L["n_undecided"][2] = [2, 0]  # 5 of 40: 12.5 % > 10 %
+    holds, text = rule(L)
+    assert holds is None and "12 % of their runs" in text and "too many to decide" in text
+    L["n_undecided"][:] = 0
+    k_off = np.array([0.05, -0.05, -0.15, -0.2])  # no 0 on the grid: no linear baseline
+    assert rule(L | {"k_nl": k_off}, st | {"k_nl": k_off})[0] is None
+
+
+def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown():
+    own = {"x": [(0.448, math.inf)]}
+    cyc = {"x": {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]), "k_nl": np.zeros(1),
+                 "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2))}}
+    lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.ones((2, 1)), "stable": np.ones((2, 1), bool)}}
+    tunes = {"x": {"v_max": np.array([math.inf, math.inf]), "v_min": np.array([0.5, 4.75])}}
+    quasi = {"x": (None, "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0")}
+    rows = ts.conclusions(own, tunes, cyc, lims, [0.0], quasi=quasi)
+    assert rows[0]["holds"] is True and "onset 0.448 -> 4.75, x10.6" in rows[0]["numbers"]
+    assert rows[3]["verdict"] == "n/a" and rows[3]["cell"] == \
+        "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0"
+    tunes["x"]["v_min"] = np.array([0.5, 0.8])  # the onset raised by less than a factor 2
+    assert ts.conclusions(own, tunes, cyc, lims, [0.0])[0]["holds"] is False
+    tunes["x"]["v_max"] = np.array([math.inf, 5.0])  # stabilised for good above 5 m/s
+    assert ts.conclusions(own, tunes, cyc, lims, [0.0])[0]["holds"] is True
+
+
 def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="model name"):
         ts.model("elastic")
     with pytest.raises(ValueError, match="V_grid"):
         ts.unstable_ranges(ts.paper_model(), P, [1.0, 0.5])
+    from shimmylib.engines.basins.lim import DynIn
+    for bad in ({"workers": 0}, {"chunk": 1.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            ts.lim_map("rigid", P, [0.0], [2.0], DynIn(n_runs=1), **bad)
 
 
 def test_a_thin_interval_between_two_grid_speeds_is_found_at_its_abscissa_peak():

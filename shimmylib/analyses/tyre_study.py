@@ -526,7 +526,19 @@ def _problem(model: WheelModel, p: Params, V: float) -> Problem:
 
 
 def box_radius(model: WheelModel) -> float:
-    """The largest LIM measurable in the model's box (the weighted distance of its nearest face)."""
+    """The largest LIM measurable in the model's box (the weighted distance of its nearest face).
+
+    Parameters
+    ----------
+    model : WheelModel
+        Its :attr:`WheelModel.box` (half-widths per state, in the states' units: rad, rad/s, m) and
+        :attr:`WheelModel.weights` define the box and the LIM's weighted norm.
+
+    Returns
+    -------
+    float
+        The radius, in the weighted norm (dimensionless, as the LIM).
+    """
     return basins.box_radius(_space(model))
 
 
@@ -556,8 +568,13 @@ def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynI
     dict of arrays of shape ``(len(k_nl), len(V))`` (and the axes ``k_nl``, ``V``)
         ``radius`` (smallest estimate), ``lower_bound`` (largest certified bound),
         ``limited_by_box`` (bool: the smallest estimate is the box radius), ``n_undecided`` (summed
-        over seeds) and ``stable`` (bool).
+        over seeds) and ``stable`` (bool); ``runs``, the estimator's runs per cell over all seeds
+        (the total that ``n_undecided`` counts out of).
     """
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
     k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
     if k_nl.ndim != 1 or V.ndim != 1 or not k_nl.size or not V.size:
         raise ValueError("k_nl and V must be non-empty one-dimensional grids")
@@ -579,7 +596,8 @@ def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynI
     best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
     return {"k_nl": k_nl, "V": V, "radius": np.min(out[0], axis=2), "lower_bound": np.max(out[1], axis=2),
             "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
-            "n_undecided": np.sum(out[3], axis=2), "stable": np.array(stable)}
+            "n_undecided": np.sum(out[3], axis=2), "stable": np.array(stable),
+            "runs": np.array(estimator.n_runs * len(seeds))}
 
 
 def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarray, np.ndarray]:
@@ -629,7 +647,7 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
 #: rigid wheel (the estimator, and the paper's wheel's map, are chapter 6's: :func:`lim_study`).
 PRESETS: dict[str, dict] = {
     "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "max_evaluations": 80, "k_nl": (0.0, -0.1), "cycle_steps": 40,
-             "ntst": 16, "lim_V": 2, "lim_k_nl": 3},
+             "ntst": 16, "lim_V": 2, "lim_k_nl": 5},
     "book": {"N": 10, "convergence_N": (5, 10, 20, 40, 80), "n_V": 300, "n_grid": 8, "max_evaluations": 100, "k_nl": (0.0, -0.05, -0.1),
              "cycle_steps": 120, "ntst": 40, "lim_V": 9, "lim_k_nl": 5},
     "paper": {"N": 20, "convergence_N": (5, 10, 20, 40, 80, 160), "n_V": 600, "n_grid": 12, "max_evaluations": 200, "k_nl": tuple(np.linspace(0.1, -0.2, 13)),
@@ -741,11 +759,24 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
     is returned. The others: :func:`lim_map` on ``PRESETS[quality]["lim_k_nl"]`` softenings over
     :data:`~shimmylib.models.paper.FIG10_K_NL` and ``lim_V`` speeds over :data:`LIM_V`.
 
+    Parameters
+    ----------
+    name : str
+        ``"paper"`` or a key of :data:`LIM_V` (``"string"``, ``"rigid"``).
+    p : Params
+        The wheel and absorber; its ``k_nl`` is replaced by the grid's.
+    quality : str
+        ``"test"``, ``"book"`` or ``"paper"``: the estimator and seeds of
+        :data:`shimmylib.analyses.integrity.QUALITY` and the grid of :data:`PRESETS`.
+    workers : int
+        Processes for the map (at least 1).
+
     Returns
     -------
     dict
-        ``k_nl``, ``V`` and, of shape ``(len(k_nl), len(V))``, ``radius``, ``lower_bound``,
-        ``limited_by_box``, ``n_undecided``, ``stable``.
+        ``k_nl`` (shape ``(n,)``), ``V`` (m/s, shape ``(m,)``) and, of shape ``(n, m)``,
+        ``radius``, ``lower_bound`` (weighted norm), ``limited_by_box``, ``n_undecided``,
+        ``stable``; ``runs``, the runs per cell over all seeds.
     """
     Q, res = integrity.QUALITY[quality], PRESETS[quality]
     est, seeds = Q.dynin(), list(range(Q.n_seeds))
@@ -754,8 +785,8 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
         V = np.concatenate([np.linspace(*FIG10_V[0], Q.n_V), np.linspace(*FIG10_V[1], Q.n_V)])
         g = integrity.lim_grid(p, k_nl, V, est, seeds, workers=workers, progress=False)
         right = slice(Q.n_V, None)
-        return {"k_nl": k_nl, "V": V[right]} | {key: g[key][:, right] for key in
-                                                 ("radius", "lower_bound", "limited_by_box", "n_undecided", "stable")}
+        return {"k_nl": k_nl, "V": V[right], "runs": np.array(est.n_runs * len(seeds))} | {
+            key: g[key][:, right] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "stable")}
     if name not in LIM_V:
         raise ValueError(f"name must be 'paper' or one of {sorted(LIM_V)}, got {name!r}")
     return lim_map(name, p, np.linspace(*FIG10_K_NL, res["lim_k_nl"]).round(12), np.linspace(*LIM_V[name], res["lim_V"]),
@@ -771,6 +802,25 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
     distance reaches the box radius (Brent's method; NaN if it does not within the range): for
     softer ``k_nl`` a non-trivial equilibrium, which is not in the basin of ``x = 0``, lies inside
     the ball the LIM can measure.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`MODELS`.
+    p : Params
+        The wheel and absorber (``k_nl`` replaced by each of ``k_nl``).
+    k_nl : sequence of float
+        The softenings (the LIM map's rows), in :class:`~shimmylib.models.paper.Params`' scaling.
+    V : float
+        The speed, m/s (the wheel is at rest at these equilibria: they do not depend on it).
+    quality : str
+        Key of :data:`PRESETS` (its ``N``).
+
+    Returns
+    -------
+    dict
+        ``k_nl`` and ``distance`` (shape ``(len(k_nl),)``, weighted norm), ``box`` and ``k_box``
+        (0-d arrays).
     """
     m = model(name, PRESETS[quality]["N"])
     box = box_radius(m)
@@ -803,44 +853,109 @@ def _length(bistable: np.ndarray, k: float) -> float:
 VERDICTS = {True: "holds", False: "does not hold", None: "undecided", "n/a": "not applicable"}
 
 
+#: The prefix by which :func:`shimmylib.analyses.simulate.quasi_verdict` marks its not-applicable case.
+_NA = "not applicable: "
+
+
 def _cell(holds: bool | None | str, numbers: str) -> str:
     return f"{VERDICTS[holds]}: {numbers}"
 
 
+#: Rule (5)'s bounds, fixed before any map was looked at. ``LIM_MARGIN``: a softening raises the LIM at
+#: a speed where it exceeds the LIM at ``k_nl = 0`` by more than 5 % (chapter 6's margin);
+#: ``LIM_CAPPED``: past the static loss of stability the LIM is capped by the static equilibria where
+#: it is at least 0.8 times their distance everywhere (a lower LIM is a dynamic fall, which the
+#: equilibria do not explain); ``LIM_ABOVE``: an estimate above 1.05 times that distance is an
+#: estimator error (the equilibria are outside the basin); ``UNDECIDED_MAX``: above 10 % of the runs
+#: of the compared rows undecided at ``t_final``, the estimates are too loose to decide.
+LIM_MARGIN, LIM_CAPPED, LIM_ABOVE, UNDECIDED_MAX = 0.05, 0.8, 1.05, 0.10
+
+
+def lim_rows(L: dict, static: dict | None = None) -> dict[str, np.ndarray]:
+    """Per softening (row) of a LIM map, the LIM over the speeds stable at every ``k_nl`` against the
+    distance of the nearest static equilibrium.
+
+    Parameters
+    ----------
+    L : dict
+        A :func:`lim_study` result (``runs`` and ``n_undecided`` optional).
+    static : dict or None
+        The :func:`static_study` result on ``L["k_nl"]`` (None: distances inf, none inside the box).
+
+    Returns
+    -------
+    dict of arrays of shape ``(len(k_nl),)``
+        ``k_nl``; ``distance`` (weighted norm, inf where there is none); ``inside_box`` (bool:
+        closer than the box radius); ``median``, ``largest`` (LIM over the stable speeds, NaN if
+        none); ``largest_ratio`` (largest LIM / distance, NaN outside the box); ``undecided``
+        (fraction of the row's runs undecided at ``t_final``, NaN without ``runs``).
+    """
+    ks, R = np.asarray(L["k_nl"], dtype=float), np.asarray(L["radius"], dtype=float)
+    cols = np.asarray(L["stable"], bool).all(axis=0)
+    d = np.full(ks.size, np.inf) if static is None else np.asarray(static["distance"], dtype=float)
+    inside = d < (np.inf if static is None else float(static["box"]))
+    Rc = R[:, cols]
+    med = np.median(Rc, axis=1) if cols.any() else np.full(ks.size, np.nan)
+    top = Rc.max(axis=1) if cols.any() else np.full(ks.size, np.nan)
+    undecided = np.full(ks.size, np.nan)
+    if "runs" in L and "n_undecided" in L and cols.any():
+        undecided = np.asarray(L["n_undecided"], dtype=float)[:, cols].sum(axis=1) / (float(L["runs"]) * cols.sum())
+    return {"k_nl": ks, "distance": d, "inside_box": inside, "median": med, "largest": top,
+            "largest_ratio": np.where(inside, top / d, np.nan), "undecided": undecided}
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "no"
+
+
 def _lim_verdict(L: dict, static: dict | None) -> tuple[bool | None, str]:
     """Rule (5) of :func:`conclusions` on one model's LIM map ``L`` and static equilibria ``static``."""
-    ks, R = np.asarray(L["k_nl"]), np.asarray(L["radius"])
+    rows = lim_rows(L, static)
+    ks, R = rows["k_nl"], np.asarray(L["radius"], dtype=float)
     cols = np.asarray(L["stable"], bool).all(axis=0)
     i0 = int(np.argmin(np.abs(ks)))
-    soft = ks < ks[i0]
+    if abs(ks[i0]) > 1e-9:
+        return None, f"no k_nl = 0 on the LIM map's grid (nearest {ks[i0]:g}): no linear-absorber baseline"
+    soft = ks < 0
     if not soft.any() or not cols.any():
         return None, "no softer k_nl or no stable speed on the LIM map"
-    base, best = R[i0, cols], np.max(R[soft][:, cols], axis=0)
-    up = int(np.sum(best > base))
-    holds = up > cols.sum() / 2
-    k0 = round(float(ks[i0]), 10) + 0.0  # the grid's "0" may carry rounding
-    text = f"best LIM over the softer k_nl above LIM({k0:g}) at {up}/{int(cols.sum())} speeds" \
-           f" (median {np.median(base):.3g} -> {np.median(best):.3g})"
+    inside = soft & rows["inside_box"]
+    before = soft & ~inside
+    # the rows before the static loss of stability; if there is none, the mildest softening
+    compared = before if before.any() else soft & (ks == ks[soft].max())
+    base, med = R[i0, cols], np.median(R[compared][:, cols], axis=0)
+    up = int(np.sum(med > (1 + LIM_MARGIN) * base))
+    n = int(cols.sum())
+    raises = up > n / 2
+    text = (f"raises: {_yes(raises)}; median LIM over the {int(compared.sum())} softer k_nl before the static"
+            f" loss of stability above {1 + LIM_MARGIN:g} x LIM(0) at {up}/{n} speeds"
+            f" (median {np.median(base):.3g} -> {np.median(med):.3g})")
+    holds: bool | None = raises
     if "n_undecided" in L:
-        n = np.asarray(L["n_undecided"])
-        text += f"; runs undecided at t_final: {int(np.nansum(n[i0]))} at k_nl = {k0:g}, " \
-                f"{int(np.nansum(n[soft]))} over the {int(soft.sum())} softer rows"
+        nu = np.asarray(L["n_undecided"])
+        text += f"; runs undecided at t_final: {int(np.nansum(nu[i0]))} at k_nl = 0, " \
+                f"{int(np.nansum(nu[compared]))} over the {int(compared.sum())} compared rows"
+    frac = float(np.mean(rows["undecided"][compared | (np.arange(ks.size) == i0)]))  # NaN without runs
+    if math.isfinite(frac):
+        text += f" ({100 * frac:.2g} % of their runs)"
+        if frac > UNDECIDED_MAX:
+            holds = None
+            text += f", above {100 * UNDECIDED_MAX:g} %: too many to decide"
     if static is None:
         return holds, text + "; static equilibria not computed"
-    d, box = np.asarray(static["distance"]), float(static["box"])
-    inside = soft & (d < box)
+    d, box = rows["distance"], float(static["box"])
     if not inside.any():
-        return holds, text + (f"; the static equilibria stay outside the box (distance >= {d[soft].min():.3g}"
-                              f" > {box:.3g}): no static loss of stability within the grid")
+        return holds, text + (f"; capped by static equilibria: n/a, they stay outside the box (distance"
+                              f" >= {d[soft].min():.3g} > {box:.3g}): no static loss of stability within the grid")
     ratio = R[inside][:, cols] / d[inside, None]
-    k_first = ks[inside].max()
-    softest = int(np.argmin(ks))
-    falls = int(np.sum(R[softest, cols] < 0.95 * best))
-    bounded = bool(np.nanmax(ratio) <= 1.05)
-    return (holds and bounded, text + f"; static equilibria inside the box from k_nl = {k_first:g}"
-            f" (distance {d[inside].max():.3g} -> {d[inside].min():.3g}), LIM / distance there"
-            f" {np.nanmin(ratio):.2f}-{np.nanmax(ratio):.2f}; LIM at k_nl = {ks[softest]:g} below the best"
-            f" at {falls}/{int(cols.sum())} speeds")
+    lo, hi = float(np.nanmin(ratio)), float(np.nanmax(ratio))
+    capped = lo >= LIM_CAPPED
+    text += (f"; capped by static equilibria: {_yes(capped)}, inside the box from k_nl = {ks[inside].max():g}"
+             f" (distance {d[inside].max():.3g} -> {d[inside].min():.3g}), LIM / distance there"
+             f" {lo:.2f}-{hi:.2f} (capped: at least {LIM_CAPPED:g})")
+    if hi > LIM_ABOVE:
+        return None, text + f"; an estimate above {LIM_ABOVE:g} x the distance is an estimator error"
+    return (None if holds is None else holds and capped), text
 
 
 def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence[float], statics: dict | None = None,
@@ -854,7 +969,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     cycles : :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
     lims : :func:`lim_study` results.
     statics : :func:`static_study` results on each LIM map's ``k_nl`` (None: not computed).
-    quasi : ``(holds, numbers)`` of conclusion (4) by model, replacing the rule below where given.
+    quasi : ``(holds, numbers)`` of conclusion (4) by model (:func:`shimmylib.analyses.simulate.quasi_verdict`),
+        replacing the rule below where given.
 
     Returns
     -------
@@ -863,7 +979,11 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         the conclusion does not apply), ``verdict`` (a key of :data:`VERDICTS`), ``numbers`` (str)
         and ``cell`` (the table's text).
 
-    Rules: (1) ``v_max`` of the best absorber is finite and at most half the wheel's own; (2) the
+    Rules: (1) the set of stable speeds grows greatly: where the best absorber leaves the wheel stable
+    above a finite ``v_max``, that ``v_max`` is at most half the wheel's own; where the wheel is
+    unstable for good above its onset with and without the absorber (``v_max`` inf), the absorber at
+    least doubles the onset (the stable speeds are those below it; the high-speed instability
+    remains, as the numbers say); (2) the
     bistable length at ``k_nl = 0`` is at least a quarter of the unstable width (undecided when it is
     not and a branch at ``k_nl = 0`` ended early: the missing part could hold more; a branch that
     ended beyond the model's validity limit, :attr:`CycleStatus.INVALID`, is complete as far as the
@@ -871,11 +991,20 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     leaves no bistable range and the largest stable-cycle amplitude (within the validity limit) at
     the softest ``k_nl`` is below that at 0; not applicable where no ``k_nl`` of the grid has a
     bistable range and every branch is complete (nothing to remove), undecided where there is none at
-    0 but branches ended early; (4) no Neimark-Sacker point on any computed branch (undecided
-    otherwise: the torus' extent is not computed); (5) at more than half of the stable speeds of the
-    LIM map the best LIM over the softer ``k_nl`` exceeds the LIM at the ``k_nl`` nearest 0, and
-    where the static equilibria (:func:`static_equilibria`) lie inside the box the LIM stays within
-    5 % of their distance (they are not in the basin; a larger estimate would be a sampling error).
+    0 but branches ended early; (4) not applicable where no computed branch has a Neimark-Sacker
+    point (no torus to be marginal), undecided otherwise (the torus' extent is not computed); where
+    ``quasi`` gives a verdict it replaces this rule, its ``(None, "not applicable: ...")`` read as
+    not applicable; (5) two parts, both reported ("raises",
+    "capped by static equilibria"), with the bounds of :data:`LIM_MARGIN`: *raises*: at more than
+    half of the map's speeds stable at every ``k_nl``, the median LIM over the softer rows before the
+    static equilibria (:func:`static_equilibria`) enter the box (the mildest softening if none is)
+    exceeds ``1 + LIM_MARGIN`` times the LIM at ``k_nl = 0``; *capped*: at every softer row where
+    the static equilibria lie inside the box the LIM is at least ``LIM_CAPPED`` times their distance
+    (the fall is the static loss of stability, not a dynamic one; vacuous where none lies inside).
+    It holds when both do; undecided where ``k_nl = 0`` is not on the grid, where more than
+    ``UNDECIDED_MAX`` of the runs of the compared rows (``k_nl = 0`` and those before the box) are
+    undecided at ``t_final``, or where an estimate exceeds ``LIM_ABOVE`` times the distance (the
+    equilibria are outside the basin: an estimator error).
     """
     soft = sorted(k for k in k_nl if k < 0)[::-1]
     out = []
@@ -884,9 +1013,14 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         v_own, v_opt = own[m][-1][1], float(t["v_max"][1])
         w = float(t["v_max"][1] - t["v_min"][1])
         rows = []
-        rows.append((math.isfinite(v_opt) and v_opt <= 0.5 * v_own,
-                     f"v_max {v_own:.4g} without, {v_opt:.4g} with the best absorber"
-                     + (f" (onset {own[m][0][0]:.3g} -> {float(t['v_min'][1]):.3g})" if not math.isfinite(v_opt) else "")))
+        on_own, on_opt = own[m][0][0], float(t["v_min"][1])
+        if math.isfinite(v_opt):  # stable for good above v_max: the unstable range shrinks to at most half
+            enlarged = v_opt <= 0.5 * v_own
+        else:  # unstable for good above the onset with and without: the stable speeds are those below it
+            enlarged = not math.isfinite(v_own) and on_opt >= 2 * on_own
+        rows.append((enlarged, f"v_max {v_own:.4g} without, {v_opt:.4g} with the best absorber"
+                     + (f" (onset {on_own:.3g} -> {on_opt:.3g}, x{on_opt / on_own:.3g}: stable only below it)"
+                        if not math.isfinite(v_opt) else "")))
         L0 = _length(c["bistable"], 0.0)
         done = c["stops"][c["stops"][:, 0] == 0.0]
         note = f"; {int(done[:, 2].sum())}/{len(done)} branches complete" if len(done) else ""
@@ -918,9 +1052,11 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
                          + f"; largest amplitude {amp(0.0):.3g} -> {amp(soft[-1]):.3g} rad"))
         ns = c["ns"]
         if quasi is not None and m in quasi:
-            rows.append(quasi[m])
+            q_holds, q_numbers = quasi[m]
+            na = q_holds is None and q_numbers.startswith(_NA)
+            rows.append(("n/a", q_numbers[len(_NA):]) if na else (q_holds, q_numbers))
         else:
-            rows.append((True, "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
+            rows.append(("n/a", "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
                         (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
                          + " (torus extent not computed)"))
         rows.append(_lim_verdict(L, None if statics is None else statics.get(m)))

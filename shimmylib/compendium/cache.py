@@ -97,7 +97,8 @@ def _module_file(name: str) -> Path | None:
             path = spec.origin
         elif spec.submodule_search_locations:
             below = Path(list(spec.submodule_search_locations)[0], *rest.split("."))
-            files = [f for f in (below.parent / f"{below.name}.py", below / "__init__.py") if f.is_file()]
+            # as Python's path finder: a package directory wins over a module of the same name beside it
+            files = [f for f in (below / "__init__.py", below.parent / f"{below.name}.py") if f.is_file()]
             path = str(files[0]) if files else None
     return Path(path) if path and path.endswith(".py") else None
 
@@ -121,19 +122,27 @@ def _imports(tree: ast.AST, module: str, is_package: bool) -> set[str]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def _parser_digest() -> str:
+    """SHA-256 of this module's source: a memo of :func:`_module_digest` is keyed by the code that parsed it."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
 @functools.lru_cache(maxsize=None)
 def _module_digest(name: str) -> tuple[str, tuple[str, ...]]:
     """``(SHA-256 of the module's docstring-free syntax tree, first-party modules it imports)``.
 
     Parsing is the slow part, so its result is kept on disk, in ``<cache>/code_digests/``, keyed by
-    the module's name and bytes and the Python version (whose ``ast.dump`` it is); an unreadable
+    the module's name and bytes, the Python version (whose ``ast.dump`` it is) and this module's
+    source (the parser's own code); an unreadable
     memo is parsed again.
     """
     path = _module_file(name)
     if path is None:
         return "", ()
     source, package = path.read_bytes(), path.name == "__init__.py"
-    memo_key = hashlib.sha256(repr((name, package, sys.version_info[:2])).encode() + source).hexdigest()[:32]
+    memo_key = hashlib.sha256(repr((name, package, sys.version_info[:2], _parser_digest())).encode() + source
+                              ).hexdigest()[:32]
     memo = cache_dir() / "code_digests" / f"{memo_key}.json"
     try:
         digest, imported = json.loads(memo.read_text())

@@ -39,12 +39,15 @@ imports no SymPy until an expression is needed: its key is read from
 of this module (the code generator), the label and the names. On a miss, or an unreadable entry,
 the expressions are built and hashed, and the entry is written. An entry only names an expression
 key, so generated code stays keyed by expressions. It can point to old code only if the
-expressions change while none of the hashed files does (a SymPy release that builds the same model
-differently, or a builder that reads something outside its files); two checks catch that. With
+expressions change while none of the hashed files does (a builder that reads something outside its
+files; the installed SymPy version is hashed too, since a release may build the same model
+differently); two checks catch that. With
 ``SHIMMYLIB_VERIFY=1`` in the environment, every such system builds its expressions and compares
 the keys before any code is loaded; and whenever a process builds the expressions anyway (a tensor
-not generated yet, a symbolic analysis of the model), it compares too. A mismatch rewrites the entry, drops the code
-loaded under the old key and warns with :class:`StaleModelWarning`.
+not generated yet, a symbolic analysis of the model), it compares too; a missing tensor is named by
+the key checked so. A mismatch rewrites the entry, drops the code loaded under the old key and warns
+with :class:`StaleModelWarning`, or raises :class:`StaleModelError` if such code was already handed
+out (to a flow, which would keep evaluating the old model).
 
 Example
 -------
@@ -62,6 +65,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import importlib.metadata
 import importlib.util
 import json
 import math
@@ -80,7 +84,7 @@ from .storage import atomic_write_text, cache_dir
 if TYPE_CHECKING:  # SymPy is imported where expressions are built, not by importing this module
     import sympy as sp
 
-__all__ = ["StaleModelWarning", "System", "compile_array", "from_source", "from_sympy"]
+__all__ = ["StaleModelError", "StaleModelWarning", "System", "compile_array", "from_source", "from_sympy"]
 
 #: Bump when the printed code changes shape, so that old generated modules are not reused.
 _GENERATOR_VERSION = 2
@@ -93,6 +97,11 @@ Model = tuple["tuple[sp.Symbol, ...]", "tuple[sp.Symbol, ...]", "tuple[sp.Expr, 
 
 class StaleModelWarning(RuntimeWarning):
     """A source-keyed entry named other expressions than the model's builder gives now (it is rewritten)."""
+
+
+class StaleModelError(RuntimeError):
+    """A source-keyed system found its entry stale after it had handed out compiled code of the old
+    expressions (a :meth:`System.numba_rhs` or a ``_compiled`` function that a flow holds)."""
 
 
 def _tensor_source(name: str, entries: Sequence[tuple[int, sp.Expr]], shape: tuple[int, ...],
@@ -142,15 +151,25 @@ def _import(path: Path, key: str):
     return module.g
 
 
-def _generated(key: str, source: Callable[[str], str]) -> Callable:
-    """The function ``g`` of the cached module ``gen_<key>.py``, written from ``source(key)`` if it is
-    missing or unreadable (a corrupt or truncated file is generated again)."""
+def _on_disk(key: str) -> Callable | None:
+    """The function ``g`` of the cached module ``gen_<key>.py``; None if it is missing or unreadable
+    (a corrupt or truncated file is deleted, to be generated again)."""
     path = cache_dir() / "systems" / f"gen_{key}.py"
     if path.exists():
         try:
             return _import(path, key)
         except Exception:
             path.unlink(missing_ok=True)
+    return None
+
+
+def _generated(key: str, source: Callable[[str], str]) -> Callable:
+    """The function ``g`` of the cached module ``gen_<key>.py``, written from ``source(key)`` if it is
+    missing or unreadable (a corrupt or truncated file is generated again)."""
+    found = _on_disk(key)
+    if found is not None:
+        return found
+    path = cache_dir() / "systems" / f"gen_{key}.py"
     atomic_write_text(path, source(key))
     return _import(path, key)
 
@@ -183,15 +202,21 @@ def compile_array(args: Sequence[sp.Symbol] | Callable[[], Sequence[sp.Symbol]],
         the array, e.g. a hash of the model and the tensor's name) and a function that builds the
         array only when no generated module with that key is on disk. Give either ``array`` or both.
     """
-    import sympy as sp
-
     if array is None and (key is None or build is None):
         raise ValueError("give array, or both key and build")
     symbols = args if callable(args) else lambda: args
     if key is None:
+        import sympy as sp
+
         array = sp.Array(array)
         key = _array_key(symbols(), array)
-    return _generated(key, lambda k: _module_source(sp.Array(array if array is not None else build()), symbols(), k))
+
+    def source(k: str) -> str:
+        import sympy as sp
+
+        return _module_source(sp.Array(array if array is not None else build()), symbols(), k)
+
+    return _generated(key, source)
 
 
 def _checked(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Model:
@@ -224,12 +249,22 @@ def _verify() -> bool:
 
 
 def _source_key(sources: Sequence[Path | str], label: str, states: tuple[str, ...], params: tuple[str, ...]) -> str:
-    """Hash of the contents of ``sources`` and of this module, ``label`` and the names (no paths:
-    two checkouts of the same code share entries)."""
+    """Hash of the contents of ``sources`` and of this module, the installed SymPy version (read from
+    its metadata, without importing it: a release may build the same model differently), ``label``
+    and the names (no paths: two checkouts of the same code share entries)."""
     files = {Path(p).resolve() for p in sources} | {Path(__file__).resolve()}
     digests = sorted((f.name, hashlib.sha256(f.read_bytes()).hexdigest()) for f in files)
-    text = repr((_GENERATOR_VERSION, digests, label, states, params))
+    text = repr((_GENERATOR_VERSION, digests, _sympy_version(), label, states, params))
     return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+@functools.lru_cache(maxsize=1)
+def _sympy_version() -> str:
+    """The installed SymPy's version ("" if its metadata is missing)."""
+    try:
+        return importlib.metadata.version("sympy")
+    except importlib.metadata.PackageNotFoundError:
+        return ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -342,7 +377,8 @@ class System:
 
     def _check_entry(self, used: str | None) -> str:
         """The expression key; a source-keyed system (re)writes its entry when it names another key,
-        and if code was loaded under another key ``used``, drops that code and warns."""
+        and if code was loaded under another key ``used``, drops that code and warns, or raises
+        :class:`StaleModelError` if some of it was handed out (held by a flow, say)."""
         key = self._expression_key()
         if self._source is None:
             return key
@@ -359,6 +395,13 @@ class System:
         if used is not None and used != key:
             self.__dict__["key"] = key
             self._code.clear()
+            handed = sorted(self._handed | ({"numba_rhs"} & self.__dict__.keys()))
+            self.__dict__.pop("numba_rhs", None)
+            self._handed.clear()
+            if handed:
+                raise StaleModelError(f"{self.name}: compiled code of the stale expressions {used} "
+                                      f"({', '.join(handed)}) was already handed out; rebuild what holds it "
+                                      f"(the entry {path} is rewritten)")
         return key
 
     # ------------------------------------------------------------------ symbolic tensors
@@ -400,14 +443,26 @@ class System:
         """Generated functions loaded in this process, by tensor name."""
         return {}
 
+    @functools.cached_property
+    def _handed(self) -> set[str]:
+        """Tensors whose function :meth:`_compiled` returned to a caller outside this class."""
+        return set()
+
     def _compiled(self, what: str) -> Callable:
+        """The generated NumPy function of one tensor, for a caller that keeps it (a flow); a stale
+        entry found later raises :class:`StaleModelError` instead of silently dropping it."""
+        code = self._function(what)
+        self._handed.add(what)
+        return code
+
+    def _function(self, what: str) -> Callable:
         """The generated NumPy function of one tensor (built symbolically only if not on disk)."""
         if what not in self._code:
-            def source(key: str) -> str:
+            code = _on_disk(f"{self.key}_{what}")
+            if code is None:  # a miss: build the model first (a source-keyed key is then checked)
                 x, q = self._symbols
-                return _module_source(self._symbolic(what), (*x, *q), key)
-
-            self._code[what] = _generated(f"{self.key}_{what}", source)
+                code = _generated(f"{self.key}_{what}", lambda k: _module_source(self._symbolic(what), (*x, *q), k))
+            self._code[what] = code
         return self._code[what]
 
     def _eval(self, what: str, x: ArrayLike, par: Sequence[ArrayLike]) -> np.ndarray:
@@ -416,7 +471,7 @@ class System:
             raise ValueError(f"x must have shape ({self.n}, ...) for {self.name}, got {x.shape}")
         if len(par) != self.k:
             raise ValueError(f"par must hold {self.k} values {list(self.params)} for {self.name}, got {len(par)}")
-        return self._compiled(what)(*x, *map(_argument, par))
+        return self._function(what)(*x, *map(_argument, par))
 
     # ------------------------------------------------------------------ numeric evaluators
     def f(self, x: ArrayLike, par: Sequence[ArrayLike]) -> np.ndarray:
@@ -464,7 +519,7 @@ class System:
             rename = dict(zip((*x, *q), (*xs, *qs)))
             return [e.xreplace(rename) for e in self.exprs], xs, qs
 
-        return cached_field(self.key, build)
+        return cached_field(lambda: self.key, build)
 
 
 def _argument(value: ArrayLike) -> np.ndarray | np.float64:

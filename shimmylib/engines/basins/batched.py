@@ -123,20 +123,41 @@ def compile_field(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
     return _jit(path)
 
 
-def cached_field(key: str, build: Callable[[], tuple[Sequence[sp.Expr], Sequence[sp.Symbol], Sequence[sp.Symbol]]]
-                 ) -> Callable:
-    """:func:`compile_field` of ``build()`` (expressions, states, parameters), found on disk by ``key``.
+def cached_field(key: Callable[[], str],
+                 build: Callable[[], tuple[Sequence[sp.Expr], Sequence[sp.Symbol], Sequence[sp.Symbol]]]) -> Callable:
+    """:func:`compile_field` of ``build()`` (expressions, states, parameters), found on disk by ``key()``.
 
-    ``key`` must identify the expressions (e.g. :attr:`shimmylib.engines.system.System.key`); the file
-    ``<cache>/numba_fields/field_<hash>.py`` hashes it with this module's source, so that a change of
-    the printed code is a new file. ``build`` is called only when that file is missing: a fresh
-    process with the field on disk builds no expression and imports no SymPy.
+    ``key()`` must identify the expressions (e.g. :attr:`shimmylib.engines.system.System.key`); the
+    file ``<cache>/numba_fields/field_<hash>.py`` hashes it with this module's source, so that a change
+    of the printed code is a new file. ``build`` is called only when that file is missing or damaged
+    (it does not end with its own ``KEY`` line): a fresh process with the field on disk builds no
+    expression and imports no SymPy. On a miss the file is named by ``key()`` asked again after
+    ``build()``, which may have found the first answer stale.
     """
-    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-    path = cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + own).encode()).hexdigest()[:20]}.py"
-    if not path.exists():
-        atomic_write_text(path, _checked_source(*build()))
+    path = _field_path(key())
+    if _whole(path):
+        return _jit(path)
+    exprs = build()
+    path = _field_path(key())
+    atomic_write_text(path, _checked_source(*exprs) + f"\n\nKEY = {path.stem!r}\n")
     return _jit(path)
+
+
+def _field_path(key: str) -> Path:
+    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    return cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + own).encode()).hexdigest()[:20]}.py"
+
+
+def _whole(path: Path) -> bool:
+    """Whether the field module at ``path`` ends with its own ``KEY`` line (written whole); a damaged
+    one is deleted, to be generated again."""
+    try:
+        whole = path.read_text().rstrip().endswith(f"KEY = {path.stem!r}")
+    except (OSError, UnicodeDecodeError):
+        return False
+    if not whole:
+        path.unlink(missing_ok=True)
+    return whole
 
 
 def _checked_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
@@ -203,6 +224,8 @@ class StopRules:
         return rules
 
 
+#: Condition number of the eigenvector matrix from which a Jacobian counts as not diagonalisable.
+_MAX_MODE_CONDITION = 1e8
 _PER_TRAJECTORY = ("jacobian", "modes_inv", "modes_abs", "mode_norm", "rates", "interval")
 
 
@@ -270,24 +293,28 @@ class LinearRegime:
         The check interval is a tenth of the slowest decay time ``1 / sigma``, at least four periods
         of the slowest oscillation and at most ``t_final / 16``.
 
+        A trajectory whose ``A`` is not diagonalisable to working precision (condition number of
+        ``M`` of at least :data:`_MAX_MODE_CONDITION`: nearly coalescing modes) gets interval 0, no
+        linear-regime stop; it runs to its other stops as without this regime.
+
         Raises
         ------
         ValueError
-            If some ``A`` has an eigenvalue with non-negative real part or is not diagonalisable to
-            working precision (condition number of ``M`` over 1e8).
+            If some ``A`` has an eigenvalue with non-negative real part.
         """
         A = np.asarray(A, dtype=float)
         A = A[None] if A.ndim == 2 else A
         lam, M = np.linalg.eig(A)
         if not np.all(lam.real < 0):
             raise ValueError("the linear regime needs linearly asymptotically stable equilibria")
-        if not np.all(np.linalg.cond(M) < 1e8):
-            raise ValueError("a Jacobian is not diagonalisable to working precision")
+        # nearly coalescing modes: no stop for those trajectories (their placeholder modes are unused)
+        defective = ~(np.linalg.cond(M) < _MAX_MODE_CONDITION)
+        M = np.where(defective[:, None, None], np.eye(A.shape[1]), M)
         slowest = np.argmax(lam.real, axis=1)
         sigma = -lam.real.max(axis=1)
         omega = np.abs(lam.imag[np.arange(len(lam)), slowest])
         periods = np.where(omega > 0, 8 * np.pi / np.where(omega > 0, omega, 1.0), 0.0)  # four of them
-        interval = np.minimum(np.maximum(0.1 / sigma, periods), t_final / 16)
+        interval = np.where(defective, 0.0, np.minimum(np.maximum(0.1 / sigma, periods), t_final / 16))
         w = np.sqrt(np.asarray(weights, dtype=float))
         return cls(jacobian=np.ascontiguousarray(A),
                    modes_inv=np.ascontiguousarray(np.linalg.inv(M), dtype=complex),

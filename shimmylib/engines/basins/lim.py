@@ -397,6 +397,8 @@ class LIMResult:
         What limits the estimate, and any caveat (undecided or failed runs), for people to read.
     extra : dict
         Estimator-specific diagnostics (RayBisection: ``ray_boundary``, ``ray_lower``, ``certificate``).
+    n_predicted : int
+        Runs stopped by the linear-regime stop (``PREDICTED``), counted as returning.
     """
 
     radius: float
@@ -416,6 +418,7 @@ class LIMResult:
     history: np.ndarray
     reason: str = ""
     extra: dict = field(default_factory=dict)
+    n_predicted: int = 0
 
     @property
     def n_undecided(self) -> int:
@@ -602,6 +605,7 @@ def _result(problem: Problem, estimator: _Estimator, runs: batched.BatchResult, 
     limited = upper >= box
     undecided = int(np.sum(status == batched.UNDECIDED))
     bad = int(np.sum(status == batched.FAILED))
+    predicted = int(np.sum(status == batched.PREDICTED))
     if limited:
         reason = "no run failed inside the box radius: LIM = distance to the box edge"
     else:
@@ -612,6 +616,9 @@ def _result(problem: Problem, estimator: _Estimator, runs: batched.BatchResult, 
         if slow:
             verdict = "returning" if estimator.slow_as_converging else "non-returning, as in DynIn"
             reason += f", of which {slow} still decaying (slow transients, counted as {verdict})"
+    if predicted:
+        reason += (f"; {predicted} run(s) stopped in the linear regime (predicted to enter the cell box, "
+                   "counted as returning)")
     if bad:
         reason += f"; {bad} run(s) failed numerically"
         warnings.warn(f"{bad} LIM run(s) failed numerically (non-finite state, step underflow or step budget)",
@@ -621,7 +628,7 @@ def _result(problem: Problem, estimator: _Estimator, runs: batched.BatchResult, 
                      limited_by_box=bool(limited), n_runs=len(status), n_slow=slow,
                      method=type(estimator).__name__, x0=x0, status=status, returned=back, d_min=d_min,
                      t_end=runs.t_end, d_end=np.sqrt(np.sum(w * (runs.x_end - problem.x_e) ** 2, axis=1)),
-                     history=history, reason=reason, extra=extra or {})
+                     history=history, reason=reason, extra=extra or {}, n_predicted=predicted)
 
 
 def _stack(runs: Sequence[batched.BatchResult]) -> batched.BatchResult:

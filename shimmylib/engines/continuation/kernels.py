@@ -11,6 +11,8 @@ mathematics). A kernel returns 0 for success and 1 for an exactly singular pivot
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -26,7 +28,7 @@ def _eliminate_columns(M, columns, piv):
     (the row operations act on every column; row ``c`` is swapped with ``piv[c]``, whole rows, as
     LAPACK's ``getrf`` does): the pivot rows hold ``U`` and the multipliers are stored below it.
 
-    Returns ``(status, sign)``: status 1 if a pivot is exactly zero; ``sign`` is that of the
+    Returns ``(status, sign)``: status 1 if a pivot is exactly zero, NaN or infinite; ``sign`` is that of the
     determinant of the eliminated columns' square part (``det M`` for a square ``M``).
     """
     rows, width = M.shape
@@ -37,7 +39,7 @@ def _eliminate_columns(M, columns, piv):
             if abs(M[a, c]) > big:
                 p, big = a, abs(M[a, c])
         piv[c] = p
-        if big == 0.0:
+        if not (big > 0.0 and math.isfinite(big)):  # zero, or a NaN or infinite pivot
             return 1, 0.0
         if p != c:
             sign = -sign

@@ -105,19 +105,25 @@ def variational_flow(flow: Flow, k: int) -> Flow:
                 rate_above=lambda t, z, level: flow.rate_exceeds(t, z[:n], level), bound=bound)
 
 
-@functools.lru_cache(maxsize=None)
 def tangent_system(system: System, k: int) -> System:
     """The variational equations of ``system`` with ``k`` tangent vectors, as a :class:`System`.
 
     States ``(x, vec V)`` (``n + n k``, ``V`` of shape ``(n, k)`` row-major, its entries named
     ``_v<i>_<l>``), the same parameters, and the field ``(f(x), J(x) V)`` with the exact symbolic
-    Jacobian ``J``. Built once per system and ``k`` in a process; its Numba kernel is cached on disk.
+    Jacobian ``J``. Built once per system, its current key (a stale model entry replaced since gives
+    a new one) and ``k`` in a process; its Numba kernel is cached on disk.
     """
     if not (isinstance(k, int) and k >= 1):
         raise ValueError(f"number of tangent vectors k must be a positive integer, got {k!r}")
+    return _tangent_system(system, system.key, k)
+
+
+@functools.lru_cache(maxsize=None)
+def _tangent_system(system: System, key: str, k: int) -> System:
+    """:func:`tangent_system` of ``system`` whose key is ``key`` (the cache's key, with ``system``)."""
     vectors = tuple(f"_v{i}_{j}" for i in range(system.n) for j in range(k))
     return from_source(system.states + vectors, system.params, functools.partial(_tangent_equations, system, k),
-                       sources=[__file__], label=f"tangent_system({system.key}, {k})",
+                       sources=[__file__], label=f"tangent_system({key}, {k})",
                        name=f"{system.name} with {k} tangent vector(s)")
 
 
