@@ -8,7 +8,8 @@ for) at window widths of :data:`WIDTHS` (1000 and 1400 CSS px), and checked for
   non-inline backend);
 - broken internal links: an ``<a href>`` (or a stylesheet/script) to a file that does not exist, or
   to an anchor that the target page does not define;
-- raw TeX: ``$$``, ``\\(``, ``\\[``, ``\\begin{...}`` or ``$...\\cmd...$`` left in the visible text,
+- raw TeX: ``$$``, ``\\(``, ``\\[``, ``\\begin{...}``, ``$...\\cmd...$`` or a relation such as
+  ``$0.75 < V < 5.48$`` left in the visible text,
   or math markup that MathJax never typeset (it did not load);
 - notebook error cells: a traceback in a cell output;
 - object reprs in an output: ``<... object at 0x...>``, a dataclass or named-tuple repr
@@ -83,6 +84,9 @@ _RAW_TEX = [
     (re.compile(r"\$[^$\n]{0,120}?\\[A-Za-z]+[^$\n]{0,120}?\$"), "$...\\cmd...$"),
     (re.compile(r"\$[A-Za-z]_\{?[A-Za-z0-9]+\}?\$"), "$x_y$"),
     (re.compile(r"\$[^$\n]{0,120}?[_^]\{[^$\n]{0,120}?\$"), "$..._{...}...$"),
+    # a relation between a number and a one-letter variable, e.g. "$0.75 < V < 5.48$" or "$V = 3$"
+    (re.compile(r"\$-?[0-9.]+ ?[<>=≤≥] ?[A-Za-z]\b[^$\n]{0,60}?\$"), "$a < V$"),
+    (re.compile(r"\$[A-Za-z] ?[<>=≤≥] ?-?[0-9.]+\$"), "$V = a$"),
 ]
 _FIGURE_REPR = re.compile(r"<Figure size \d+(?:\.\d+)?x\d+(?:\.\d+)? with \d+ Axes>")
 _OUTPUT_REPRS = [

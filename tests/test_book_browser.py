@@ -67,6 +67,8 @@ def test_a_sound_page_has_no_problems(tmp_path):
     ("<p>inline \\(k_a\\) left</p>", r"raw TeX \( \)"),
     ("<p>softening $k_\\mathrm{nl}$ left</p>", "raw TeX $...\\cmd...$"),
     ("<p>Largest $|V_{end} - V_{Hopf}|$ over the branches</p>", "raw TeX $..._{...}...$"),
+    ("<p>unstable for $0.7467 &lt; V &lt; 5.4833$ whatever</p>", "raw TeX $a < V$"),
+    ("<p>the torus at $V = 3.7$ persists</p>", "raw TeX $V = a$"),
     ('<div class="math">\\[x\\]</div>', "not typeset"),
     ('<div class="cell_output"><div class="output traceback"><pre>ValueError Traceback (most recent call '
      "last)</pre></div></div>", "notebook error cell"),
@@ -84,7 +86,7 @@ def test_each_kind_of_breakage_is_reported(tmp_path, body, expected):
 
 
 def test_dollars_in_prose_and_code_are_not_tex(tmp_path):
-    assert _problems(tmp_path, GOOD_BODY + "<p>it costs $5 or $6</p><pre>echo $$ \\(</pre>") == []
+    assert _problems(tmp_path, GOOD_BODY + "<p>it costs $5 or $6, $5 = 5 dollars$</p><pre>echo $$ \\(</pre>") == []
 
 
 def test_reprs_in_code_and_prose_and_call_like_names_are_not_flagged(tmp_path):
