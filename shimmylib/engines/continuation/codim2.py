@@ -113,7 +113,7 @@ class FoldCurveProblem:
         vc = coll.at_gauss(v[: n * M].reshape(M, n))[0].reshape(-1, n).T  # (n, K)
         vT = v[n * M]
         wc = w[: n * coll.ntst * coll.ncol].reshape(-1, n).T  # collocation rows, (n, K)
-        J = np.moveaxis(coll._linearisation(z, 0)[0].reshape(-1, n, n), 0, -1)  # (n, n, K), as factorised
+        J = np.moveaxis(coll.linearisation(z, 0)[0].reshape(-1, n, n), 0, -1)  # (n, n, K), as factorised
         H = self.hess(flat, par)
         dx = -T * np.einsum("aK,akbK,kK->bK", wc, H, vc) - vT * np.einsum("aK,abK->bK", wc, J)
         grad = np.zeros(coll.n_unknowns)

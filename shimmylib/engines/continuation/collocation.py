@@ -195,12 +195,13 @@ class Collocation:
             raise ValueError("no phase reference: call set_reference first")
         return self.reference
 
-    def _linearisation(self, u: Array, n_par: int) -> tuple[Array, float, Array, Array]:
+    def linearisation(self, u: Array, n_par: int) -> tuple[Array, float, Array, Array]:
         """One batched evaluation of the field's derivatives at the collocation points of ``u``.
 
-        Returns the Jacobian ``J`` (ntst, ncol, n, n), the period ``T``, the period column ``-f``
-        (ntst, ncol, n) and the columns of the first ``n_par`` free parameters ``-T df/dpar``
-        (n_par, ntst, ncol, n) of the collocation rows.
+        Kept for the last ``u`` (and parameters), so that the blocks, the Newton matrix and the
+        fold curve's gradient at one point share it. Returns the Jacobian ``J`` (ntst, ncol, n, n),
+        the period ``T``, the period column ``-f`` (ntst, ncol, n) and the columns of the first
+        ``n_par`` free parameters ``-T df/dpar`` (n_par, ntst, ncol, n) of the collocation rows.
         """
         X, T, par = self.split(u)
         key = np.asarray(u, dtype=float).tobytes() + par.tobytes()
@@ -226,7 +227,7 @@ class Collocation:
         ``(ntst, ncol, n)`` and the free-parameter columns ``(len(free), ntst, ncol, n)``. (The
         factorisations assemble the same blocks in compiled code; :meth:`jacobian` uses these.)
         """
-        J, T, dT, dp = self._linearisation(u, len(self.free))
+        J, T, dT, dp = self.linearisation(u, len(self.free))
         eye = np.eye(self.n)
         A = (self._Dh[:, :, None, :, None] * eye[None, None, :, None, :]
              - T * (J[:, :, :, None, :] * self.L[None, :, None, :, None]))
@@ -313,7 +314,7 @@ class Collocation:
         if rows.shape != (q - 1, n * M + q):
             raise ValueError(f"rows must have shape ({q - 1}, {n * M + q}) to make the matrix square, "
                              f"got {rows.shape}")
-        J, T, dT, dp = self._linearisation(u, n_par)
+        J, T, dT, dp = self.linearisation(u, n_par)
         C = np.concatenate([dT.reshape(N, m * n, 1), np.moveaxis(dp.reshape(n_par, N, m * n), 0, -1),
                             columns[: n * N * m].reshape(N, m * n, -1)], axis=2)
         B = np.zeros((n + 1 + rows.shape[0], n * M + q))
@@ -340,7 +341,7 @@ class Collocation:
             if (np.array_equal(par, self.par)
                     and np.max(np.abs(u - u_last)) <= rtol * (1 + np.max(np.abs(u)))):
                 return lu
-        J, T, dT, _ = self._linearisation(u, 0)
+        J, T, dT, _ = self.linearisation(u, 0)
         return CondensedLU.from_jacobian(J, T, self._Dh, self.L, dT.reshape(self.ntst, -1, 1), None)
 
     # ------------------------------------------------------------------ evaluation
