@@ -36,7 +36,9 @@ def test_string_model_ranges_approach_the_exact_delay_equation():
 def test_jacobian_is_affine_in_speed_and_the_shortcut_matches_the_system():
     m = ts.rigid_model()
     V = np.array([0.3, 7.0, 41.0])
-    fast = ts._jacobian_map(m, P)(V)
+    shortcut = ts._jacobian_map(m, P)
+    assert shortcut.__name__ == "<lambda>", "the affine shortcut was not taken"
+    fast = shortcut(V)
     direct = np.moveaxis(m.system.jac(np.zeros((m.n, 3)), m.par(P, V)), -1, 0)
     assert np.allclose(fast, direct, rtol=1e-12, atol=1e-12)
 

@@ -709,8 +709,8 @@ def quasi_windows(ns_V: ArrayLike, half_width: float, bounds: tuple[float, float
     merged where they overlap (speed units)."""
     lo_b, hi_b = bounds
     ns_V = np.asarray(ns_V, dtype=float).ravel()
-    return _merge_windows([(max(v - half_width, lo_b), min(v + half_width, hi_b)) for v in ns_V
-                           if lo_b <= v <= hi_b], 0.0)
+    return merge_intervals([(max(v - half_width, lo_b), min(v + half_width, hi_b)) for v in ns_V
+                            if lo_b <= v <= hi_b])
 
 
 def quasi_grid(windows: Sequence[tuple[float, float]], step: float, between: int) -> tuple[np.ndarray, np.ndarray]:
@@ -722,7 +722,7 @@ def quasi_grid(windows: Sequence[tuple[float, float]], step: float, between: int
     """
     if not step > 0:
         raise ValueError(f"step must be positive, got {step!r}")
-    windows = _merge_windows(windows, 0.0)
+    windows = merge_intervals(windows)
     if not windows:
         return np.zeros(0), np.zeros(0, dtype=bool)
     parts = [np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / step - 1e-9)) + 1)) for lo, hi in windows]
@@ -893,7 +893,7 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
             stable = _length(subtract_intervals([tuple(c) for c in cells[qp]], clipped))
             grown, is_open = _extend(windows[k], V, fine, qp, half * 2 ** (rounds + 1), bounds, step)
             result[k] = dict(V=V, cells=cells, kinds=kinds, amp=np.fmax.reduce(amps), qp=qp, open=is_open,
-                             rounds=rounds)
+                             rounds=rounds, stable=stable)
             if is_open and rounds < grid["rounds"] and stable < QUASI_THRESHOLD * W + step:
                 windows[k] = grown
                 again.append(k)
@@ -915,7 +915,7 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
                          ("up", kinds["up"].astype(str)), ("down", kinds["down"].astype(str)),
                          ("amplitude", r["amp"])):
             rows[key].append(val)
-        for key, val in (("k_k_nl", k), ("k_width", width(qp)), ("k_stable", width(qp, True)),
+        for key, val in (("k_k_nl", k), ("k_width", width(qp)), ("k_stable", r["stable"]),
                          ("k_undecided", width(undecided)), ("k_undecided_stable", width(undecided, True)),
                          ("k_divergent", width(divergent)), ("k_step", step), ("k_open", float(r["open"])),
                          ("k_rounds", float(r["rounds"]))):

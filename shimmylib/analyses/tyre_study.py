@@ -714,15 +714,15 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     :attr:`CycleStatus.OK` or :attr:`CycleStatus.INVALID`), the first orbit of each branch beyond
     the validity limit (``limit``: ``k_nl, hopf_V, V, amplitude``), the last orbit of each branch
     (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit), the
-    folds and the Neimark-Sacker points (``folds``, ``ns``: ``k_nl, V``).
+    Neimark-Sacker points (``ns``: ``k_nl, V``).
     """
     res = PRESETS[quality]
     m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
     cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable", "valid")}
-    bistable, stops, limit, last, folds, ns = [], [], [], [], [], []
+    bistable, stops, limit, last, ns = [], [], [], [], []
+    unstable = unstable_ranges(m, p, Vg)  # k_nl enters only the cubic terms, not the Jacobian at x = 0
     for k in res["k_nl"]:
         q = p.replace(k_nl=float(k))
-        unstable = unstable_ranges(m, q, Vg)
         ends = [v for iv in unstable for v in iv if math.isfinite(v) and bounds[0] < v < bounds[1]]
         branches = [cycle_branch(m, q, v, bounds, ntst=res["ntst"], max_steps=res["cycle_steps"], ds_max=0.5)
                     for v in ends]
@@ -735,13 +735,12 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
                 last.append((k, b.hopf_V, b.V[-1], b.amplitude[-1], math.nan if b.load is None else b.load[-1]))
             if b.first_invalid is not None:
                 limit.append((k, b.hopf_V, b.V[b.first_invalid], b.amplitude[b.first_invalid]))
-            folds += [(k, f) for f in b.folds]
             ns += [(k, v) for v in b.ns]
         bistable += [(k, lo, hi) for lo, hi in bistable_ranges(unstable, branches)]
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
     return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
                   "limit": np.array(limit).reshape(-1, 4), "ends": np.array(last).reshape(-1, 5),
-                  "folds": np.array(folds).reshape(-1, 2), "ns": np.array(ns).reshape(-1, 2)}
+                  "ns": np.array(ns).reshape(-1, 2)}
 
 
 #: Speed ranges of the LIM maps of the other models: above the string tyre's v_max (Fig. 10's right
@@ -829,10 +828,10 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
     negative = k_nl[k_nl < 0]
     k_box = math.nan
     soft = (float(negative.min()), float(negative.max())) if negative.size else None
-    if soft and dist(soft[0]) < box < dist(soft[1]):
+    d = np.array([dist(k) for k in k_nl])
+    if soft and d[k_nl == soft[0]][0] < box < d[k_nl == soft[1]][0]:
         k_box = brentq(lambda k: dist(k) - box, *soft, xtol=1e-10)
-    return {"k_nl": k_nl, "distance": np.array([dist(k) for k in k_nl]), "box": np.array(box),
-            "k_box": np.array(k_box)}
+    return {"k_nl": k_nl, "distance": d, "box": np.array(box), "k_box": np.array(k_box)}
 
 
 #: The paper's conclusions, in the order of the chapter's table.

@@ -112,15 +112,14 @@ def compile_field(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
 
     Notes
     -----
-    The generated module is written once to ``<cache>/numba_fields/<hash>.py`` and compiled with
+    The generated module is written once (by :func:`cached_field`, keyed by the printed source, and
+    written again if damaged) to ``<cache>/numba_fields/<hash>.py`` and compiled with
     ``cache=True``, so later processes (pool workers, notebook reruns) load the machine code from
     disk instead of compiling again.
     """
     source = _checked_source(exprs, states, params)
-    path = cache_dir() / "numba_fields" / f"field_{hashlib.sha256(source.encode()).hexdigest()[:20]}.py"
-    if not path.exists():
-        atomic_write_text(path, source)
-    return _jit(path)
+    digest = hashlib.sha256(source.encode()).hexdigest()
+    return cached_field(lambda: digest, lambda: (exprs, states, params))
 
 
 def cached_field(key: Callable[[], str],
@@ -144,8 +143,13 @@ def cached_field(key: Callable[[], str],
 
 
 def _field_path(key: str) -> Path:
-    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-    return cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + own).encode()).hexdigest()[:20]}.py"
+    return cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + _own_digest()).encode()).hexdigest()[:20]}.py"
+
+
+@functools.lru_cache(maxsize=1)
+def _own_digest() -> str:
+    """SHA-256 of this module's source (read once per process)."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
 
 
 def _whole(path: Path) -> bool:

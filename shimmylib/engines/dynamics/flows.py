@@ -168,10 +168,7 @@ class Flow:
             return self.decay_rate(t, x)
         if self.jac is None:
             return 0.0
-        J = self.jac(t, x)
-        if not np.all(np.isfinite(J)):
-            return math.inf
-        return max(0.0, float(-np.min(np.linalg.eigvals(J).real)))
+        return _decay_rate(self.jac(t, x))
 
     def rate_exceeds(self, t: float, x: np.ndarray, level: float) -> bool:
         """Whether :meth:`rate` at ``x`` exceeds ``level``, without eigenvalues where a bound decides.
@@ -185,11 +182,17 @@ class Flow:
         if self.decay_rate is not None or self.jac is None:
             return self.rate(t, x) > level
         J = self.jac(t, x)
-        if not np.all(np.isfinite(J)):
-            return True
-        if float(np.max(np.sum(np.abs(J), axis=1))) <= level:
+        if np.all(np.isfinite(J)) and float(np.max(np.sum(np.abs(J), axis=1))) <= level:
             return False
-        return max(0.0, float(-np.min(np.linalg.eigvals(J).real))) > level
+        return _decay_rate(J) > level
+
+
+def _decay_rate(J: np.ndarray) -> float:
+    """Fastest decay rate ``max(0, -min Re lambda)`` of the Jacobian ``J`` (n, n), in 1/s; inf if
+    ``J`` is not finite."""
+    if not np.all(np.isfinite(J)):
+        return math.inf
+    return max(0.0, float(-np.min(np.linalg.eigvals(J).real)))
 
 
 class Status(enum.Enum):
