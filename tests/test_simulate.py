@@ -1,29 +1,25 @@
 """Time simulation, Poincaré sections and attractor classification, checked on systems with known answers."""
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
-import sympy as sp
 from scipy.integrate import solve_ivp
 
-from shimmylib import Absorber, Params
+from shimmylib import Params
 from shimmylib.models import towed_wheel as model
 from shimmylib.models.paper import paper_params
 from shimmylib.engines.dynamics import (Budget, ClassifySettings, Flow, Kind, Section, ShootingStatus, Status,
                                         classify_attractor, curve_test, largest_lyapunov, section_crossings,
                                         shoot_periodic_orbit, spectrum_peaks)
-from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, QUASI_THRESHOLD, SectionWindows, branch_amplitude,
-                                         classify, cycle_branch, neighbour_cycle_ratios, neimark_sacker_velocities,
-                                         poincare_section, quasi_grid, quasi_study, quasi_verdict, quasi_windows,
-                                         run_many, section_windows, shimmy_flow, simulate, sweep_table,
-                                         sweep_verdicts, system_sweep, torus_amplitude, torus_velocities,
-                                         unstable_cycle_amplitude, velocity_sweep)
-from shimmylib.analyses.simulate import _cells, _extend  # the quasi_study rules, tested one by one
-from shimmylib.engines.system import from_sympy
+from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, SectionWindows, branch_amplitude, classify,
+                                         cycle_branch, neighbour_cycle_ratios, neimark_sacker_velocities,
+                                         poincare_section, restarts, run_many, section_windows, shimmy_flow, simulate,
+                                         sweep_table, sweep_verdicts, system_sweep, torus_amplitude,
+                                         torus_velocities, unstable_cycle_amplitude, velocity_sweep)
+from toy_models import TwoFrequencies
 
 FAST = ClassifySettings(t_transient=50.0, t_record=300.0, t_lyap=300.0, t_renorm=1.0, dt_sample=0.02)
 
@@ -376,109 +372,12 @@ def test_sweep_table_marks_disagreements_between_the_sweeps():
     assert table == ["| $V$ | $k_{nl} = -0.1$ |", "|---|---|", "| 1.00 | P / E |", "| 2.00 | **Q** |"]
 
 
-@dataclass(frozen=True)
-class TwoFrequencies:
-    """A ModelLike: a unit psi cycle and a second oscillator born at V = 2 (r' = r (V - 2 - r^2))."""
-
-    name: str = "two frequencies"
-
-    @property
-    def system(self):
-        psi, w, u, v, V = sp.symbols("psi psi_dot u v V")
-        r1, r2, om = psi ** 2 + w ** 2, u ** 2 + v ** 2, sp.sqrt(2)
-        return from_sympy([psi, w, u, v], [V], [(1 - r1) * psi - w, psi + (1 - r1) * w,
-                                               (V - 2 - r2) * u - om * v, om * u + (V - 2 - r2) * v],
-                          name="two_frequencies")
-
-    def par(self, p, V):
-        return [V]
-
-
-def test_quasi_study_follows_a_torus_beyond_its_first_window(tmp_path, monkeypatch):
-    """The torus exists for every V > 2 up to the bound 10, about 7 W beside the stable run: the
-    outward search must not stop at the first window and call it marginal."""
-    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
-    # both directions at test quality (its preset sweeps upwards only)
-    monkeypatch.setitem(PRESETS, "test", dataclasses.replace(PRESETS["test"], directions=("up", "down")))
-    unstable, bounds, V_ns = [(1.0, 2.1), (np.nan, np.nan)], (0.1, 10.0), 2.03
-    W = 1.1
-    study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, V_ns]], unstable, bounds,
-                        "test", x0=[0.05, 0.0, 0.05, 0.0], jobs=1, k_nl=[0.0, -0.1])
-    V, step = study["V"], float(study["k_step"][0])
-    assert step == pytest.approx(2 * QUASI_THRESHOLD * W / 2)  # 3 samples per window at test quality
-    # the first window [1.92, 2.14] ended on a torus, so it grew upwards (one round sufficed: the
-    # tori beside the stable run then exceed the bound by more than a step)
-    assert study["k_rounds"][0] == 1 and V.max() > V_ns + 2 * QUASI_THRESHOLD * W
-    # the downward sweep starts on the torus and follows it to V = 2; the upward one comes from the
-    # cycle, where the second oscillation has died out and regrows too slowly to be seen near V = 2
-    torus = (study["up"] == "quasiperiodic") | (study["down"] == "quasiperiodic")
-    assert list(torus) == list(V > 2.0), (study["up"], study["down"])
-    # the cells reach half a step beyond the last sample, not to the grid's end nor to the bound
-    exact = bounds[1] - 2.0  # the torus' true extent within the bounds
-    assert study["k_width"][0] == pytest.approx(V.max() + step / 2 - 2.0, abs=step / 2)
-    assert study["k_width"][0] < exact and study["k_open"][0] == 1.0
-    assert study["k_stable"][0] == pytest.approx(V.max() + step / 2 - 2.1)
-    assert float(study["unstable_width"]) == pytest.approx(W)
-    holds, numbers = quasi_verdict(study)
-    assert holds is False and "k_nl = 0: tori over ≥" in numbers and "edge of the sweep" in numbers
-    # the amplitude of the torus is that of the psi cycle, 1
-    np.testing.assert_allclose(study["amplitude"][V > 2.0], 1.0, rtol=1e-3)
-    np.testing.assert_allclose(study["k_nl_grid"], [0.0, -0.1])
-
-
-def test_quasi_windows_and_grid_sample_each_window_at_the_step_and_probe_between():
-    assert quasi_windows([3.0, 1.0, 1.1], 0.2, (0.0, 10.0)) == [(0.8, 1.3), (2.8, 3.2)]  # overlapping: one
-    assert quasi_windows([0.1, 20.0], 0.2, (0.0, 10.0)) == [(0.0, 0.30000000000000004)]  # clipped, outside dropped
-    V, fine = quasi_grid([(0.8, 1.2), (2.8, 3.2)], 0.2, 1)
-    np.testing.assert_allclose(V, [0.8, 1.0, 1.2, 2.0, 2.8, 3.0, 3.2])
-    assert list(fine) == [True, True, True, False, True, True, True]
-    V, fine = quasi_grid([(0.0, 0.5)], 0.2, 1)  # spacing at most the step: 0.5 / 3
-    np.testing.assert_allclose(V, np.linspace(0.0, 0.5, 4)) and fine.all()
-    assert quasi_grid([], 0.2, 3)[0].size == 0
-    with pytest.raises(ValueError, match="step"):
-        quasi_grid([(0.0, 1.0)], 0.0, 1)
-
-
-def test_cells_of_a_window_edge_reach_half_a_step_and_probes_count_nothing():
-    V, fine = quasi_grid([(1.0, 1.4), (3.0, 3.2)], 0.2, 1)  # 1.0 1.2 1.4 | probe 2.2 | 3.0 3.2
-    cells = _cells(V, fine, 0.2, (1.1, 10.0))
-    np.testing.assert_allclose(cells, [[1.1, 1.1], [1.1, 1.3], [1.3, 1.5], [2.2, 2.2], [2.9, 3.1], [3.1, 3.3]])
-
-
-def test_extend_grows_windows_whose_edges_are_on_a_torus():
-    def grows(windows, qp_of, grow, expected, is_open, between=0, bounds=(0.0, 3.0)):
-        V, fine = quasi_grid(windows, 0.2, between)
-        got, got_open = _extend(windows, V, fine, qp_of(V, fine), grow, bounds, 0.2)
-        np.testing.assert_allclose(got, expected)
-        assert got_open is is_open
-
-    # the torus lost on both sides of the window: closed, unchanged
-    grows([(1.0, 1.4)], lambda V, f: np.isclose(V, 1.2), 0.4, [(1.0, 1.4)], False)
-    # still a torus at the top edge: grows upwards only, up to the bound at most
-    grows([(1.0, 1.4)], lambda V, f: V > 1.1, 0.4, [(1.0, 1.8)], True)
-    grows([(1.0, 1.4)], lambda V, f: V > 1.1, 2.0, [(1.0, 3.0)], True)
-    grows([(1.0, 3.0)], lambda V, f: V > 2.0, 2.0, [(1.0, 3.0)], False)  # a torus up to the bound: closed
-    # a probe at 1.5 on a torus gets a window of its own
-    grows([(0.0, 0.4), (2.6, 3.0)], lambda V, f: ~f, 0.3, [(0.0, 0.4), (1.2, 1.8), (2.6, 3.0)], True, between=1)
-
-
-def test_quasi_verdict_thresholds_steps_and_undecided_runs():
-    """Bound 0.2 (10 % of 2), step 0.05: True below 0.15, False from 0.25, None within a step."""
-    base = {"unstable_width": np.array(2.0), "threshold": np.array(0.1), "k_k_nl": np.array([-0.1]),
-            "k_width": np.array([1.0]), "k_undecided": np.array([0.0]), "k_undecided_stable": np.array([0.0]),
-            "k_divergent": np.array([0.0]), "k_step": np.array([0.05]), "k_open": np.array([0.0])}
-    verdict = lambda stable, **extra: quasi_verdict(base | {"k_stable": np.array([stable])} | extra)[0]
-    assert verdict(0.1) is True and verdict(0.25) is False
-    assert verdict(0.17) is None and verdict(0.23) is None  # one step either side of the bound
-    assert verdict(0.1, k_undecided_stable=np.array([0.06])) is None  # the undecided runs decide
-    assert verdict(0.1, k_open=np.array([1.0])) is None  # the torus may reach further
-    assert verdict(0.3, k_open=np.array([1.0])) is False  # ... which only adds to a width already too large
-    holds, text = quasi_verdict(base | {"k_stable": np.array([0.3]), "k_open": np.array([1.0])})
-    assert "≥ 50% of the unstable width, ≥ 15% beside" in text
-    none = base | {k: np.zeros(0) for k in base if k.startswith("k_")}
-    assert quasi_verdict(none | {"k_nl_grid": np.array([0.0, -0.05])}) == (
-        None, "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0, -0.05")
-    assert quasi_verdict(none)[1] == "not applicable: no Neimark-Sacker point on the branches computed"
+def test_a_sweep_restarts_from_its_seed_after_rest_divergence_or_a_bad_state():
+    seed = 0.05
+    assert restarts("periodic", np.array([0.5, 0.0]), seed) is False
+    assert restarts("equilibrium", np.array([1e-6, 0.0]), seed)  # closer to rest than the seed
+    assert restarts("divergent", np.array([5.0, 0.0]), seed)
+    assert restarts("periodic", np.array([np.nan, 1.0]), seed)
 
 
 def test_system_sweep_checks_its_inputs():

@@ -218,6 +218,12 @@ def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown
     assert ts.conclusions(own, tunes, cyc, lims, [0.0])[0]["holds"] is True
 
 
+def test_bistable_length_sums_the_intervals_of_one_softening_only():
+    b = np.array([[0.0, 1.0, 2.0], [-0.1, 1.0, 1.25], [0.0, 3.0, 3.5]])
+    assert ts.bistable_length(b, 0.0) == 1.5 and ts.bistable_length(b, -0.1) == 0.25
+    assert ts.bistable_length(b, -0.05) == 0.0 and ts.bistable_length(np.zeros((0, 3)), 0.0) == 0.0
+
+
 def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="model name"):
         ts.model("elastic")
@@ -293,6 +299,24 @@ def test_lim_map_cells_agree_with_single_estimates_and_skip_unstable_speeds():
     assert np.isnan(g["radius"][:, 1]).all() and not g["stable"][:, 1].any()
     one = ts.lim(ts.rigid_model(), q.replace(k_nl=0.0), 2.0, est, seed=integrity.grid_seed(0, 1, 0, 2))
     assert g["radius"][1, 0] == one.radius
+
+
+def test_lim_map_of_the_paper_model_is_chapter_6s_grid_on_the_same_phase_space(tmp_path, monkeypatch):
+    """lim_map and integrity.lim_grid share one seeded grid (integrity.seed_grid); on the paper's
+    wheel with chapter 6's escape limits the two maps agree cell by cell, unstable speed (3.0) and
+    second seed included."""
+    from shimmylib.analyses import integrity
+    from shimmylib.engines.basins.lim import DynIn
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
+    monkeypatch.setattr(ts, "_space", lambda m: integrity.SHIMMY_SPACE)
+    est = DynIn(n_runs=3, t_final=20.0)
+    args = ([-0.05, 0.0], [0.5, 3.0], est)
+    ours = ts.lim_map("paper", P, *args, seeds=(0, 1), workers=1, chunk=3)
+    ref = integrity.lim_grid(P, *args, seeds=(0, 1), workers=1, chunk=3, progress=False)
+    assert ours["stable"][:, 0].all() and not ours["stable"][:, 1].any()
+    for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "stable"):
+        np.testing.assert_array_equal(ours[key], ref[key], err_msg=key)
+    assert not np.array_equal(ref["radius_seeds"][..., 0], ref["radius_seeds"][..., 1], equal_nan=True)
 
 
 def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypatch):

@@ -9,7 +9,8 @@ problem and asks the paper's questions of it:
   at one towing velocity;
 * :func:`local_integrity_measure`, one estimate (DynIn-compatible by default, as in the paper);
 * :func:`lim_grid`, the (k_nl, V) maps of Fig. 10: every cell estimated by several independent
-  series (seeds), the smallest kept and the spread reported, in parallel over cells;
+  series (seeds), the smallest kept and the spread reported, in parallel over cells, by
+  :func:`seed_grid` (which any model's map uses: :func:`shimmylib.analyses.tyre_study.lim_map`);
 * :func:`static_equilibria`, the equilibria a softening absorber adds (they bound the LIM);
 * :data:`QUALITY`, what the notebooks' ``quality`` means: grid size and estimator budget, nothing else.
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numba
 import numpy as np
@@ -34,7 +35,7 @@ from .stability import is_stable
 
 __all__ = ["SHIMMY_WEIGHTS", "SHIMMY_BOX", "SHIMMY_LIMITS", "SHIMMY_SPACE", "Quality", "QUALITY",
            "parameter_vector", "shimmy_problem", "local_integrity_measure", "lim_grid", "grid_seed",
-           "static_equilibria"]
+           "grid_arguments", "seed_grid", "static_equilibria"]
 
 #: Weights of the distance on (psi, psi_dot, alpha', phi, phi_dot) in the DynIn shimmy example.
 SHIMMY_WEIGHTS: tuple[float, ...] = (1.0, 1 / 20, 1.0, 1 / 26, 1 / 466)
@@ -84,8 +85,10 @@ class Quality:
 
 #: The notebooks' quality levels. "book" and "paper" both draw Fig. 10 at the paper's resolution (21 x 15
 #: cells per panel, 80 runs per series); "paper" keeps the smallest of three series per cell, "book" runs one.
+#: "test" has 5 softenings, the fewest for which Fig. 10's axis ``linspace(-0.15, 0.05, n)`` holds
+#: ``k_nl = 0`` (``n - 1`` a multiple of 4): the linear absorber is the baseline of the LIM comparisons.
 QUALITY: dict[str, Quality] = {
-    "test": Quality(n_k_nl=3, n_V=2, n_runs=24, t_final=300.0, n_seeds=2, n_directions=32, n_bisect=6),
+    "test": Quality(n_k_nl=5, n_V=2, n_runs=24, t_final=300.0, n_seeds=2, n_directions=32, n_bisect=6),
     "book": Quality(n_k_nl=21, n_V=15, n_runs=80, t_final=2000.0, n_seeds=1, n_directions=128, n_bisect=8),
     "paper": Quality(n_k_nl=21, n_V=15, n_runs=80, t_final=2000.0, n_seeds=3, n_directions=512, n_bisect=10),
 }
@@ -144,6 +147,89 @@ def grid_seed(seed: int, i: int, j: int, n_V: int) -> int:
     return seed * 1_000_003 + i * n_V + j
 
 
+def grid_arguments(k_nl: ArrayLike, V: ArrayLike, seeds: Sequence[int], workers: int, chunk: int
+                   ) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The checked arguments of a seeded LIM grid (:func:`lim_grid`, :func:`seed_grid`).
+
+    Returns
+    -------
+    k_nl, V : arrays of shape ``(n_k,)``, ``(n_V,)``
+        The grids as float arrays.
+    seeds : list of int
+        The base seeds.
+
+    Raises
+    ------
+    ValueError
+        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty or has a negative
+        seed, or the grids are not non-empty and one-dimensional.
+    """
+    for name, value in (("workers", workers), ("chunk", chunk)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    seeds = [int(s) for s in seeds]
+    if not seeds or any(s < 0 for s in seeds):
+        raise ValueError(f"seeds must be a non-empty sequence of non-negative integers, got {seeds!r}")
+    k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
+    if k_nl.ndim != 1 or V.ndim != 1 or not k_nl.size or not V.size:
+        raise ValueError("k_nl and V must be non-empty one-dimensional grids")
+    return k_nl, V, seeds
+
+
+def seed_grid(task: Callable[[tuple], list[tuple[float, ...]]], context: tuple, estimator: DynIn | RayBisection,
+              k_nl: np.ndarray, V: np.ndarray, seeds: Sequence[int], stable: np.ndarray, n_fields: int,
+              known: tuple[np.ndarray, np.ndarray] | None = None, workers: int = 2, chunk: int = 4,
+              desc: str = "LIM grid", progress: bool = True) -> dict[str, np.ndarray]:
+    """Estimate every stable cell of a ``(k_nl, V)`` grid once per base seed, and reduce over the seeds.
+
+    The (cell, seed) pairs ``(i, j, s)`` with ``stable[i, j]`` (seed-major, then row-major over the
+    cells; those marked in ``known`` skipped) are split into chunks of ``chunk``; chunk ``c`` is
+    estimated by ``task((*context, cells, estimator, threads))``, with ``cells`` the list of
+    ``(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V)))``, ``threads`` 1 with several workers (one
+    Numba thread per process) and 0 in this process, returning one tuple of ``n_fields`` numbers per
+    cell: radius, lower bound, limited_by_box (0 or 1), undecided runs, then any others. The chunks
+    run on ``workers`` local processes through :func:`shimmylib.compendium.executors.map_progress`
+    (``task`` must then be importable), or here with ``workers=1``. Arguments are those of
+    :func:`grid_arguments` (already checked).
+
+    Parameters
+    ----------
+    stable : bool array of shape ``(n_k, n_V)``
+        The cells to estimate (the others stay NaN).
+    known : (mask, values) or None
+        ``mask`` (bool, shape ``(n_k, n_V, n_seeds)``): pairs already computed, whose ``values``
+        (shape ``(n_fields, n_k, n_V, n_seeds)``) are copied and not estimated again.
+
+    Returns
+    -------
+    dict of arrays of shape ``(n_k, n_V)`` unless stated
+        ``per_seed`` (shape ``(n_fields, n_k, n_V, n_seeds)``: each seed's values, NaN where not
+        stable); ``radius`` (the smallest estimate over the seeds: each is an upper bound of the LIM,
+        so their minimum is one too); ``lower_bound`` (the largest over the seeds);
+        ``limited_by_box`` (bool: the smallest estimate's flag, False where not stable);
+        ``n_undecided`` (summed over the seeds).
+    """
+    n_k, n_V, n_s = len(k_nl), len(V), len(seeds)
+    out = np.full((n_fields, n_k, n_V, n_s), np.nan)
+    done = np.zeros((n_k, n_V, n_s), bool)
+    if known is not None:
+        done = known[0] & stable[..., None]
+        out[:, done] = known[1][:, done]
+    todo = [(i, j, s) for s in range(n_s) for i, j in zip(*np.nonzero(stable)) if not done[i, j, s]]
+    chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
+    threads = 1 if workers > 1 else 0
+    tasks = [(*context, [(k_nl[i], V[j], grid_seed(seeds[s], i, j, n_V)) for i, j, s in c], estimator, threads)
+             for c in chunks]
+    results = map_progress(task, tasks, jobs=min(workers, max(len(tasks), 1)), desc=desc, progress=progress)
+    for c, values in zip(chunks, results):
+        for (i, j, s), vals in zip(c, values):
+            out[:, i, j, s] = vals
+    best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
+    return {"per_seed": out, "radius": np.min(out[0], axis=2), "lower_bound": np.max(out[1], axis=2),
+            "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
+            "n_undecided": np.sum(out[3], axis=2)}
+
+
 def _grid_task(task: tuple) -> list[tuple[float, ...]]:
     """Estimate a chunk of grid cells in one batch; ``threads`` > 0 sets Numba's thread count first."""
     p, cells, estimator, threads = task
@@ -164,8 +250,8 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     workers); the cell's LIM is the smallest of these estimates (each is an upper bound of the LIM,
     so their minimum is one too). Cells where the equilibrium is linearly unstable get NaN.
     The (cell, seed) pairs are split into chunks of ``chunk``, each estimated in one batch; chunks run
-    on ``workers`` local processes (one Numba thread each) through
-    :func:`shimmylib.compendium.executors.map_progress`, or in this process with ``workers=1``.
+    on ``workers`` local processes (one Numba thread each) through :func:`seed_grid`, or in this
+    process with ``workers=1``.
 
     For an estimator with ``slow_as_converging=True`` the grid of the same estimator with
     ``slow_as_converging=False`` is computed first (or read from the cache): a (cell, seed) whose
@@ -185,19 +271,10 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     Raises
     ------
     ValueError
-        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty, or the grids are
-        not one-dimensional.
+        As :func:`grid_arguments`, or if ``p`` has no absorber.
     """
     estimator = estimator or DynIn()
-    for name, value in (("workers", workers), ("chunk", chunk)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    seeds = [int(s) for s in seeds]
-    if not seeds or any(s < 0 for s in seeds):
-        raise ValueError(f"seeds must be a non-empty sequence of non-negative integers, got {seeds!r}")
-    k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
-    if k_nl.ndim != 1 or V.ndim != 1:
-        raise ValueError("k_nl and V must be one-dimensional")
+    k_nl, V, seeds = grid_arguments(k_nl, V, seeds, workers, chunk)
     if p.n_states != 5:
         raise ValueError("lim_grid needs a parameter set with an absorber")
     description = dict(p=p.replace(k_nl=0.0), k_nl=k_nl, V=V, estimator=estimator, seeds=seeds)
@@ -205,30 +282,17 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     def compute() -> dict[str, np.ndarray]:
         stable = np.asarray(is_stable(p, V[None, :], grid={"k_nl": k_nl[:, None]}))
         stable = np.broadcast_to(stable, (len(k_nl), len(V)))
-        out = np.full((5, len(k_nl), len(V), len(seeds)), np.nan)
-        same = np.zeros(out.shape[1:], bool)
+        known = None
         if getattr(estimator, "slow_as_converging", False):
             plain = lim_grid(p, k_nl, V, estimator.replace(slow_as_converging=False), seeds, workers,
                              chunk, progress)["per_seed"]
-            same = stable[..., None] & (plain[4] == 0)
-            out[:, same] = plain[:, same]
-        todo = [(i, j, s) for s in range(len(seeds)) for i in range(len(k_nl)) for j in range(len(V))
-                if stable[i, j] and not same[i, j, s]]
-        chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
-        threads = 1 if workers > 1 else 0
-        tasks = [(p, [(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V))) for i, j, s in c], estimator, threads)
-                 for c in chunks]
-        results = map_progress(_grid_task, tasks, jobs=min(workers, max(len(tasks), 1)),
-                               desc=f"LIM grid ({type(estimator).__name__})", progress=progress)
-        for c, values in zip(chunks, results):
-            for (i, j, s), vals in zip(c, values):
-                out[:, i, j, s] = vals
-        radius = np.min(out[0], axis=2)
-        best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)
-        limited = np.take_along_axis(out[2], best[..., None], axis=2)[..., 0] == 1
-        return {"k_nl": k_nl, "V": V, "radius": radius, "radius_seeds": out[0],
-                "spread": np.max(out[0], axis=2) / radius - 1.0, "lower_bound": np.max(out[1], axis=2),
-                "limited_by_box": limited & stable, "n_undecided": np.sum(out[3], axis=2),
+            known = (plain[4] == 0, plain)
+        g = seed_grid(_grid_task, (p,), estimator, k_nl, V, seeds, stable, 5, known, workers, chunk,
+                      f"LIM grid ({type(estimator).__name__})", progress)
+        out = g["per_seed"]
+        return {"k_nl": k_nl, "V": V, "radius": g["radius"], "radius_seeds": out[0],
+                "spread": np.max(out[0], axis=2) / g["radius"] - 1.0, "lower_bound": g["lower_bound"],
+                "limited_by_box": g["limited_by_box"], "n_undecided": g["n_undecided"],
                 "n_slow": np.sum(out[4], axis=2), "stable": stable, "per_seed": out}
 
     return cached_arrays("lim_grid", description, compute)

@@ -22,9 +22,8 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
   starts from the state where the previous one ended, so it follows one attractor until it vanishes
   (run it up and down to see hysteresis); results are cached by :mod:`shimmylib.compendium.cache`.
 * :func:`system_sweep` is the same sweep for any :class:`~shimmylib.engines.system.System` (the wheel
-  models of :mod:`shimmylib.analyses.tyre_study`); :func:`quasi_study` runs such sweeps around the
-  Neimark-Sacker points of a model and measures the speed ranges of quasiperiodic motion, and
-  :func:`quasi_verdict` decides from them whether that motion is marginal (:data:`QUASI_THRESHOLD`).
+  models of :mod:`shimmylib.analyses.tyre_study`); :mod:`shimmylib.analyses.quasi` runs such sweeps
+  around the Neimark-Sacker points of a model and decides whether the quasiperiodic motion is marginal.
 * Chapter 5's torus tools: :func:`section_windows` (does a torus persist? the spread of the section
   points in consecutive windows, :class:`SectionWindows`), :func:`unstable_cycle_amplitude` (the
   amplitude of the cycle a torus surrounds, from a continuation branch) and :func:`sweep_table`
@@ -40,7 +39,7 @@ import functools
 import math
 import os
 from dataclasses import dataclass
-from typing import Callable, Mapping, Protocol, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,15 +54,13 @@ from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, 
 from ..engines.system import System
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_velocity
-from .limit_cycles import merge_intervals, subtract_intervals
 
 __all__ = ["PSI_SECTION", "PRESETS", "ALGORITHM_VERSIONS", "MAX_SAMPLES", "SweepSettings", "shimmy_flow", "simulate",
            "poincare_section",
            "classify", "velocity_sweep", "periodic_orbit", "cycle_branch", "neimark_sacker_velocities",
            "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope", "run_many",
-           "system_sweep", "KIND_CODES", "sweep_verdicts", "sweep_table", "unstable_cycle_amplitude", "SectionWindows",
-           "section_windows", "QUASI_THRESHOLD", "QUASI_GRID", "ModelLike", "quasi_windows", "quasi_grid",
-           "quasi_study", "quasi_verdict"]
+           "system_sweep", "restarts", "KIND_CODES", "sweep_verdicts", "sweep_table", "unstable_cycle_amplitude",
+           "SectionWindows", "section_windows"]
 
 #: Versions of the cached algorithms: part of every cache key, raised when a change alters results.
 ALGORITHM_VERSIONS: dict[str, int] = {"velocity_sweep": 2, "cycle_branch": 3}
@@ -272,6 +269,16 @@ def _check_velocities(V: ArrayLike) -> np.ndarray:
     return V
 
 
+def restarts(kind: str, x_end: np.ndarray, seed_size: float) -> bool:
+    """Whether a sweep's next run starts from its seed ``x0`` instead of where this run ended.
+
+    It does when the run diverged (``kind``), its end state ``x_end`` (shape ``(n,)``) is not finite,
+    or it ended closer to rest than the seed (``max |x_end| < seed_size = max |x0|``): the equilibrium
+    ``x = 0`` is invariant, so a run started at rest would never leave it.
+    """
+    return bool(kind == "divergent" or not np.all(np.isfinite(x_end)) or float(np.max(np.abs(x_end))) < seed_size)
+
+
 def _sweep(flow_at: Callable[[int], Flow], V: np.ndarray, x0: np.ndarray, s: ClassifySettings,
            t_continue: float, section: Section, observable: int, progress: bool) -> dict[str, np.ndarray]:
     """The sweep of :func:`velocity_sweep` over the flows ``flow_at(i)`` at ``V[i]`` (any system)."""
@@ -288,8 +295,7 @@ def _sweep(flow_at: Callable[[int], Flow], V: np.ndarray, x0: np.ndarray, s: Cla
         for name, value in zip(_SWEEP_FIELDS, (att.amplitude, att.period, freqs[0], freqs[1], att.lyapunov)):
             out[name][i] = value
         ends[i] = att.x_end
-        fresh = (att.kind == "divergent" or not np.all(np.isfinite(att.x_end))
-                 or float(np.max(np.abs(att.x_end))) < seed_size)
+        fresh = restarts(att.kind, att.x_end, seed_size)
         x = x0 if fresh else att.x_end
     return {"V": V, "kind": np.array(kinds), "status": np.array(statuses), "x_end": ends, **out}
 
@@ -663,312 +669,6 @@ def section_windows(flow_at: Callable[[float], Flow], V_path: Sequence[float], x
     spread = np.array([np.ptp(c[w]) if w.sum() > 2 else np.nan for w in windows])
     mean = np.array([c[w].mean() if w.any() else np.nan for w in windows])
     return SectionWindows(spread, mean, bool(completed))
-
-
-# --------------------------------------------------------------------------- quasiperiodic motion near NS points
-#: The bound of "quasiperiodic motion is marginal", fixed before any run: the speeds at which an
-#: attracting torus coexists with a linearly stable straight run (speeds the linear analysis would
-#: call safe) cover less than this fraction of the unstable speed range, at every softening.
-QUASI_THRESHOLD: float = 0.10
-
-#: Sweep grid of :func:`quasi_study` per quality: ``near`` evenly spaced velocities within
-#: ``QUASI_THRESHOLD`` times the unstable width of each Neimark-Sacker point (a window; its spacing is
-#: the grid step), ``between`` coarse probes in each gap between windows, and at most ``rounds``
-#: outward extensions of a window whose edge sample is still on a torus.
-QUASI_GRID: dict[str, dict[str, int]] = {"test": {"near": 3, "between": 0, "rounds": 2},
-                                         "book": {"near": 5, "between": 2, "rounds": 3},
-                                         "paper": {"near": 11, "between": 8, "rounds": 5}}
-
-
-class ModelLike(Protocol):
-    """What :func:`quasi_study` needs of a model (a :class:`~shimmylib.analyses.tyre_study.WheelModel`)."""
-
-    name: str
-    system: System
-    par: Callable[[Params, ArrayLike], list]
-
-
-def _length(intervals: Sequence[tuple[float, float]]) -> float:
-    return float(sum(hi - lo for lo, hi in intervals))
-
-
-def _merge_windows(windows: Sequence[tuple[float, float]], step: float) -> list[tuple[float, float]]:
-    """Windows sorted and merged where they overlap or lie less than one ``step`` apart."""
-    out: list[tuple[float, float]] = []
-    for lo, hi in sorted(windows):
-        if out and lo <= out[-1][1] + step * (1 + 1e-9):
-            out[-1] = (out[-1][0], max(out[-1][1], hi))
-        else:
-            out.append((lo, hi))
-    return out
-
-
-def quasi_windows(ns_V: ArrayLike, half_width: float, bounds: tuple[float, float]) -> list[tuple[float, float]]:
-    """The first windows of :func:`quasi_study`: ``[v - half_width, v + half_width]`` around each NS
-    speed ``v`` of ``ns_V`` inside ``bounds`` (those outside are dropped), clipped to ``bounds`` and
-    merged where they overlap (speed units)."""
-    lo_b, hi_b = bounds
-    ns_V = np.asarray(ns_V, dtype=float).ravel()
-    return merge_intervals([(max(v - half_width, lo_b), min(v + half_width, hi_b)) for v in ns_V
-                            if lo_b <= v <= hi_b])
-
-
-def quasi_grid(windows: Sequence[tuple[float, float]], step: float, between: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted sweep velocities and which of them sample a window, ``(V, fine)``, both ``(n,)``.
-
-    Each window ``(lo, hi)`` is sampled evenly from end to end at a spacing of at most ``step``
-    (two samples at least); each gap between consecutive windows wider than ``2 step`` gets
-    ``between`` evenly spaced probes (``fine`` False). Speeds closer than ``1e-3 step`` count once.
-    """
-    if not step > 0:
-        raise ValueError(f"step must be positive, got {step!r}")
-    windows = merge_intervals(windows)
-    if not windows:
-        return np.zeros(0), np.zeros(0, dtype=bool)
-    parts = [np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / step - 1e-9)) + 1)) for lo, hi in windows]
-    probes = [np.linspace(a, b, between + 2)[1:-1] for (_, a), (b, _) in zip(windows[:-1], windows[1:])
-              if b - a > 2 * step]
-    V = np.concatenate(parts + probes)
-    fine = np.concatenate([np.ones(sum(p.size for p in parts), dtype=bool)] + [np.zeros(p.size, dtype=bool)
-                                                                              for p in probes])
-    order = np.argsort(V, kind="stable")
-    V, fine = V[order], fine[order]
-    keep = np.concatenate([[True], np.diff(V) > 1e-3 * step])
-    return V[keep], fine[keep]
-
-
-def _cells(V: np.ndarray, fine: np.ndarray, step: float, bounds: tuple[float, float]) -> np.ndarray:
-    """The ``(len(V), 2)`` speed cells of a sorted grid ``V``: a window sample ``fine`` reaches to the
-    midpoints to its neighbours but at most ``step / 2`` on either side (so a window's edge sample
-    does not stand for an unsampled gap), within ``bounds``; a probe between windows has an empty cell."""
-    gap = np.diff(V)
-    left = np.minimum(np.concatenate([[np.inf], gap]), step) / 2
-    right = np.minimum(np.concatenate([gap, [np.inf]]), step) / 2
-    lo, hi = np.maximum(V - left, bounds[0]), np.minimum(V + right, bounds[1])
-    return np.column_stack([np.where(fine, lo, V), np.where(fine, hi, V)])
-
-
-def _extend(windows: Sequence[tuple[float, float]], V: np.ndarray, fine: np.ndarray, qp: np.ndarray,
-            grow: float, bounds: tuple[float, float], step: float) -> tuple[list[tuple[float, float]], bool]:
-    """One outward round of :func:`quasi_study`: ``(windows, open)``.
-
-    A window whose lowest (highest) sample ``qp`` is on a torus grows down (up) by ``grow``, within
-    ``bounds``; a probe on a torus gets a window of ``grow`` either side. ``open``: some window edge
-    (off the bounds) or probe was on a torus, so the torus may reach beyond the sampled windows.
-    """
-    tol = 1e-3 * step
-    out, is_open = [], False
-    for lo, hi in windows:
-        inside = np.flatnonzero(fine & (V >= lo - tol) & (V <= hi + tol))
-        down = inside.size > 0 and qp[inside[0]] and lo > bounds[0] + tol
-        up = inside.size > 0 and qp[inside[-1]] and hi < bounds[1] - tol
-        is_open |= bool(down or up)
-        out.append((max(lo - grow, bounds[0]) if down else lo, min(hi + grow, bounds[1]) if up else hi))
-    for v in V[~fine & qp]:
-        is_open = True
-        out.append((max(v - grow, bounds[0]), min(v + grow, bounds[1])))
-    return _merge_windows(out, step), is_open
-
-
-def _model_sweep(model: Callable[[], ModelLike], p: Params, V: np.ndarray, x0: np.ndarray,
-                 settings: ClassifySettings, use_cache: bool) -> dict[str, np.ndarray]:
-    """:func:`system_sweep` of ``model()`` at ``p`` along ``V`` (the section and amplitude on ``psi``)."""
-    m = model()
-    par = np.array([m.par(p, v) for v in V], dtype=float)
-    return system_sweep(m.system, par, V, x0, settings, observable=m.system.states.index("psi"),
-                        progress=False, use_cache=use_cache)
-
-
-def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[tuple[float, float]],
-                bounds: tuple[float, float], quality: str = "book", *, x0: ArrayLike | None = None,
-                jobs: int | None = None, use_cache: bool = True,
-                k_nl: Sequence[float] | None = None) -> dict[str, np.ndarray]:
-    """Where is the motion quasiperiodic near each Neimark-Sacker point? Sweeps by simulation, any model.
-
-    For each softening with located NS points, velocity sweeps (continuation by simulation:
-    :func:`system_sweep`, in the preset's ``directions``: upwards, and downwards too at book and
-    paper quality) run on :func:`quasi_grid` over windows around the points (:func:`quasi_windows`,
-    half-width ``QUASI_THRESHOLD`` times the unstable width ``W``, step ``2 QUASI_THRESHOLD W /
-    (near - 1)`` of :data:`QUASI_GRID`); every run is classified (rest, cycle, torus, ...) by
-    :func:`~shimmylib.engines.dynamics.classify_attractor` with the section ``psi = 0``. A speed is
-    quasiperiodic if either sweep ended on a torus there.
-
-    Rules of the measurement:
-
-    * Outward search: while a window's edge sample (off ``bounds``) or a probe between windows is on a
-      torus, that window grows outwards (a probe gets a window of its own), by ``2^(r+1)`` times the
-      half-width in round ``r``, and the softening's sweeps are rerun on the new grid, at most
-      ``rounds`` times; the search stops early once the tori beside the stable run exceed
-      ``QUASI_THRESHOLD W`` by more than a step (the verdict is then False whatever lies beyond).
-      A softening whose torus still reaches an edge (or a probe) at the end is *open*
-      (``k_open``): its widths are lower bounds.
-    * Cells: a window sample stands for the speeds out to the midpoints to its neighbours, at most
-      half a step on either side (:func:`_cells`); probes and unsampled gaps count for nothing.
-
-    Parameters
-    ----------
-    model : ModelLike or callable
-        A :class:`~shimmylib.analyses.tyre_study.WheelModel` (paper, string / brush tyre, rigid wheel):
-        ``model.system`` has a state ``"psi"``; ``model.par(p, V)`` its parameter vector. Or a
-        picklable function returning one, e.g. ``functools.partial(tyre_study.model, "paper", N)``:
-        then the sweeps run in ``jobs`` processes, each rebuilding the model (a System need not pickle);
-        a model itself runs them in this process.
-    p : Params
-        The wheel and absorber (``k_nl`` is replaced by each softening of ``ns``).
-    ns : array_like (m, 2)
-        ``(k_nl, V)`` of the located NS points (``cycle_study(...)["ns"]``); may be empty.
-    unstable : sequence of (low, high)
-        The speed ranges where ``x = 0`` is linearly unstable (``k_nl`` does not change them).
-    bounds : (low, high)
-        The study's speed range: unstable ranges and windows are clipped to it (the rigid wheel's
-        unstable range is unbounded).
-    quality : str
-        A key of :data:`PRESETS` (classifier settings) and of :data:`QUASI_GRID`.
-    x0 : array_like (n,), optional
-        First state of each sweep (default ``psi = 0.05`` rad, the rest zero).
-    jobs : int, optional
-        Processes for the independent sweeps (:func:`run_many`).
-    k_nl : sequence of float, optional
-        The softenings whose branches were searched for NS points (for the verdict's text when none
-        was found); default those of ``ns``.
-
-    Returns
-    -------
-    dict of ndarray
-        Per grid speed (flattened over the softenings): ``k_nl``, ``V``, ``lo``, ``hi`` (its cell;
-        empty for a probe), ``up``, ``down`` (kinds; ``""`` for a direction not run), ``amplitude``
-        (largest max |psi| of a torus there, NaN if none).
-        Per softening (``k``-prefixed, one entry each): ``k_k_nl``, ``k_width`` (total width of the
-        quasiperiodic cells), ``k_stable`` (their part where ``x = 0`` is linearly stable),
-        ``k_undecided`` (cells with no torus but an undecided run), ``k_undecided_stable``,
-        ``k_divergent`` (cells where a run diverged), ``k_step`` (the windows' grid step),
-        ``k_open`` (1.0 where the torus may reach beyond the windows, else 0.0) and ``k_rounds``
-        (outward rounds run). Scalars: ``unstable_width`` (clipped to ``bounds``), ``threshold``
-        (:data:`QUASI_THRESHOLD`); ``k_nl_grid`` (the softenings searched).
-    """
-    if quality not in QUASI_GRID:
-        raise ValueError(f"quality must be one of {sorted(QUASI_GRID)}, got {quality!r}")
-    ns = np.asarray(ns, dtype=float).reshape(-1, 2)
-    lo_b, hi_b = bounds
-    # NaN rows (padding of tyre_study.tuning_study's ranges) dropped; an unbounded range clipped
-    ranges = merge_intervals([(float(a), float(b)) for a, b in unstable if not math.isnan(a)])
-    clipped = [(max(a, lo_b), min(b, hi_b)) for a, b in ranges if min(b, hi_b) > max(a, lo_b)]
-    W = _length(clipped)
-    if not W > 0:
-        raise ValueError(f"unstable ranges {unstable!r} leave no width within bounds {bounds!r}")
-    factory = None if hasattr(model, "system") else model
-    built = model if factory is None else factory()
-    S = built.system
-    ipsi = S.states.index("psi")
-    if x0 is None:
-        x0 = np.zeros(S.n)
-        x0[ipsi] = 0.05
-    grid, settings, directions = QUASI_GRID[quality], PRESETS[quality].classify, PRESETS[quality].directions
-    softenings = sorted(set(ns[:, 0].tolist()), reverse=True)
-    half = QUASI_THRESHOLD * W
-    step = 2 * half / max(grid["near"] - 1, 1)
-    windows = {k: quasi_windows(ns[ns[:, 0] == k, 1], half, bounds) for k in softenings}
-    result: dict[float, dict] = {}
-    todo, rounds = [k for k in softenings if windows[k]], 0
-    while todo:
-        grids = {k: quasi_grid(windows[k], step, grid["between"]) for k in todo}
-        calls = [dict(model=factory, p=p.replace(k_nl=k), V=Vd, x0=x0, settings=settings, use_cache=use_cache)
-                 for k in todo for Vd in [grids[k][0] if d == "up" else grids[k][0][::-1] for d in directions]]
-        if factory is None or len(calls) < 2 or jobs == 1:
-            runs = iter([_model_sweep(**(call | {"model": lambda: built})) for call in calls])
-        else:
-            n_jobs = min(jobs or (os.cpu_count() or 1), len(calls))
-            runs = iter(map_progress(functools.partial(_apply, _model_sweep), calls, jobs=n_jobs, progress=False))
-        again = []
-        for k in todo:
-            V, fine = grids[k]
-            kinds = {d: np.full(V.size, "", dtype=object) for d in ("up", "down")}
-            amps = []
-            for d in directions:
-                run, order = next(runs), slice(None) if d == "up" else slice(None, None, -1)
-                kinds[d] = run["kind"][order].astype(object)
-                amps.append(np.where(kinds[d] == "quasiperiodic", run["amplitude"][order], np.nan))
-            qp = (kinds["up"] == "quasiperiodic") | (kinds["down"] == "quasiperiodic")
-            cells = _cells(V, fine, step, bounds)
-            stable = _length(subtract_intervals([tuple(c) for c in cells[qp]], clipped))
-            grown, is_open = _extend(windows[k], V, fine, qp, half * 2 ** (rounds + 1), bounds, step)
-            result[k] = dict(V=V, cells=cells, kinds=kinds, amp=np.fmax.reduce(amps), qp=qp, open=is_open,
-                             rounds=rounds, stable=stable)
-            if is_open and rounds < grid["rounds"] and stable < QUASI_THRESHOLD * W + step:
-                windows[k] = grown
-                again.append(k)
-        todo, rounds = again, rounds + 1
-    rows = {key: [] for key in ("k_nl", "V", "lo", "hi", "up", "down", "amplitude")}
-    per = {key: [] for key in ("k_k_nl", "k_width", "k_stable", "k_undecided", "k_undecided_stable",
-                               "k_divergent", "k_step", "k_open", "k_rounds")}
-    for k in [k for k in softenings if k in result]:
-        r = result[k]
-        V, cells, kinds, qp = r["V"], r["cells"], r["kinds"], r["qp"]
-        undecided = ~qp & ((kinds["up"] == "undecided") | (kinds["down"] == "undecided"))
-        divergent = (kinds["up"] == "divergent") | (kinds["down"] == "divergent")
-
-        def width(mask: np.ndarray, stable_only: bool = False) -> float:
-            iv = [tuple(c) for c in cells[mask]]
-            return _length(subtract_intervals(iv, clipped) if stable_only else iv)
-
-        for key, val in (("k_nl", np.full(V.size, k)), ("V", V), ("lo", cells[:, 0]), ("hi", cells[:, 1]),
-                         ("up", kinds["up"].astype(str)), ("down", kinds["down"].astype(str)),
-                         ("amplitude", r["amp"])):
-            rows[key].append(val)
-        for key, val in (("k_k_nl", k), ("k_width", width(qp)), ("k_stable", r["stable"]),
-                         ("k_undecided", width(undecided)), ("k_undecided_stable", width(undecided, True)),
-                         ("k_divergent", width(divergent)), ("k_step", step), ("k_open", float(r["open"])),
-                         ("k_rounds", float(r["rounds"]))):
-            per[key].append(val)
-    out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rows.items()}
-    out |= {key: np.array(v, dtype=float) for key, v in per.items()}
-    searched = np.array(sorted(set(softenings) | set(k_nl if k_nl is not None else []), reverse=True), dtype=float)
-    return out | {"unstable_width": np.array(W), "threshold": np.array(QUASI_THRESHOLD), "k_nl_grid": searched}
-
-
-def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
-    """Is quasiperiodic motion marginal? ``(holds, numbers)`` from a :func:`quasi_study` result.
-
-    Marginal (fixed before the runs, after the paper's argument that its tori lie where the straight
-    run is already unsafe): at every softening, the speeds with an attracting torus where ``x = 0`` is
-    linearly stable cover less than :data:`QUASI_THRESHOLD` of the unstable width ``W``. A measured
-    width is uncertain by one grid step ``s`` (half a step at either end of a torus range), so:
-
-    * ``holds`` False when at some softening the tori beside the stable run cover at least
-      ``QUASI_THRESHOLD W + s`` (an open range only adds to it);
-    * True when at every softening the range is closed (``k_open`` 0) and the tori, with every
-      undecided run there counted as a torus, stay below ``QUASI_THRESHOLD W - s``;
-    * None otherwise: within a step of the bound, undecided runs decide, or a torus range is open
-      (the width then reads "≥").
-    * No Neimark-Sacker point: None with ``numbers`` starting "not applicable" (no torus is born
-      where the branches were computed; the conclusion's test does not apply).
-
-    ``numbers`` gives, per softening, the total torus width and its part beside the stable straight
-    run, each as a fraction of the unstable width.
-    """
-    W, thr = float(study["unstable_width"]), float(study["threshold"])
-    ks = study["k_k_nl"]
-    if ks.size == 0:
-        grid = study.get("k_nl_grid", np.zeros(0))
-        at = f" at k_nl = {', '.join(f'{k:g}' for k in grid)}" if np.size(grid) else ""
-        return None, f"not applicable: no Neimark-Sacker point on the branches computed{at}"
-    step, is_open = study["k_step"], study.get("k_open", np.zeros(ks.size)) > 0
-    stable, doubt = study["k_stable"], study["k_stable"] + study["k_undecided_stable"]
-    holds = (False if np.any(stable >= thr * W + step) else
-             True if np.all(~is_open & (doubt < thr * W - step)) else None)
-    parts = []
-    for j, k in enumerate(ks):
-        at_least = "≥ " if is_open[j] else ""
-        text = (f"k_nl = {k:g}: tori over {at_least}{study['k_width'][j] / W:.0%} of the unstable width, "
-                f"{at_least}{stable[j] / W:.0%} beside the stable run")
-        if study["k_undecided"][j] > 0:
-            text += f" ({study['k_undecided'][j] / W:.0%} undecided)"
-        if study["k_divergent"][j] > 0:
-            text += f" ({study['k_divergent'][j] / W:.0%} diverging)"
-        if is_open[j]:
-            text += " (torus reaches the edge of the sweep)"
-        parts.append(text)
-    return holds, "; ".join(parts) + f" (bound {thr:.0%}; V step {float(np.max(step)):.2g})"
 
 
 # --------------------------------------------------------------------------- independent runs in parallel

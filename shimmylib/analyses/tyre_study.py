@@ -37,7 +37,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq, linear_sum_assignment, minimize, minimize_scalar
 
-from ..compendium.executors import map_progress
 from ..engines import normal_form
 from ..engines.basins import lim as basins
 from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem
@@ -60,7 +59,7 @@ __all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_mo
            "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
            "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
            "PRESETS", "MODELS", "model", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "VERDICTS", "conclusions", "track_modes", "lim_map", "static_equilibria", "static_study",
+           "CONCLUSIONS", "VERDICTS", "conclusions", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
            "box_radius", "LIM_V"]
 
 
@@ -556,12 +555,12 @@ def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynI
             N: int = 10, workers: int = 2, chunk: int = 4) -> dict[str, np.ndarray]:
     """LIM of ``x = 0`` of model ``name`` (``N`` cells for a patch tyre) over the grid ``k_nl x V``.
 
-    As :func:`shimmylib.analyses.integrity.lim_grid` for the paper's wheel: each linearly stable
-    cell ``(i, j)`` is estimated once per base seed ``s`` with the seed
-    :func:`~shimmylib.analyses.integrity.grid_seed` ``(s, i, j, len(V))`` and the smallest estimate
-    is kept; chunks of ``chunk`` cells run on ``workers`` processes (one Numba thread each). The
-    cubic spring leaves the linearisation unchanged, so one stability check per speed serves every
-    ``k_nl``; unstable cells are NaN.
+    As :func:`shimmylib.analyses.integrity.lim_grid` for the paper's wheel, through the same
+    :func:`~shimmylib.analyses.integrity.seed_grid`: each linearly stable cell ``(i, j)`` is
+    estimated once per base seed ``s`` with the seed :func:`~shimmylib.analyses.integrity.grid_seed`
+    ``(s, i, j, len(V))`` and the smallest estimate is kept; chunks of ``chunk`` cells run on
+    ``workers`` processes (one Numba thread each). The cubic spring leaves the linearisation
+    unchanged, so one stability check per speed serves every ``k_nl``; unstable cells are NaN.
 
     Returns
     -------
@@ -570,34 +569,19 @@ def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynI
         ``limited_by_box`` (bool: the smallest estimate is the box radius), ``n_undecided`` (summed
         over seeds) and ``stable`` (bool); ``runs``, the estimator's runs per cell over all seeds
         (the total that ``n_undecided`` counts out of).
+
+    Raises
+    ------
+    ValueError
+        As :func:`shimmylib.analyses.integrity.grid_arguments` (bad grids, seeds, workers or chunk).
     """
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    if int(chunk) != chunk or chunk < 1:
-        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
-    if k_nl.ndim != 1 or V.ndim != 1 or not k_nl.size or not V.size:
-        raise ValueError("k_nl and V must be non-empty one-dimensional grids")
-    seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise ValueError("seeds must be a non-empty sequence of integers")
+    k_nl, V, seeds = integrity.grid_arguments(k_nl, V, seeds, workers, chunk)
     m = model(name, N)
     stable = np.broadcast_to(abscissa(m, p, V) < 0, (k_nl.size, V.size))
-    todo = [(i, j, s) for s in range(len(seeds)) for i, j in zip(*np.nonzero(stable))]
-    chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
-    threads = 1 if workers > 1 else 0
-    tasks = [(name, N, p, [(k_nl[i], V[j], integrity.grid_seed(seeds[s], i, j, V.size)) for i, j, s in c],
-              estimator, threads) for c in chunks]
-    out = np.full((4, k_nl.size, V.size, len(seeds)), np.nan)
-    for c, values in zip(chunks, map_progress(_lim_task, tasks, jobs=min(workers, max(len(tasks), 1)),
-                                              desc=f"LIM map ({name})", progress=False)):
-        for (i, j, s), vals in zip(c, values):
-            out[:, i, j, s] = vals
-    best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
-    return {"k_nl": k_nl, "V": V, "radius": np.min(out[0], axis=2), "lower_bound": np.max(out[1], axis=2),
-            "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
-            "n_undecided": np.sum(out[3], axis=2), "stable": np.array(stable),
-            "runs": np.array(estimator.n_runs * len(seeds))}
+    g = integrity.seed_grid(_lim_task, (name, N, p), estimator, k_nl, V, seeds, stable, 4, workers=workers,
+                            chunk=chunk, desc=f"LIM map ({name})", progress=False)
+    reduced = {key: g[key] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided")}
+    return {"k_nl": k_nl, "V": V} | reduced | {"stable": np.array(stable), "runs": np.array(estimator.n_runs * len(seeds))}
 
 
 def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarray, np.ndarray]:
@@ -773,7 +757,7 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
     Returns
     -------
     dict
-        ``k_nl`` (shape ``(n,)``), ``V`` (m/s, shape ``(m,)``) and, of shape ``(n, m)``,
+        ``k_nl`` (shape ``(n,)``), ``V`` (non-dimensional speed, shape ``(m,)``) and, of shape ``(n, m)``,
         ``radius``, ``lower_bound`` (weighted norm), ``limited_by_box``, ``n_undecided``,
         ``stable``; ``runs``, the runs per cell over all seeds.
     """
@@ -811,7 +795,7 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
     k_nl : sequence of float
         The softenings (the LIM map's rows), in :class:`~shimmylib.models.paper.Params`' scaling.
     V : float
-        The speed, m/s (the wheel is at rest at these equilibria: they do not depend on it).
+        The speed, non-dimensional (the wheel is at rest at these equilibria: they do not depend on it).
     quality : str
         Key of :data:`PRESETS` (its ``N``).
 
@@ -842,8 +826,14 @@ CONCLUSIONS = ("the absorber greatly enlarges the stable speed range",
                "softening raises the LIM (until the static loss of stability)")
 
 
-def _length(bistable: np.ndarray, k: float) -> float:
-    b = bistable[bistable[:, 0] == k]
+def bistable_length(bistable: np.ndarray, k_nl: float) -> float:
+    """Total length (in the non-dimensional speed V) of the bistable speed ranges at the softening ``k_nl``.
+
+    ``bistable`` is :func:`cycle_study`'s array of shape ``(m, 3)``, one row ``(k_nl, lo, hi)`` per
+    disjoint interval (speeds non-dimensional); the rows whose ``k_nl`` equals the given one exactly are
+    summed (0 where there is none).
+    """
+    b = bistable[bistable[:, 0] == k_nl]
     return float(np.sum(b[:, 2] - b[:, 1]))
 
 
@@ -852,7 +842,7 @@ def _length(bistable: np.ndarray, k: float) -> float:
 VERDICTS = {True: "holds", False: "does not hold", None: "undecided", "n/a": "not applicable"}
 
 
-#: The prefix by which :func:`shimmylib.analyses.simulate.quasi_verdict` marks its not-applicable case.
+#: The prefix by which :func:`shimmylib.analyses.quasi.quasi_verdict` marks its not-applicable case.
 _NA = "not applicable: "
 
 
@@ -968,7 +958,7 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     cycles : :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
     lims : :func:`lim_study` results.
     statics : :func:`static_study` results on each LIM map's ``k_nl`` (None: not computed).
-    quasi : ``(holds, numbers)`` of conclusion (4) by model (:func:`shimmylib.analyses.simulate.quasi_verdict`),
+    quasi : ``(holds, numbers)`` of conclusion (4) by model (:func:`shimmylib.analyses.quasi.quasi_verdict`),
         replacing the rule below where given.
 
     Returns
@@ -1020,7 +1010,7 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         rows.append((enlarged, f"v_max {v_own:.4g} without, {v_opt:.4g} with the best absorber"
                      + (f" (onset {on_own:.3g} -> {on_opt:.3g}, x{on_opt / on_own:.3g}: stable only below it)"
                         if not math.isfinite(v_opt) else "")))
-        L0 = _length(c["bistable"], 0.0)
+        L0 = bistable_length(c["bistable"], 0.0)
         done = c["stops"][c["stops"][:, 0] == 0.0]
         note = f"; {int(done[:, 2].sum())}/{len(done)} branches complete" if len(done) else ""
         cut = c.get("limit", np.zeros((0, 4)))
@@ -1032,11 +1022,11 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         complete = bool(len(done)) and bool(done[:, 2].all())
         rows.append((large if large or complete else None,
                      f"bistable length {L0:.3g} at k_nl = 0 (unstable width {w:.3g}){note}"))
-        removed = next((k for k in soft if _length(c["bistable"], k) == 0.0), None)
+        removed = next((k for k in soft if bistable_length(c["bistable"], k) == 0.0), None)
         valid = c.get("valid", np.ones(c["stable"].shape, dtype=bool))
         amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"] & valid], initial=0.0))
         if L0 == 0.0:
-            none_anywhere = all(_length(c["bistable"], k) == 0.0 for k in [0.0, *soft])
+            none_anywhere = all(bistable_length(c["bistable"], k) == 0.0 for k in [0.0, *soft])
             every = bool(c["stops"].size) and bool(c["stops"][:, 2].all())
             rows.append(("n/a" if none_anywhere and every else None,
                          "no bistable range at k_nl = " + ", ".join(f"{k:g}" for k in [0.0, *soft])

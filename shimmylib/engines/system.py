@@ -174,6 +174,28 @@ def _generated(key: str, source: Callable[[str], str]) -> Callable:
     return _import(path, key)
 
 
+def _derive_by_states(array: sp.NDimArray, x: Sequence[sp.Symbol]) -> sp.NDimArray:
+    """``d array[...] / d x_k`` with the new index last (shape ``array.shape + (len(x),)``).
+
+    Only the non-zero entries are differentiated, each only by the states it contains (the others
+    give zero): the same expressions as ``permutedims(derive_by_array(array, x), ...)``, without
+    differentiating every entry by every state (which dominates the generation of a large, sparse
+    model's Hessian).
+    """
+    import sympy as sp
+
+    n = len(x)
+    flat = list(array.reshape(math.prod(array.shape))) if array.rank() > 1 else list(array)
+    out = [sp.S.Zero] * (len(flat) * n)
+    for a, e in enumerate(flat):
+        if e != 0:
+            free = e.free_symbols
+            for k, xk in enumerate(x):
+                if xk in free:
+                    out[a * n + k] = e.diff(xk)
+    return sp.Array(out, array.shape + (n,))
+
+
 def _array_key(args: Sequence[sp.Symbol], array: sp.NDimArray) -> str:
     import sympy as sp
 
@@ -423,7 +445,7 @@ class System:
         if what == "hess":
             return self._hess_array
         if what == "d3":
-            return sp.permutedims(sp.derive_by_array(self._hess_array, x), (1, 2, 3, 0))
+            return _derive_by_states(self._hess_array, x)
         kind, _, j = what.partition("_")
         if kind == "dpar":
             return sp.Array([e.diff(q[int(j)]) for e in self.exprs])
@@ -436,7 +458,7 @@ class System:
         import sympy as sp
 
         x, _ = self._symbols
-        return sp.permutedims(sp.derive_by_array(sp.Array(self._jacobian_matrix), x), (1, 2, 0))
+        return _derive_by_states(sp.Array(self._jacobian_matrix), x)
 
     @functools.cached_property
     def _code(self) -> dict[str, Callable]:

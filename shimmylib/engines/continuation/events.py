@@ -15,6 +15,10 @@ Test functions used by the periodic-orbit problems (``m_i`` the nontrivial Floqu
 ``PD``   ``prod_i (m_i + 1)``                                   period doubling
 ``BP``   sign of ``det [G_u; t^T]`` (from the LU factors)       branch point
 =======  =====================================================  ========================
+
+``NS`` and ``PD`` are evaluated as the product's sign times its smallest factor's modulus
+(:func:`~shimmylib.engines.continuation.equilibria.signed_smallest_factor`): the same signs and
+zeros, without overflow or underflow for many multipliers.
 """
 
 from __future__ import annotations

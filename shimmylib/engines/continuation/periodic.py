@@ -23,6 +23,7 @@ import numpy as np
 from . import floquet
 from .arclength import Branch, Settings, StopReason, _correct, continuation, correct, tangent
 from .collocation import Collocation
+from .equilibria import signed_smallest_factor
 from .events import PointKind
 from .field import Field
 
@@ -98,11 +99,18 @@ class PeriodicOrbitProblem:
         return 0.5 * obs["size"] / rate
 
     def tests(self, obs, t) -> dict[str, float]:
+        """The LPC, NS and PD test functions of :mod:`.events` at a point with unit tangent ``t``.
+
+        NS and PD are the signs of ``Re prod_{i<j} (m_i m_j - 1)`` and ``Re prod_i (m_i + 1)`` over
+        the nontrivial multipliers ``m`` times the smallest factor's modulus
+        (:func:`.equilibria.signed_smallest_factor`): the plain products' signs and zeros without
+        their overflow or underflow for many strongly unstable or contracting multipliers.
+        """
         m = floquet.nontrivial(obs["multipliers"])
         i, j = _pairs(m.size)
         return {PointKind.LPC: float(t[self.mu_index]),
-                PointKind.NS: float(np.real(np.prod(m[i] * m[j] - 1.0))),
-                PointKind.PD: float(np.real(np.prod(m + 1.0)))}
+                PointKind.NS: signed_smallest_factor(m[i] * m[j] - 1.0),
+                PointKind.PD: signed_smallest_factor(m + 1.0)}
 
     def classify(self, kind, u, t, obs) -> str | None:
         """Keep a zero of the NS test only for a complex pair on the unit circle (not a neutral

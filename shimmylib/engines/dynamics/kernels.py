@@ -9,6 +9,11 @@ trial steps, the twelve stages, the new state and the error norm, run in one com
 :attr:`~shimmylib.engines.system.System.numba_rhs`). The sums are taken in another order than
 NumPy's, so results agree with SciPy's solver to rounding, not bit for bit.
 
+No array is allocated per trial step: the stages' states go to a work array of the solver, and the
+new state is one array per step (it becomes ``y``, the old one ``y_old`` of the dense output), reused
+by the step's rejected trials (``benchmarks/bench_dop853.py`` times this against a baseline and checks
+that the steps are the same to the bit).
+
 :func:`~shimmylib.engines.dynamics.flows.integrate` uses it for ``method="DOP853"`` whenever the flow
 carries a kernel (:attr:`~shimmylib.engines.dynamics.flows.Flow.kernel`).
 """
@@ -38,15 +43,15 @@ _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
 
 
-def _attempt_py(rhs, q, y, f, h, A, E3, E5, K, y_new, rtol, atol):
-    """One trial step of size ``h`` from ``y`` (field ``f``): fills ``K`` (13, n) and ``y_new``.
+def _attempt_py(rhs, q, y, f, h, A, E3, E5, K, y_new, stage, rtol, atol):
+    """One trial step of size ``h`` from ``y`` (field ``f``): fills ``K`` (13, n) and ``y_new`` (n,);
+    ``stage`` (n,) is work space (the stages' states).
 
     Returns ``(error_norm, finite)``: DOP853's combined 5th/3rd-order error norm (as SciPy's
     ``_estimate_error_norm``) and whether every stage and the new state are finite.
     """
     n = y.shape[0]
     stages = A.shape[1]
-    stage = np.empty(n)
     K[0, :] = f
     for s in range(1, stages):
         stage_state(y, h, A, K, s, stage)
@@ -84,8 +89,8 @@ def _trial(rhs):
     binding on disk, so each process compiles it once (one to three seconds).
     """
     @numba.njit
-    def trial(q, y, f, h, A, E3, E5, K, y_new, rtol, atol):
-        return _attempt(rhs, q, y, f, h, A, E3, E5, K, y_new, rtol, atol)
+    def trial(q, y, f, h, A, E3, E5, K, y_new, stage, rtol, atol):
+        return _attempt(rhs, q, y, f, h, A, E3, E5, K, y_new, stage, rtol, atol)
     return trial
 
 
@@ -104,12 +109,15 @@ class KernelDOP853(DOP853):
         self._rhs, self._q = kernel[0], np.ascontiguousarray(kernel[1], dtype=float)
         self._not_finite = on_not_finite
         self._trial = _trial(self._rhs)
+        self._stage = np.empty(self.n)  # work space of every trial step
+        self._tol = float(self.rtol), float(self.atol)
 
     def _step_impl(self):
         t, y = self.t, np.ascontiguousarray(self.y, dtype=float)
-        min_step = 10 * np.abs(np.nextafter(t, self.direction * np.inf) - t)
+        min_step = 10 * abs(math.nextafter(t, self.direction * math.inf) - t)  # SciPy's, on floats
         h_abs = min(max(self.h_abs, min_step), self.max_step)
         rejected = False
+        y_new = np.empty_like(y)  # the new state (a fresh array each step: y_old is kept for dense output)
         while True:
             if h_abs < min_step:
                 return False, self.TOO_SMALL_STEP
@@ -118,10 +126,9 @@ class KernelDOP853(DOP853):
                 t_new = self.t_bound
             h = t_new - t
             h_abs = abs(h)
-            y_new = np.empty_like(y)
             try:
-                error_norm, finite = self._trial(self._q, y, self.f, h, _A, _E3, _E5, self.K, y_new,
-                                                 float(self.rtol), float(self.atol))
+                error_norm, finite = self._trial(self._q, y, self.f, h, _A, _E3, _E5, self.K, y_new, self._stage,
+                                                 *self._tol)
             except ArithmeticError as err:  # a division by zero inside the field
                 raise self._not_finite(f"the field is not finite near max |x| = {np.max(np.abs(y)):.3g} ({err})")
             self.nfev += _N_STAGES

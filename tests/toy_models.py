@@ -1,0 +1,39 @@
+"""Toy models with known tori for the quasiperiodicity tests (ModelLike: ``name``, ``system``, ``par``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from shimmylib.engines.system import from_sympy
+
+
+@dataclass(frozen=True)
+class TwoFrequencies:
+    """A unit psi cycle and a second oscillator ``(u, v)`` of radius ``r`` with ``r' = r (g(V) - r^2)``.
+
+    ``g = V - 2`` (a torus for every V > 2), or with ``V_end`` set ``g = rate (V - 2)(V_end - V)``: the
+    torus exists exactly for ``2 < V < V_end``, with ``r^2 = g``. ``coupling`` forces ``u`` by
+    ``coupling * psi``, so that the second oscillation does not die out to exactly zero where the torus
+    is absent (it then regrows at once where the torus exists), at the price of moving the torus' ends
+    by a small amount.
+    """
+
+    V_end: float | None = None
+    rate: float = 40.0
+    coupling: float = 0.0
+    name: str = "two frequencies"
+
+    @property
+    def system(self):
+        psi, w, u, v, V = sp.symbols("psi psi_dot u v V")
+        r1, r2, om = psi ** 2 + w ** 2, u ** 2 + v ** 2, sp.sqrt(2)
+        g = V - 2 if self.V_end is None else sp.Float(self.rate) * (V - 2) * (sp.Float(self.V_end) - V)
+        c = sp.Float(self.coupling)
+        name = "two_frequencies" if self.V_end is None else f"two_frequencies_{self.V_end:g}_{self.rate:g}_{self.coupling:g}"
+        return from_sympy([psi, w, u, v], [V], [(1 - r1) * psi - w, psi + (1 - r1) * w,
+                                               (g - r2) * u - om * v + c * psi, om * u + (g - r2) * v], name=name)
+
+    def par(self, p, V):
+        return [V]
