@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from shimmylib import Absorber, Params
+from shimmylib.analyses import quasi
 from shimmylib.analyses.quasi import (QUASI_GRID, QUASI_THRESHOLD, edge_resolution, quasi_grid, quasi_study, quasi_verdict,
                                       quasi_windows)
 from shimmylib.analyses.quasi import _cells, _extend  # the quasi_study rules, tested one by one
@@ -147,3 +148,46 @@ def test_quasi_verdict_thresholds_steps_and_undecided_runs():
     assert quasi_verdict(none | {"k_nl_grid": np.array([0.0, -0.05])}) == (
         None, "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0, -0.05")
     assert quasi_verdict(none)[1] == "not applicable: no Neimark-Sacker point on the branches computed"
+
+
+def scripted_sweeps(monkeypatch, kind_at):
+    """Replace the simulations of :func:`quasi_study` by ``kind_at(V, settings)``; every run ends at
+    ``(V, 0, 1, 0)`` (so the next run starts there). Returns the list of calls ``(V, x0, settings)``."""
+    calls = []
+
+    def sweep(model, p, V, x0, settings, use_cache):
+        calls.append((np.array(V), np.array(x0), settings))
+        return {"kind": np.array([kind_at(v, settings) for v in V]),
+                "x_end": np.array([[v, 0.0, 1.0, 0.0] for v in V]), "amplitude": np.ones(len(V))}
+
+    monkeypatch.setattr(quasi, "_model_sweep", sweep)
+    return calls
+
+
+@pytest.mark.parametrize("decides", [True, False])
+def test_refinement_reruns_undecided_runs_with_patience_and_continues_from_the_neighbour(monkeypatch, decides):
+    """Tori on 2 < V < 2.28 beside a run stable above 2.2, as above, but the run at V = 2.36 (stable
+    side) is undecided at the preset's record: rerun with PATIENCE times the extensions it decides
+    (periodic) or not; the midpoint 2.30 of the torus' edge starts where the run at 2.24 ended."""
+    base = PRESETS["test"].classify.max_extensions
+
+    def kind_at(v, s):
+        if 2.0 < v < 2.28:
+            return "quasiperiodic"
+        if abs(v - 2.36) < 1e-9 and (s.max_extensions == base or not decides):
+            return "undecided"
+        return "periodic"
+
+    calls = scripted_sweeps(monkeypatch, kind_at)
+    study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, 2.0]], [(1.0, 2.2)],
+                        (0.1, 10.0), "test", x0=[0.05, 0.0, 0.05, 0.0], jobs=1)
+    retried = [c for c in calls if c[2].max_extensions == quasi.PATIENCE * base]
+    assert len(retried) == 1 and retried[0][0].tolist() == pytest.approx([2.36])
+    assert retried[0][1][0] == pytest.approx(2.24)  # from where the sweep's run before it ended
+    mid = [c for c in calls if c[0].size == 1 and abs(c[0][0] - 2.30) < 1e-9]
+    assert len(mid) == 1 and mid[0][1][0] == pytest.approx(2.24)
+    holds, numbers = quasi_verdict(study)
+    if decides:
+        assert study["k_undecided"][0] == 0.0 and holds is True, numbers
+    else:
+        assert study["k_undecided_stable"][0] > 0 and holds is None, numbers
