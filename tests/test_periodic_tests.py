@@ -69,9 +69,13 @@ def test_the_tests_keep_their_sign_where_the_products_overflow_or_underflow(case
     assert not all(np.isfinite(p) and p != 0.0 for p in plain)  # the plain products fail here
     ns, pd, ns_min, pd_min = _exact(mu)
     values = _tests(mu)
-    for value, exact, smallest in ((values[PointKind.NS], ns, ns_min), (values[PointKind.PD], pd, pd_min)):
-        assert np.isfinite(value) and np.sign(value) == mpmath.sign(exact) != 0
-        assert abs(value) == pytest.approx(float(smallest), rel=1e-6)
+    factors = {PointKind.NS: m[i] * m[j] - 1.0, PointKind.PD: m + 1.0}  # as the code forms them, in floats
+    for kind, exact, smallest in ((PointKind.NS, ns, ns_min), (PointKind.PD, pd, pd_min)):
+        value = values[kind]
+        assert np.isfinite(value) and np.sign(value) == mpmath.sign(exact) != 0  # the sign: exact
+        assert abs(value) == pytest.approx(np.abs(factors[kind]).min(), rel=1e-12, abs=0.0)
+        # the floats' rounding in m_i m_j - 1 leaves ~1e-5 relative against the exact smallest factor
+        assert abs(value) == pytest.approx(float(smallest), rel=1e-4, abs=0.0)
 
 
 def test_the_tests_vanish_on_the_unit_circle_and_change_sign_through_it():

@@ -101,7 +101,8 @@ def test_quasi_windows_and_grid_sample_each_window_at_the_step_and_probe_between
     np.testing.assert_allclose(V, [0.8, 1.0, 1.2, 2.0, 2.8, 3.0, 3.2])
     assert list(fine) == [True, True, True, False, True, True, True]
     V, fine = quasi_grid([(0.0, 0.5)], 0.2, 1)  # spacing at most the step: 0.5 / 3
-    np.testing.assert_allclose(V, np.linspace(0.0, 0.5, 4)) and fine.all()
+    np.testing.assert_allclose(V, np.linspace(0.0, 0.5, 4))
+    assert fine.all()
     assert quasi_grid([], 0.2, 3)[0].size == 0
     with pytest.raises(ValueError, match="step"):
         quasi_grid([(0.0, 1.0)], 0.0, 1)
@@ -191,3 +192,25 @@ def test_refinement_reruns_undecided_runs_with_patience_and_continues_from_the_n
         assert study["k_undecided"][0] == 0.0 and holds is True, numbers
     else:
         assert study["k_undecided_stable"][0] > 0 and holds is None, numbers
+
+
+def test_an_undecided_run_at_a_window_edge_keeps_the_window_open(monkeypatch):
+    """A torus for every V > 2.05 (far beyond the bound beside the stable run), but the window's top
+    sample 2.22 never decides: the window must grow past it, not be taken as closed (which would
+    call the motion marginal)."""
+    scripted_sweeps(monkeypatch, lambda v, s: "undecided" if abs(v - 2.22) < 1e-9
+                    else "quasiperiodic" if v > 2.05 else "periodic")
+    study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, 2.1]], [(1.0, 2.2)],
+                        (0.1, 10.0), "test", x0=[0.05, 0.0, 0.05, 0.0], jobs=1)
+    assert study["k_rounds"][0] >= 1 and study["V"].max() > 2.3
+    holds, numbers = quasi_verdict(study)
+    assert holds is False, numbers
+
+
+def test_no_ns_point_within_the_bounds_is_said_so(monkeypatch):
+    calls = scripted_sweeps(monkeypatch, lambda v, s: "periodic")
+    study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, 20.0]], [(1.0, 2.2)],
+                        (0.1, 10.0), "test", jobs=1)
+    assert not calls and int(study["ns_outside"]) == 1
+    assert quasi_verdict(study) == (None, "not applicable: no Neimark-Sacker point on the branches computed "
+                                          "within the speed bounds (1 outside) at k_nl = 0")

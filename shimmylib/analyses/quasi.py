@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol, Sequence
 
 import numpy as np
@@ -33,7 +33,7 @@ from ..models.parameters import Params
 from .limit_cycles import merge_intervals, subtract_intervals
 from .simulate import PRESETS, restarts, system_sweep
 
-__all__ = ["QUASI_THRESHOLD", "QUASI_GRID", "ModelLike", "quasi_windows", "quasi_grid", "edge_resolution",
+__all__ = ["QUASI_THRESHOLD", "QUASI_GRID", "PATIENCE", "ModelLike", "quasi_windows", "quasi_grid", "edge_resolution",
            "quasi_study", "quasi_verdict"]
 
 #: The bound of "quasiperiodic motion is marginal", fixed before any run: the speeds at which an
@@ -148,8 +148,9 @@ def edge_resolution(V: ArrayLike, fine: ArrayLike, cells: ArrayLike, mask: Array
     Parameters
     ----------
     V, fine, cells, mask : array_like
-        Sorted speeds ``(n,)``, which sample a window ``(n,)``, their cells ``(n, 2)`` (:func:`_cells`)
-        and the set measured ``(n,)`` (e.g. the speeds on a torus).
+        Sorted speeds ``(n,)``, which sample a window ``(n,)``, their cells ``(n, 2)`` (as
+        :func:`quasi_study` returns them in ``lo``, ``hi``) and the set measured ``(n,)`` (e.g. the
+        speeds on a torus).
     unstable : sequence of (low, high)
         Where the straight run is linearly unstable.
     """
@@ -166,9 +167,10 @@ def _extend(windows: Sequence[tuple[float, float]], V: np.ndarray, fine: np.ndar
             grow: float, bounds: tuple[float, float], step: float) -> tuple[list[tuple[float, float]], bool]:
     """One outward round of :func:`quasi_study`: ``(windows, open)``.
 
-    A window whose lowest (highest) sample ``qp`` is on a torus grows down (up) by ``grow``, within
-    ``bounds``; a probe on a torus gets a window of ``grow`` either side. ``open``: some window edge
-    (off the bounds) or probe was on a torus, so the torus may reach beyond the sampled windows.
+    A window whose lowest (highest) sample ``qp`` may be on a torus (``quasi_study`` passes the tori and
+    the undecided runs) grows down (up) by ``grow``, within ``bounds``; such a probe gets a window of
+    ``grow`` either side. ``open``: some window edge (off the bounds) or probe was in ``qp``, so the
+    torus may reach beyond the sampled windows.
     """
     tol = 1e-3 * step
     out, is_open = [], False
@@ -188,15 +190,16 @@ def _extend(windows: Sequence[tuple[float, float]], V: np.ndarray, fine: np.ndar
 class _Sweeps:
     """The runs at one softening, on the sorted speed grid ``V`` (``(n,)``): per direction the kinds
     (``""`` where not run), end states ``(n, states)`` and amplitudes; ``fine`` marks window samples,
-    ``retried`` the samples whose undecided runs were run again."""
+    ``retried`` the samples whose undecided runs were run again; ``is_open``: the torus (or an undecided
+    run) reaches a window's edge or a probe."""
 
     V: np.ndarray
     fine: np.ndarray
     kinds: dict[str, np.ndarray]
     ends: dict[str, np.ndarray]
     amps: dict[str, np.ndarray]
-    retried: np.ndarray = field(default=None)
-    open: bool = False
+    retried: np.ndarray | None = None
+    is_open: bool = False
     rounds: int = 0
     refined: int = 0
 
@@ -301,7 +304,7 @@ def _refinement(s: _Sweeps, m: _Measure, unstable: list[tuple[float, float]], mi
     return sorted(new), retry
 
 
-def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[tuple[float, float]],
+def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: ArrayLike, unstable: Sequence[tuple[float, float]],
                 bounds: tuple[float, float], quality: str = "book", *, x0: ArrayLike | None = None,
                 jobs: int | None = None, use_cache: bool = True,
                 k_nl: Sequence[float] | None = None) -> dict[str, np.ndarray]:
@@ -318,12 +321,12 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
     Rules of the measurement:
 
     * Outward search: while a window's edge sample (off ``bounds``) or a probe between windows is on a
-      torus, that window grows outwards (a probe gets a window of its own), by ``2^(r+1)`` times the
-      half-width in round ``r``, and the softening's sweeps are rerun on the new grid, at most
-      ``rounds`` times; the search stops early once the tori beside the stable run exceed
-      ``QUASI_THRESHOLD W`` by more than a step (the verdict is then False whatever lies beyond).
-      A softening whose torus still reaches an edge (or a probe) at the end is *open*
-      (``k_open``): its widths are lower bounds.
+      torus or undecided, that window grows outwards (a probe gets a window of its own), by
+      ``2^(r+1)`` times the half-width in round ``r``, and the softening's sweeps are rerun on the new
+      grid, at most ``rounds`` times; the search stops early once the tori beside the stable run
+      exceed ``QUASI_THRESHOLD W`` by more than their resolution (the verdict is then False whatever
+      lies beyond). A softening whose torus (or an undecided run) still reaches an edge or a probe at
+      the end is *open* (``k_open``): its widths are lower bounds and it is not decided True.
     * Cells: a window sample stands for the speeds out to the midpoints to its neighbours, at most
       half a step on either side (:func:`_cells`); probes and unsampled gaps count for nothing.
     * Refinement: while a closed softening is still undecided (its torus width beside the stable run
@@ -331,8 +334,9 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
       most ``refine`` rounds: a run is added at the midpoint of each pair of neighbouring samples on
       either side of an edge of the tori (or of tori-or-undecided) with a stable part between them,
       each direction's run starting where that sweep's run before it ended (a locally finer sweep),
-      and every undecided run whose cell has a stable part is run once more from its start state
-      with :data:`PATIENCE` times the record extensions (its new kind replaces the old one if decided).
+      and every undecided run whose cell has a stable part is run once more, from where its
+      neighbour's run in that sweep ended, with :data:`PATIENCE` times the record extensions (its
+      new kind replaces the old one if decided).
 
     Parameters
     ----------
@@ -374,9 +378,10 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
         ``k_divergent`` (cells where a run diverged), ``k_step`` (the windows' grid step),
         ``k_resolution`` (:func:`edge_resolution` of ``k_stable``, the larger of the tori's and the
         tori-or-undecided's), ``k_open`` (1.0 where the torus may reach beyond the windows, else 0.0),
-        ``k_rounds`` (outward rounds run) and ``k_refined`` (speeds added by the refinement).
-        Scalars: ``unstable_width`` (clipped to ``bounds``), ``threshold`` (:data:`QUASI_THRESHOLD`);
-        ``k_nl_grid`` (the softenings searched).
+        ``k_rounds`` (outward rounds run), ``k_refined`` (speeds added by the refinement) and
+        ``k_retried`` (undecided runs run again).
+        Scalars: ``unstable_width`` (clipped to ``bounds``), ``threshold`` (:data:`QUASI_THRESHOLD`),
+        ``ns_outside`` (NS points outside ``bounds``, not studied); ``k_nl_grid`` (the softenings searched).
     """
     if quality not in QUASI_GRID:
         raise ValueError(f"quality must be one of {sorted(QUASI_GRID)}, got {quality!r}")
@@ -404,6 +409,7 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
     half = QUASI_THRESHOLD * W
     step, bound = 2 * half / max(grid["near"] - 1, 1), QUASI_THRESHOLD * W
     windows = {k: quasi_windows(ns[ns[:, 0] == k, 1], half, bounds) for k in softenings}
+    outside = int(np.sum((ns[:, 1] < lo_b) | (ns[:, 1] > hi_b)))
 
     def call(k: float, V: np.ndarray, start: np.ndarray, s: ClassifySettings = settings) -> dict:
         return dict(model=factory, p=p.replace(k_nl=k), V=V, x0=start, settings=s, use_cache=use_cache)
@@ -424,9 +430,10 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
                 parts[d] = _from_sweep(next(runs), slice(None) if d == "up" else slice(None, None, -1))
             s = _Sweeps(V, fine, *[{d: parts[d][j] for d in parts} for j in range(3)], rounds=rounds)
             m = _measure(s, step, bounds, clipped)
-            grown, s.open = _extend(windows[k], V, fine, m.qp, half * 2 ** (rounds + 1), bounds, step)
+            grown, s.is_open = _extend(windows[k], V, fine, m.qp | m.undecided, half * 2 ** (rounds + 1), bounds,
+                                       step)
             result[k] = s
-            if s.open and rounds < grid["rounds"] and m.stable < bound + step:
+            if s.is_open and rounds < grid["rounds"] and m.stable - m.resolution < bound:
                 windows[k] = grown
                 again.append(k)
         todo, rounds = again, rounds + 1
@@ -436,7 +443,7 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
         plan = []
         for k, s in result.items():
             m = _measure(s, step, bounds, clipped)
-            if s.open or m.decided(bound, s.open):
+            if s.is_open or m.decided(bound, s.is_open):
                 continue
             new, retry = _refinement(s, m, clipped, step / 2 ** (grid["refine"] + 1))
             for v in new:
@@ -467,10 +474,14 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
             for d in ("up", "down"):  # a direction not run stays empty
                 by_direction.setdefault(d, ("", np.full(S.n, np.nan), np.nan))
             s.insert(v, by_direction)
+        for k, s in result.items():  # a retried window edge may have turned out a torus, or stayed undecided
+            m = _measure(s, step, bounds, clipped)
+            s.is_open = _extend(windows[k], s.V, s.fine, m.qp | m.undecided, 0.0, bounds, step)[1]
 
     rows = {key: [] for key in ("k_nl", "V", "lo", "hi", "up", "down", "amplitude")}
     per = {key: [] for key in ("k_k_nl", "k_width", "k_stable", "k_undecided", "k_undecided_stable",
-                               "k_divergent", "k_step", "k_resolution", "k_open", "k_rounds", "k_refined")}
+                               "k_divergent", "k_step", "k_resolution", "k_open", "k_rounds", "k_refined",
+                               "k_retried")}
     for k in [k for k in softenings if k in result]:
         s = result[k]
         m = _measure(s, step, bounds, clipped)
@@ -484,13 +495,15 @@ def quasi_study(model: ModelLike, p: Params, ns: ArrayLike, unstable: Sequence[t
                          ("k_undecided", _length([tuple(c) for c in m.cells[m.undecided]])),
                          ("k_undecided_stable", m.undecided_stable),
                          ("k_divergent", _length([tuple(c) for c in m.cells[divergent]])), ("k_step", step),
-                         ("k_resolution", m.resolution), ("k_open", float(s.open)), ("k_rounds", float(s.rounds)),
-                         ("k_refined", float(s.refined))):
+                         ("k_resolution", m.resolution), ("k_open", float(s.is_open)),
+                         ("k_rounds", float(s.rounds)), ("k_refined", float(s.refined)),
+                         ("k_retried", float(s.retried.sum()))):
             per[key].append(val)
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rows.items()}
     out |= {key: np.array(v, dtype=float) for key, v in per.items()}
     searched = np.array(sorted(set(softenings) | set(k_nl if k_nl is not None else []), reverse=True), dtype=float)
-    return out | {"unstable_width": np.array(W), "threshold": np.array(QUASI_THRESHOLD), "k_nl_grid": searched}
+    return out | {"unstable_width": np.array(W), "threshold": np.array(QUASI_THRESHOLD), "k_nl_grid": searched,
+                  "ns_outside": np.array(outside)}
 
 
 def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
@@ -508,8 +521,9 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
       undecided run there counted as a torus, stay below ``QUASI_THRESHOLD W - r``;
     * None otherwise: within the resolution of the bound, undecided runs decide, or a torus range is
       open (the width then reads "≥").
-    * No Neimark-Sacker point: None with ``numbers`` starting "not applicable" (no torus is born
-      where the branches were computed; the conclusion's test does not apply).
+    * No Neimark-Sacker point (within the study's bounds): None with ``numbers`` starting "not
+      applicable" (no torus is born where the branches were computed; the conclusion's test does not
+      apply).
 
     ``numbers`` gives, per softening, the total torus width and its part beside the stable straight
     run (with its resolution), each as a fraction of the unstable width.
@@ -519,7 +533,9 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
     if ks.size == 0:
         grid = study.get("k_nl_grid", np.zeros(0))
         at = f" at k_nl = {', '.join(f'{k:g}' for k in grid)}" if np.size(grid) else ""
-        return None, f"not applicable: no Neimark-Sacker point on the branches computed{at}"
+        outside = int(study.get("ns_outside", 0))
+        where = f" within the speed bounds ({outside} outside)" if outside else ""
+        return None, f"not applicable: no Neimark-Sacker point on the branches computed{where}{at}"
     res, is_open = study["k_resolution"], study.get("k_open", np.zeros(ks.size)) > 0
     stable, doubt = study["k_stable"], study["k_stable"] + study["k_undecided_stable"]
     holds = (False if np.any(stable - res >= thr * W) else
@@ -534,6 +550,6 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
         if study["k_divergent"][j] > 0:
             text += f" ({study['k_divergent'][j] / W:.0%} diverging)"
         if is_open[j]:
-            text += " (torus reaches the edge of the sweep)"
+            text += " (torus or undecided run at the edge of the sweep)"
         parts.append(text)
     return holds, "; ".join(parts) + f" (bound {thr:.0%}; V step {float(np.max(study['k_step'])):.2g})"
