@@ -33,6 +33,10 @@ from shimmylib.models import brush_tyre, towed_wheel
 from shimmylib.models.paper import paper_params
 
 
+#: the tolerances of both ways of running (integrate's defaults)
+TOL = dict(rtol=1e-8, atol=1e-10)
+
+
 def _baseline_solver(checkout: Path) -> type:
     """KernelDOP853 of the baseline's ``kernels.py`` (as a module of this shimmylib's package)."""
     path = checkout / "shimmylib" / "engines" / "dynamics" / "kernels.py"
@@ -61,12 +65,11 @@ def _measure(solver: type, flow, x0, t_end: float) -> dict[str, tuple[float, int
     flows.KernelDOP853 = solver  # integrate builds this class for a flow with a kernel
     try:
         t0 = time.perf_counter()
-        traj = flows.integrate(flow, x0, (0.0, t_end))
+        traj = flows.integrate(flow, x0, (0.0, t_end), **TOL)
         out = {"integrate": (time.perf_counter() - t0, int(traj.n_steps), traj.t, traj.x)}
     finally:
         flows.KernelDOP853 = KernelDOP853
-    run = solver(flow.fun, 0.0, np.asarray(x0, float), t_end, kernel=flow.kernel, on_not_finite=RuntimeError,
-                 rtol=1e-8, atol=1e-10)
+    run = solver(flow.fun, 0.0, np.asarray(x0, float), t_end, kernel=flow.kernel, on_not_finite=RuntimeError, **TOL)
     t0, ts, ys = time.perf_counter(), [], []
     while run.status == "running":
         run.step()

@@ -92,15 +92,19 @@ def main(argv: list[str] | None = None) -> None:
     if args.worker:
         print(json.dumps(worker(args.worker)))
         return
+    scenarios = args.scenarios.split(",")
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown:
+        ap.error(f"--scenarios: unknown {unknown}; choose from {SCENARIOS}")
+    if args.repeat < 1:
+        ap.error(f"--repeat must be at least 1, got {args.repeat}")
     base = Path(args.baseline)
     checkouts = {"new": Path(args.new)} | ({"baseline": base} if (base / "shimmylib").is_dir() else {})
     if "baseline" not in checkouts:
         print(f"no baseline checkout at {base}: timing this checkout only")
     with tempfile.TemporaryDirectory(prefix="bench_startup_") as tmp:
         caches = {name: Path(tmp) / name for name in checkouts}
-        for scenario in args.scenarios.split(","):
-            if scenario not in SCENARIOS:
-                raise ValueError(f"unknown scenario {scenario!r}; choose from {SCENARIOS}")
+        for scenario in scenarios:
             runs: dict[str, list[dict]] = {name: [] for name in checkouts}
             for name, path in checkouts.items():
                 _run(path, caches[name], scenario)  # fills the cache: the timed runs find everything on disk

@@ -1,5 +1,6 @@
 """The batched Dormand-Prince integrator against exact solutions and the project's model."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -7,8 +8,8 @@ import pytest
 import sympy as sp
 
 from shimmylib.analyses.integrity import parameter_vector
-from shimmylib.engines.basins.batched import (CERTIFIED, CONVERGED, ESCAPED, STATUS_NAMES, UNDECIDED, Outcome,
-                                              StopRules, compile_field, integrate)
+from shimmylib.engines.basins.batched import (CERTIFIED, CONVERGED, ESCAPED, PREDICTED, STATUS_NAMES, UNDECIDED,
+                                              LinearRegime, Outcome, StopRules, compile_field, integrate)
 from shimmylib.models import towed_wheel as model
 from shimmylib.models.paper import paper_params
 
@@ -105,18 +106,11 @@ def test_one_compiled_integrator_serves_every_field():
     assert b.x_end[0, 0] == pytest.approx(math.exp(-2.0), rel=1e-8)
 
 
-def _linear_regime(rates_matrix, weights, t_final):
-    from shimmylib.engines.basins.batched import LinearRegime
-    return LinearRegime.make(rates_matrix, weights, t_final)
-
-
 @pytest.mark.parametrize("t_final, predicted", [(20.0, True), (8.0, True), (6.5, False)])
 def test_linear_regime_stop_of_an_exact_decay_fires_only_before_the_exact_entry_time(t_final, predicted):
     """x' = -x from x = (1, 0, 0) enters the box |x_i| <= 1e-3 at t = ln 1000 = 6.91 exactly."""
-    from shimmylib.engines.basins.batched import PREDICTED
-
     rules = StopRules.make(3, lower=-5, upper=5, cell_half=1e-3)
-    linear = _linear_regime(-np.eye(3), np.ones(3), t_final)
+    linear = LinearRegime.make(-np.eye(3), np.ones(3), t_final)
     res = integrate(FIELD, [[1.0, 0, 0]], np.zeros(3), t_final, rules, linear=linear, rtol=1e-8, atol=1e-10)
     full = integrate(FIELD, [[1.0, 0, 0]], np.zeros(3), t_final, rules, rtol=1e-8, atol=1e-10)
     assert full.status[0] == (CONVERGED if t_final > math.log(1000) else UNDECIDED)
@@ -128,13 +122,11 @@ def test_linear_regime_stop_of_an_exact_decay_fires_only_before_the_exact_entry_
 @pytest.mark.parametrize("margin", [-0.5, 0.5])
 def test_linear_regime_stop_waits_out_the_slow_nonlinear_decay_near_the_basin_boundary(margin):
     """r' = -r + r^3 from r0 = 0.999 crawls at first: the linear rate would predict entry far too early."""
-    from shimmylib.engines.basins.batched import PREDICTED
-
     r0, c = 0.999, 1e-3
     t_entry = 0.5 * math.log((1 / c**2 - 1) / (1 / r0**2 - 1))  # exact time of |x_0| = c
     rules = StopRules.make(3, lower=-5, upper=5, cell_half=c)
     t_final = t_entry + margin
-    linear = _linear_regime(-np.eye(3), np.ones(3), t_final)
+    linear = LinearRegime.make(-np.eye(3), np.ones(3), t_final)
     res = integrate(FIELD, [[r0, 0, 0]], [1.0, 1.0, 1.0], t_final, rules, linear=linear, rtol=1e-10, atol=1e-12)
     if margin < 0:
         assert res.status[0] == UNDECIDED and res.t_end[0] == pytest.approx(t_final)
@@ -146,10 +138,8 @@ def test_linear_regime_stop_waits_out_the_slow_nonlinear_decay_near_the_basin_bo
 def test_a_defective_linearisation_runs_without_the_linear_regime_stop():
     """A Jordan block (one eigenvector for the double eigenvalue -1) gets no stop, and no error; a
     diagonalisable Jacobian in the same batch keeps its stop."""
-    from shimmylib.engines.basins.batched import PREDICTED
-
     jordan = np.array([[-1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-    linear = _linear_regime(np.stack([jordan, -np.eye(3)]), np.ones(3), 20.0)
+    linear = LinearRegime.make(np.stack([jordan, -np.eye(3)]), np.ones(3), 20.0)
     assert linear.interval[0] == 0.0 and linear.interval[1] > 0.0
     field = compile_field([-X[0] + X[1], -X[1], -X[2]], X, M)  # x' = jordan x
     rules = StopRules.make(3, lower=-5, upper=5, cell_half=1e-3)
@@ -166,7 +156,6 @@ def test_a_defective_linearisation_runs_without_the_linear_regime_stop():
 def test_linear_regime_stop_on_the_wheel_only_shortens_runs_that_enter_the_cube():
     """Runs of the paper's wheel from a DynIn-like spread of radii, with and without the stop."""
     from shimmylib.analyses.integrity import shimmy_problem
-    from shimmylib.engines.basins.batched import PREDICTED
     from shimmylib.engines.basins.lim import DynIn, lyapunov_matrix, stop_rules
 
     rng = np.random.default_rng(5)
@@ -177,7 +166,7 @@ def test_linear_regime_stop_on_the_wheel_only_shortens_runs_that_enter_the_cube(
         z = rng.standard_normal((24, 5)) / np.sqrt(w)
         x0 = z / np.sqrt(np.sum(w * z**2, axis=1, keepdims=True)) * rng.uniform(0.01, 0.4, (24, 1))
         P = lyapunov_matrix(problem)[1]
-        linear = _linear_regime(problem.jacobian(), w, 2000.0)
+        linear = LinearRegime.make(problem.jacobian(), w, 2000.0)
         full = integrate(problem.system.numba_rhs, x0, problem.par, 2000.0, rules, P=P)
         fast = integrate(problem.system.numba_rhs, x0, problem.par, 2000.0, rules, P=P, linear=linear)
         predicted = fast.status == PREDICTED
@@ -186,3 +175,17 @@ def test_linear_regime_stop_on_the_wheel_only_shortens_runs_that_enter_the_cube(
         # every other run is the same run, to the last bit
         for name in ("status", "t_end", "d_min", "x_closest", "x_end", "n_steps", "late_ratio"):
             np.testing.assert_array_equal(getattr(fast, name)[~predicted], getattr(full, name)[~predicted])
+
+
+def test_linear_regime_refuses_unstable_or_misshapen_linearisations():
+    with pytest.raises(ValueError, match="A must be the Jacobians of linearly asymptotically stable"):
+        LinearRegime.make(np.diag([-1.0, 0.0, -2.0]), np.ones(3), 10.0)
+    with pytest.raises(ValueError, match="A must have shape"):
+        LinearRegime.make(-np.ones((3, 2)), np.ones(3), 10.0)
+    with pytest.raises(ValueError, match="weights must have shape"):
+        LinearRegime.make(-np.eye(3), np.ones(2), 10.0)
+    regime = LinearRegime.make(np.stack([-np.eye(3), -2 * np.eye(3)]), np.ones(3), 10.0)
+    with pytest.raises(ValueError, match="LinearRegime.jacobian must have shape"):
+        dataclasses.replace(regime, jacobian=regime.jacobian[:, :2])
+    second = regime.take([1])
+    assert second.rates.shape == (1, 3) and np.all(second.rates == -2.0) and second.drift == regime.drift

@@ -429,6 +429,14 @@ def test_condensed_solves_match_the_assembled_matrix(parameters, n_columns, n, n
         flipped = rows.copy()
         flipped[-1] *= -1
         assert coll.factor(u, rows=flipped, columns=columns, parameters=parameters).det_sign() == -lu.det_sign()
+    # at the same u the intervals' factors are reused with other borders (CondensedLU.rebordered)
+    other_rows, other_columns = rng.standard_normal(rows.shape), rng.standard_normal(columns.shape)
+    other = coll.factor(u, rows=other_rows, columns=other_columns, parameters=parameters)
+    assert other._K is lu._K
+    M_other = np.vstack([np.hstack([J, other_columns]), other_rows])
+    np.testing.assert_allclose(other.solve(b), np.linalg.solve(M_other, b), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(other.solve(b, trans="T"), np.linalg.solve(M_other.T, b), rtol=1e-10, atol=1e-10)
+    assert other.det_sign() == np.linalg.slogdet(M_other)[0]
     with pytest.raises(ValueError, match="rows"):
         coll.factor(u, rows=rows[:, :-1], columns=columns, parameters=parameters)
 
@@ -533,11 +541,31 @@ def test_lapack_and_kernel_condensations_agree(monkeypatch):
     coll.set_reference(u)
     rows = np.random.default_rng(4).standard_normal((1, coll.n_unknowns))
     b = np.random.default_rng(5).standard_normal(coll.n_unknowns)
+    calls = []
+
+    def counted(*args):
+        calls.append(args[0].shape)
+        return lapack_condense(*args)
+
+    lapack_condense = condensation._lapack_condense
+    monkeypatch.setattr(condensation, "_lapack_condense", counted)
     kernel = coll.factor(u, rows=rows)
+    assert not calls  # blocks of 4 * 2 rows: the compiled kernel
     monkeypatch.setattr(condensation, "LAPACK_SIZE", 1)
     coll.set_mesh(coll.mesh)  # forget the last factors
     lapack = coll.factor(u, rows=rows)
+    assert calls == [(12, 8, 10)]  # LAPACK factorised the 12 intervals' blocks
     for trans in ("N", "T"):
         np.testing.assert_allclose(lapack.solve(b, trans), kernel.solve(b, trans), rtol=1e-12, atol=1e-12)
     assert lapack.det_sign() == kernel.det_sign()
     np.testing.assert_allclose(lapack.maps, kernel.maps, rtol=1e-12, atol=1e-12)
+
+
+def test_linearisation_refuses_more_parameter_columns_than_free_parameters():
+    coll = Collocation(normal_form(0.8), [0.1], [0], ntst=4, ncol=3)
+    tau, x = circle(1.0)
+    u = coll.from_samples(tau, x, 2 * np.pi, np.array([0.1]))
+    assert coll.linearisation(u, 1)[3].shape == (1, 4, 3, 2)
+    for bad in (2, -1, 0.5):
+        with pytest.raises(ValueError, match="n_par"):
+            coll.linearisation(u, bad)

@@ -184,6 +184,9 @@ def test_shimmy_grid_takes_the_smallest_seed_is_cached_and_masks_unstable_points
     for bad in (0, True, 1.5):
         with pytest.raises(ValueError, match="workers"):
             integrity.lim_grid(*args, workers=bad, progress=False)
+    for bad in ([], [-1], [1.5], [True]):  # a fractional seed is refused, not truncated
+        with pytest.raises(ValueError, match="seeds"):
+            integrity.grid_arguments([0.0], [0.5], bad, 1, 1)
 
 
 def test_stop_rules_put_the_convergence_cube_on_three_dynin_cells():

@@ -366,3 +366,12 @@ def test_interval_union_and_difference():
     assert merge_intervals([(3.0, 4.0), (0.0, 1.0), (0.5, 2.0), (2.0, 2.5)]) == [(0.0, 2.5), (3.0, 4.0)]
     assert subtract_intervals([(0.0, 10.0)], [(1.0, 2.0), (5.0, 12.0)]) == [(0.0, 1.0), (2.0, 5.0)]
     assert subtract_intervals([(1.0, 2.0)], [(0.0, 3.0)]) == []
+
+
+def test_interval_helpers_merge_with_a_gap_subtract_and_measure():
+    iv = [(3.0, 4.0), (0.0, 1.0), (1.0, 2.0), (4.5, 5.0)]
+    assert lc.merge_intervals(iv) == [(0.0, 2.0), (3.0, 4.0), (4.5, 5.0)]  # touching ones joined
+    assert lc.merge_intervals(iv, gap=0.5) == [(0.0, 2.0), (3.0, 5.0)]  # 4 to 4.5 is within the gap
+    assert lc.merge_intervals(iv, gap=0.99) == [(0.0, 2.0), (3.0, 5.0)]  # 2 to 3 is not
+    assert lc.subtract_intervals([(0.0, 5.0)], [(1.0, 2.0), (4.0, 6.0)]) == [(0.0, 1.0), (2.0, 4.0)]
+    assert lc.total_length(lc.merge_intervals(iv)) == 3.5 and lc.total_length([]) == 0.0

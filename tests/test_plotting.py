@@ -145,3 +145,17 @@ def test_log_ticks_label_ratios_as_percentages():
     fig.canvas.draw()
     labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
     assert "1%" in labels and "10%" in labels and all(text.endswith("%") for text in labels)
+
+
+def test_lim_maps_share_a_given_colour_scale_and_refuse_a_bad_one():
+    from shimmylib.compendium.plotting import integrity as plot
+
+    V, k_nl = np.linspace(1.0, 2.0, 3), np.linspace(-0.1, 0.0, 2)
+    panel = {"V": V, "k_nl": k_nl, "radius": np.array([[0.1, 0.2, 0.3], [0.2, 0.4, 0.5]]),
+             "stable": np.ones((2, 3), bool)}
+    fig = plot.lim_maps([panel], vmax=2.0)
+    assert fig.axes[0].collections[0].get_clim() == (0.0, 2.0)
+    assert plot.lim_maps([panel]).axes[0].collections[0].get_clim() == (0.0, 0.5)  # the largest LIM
+    plt.close("all")
+    with pytest.raises(ValueError, match="vmax must be positive"):
+        plot.lim_maps([panel], vmax=0.0)

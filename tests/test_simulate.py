@@ -386,3 +386,16 @@ def test_system_sweep_checks_its_inputs():
         system_sweep(S, [[2.5]], [2.5, 2.6], [0.1, 0, 0, 0])
     with pytest.raises(ValueError, match="observable"):
         system_sweep(S, [[2.5]], [2.5], [0.1, 0, 0, 0], observable=4)
+
+
+def test_system_sweep_of_the_wheel_system_is_the_wheel_sweep():
+    """The same sweep through the generic path (the model's System and parameter vector, the section and
+    amplitude on psi = state 0) and through the wheel's: identical runs, kinds and end states."""
+    wheel, settings = Params(), FAST.replace(t_transient=60.0, t_record=60.0)
+    V, x0 = np.array([1.0, 1.1]), [0.05, 0.0, 0.0]
+    ours = velocity_sweep(wheel, V, x0, settings, progress=False, use_cache=False)
+    par = [[v, *model.parameter_values(wheel).values()] for v in V]
+    generic = system_sweep(model.system(3), par, V, x0, settings, progress=False, use_cache=False)
+    assert list(ours["kind"]) == ["periodic", "periodic"] and list(generic["kind"]) == list(ours["kind"])
+    for key in ("amplitude", "period", "x_end"):
+        np.testing.assert_array_equal(ours[key], generic[key], err_msg=key)

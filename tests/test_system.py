@@ -224,6 +224,31 @@ def test_a_builder_that_does_not_match_its_names_is_refused(model_file):
         system_module.from_source((X,), (), _hopf_builder([]), sources=[model_file], label="hopf")
 
 
+@pytest.mark.parametrize("bad, match", [
+    ({"sources": "model.py"}, "sources must be a non-empty sequence"),
+    ({"sources": []}, "sources must be a non-empty sequence"),
+    ({"sources": iter([])}, "sources must be a non-empty sequence"),
+    ({"sources": ["no/such/model.py"]}, r"sources must be existing files; not found: \['no/such/model.py'\]"),
+    ({"label": ""}, "label must be a non-empty str"),
+    ({"build": "not a function"}, "build must be callable"),
+])
+def test_from_source_names_the_bad_argument(model_file, bad, match):
+    kwargs = {"build": _hopf_builder([]), "sources": [model_file], "label": "hopf"} | bad
+    error = TypeError if "build" in bad else ValueError
+    with pytest.raises(error, match=match):
+        system_module.from_source(("x", "y"), ("mu", "omega"), kwargs.pop("build"), **kwargs)
+
+
+def test_the_wheel_names_a_bad_number_of_states():
+    with pytest.raises(ValueError, match="n must be 3 or 5"):
+        towed_wheel.system(4)
+
+
+def test_a_system_without_a_builder_says_how_to_make_one():
+    with pytest.raises(TypeError, match="from_sympy or from_source"):
+        system_module.System(states=("x",), params=()).exprs
+
+
 def test_the_wheel_in_a_fresh_process_with_its_code_on_disk_imports_no_sympy(tmp_path):
     import subprocess
     import sys

@@ -11,7 +11,7 @@ from shimmylib.analyses import delay_stability as ds
 from shimmylib.analyses import hopf, stability, tyre_study as ts
 from shimmylib.engines.continuation import ConvergenceWarning
 from shimmylib.models import brush_tyre as bt
-from shimmylib.models.paper import paper_params
+from shimmylib.models.paper import FIG10_K_NL, FIG10_V, paper_params
 
 P = paper_params()
 V_GRID = ts.speed_grid(300)
@@ -326,8 +326,8 @@ def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypa
     from shimmylib.analyses import integrity
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
     Q = integrity.QUALITY["test"]
-    k_nl = np.linspace(-0.15, 0.05, Q.n_k_nl)
-    V_all = np.concatenate([np.linspace(0.40, 0.74, Q.n_V), np.linspace(5.6, 14.0, Q.n_V)])
+    k_nl = np.linspace(*FIG10_K_NL, Q.n_k_nl)
+    V_all = np.concatenate([np.linspace(*FIG10_V[0], Q.n_V), np.linspace(*FIG10_V[1], Q.n_V)])
     ch6 = integrity.lim_grid(P, k_nl, V_all, Q.dynin(), seeds=list(range(Q.n_seeds)), workers=1,
                              progress=False)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import sympy as sp
 
@@ -25,8 +26,8 @@ class TwoFrequencies:
     coupling: float = 0.0
     name: str = "two frequencies"
 
-    @property
-    def system(self):
+    @cached_property
+    def system(self):  # built once per model (quasi_study and each of its sweeps ask for it)
         psi, w, u, v, V = sp.symbols("psi psi_dot u v V")
         r1, r2, om = psi ** 2 + w ** 2, u ** 2 + v ** 2, sp.sqrt(2)
         g = V - 2 if self.V_end is None else sp.Float(self.rate) * (V - 2) * (sp.Float(self.V_end) - V)

@@ -167,9 +167,10 @@ def grid_arguments(k_nl: ArrayLike, V: ArrayLike, seeds: Sequence[int], workers:
     for name, value in (("workers", workers), ("chunk", chunk)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    seeds = [int(s) for s in seeds]
-    if not seeds or any(s < 0 for s in seeds):
+    seeds = list(seeds)
+    if not seeds or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0 for s in seeds):
         raise ValueError(f"seeds must be a non-empty sequence of non-negative integers, got {seeds!r}")
+    seeds = [int(s) for s in seeds]
     k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
     if k_nl.ndim != 1 or V.ndim != 1 or not k_nl.size or not V.size:
         raise ValueError("k_nl and V must be non-empty one-dimensional grids")

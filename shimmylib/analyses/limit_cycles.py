@@ -43,7 +43,7 @@ from . import hopf, stability
 __all__ = ["PRESETS", "SWEEP_K_NL", "preset", "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
            "LocusCurve", "Crossing", "cycles_from_hopf", "fold_curve", "ns_curve", "unsafe_ranges", "crossings",
            "crossing", "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus", "merge_intervals",
-           "subtract_intervals", "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
+           "subtract_intervals", "total_length", "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
            "paper_fold_loci", "paper_ns_locus"]
 
 #: Discretisation and step control for each notebook quality. ``ntst``/``ncol``: mesh intervals and
@@ -422,15 +422,21 @@ def unsafe_ranges(p: Params, branches: list[CycleBranch]) -> list[tuple[float, f
     return subtract_intervals(merge_intervals(pieces), stability.unstable_intervals(p))
 
 
-def merge_intervals(iv: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
-    """The union of intervals ``iv`` as sorted, disjoint ``(low, high)`` pairs (touching ones joined)."""
+def merge_intervals(iv: Sequence[tuple[float, float]], gap: float = 0.0) -> list[tuple[float, float]]:
+    """The union of intervals ``iv`` as sorted, disjoint ``(low, high)`` pairs (touching ones joined,
+    and those at most ``gap`` apart: ``gap = 0`` gives the exact union)."""
     out: list[tuple[float, float]] = []
     for a, b in sorted(iv):
-        if out and a <= out[-1][1]:
+        if out and a <= out[-1][1] + gap:
             out[-1] = (out[-1][0], max(out[-1][1], b))
         else:
             out.append((a, b))
     return out
+
+
+def total_length(iv: Sequence[tuple[float, float]]) -> float:
+    """The summed length ``sum(high - low)`` of the intervals ``iv`` (disjoint ones measure their union)."""
+    return float(sum(hi - lo for lo, hi in iv))
 
 
 def subtract_intervals(iv: Sequence[tuple[float, float]],
@@ -866,6 +872,11 @@ def paper_ns_locus(p: Params, quality: str = "book", direction: int = +1,
         through the branch's second NS point), -1 towards softer ones.
     V_range : (float, float)
         V range of the branch the NS point is taken from (:func:`cached_branch`).
+
+    Returns
+    -------
+    LocusCurve
+        The NS locus in (V, k_nl), with its orbits.
     """
     return cached_locus(p.replace(k_nl=NS_START_K_NL), "NS", 0, 0, NS_K_NL_RANGE, _direction(direction),
                         V_range, quality)

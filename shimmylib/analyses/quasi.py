@@ -30,16 +30,20 @@ from ..compendium.executors import map_progress
 from ..engines.dynamics import ClassifySettings
 from ..engines.system import System
 from ..models.parameters import Params
-from .limit_cycles import merge_intervals, subtract_intervals
+from .limit_cycles import merge_intervals, subtract_intervals, total_length
 from .simulate import PRESETS, restarts, system_sweep
 
-__all__ = ["QUASI_THRESHOLD", "QUASI_GRID", "PATIENCE", "ModelLike", "quasi_windows", "quasi_grid", "edge_resolution",
+__all__ = ["NOT_APPLICABLE", "QUASI_THRESHOLD", "QUASI_GRID", "PATIENCE", "ModelLike", "quasi_windows", "quasi_grid", "edge_resolution",
            "quasi_study", "quasi_verdict"]
 
 #: The bound of "quasiperiodic motion is marginal", fixed before any run: the speeds at which an
 #: attracting torus coexists with a linearly stable straight run (speeds the linear analysis would
 #: call safe) cover less than this fraction of the unstable speed range, at every softening.
 QUASI_THRESHOLD: float = 0.10
+
+#: The prefix of :func:`quasi_verdict`'s text where the conclusion does not apply (no NS point, no torus):
+#: :func:`shimmylib.analyses.tyre_study.conclusions` reads it as its "not applicable" verdict.
+NOT_APPLICABLE: str = "not applicable: "
 
 #: Sweep grid of :func:`quasi_study` per quality: ``near`` evenly spaced velocities within
 #: ``QUASI_THRESHOLD`` times the unstable width of each Neimark-Sacker point (a window; its spacing is
@@ -61,21 +65,6 @@ class ModelLike(Protocol):
     name: str
     system: System
     par: Callable[[Params, ArrayLike], list]
-
-
-def _length(intervals: Sequence[tuple[float, float]]) -> float:
-    return float(sum(hi - lo for lo, hi in intervals))
-
-
-def _merge_windows(windows: Sequence[tuple[float, float]], step: float) -> list[tuple[float, float]]:
-    """Windows sorted and merged where they overlap or lie less than one ``step`` apart."""
-    out: list[tuple[float, float]] = []
-    for lo, hi in sorted(windows):
-        if out and lo <= out[-1][1] + step * (1 + 1e-9):
-            out[-1] = (out[-1][0], max(out[-1][1], hi))
-        else:
-            out.append((lo, hi))
-    return out
 
 
 def quasi_windows(ns_V: ArrayLike, half_width: float, bounds: tuple[float, float]) -> list[tuple[float, float]]:
@@ -132,7 +121,7 @@ def _edges(fine: np.ndarray, cells: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 def _stable_part(lo: float, hi: float, unstable: Sequence[tuple[float, float]]) -> float:
-    return _length(subtract_intervals([(lo, hi)], unstable)) if hi > lo else 0.0
+    return total_length(subtract_intervals([(lo, hi)], unstable)) if hi > lo else 0.0
 
 
 def edge_resolution(V: ArrayLike, fine: ArrayLike, cells: ArrayLike, mask: ArrayLike,
@@ -183,7 +172,7 @@ def _extend(windows: Sequence[tuple[float, float]], V: np.ndarray, fine: np.ndar
     for v in V[~fine & qp]:
         is_open = True
         out.append((max(v - grow, bounds[0]), min(v + grow, bounds[1])))
-    return _merge_windows(out, step), is_open
+    return merge_intervals(out, gap=step * (1 + 1e-9)), is_open  # windows less than one step apart joined
 
 
 @dataclass
@@ -273,11 +262,11 @@ def _measure(s: _Sweeps, step: float, bounds: tuple[float, float], unstable: lis
     undecided = ~qp & s.of_kind("undecided")
 
     def stable_width(mask: np.ndarray) -> float:
-        return _length(subtract_intervals([tuple(c) for c in cells[mask]], unstable))
+        return total_length(subtract_intervals([tuple(c) for c in cells[mask]], unstable))
 
     resolution = max(edge_resolution(s.V, s.fine, cells, qp, unstable),
                      edge_resolution(s.V, s.fine, cells, qp | undecided, unstable))
-    return _Measure(cells, qp, undecided, _length([tuple(c) for c in cells[qp]]), stable_width(qp),
+    return _Measure(cells, qp, undecided, total_length(cells[qp]), stable_width(qp),
                     stable_width(undecided), resolution)
 
 
@@ -390,7 +379,7 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
     # NaN rows (padding of tyre_study.tuning_study's ranges) dropped; an unbounded range clipped
     ranges = merge_intervals([(float(a), float(b)) for a, b in unstable if not math.isnan(a)])
     clipped = [(max(a, lo_b), min(b, hi_b)) for a, b in ranges if min(b, hi_b) > max(a, lo_b)]
-    W = _length(clipped)
+    W = total_length(clipped)
     if not W > 0:
         raise ValueError(f"unstable ranges {unstable!r} leave no width within bounds {bounds!r}")
     factory = None if hasattr(model, "system") else model
@@ -492,9 +481,9 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
             rows[key].append(val)
         divergent = s.of_kind("divergent")
         for key, val in (("k_k_nl", k), ("k_width", m.width), ("k_stable", m.stable),
-                         ("k_undecided", _length([tuple(c) for c in m.cells[m.undecided]])),
+                         ("k_undecided", total_length(m.cells[m.undecided])),
                          ("k_undecided_stable", m.undecided_stable),
-                         ("k_divergent", _length([tuple(c) for c in m.cells[divergent]])), ("k_step", step),
+                         ("k_divergent", total_length(m.cells[divergent])), ("k_step", step),
                          ("k_resolution", m.resolution), ("k_open", float(s.is_open)),
                          ("k_rounds", float(s.rounds)), ("k_refined", float(s.refined)),
                          ("k_retried", float(s.retried.sum()))):
@@ -535,7 +524,7 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
         at = f" at k_nl = {', '.join(f'{k:g}' for k in grid)}" if np.size(grid) else ""
         outside = int(study.get("ns_outside", 0))
         where = f" within the speed bounds ({outside} outside)" if outside else ""
-        return None, f"not applicable: no Neimark-Sacker point on the branches computed{where}{at}"
+        return None, f"{NOT_APPLICABLE}no Neimark-Sacker point on the branches computed{where}{at}"
     res, is_open = study["k_resolution"], study.get("k_open", np.zeros(ks.size)) > 0
     stable, doubt = study["k_stable"], study["k_stable"] + study["k_undecided_stable"]
     holds = (False if np.any(stable - res >= thr * W) else

@@ -598,9 +598,13 @@ class SectionWindows:
         """
         if self.spread.size < 3 or not np.all(np.isfinite(self.spread[-3:])):
             return float(self.spread[-1]) if self.spread.size else np.nan
-        d1, d2 = np.diff(self.spread[-3:])
-        geometric = d1 * d2 > 0 and abs(d2) < abs(d1)
+        d1, d2, geometric = self._last_changes()
         return float(self.spread[-1] - d2 ** 2 / (d2 - d1) if geometric else self.spread[-1])
+
+    def _last_changes(self) -> tuple[float, float, bool]:
+        """The last two changes of the spread, and whether they shrink geometrically (same sign, smaller)."""
+        d1, d2 = np.diff(self.spread[-3:])
+        return d1, d2, bool(d1 * d2 > 0 and abs(d2) < abs(d1))
 
     def torus(self, floor: float = 0.01, steady: float = 0.02) -> bool:
         """Whether the windows show a persisting torus.
@@ -611,8 +615,8 @@ class SectionWindows:
         """
         if not self.completed or self.spread.size < 3 or not np.all(np.isfinite(self.spread)):
             return False
-        d1, d2 = np.diff(self.spread[-3:])
-        settles = abs(d2) < steady * self.spread[-1] or (d1 * d2 > 0 and abs(d2) < abs(d1))
+        _, d2, geometric = self._last_changes()
+        settles = abs(d2) < steady * self.spread[-1] or geometric
         return bool(settles and self.limit() > floor and np.min(self.mean) > 0.5 * np.max(self.mean))
 
 

@@ -101,8 +101,14 @@ def eigenvalues(p: Params, V: ArrayLike, grid: Grid = None) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- characteristic polynomial
-@functools.cache
 def _charpoly_affine(n: int):
+    """The generated coefficients of :func:`_charpoly_for` for the wheel of ``n`` states, cached under the
+    wheel's current expression key (so a model entry found stale in this process is not served)."""
+    return _charpoly_for(n, system(n).key)
+
+
+@functools.cache
+def _charpoly_for(n: int, model_key: str):
     """Generated coefficients ``c[k][j]`` of ``V**j`` in ``a_{n-k}``, ``k = 0..n``, ``j = 0, 1``.
 
     Arguments: the model's parameters, then ``e - a``. The trail and the contact half-length enter the
@@ -129,7 +135,7 @@ def _charpoly_affine(n: int):
             flat += [poly.coeff_monomial(1), poly.coeff_monomial(model.V)]
         return sp.Array(flat)
 
-    key = f"stability_charpoly_{_CHARPOLY_VERSION}_{system(n).key}"
+    key = f"stability_charpoly_{_CHARPOLY_VERSION}_{model_key}"
     return compile_array(args, None, key=key, build=build)
 
 

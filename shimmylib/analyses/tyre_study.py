@@ -53,7 +53,8 @@ from ..models.paper import FIG10_K_NL, FIG10_V
 from ..models.parameters import (Params, damping_for_ratio, damping_ratio, frequency_ratio,
                                  stiffness_for_ratio)
 from . import integrity, tuning
-from .limit_cycles import merge_intervals, subtract_intervals
+from .limit_cycles import merge_intervals, subtract_intervals, total_length
+from .quasi import NOT_APPLICABLE
 
 __all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_model", "abscissa",
            "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
@@ -602,6 +603,8 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
 
     Raises
     ------
+    ValueError
+        If ``p`` has no absorber.
     RuntimeError
         If Newton's method does not converge from a guess.
     """
@@ -833,17 +836,12 @@ def bistable_length(bistable: np.ndarray, k_nl: float) -> float:
     disjoint interval (speeds non-dimensional); the rows whose ``k_nl`` equals the given one exactly are
     summed (0 where there is none).
     """
-    b = bistable[bistable[:, 0] == k_nl]
-    return float(np.sum(b[:, 2] - b[:, 1]))
+    return total_length(bistable[bistable[:, 0] == k_nl, 1:])
 
 
 #: The verdict words of the table; "not applicable" is a decided verdict with nothing to test
 #: (recorded with ``holds`` None, like "undecided", but it is not for want of computation).
 VERDICTS = {True: "holds", False: "does not hold", None: "undecided", "n/a": "not applicable"}
-
-
-#: The prefix by which :func:`shimmylib.analyses.quasi.quasi_verdict` marks its not-applicable case.
-_NA = "not applicable: "
 
 
 def _cell(holds: bool | None | str, numbers: str) -> str:
@@ -1042,8 +1040,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         ns = c["ns"]
         if quasi is not None and m in quasi:
             q_holds, q_numbers = quasi[m]
-            na = q_holds is None and q_numbers.startswith(_NA)
-            rows.append(("n/a", q_numbers[len(_NA):]) if na else (q_holds, q_numbers))
+            na = q_holds is None and q_numbers.startswith(NOT_APPLICABLE)
+            rows.append(("n/a", q_numbers[len(NOT_APPLICABLE):]) if na else (q_holds, q_numbers))
         else:
             rows.append(("n/a", "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
                         (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))

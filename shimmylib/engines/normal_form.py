@@ -395,7 +395,7 @@ def locate_bautin(system: System, x: ArrayLike, par: Sequence[float], free: tupl
         return np.r_[f, lam.real / abs(lam), float(L.l1) / l1_scale]
 
     y0 = np.r_[x0, par0[[i, j]]]
-    from scipy.optimize import root
+    from scipy.optimize import root  # here, not on import: only this function needs scipy.optimize
 
     sol = root(equations, y0, method="hybr", options={"xtol": tol})
     residual = float(np.max(np.abs(equations(sol.x))))

@@ -132,10 +132,14 @@ def _tensor_source(name: str, entries: Sequence[tuple[int, sp.Expr]], shape: tup
     return "\n".join(["import numpy", *imports, "", ""] + lines) + "\n"
 
 
+def _flat(array: sp.NDimArray) -> list[sp.Expr]:
+    """The entries of ``array`` in C order (a rank-1 array as it is)."""
+    return list(array.reshape(math.prod(array.shape))) if array.rank() > 1 else list(array)
+
+
 def _module_source(array: sp.NDimArray, args: Sequence[sp.Symbol], key: str) -> str:
     """The generated module of ``g(*args)`` evaluating ``array``; its last line records ``key``."""
-    flat = list(array.reshape(math.prod(array.shape))) if array.rank() > 1 else list(array)
-    entries = [(i, e) for i, e in enumerate(flat) if e != 0]
+    entries = [(i, e) for i, e in enumerate(_flat(array)) if e != 0]
     return _tensor_source("g", entries, array.shape, args) + f"\n\nKEY = {key!r}\n"
 
 
@@ -151,10 +155,15 @@ def _import(path: Path, key: str):
     return module.g
 
 
+def _generated_path(key: str) -> Path:
+    """Where the generated module of ``key`` lives: ``<cache>/systems/gen_<key>.py``."""
+    return cache_dir() / "systems" / f"gen_{key}.py"
+
+
 def _on_disk(key: str) -> Callable | None:
     """The function ``g`` of the cached module ``gen_<key>.py``; None if it is missing or unreadable
     (a corrupt or truncated file is deleted, to be generated again)."""
-    path = cache_dir() / "systems" / f"gen_{key}.py"
+    path = _generated_path(key)
     if path.exists():
         try:
             return _import(path, key)
@@ -169,7 +178,7 @@ def _generated(key: str, source: Callable[[str], str]) -> Callable:
     found = _on_disk(key)
     if found is not None:
         return found
-    path = cache_dir() / "systems" / f"gen_{key}.py"
+    path = _generated_path(key)
     atomic_write_text(path, source(key))
     return _import(path, key)
 
@@ -185,7 +194,7 @@ def _derive_by_states(array: sp.NDimArray, x: Sequence[sp.Symbol]) -> sp.NDimArr
     import sympy as sp
 
     n = len(x)
-    flat = list(array.reshape(math.prod(array.shape))) if array.rank() > 1 else list(array)
+    flat = _flat(array)
     out = [sp.S.Zero] * (len(flat) * n)
     for a, e in enumerate(flat):
         if e != 0:
@@ -261,6 +270,7 @@ def _checked(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: Se
 
 
 def _distinct(names: Sequence[str]) -> None:
+    """:class:`ValueError` unless the state and parameter ``names`` are all different."""
     if len(set(names)) != len(names):
         raise ValueError(f"states and params must have distinct names, got {list(names)}")
 
@@ -309,7 +319,7 @@ class System:
     states: tuple[str, ...]
     params: tuple[str, ...]
     name: str = "system"
-    _build: Callable[[], Model] = field(default=None, repr=False)
+    _build: Callable[[], Model] | None = field(default=None, repr=False)
     #: ``(source key, label)`` of a system made by :func:`from_source`; None for :func:`from_sympy`.
     _source: tuple[str, str] | None = field(default=None, repr=False)
 
@@ -346,6 +356,8 @@ class System:
     @functools.cached_property
     def _model(self) -> Model:
         """States, parameters and expressions, built once (a source-keyed system checks its entry)."""
+        if self._build is None:
+            raise TypeError(f"{self.name} has no model builder: make a System with from_sympy or from_source")
         states, params, exprs = _checked(*self._build())
         names = (tuple(s.name for s in states), tuple(s.name for s in params))
         if names != (self.states, self.params):
@@ -611,8 +623,11 @@ def from_source(states: Sequence[str], params: Sequence[str], build: Callable[[]
     Raises
     ------
     ValueError
-        If the names are empty or repeat (at once), or the builder's output is inconsistent or does not
-        match the names (when it runs).
+        If the names are empty or repeat, ``sources`` is empty or names a file that does not exist, or
+        ``label`` is empty (at once); or if the builder's output is inconsistent or does not match the
+        names (when it runs).
+    TypeError
+        If ``build`` is not callable.
     """
     states, params = tuple(states), tuple(params)
     if not states:
@@ -622,5 +637,12 @@ def from_source(states: Sequence[str], params: Sequence[str], build: Callable[[]
     _distinct(states + params)
     if not callable(build):
         raise TypeError(f"build must be callable, got {build!r}")
+    if isinstance(sources, (str, Path)) or not (sources := tuple(sources)):
+        raise ValueError(f"sources must be a non-empty sequence of file paths, got {sources!r}")
+    missing = [str(p) for p in sources if not Path(p).is_file()]
+    if missing:
+        raise ValueError(f"sources must be existing files; not found: {missing}")
+    if not isinstance(label, str) or not label:
+        raise ValueError(f"label must be a non-empty str, got {label!r}")
     return System(states=states, params=params, name=name, _build=build,
                   _source=(_source_key(sources, label, states, params), label))

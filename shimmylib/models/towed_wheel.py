@@ -113,8 +113,9 @@ def symbolic_field(with_absorber: bool) -> SymbolicModel:
 
 
 def _check_n(n: int) -> None:
+    """:class:`ValueError` naming ``n`` unless it is 3 (the wheel alone) or 5 (with the absorber)."""
     if n not in (3, 5):
-        raise ValueError(f"the model has 3 or 5 states, not {n}")
+        raise ValueError(f"n must be 3 or 5 (states of the model), got {n!r}")
 
 
 @functools.cache

@@ -17,6 +17,7 @@ from .parameters import Params
 
 __all__ = ["SYMBOLIC", "lateral_force", "pneumatic_trail", "aligning_moment", "relaxation_length"]
 
+
 class _Symbolic:
     """SymPy's ``sin``, ``cos``, ``atan`` and ``exp`` under NumPy's names (SymPy imported on first use)."""
 

@@ -49,6 +49,8 @@ def lim_maps(panels: Sequence[Mapping[str, np.ndarray]], hopf: Sequence[float] =
         Top of the colour scale (same unit as ``radius``), so that several figures share one scale;
         None: the largest LIM of the panels.
     """
+    if vmax is not None and not vmax > 0:
+        raise ValueError(f"vmax must be positive (the colour scale starts at 0), got {vmax!r}")
     fig, axes = figure(len(panels), 1, height=3.6)
     axes = np.atleast_1d(axes)
     if vmax is None:

@@ -112,14 +112,14 @@ def compile_field(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
 
     Notes
     -----
-    The generated module is written once (by :func:`cached_field`, keyed by the printed source, and
-    written again if damaged) to ``<cache>/numba_fields/<hash>.py`` and compiled with
+    The generated module is written once (as by :func:`cached_field`, keyed by the printed source,
+    and written again if damaged) to ``<cache>/numba_fields/field_<hash>.py`` and compiled with
     ``cache=True``, so later processes (pool workers, notebook reruns) load the machine code from
     disk instead of compiling again.
     """
     source = _checked_source(exprs, states, params)
     digest = hashlib.sha256(source.encode()).hexdigest()
-    return cached_field(lambda: digest, lambda: (exprs, states, params))
+    return _field(lambda: digest, lambda: source)
 
 
 def cached_field(key: Callable[[], str],
@@ -133,12 +133,18 @@ def cached_field(key: Callable[[], str],
     expression and imports no SymPy. On a miss the file is named by ``key()`` asked again after
     ``build()``, which may have found the first answer stale.
     """
+    return _field(key, lambda: _checked_source(*build()))
+
+
+def _field(key: Callable[[], str], source: Callable[[], str]) -> Callable:
+    """The field of the module named by ``key()``, written from ``source()`` if missing or damaged
+    (named by ``key()`` asked again after ``source()``)."""
     path = _field_path(key())
     if _whole(path):
         return _jit(path)
-    exprs = build()
+    text = source()
     path = _field_path(key())
-    atomic_write_text(path, _checked_source(*exprs) + f"\n\nKEY = {path.stem!r}\n")
+    atomic_write_text(path, text + f"\n\nKEY = {path.stem!r}\n")
     return _jit(path)
 
 
@@ -230,7 +236,6 @@ class StopRules:
 
 #: Condition number of the eigenvector matrix from which a Jacobian counts as not diagonalisable.
 _MAX_MODE_CONDITION = 1e8
-_PER_TRAJECTORY = ("jacobian", "modes_inv", "modes_abs", "mode_norm", "rates", "interval")
 
 
 @dataclass(frozen=True)
@@ -290,9 +295,21 @@ class LinearRegime:
     slack: float = 1.25
     checks: int = 3
 
+    def __post_init__(self) -> None:
+        if np.ndim(self.rates) != 2:
+            raise ValueError(f"LinearRegime.rates must have shape (m, n), got {np.shape(self.rates)}")
+        m, n = np.shape(self.rates)
+        for name, shape in (("jacobian", (m, n, n)), ("modes_inv", (m, n, n)), ("modes_abs", (m, n, n)),
+                            ("mode_norm", (m, n)), ("interval", (m,))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"LinearRegime.{name} must have shape {shape} (rates: {(m, n)}), "
+                                 f"got {np.shape(getattr(self, name))}")
+
     @classmethod
     def make(cls, A: ArrayLike, weights: ArrayLike, t_final: float, **tolerances: float) -> "LinearRegime":
-        """The modal form of the Jacobians ``A`` (shape ``(n, n)`` or ``(m, n, n)``) at the equilibrium.
+        """The modal form of the Jacobians ``A`` (shape ``(n, n)`` or ``(m, n, n)``, 1/s) at the equilibrium;
+        ``weights`` (n,) those of the stop rules' norms, ``t_final`` (s) the runs' end time, ``tolerances``
+        any of ``drift, remainder, shrink, slack, checks``.
 
         The check interval is a tenth of the slowest decay time ``1 / sigma``, at least four periods
         of the slowest oscillation and at most ``t_final / 16``.
@@ -304,13 +321,19 @@ class LinearRegime:
         Raises
         ------
         ValueError
-            If some ``A`` has an eigenvalue with non-negative real part.
+            If ``A`` or ``weights`` has the wrong shape or some ``A`` has an eigenvalue with
+            non-negative real part.
         """
         A = np.asarray(A, dtype=float)
         A = A[None] if A.ndim == 2 else A
+        if A.ndim != 3 or A.shape[1] != A.shape[2]:
+            raise ValueError(f"A must have shape (n, n) or (m, n, n), got {np.shape(A)}")
+        if np.shape(weights) != (A.shape[1],):
+            raise ValueError(f"weights must have shape ({A.shape[1]},), got {np.shape(weights)}")
         lam, M = np.linalg.eig(A)
         if not np.all(lam.real < 0):
-            raise ValueError("the linear regime needs linearly asymptotically stable equilibria")
+            raise ValueError("A must be the Jacobians of linearly asymptotically stable equilibria "
+                             f"(largest real part of an eigenvalue: {lam.real.max():.3g})")
         # nearly coalescing modes: no stop for those trajectories (their placeholder modes are unused)
         defective = ~(np.linalg.cond(M) < _MAX_MODE_CONDITION)
         M = np.where(defective[:, None, None], np.eye(A.shape[1]), M)
@@ -328,8 +351,9 @@ class LinearRegime:
 
     def take(self, index: ArrayLike) -> "LinearRegime":
         """The entries ``index`` (any NumPy index on the trajectory axis)."""
-        return dataclasses.replace(self, **{f: np.ascontiguousarray(getattr(self, f)[index])
-                                            for f in _PER_TRAJECTORY})
+        return dataclasses.replace(self, **{f.name: np.ascontiguousarray(getattr(self, f.name)[index])
+                                            for f in dataclasses.fields(self)
+                                            if f.default is dataclasses.MISSING})  # the per-trajectory arrays
 
 
 @dataclass(frozen=True)

@@ -48,8 +48,8 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 from tqdm import tqdm
 
-__all__ = ["Settings", "Branch", "ConvergenceWarning", "SolveFailure", "StopReason", "correct", "correct_at",
-           "tangent", "continuation", "switch_direction"]
+__all__ = ["Settings", "Branch", "ConvergenceWarning", "SolveFailure", "StopReason", "correct",
+           "correct_with_factors", "correct_at", "tangent", "continuation", "switch_direction"]
 
 
 class ConvergenceWarning(RuntimeWarning):
@@ -251,11 +251,13 @@ def correct(problem, u_pred: np.ndarray, direction: np.ndarray, settings: Settin
 
     Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise.
     """
-    return _correct(problem, u_pred, direction, settings)[:3]
+    return correct_with_factors(problem, u_pred, direction, settings)[:3]
 
 
-def _correct(problem, u_pred, direction, settings):
-    """:func:`correct`, also returning the factors of the last Newton matrix (None on failure)."""
+def correct_with_factors(problem, u_pred: np.ndarray, direction: np.ndarray, settings: Settings
+                         ) -> tuple[np.ndarray | None, int, str, Any]:
+    """:func:`correct`, also returning the factors of the last Newton matrix ``[G_u; w direction^T]``
+    (None on failure), for :func:`tangent` to reuse: ``(u, iterations, reason, lu)``."""
     row = problem.weights * direction
     u = u_pred.copy()
     with np.errstate(over="ignore", invalid="ignore"):  # divergent iterates are caught below
@@ -364,7 +366,7 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
     try:
         for step in range(1, settings.max_steps + 1):
             while True:
-                u_new, iters, why, lu = _correct(problem, u + ds * t, t, settings)
+                u_new, iters, why, lu = correct_with_factors(problem, u + ds * t, t, settings)
                 if u_new is not None:
                     try:
                         t_new, lu = tangent(problem, u_new, t, lu)

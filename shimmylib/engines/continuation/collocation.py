@@ -202,7 +202,15 @@ class Collocation:
         fold curve's gradient at one point share it. Returns the Jacobian ``J`` (ntst, ncol, n, n),
         the period ``T``, the period column ``-f`` (ntst, ncol, n) and the columns of the first
         ``n_par`` free parameters ``-T df/dpar`` (n_par, ntst, ncol, n) of the collocation rows.
+
+        Raises
+        ------
+        ValueError
+            If ``n_par`` is not an integer from 0 to ``len(free)``.
         """
+        if not (isinstance(n_par, (int, np.integer)) and 0 <= n_par <= len(self.free)):
+            raise ValueError(f"n_par must be an integer from 0 to {len(self.free)} (the free parameters), "
+                             f"got {n_par!r}")
         X, T, par = self.split(u)
         key = np.asarray(u, dtype=float).tobytes() + par.tobytes()
         last = self._last_linearisation

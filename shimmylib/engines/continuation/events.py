@@ -113,7 +113,7 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
     ``xtol * ds`` within ``max_iter`` trials (or whose trial points do not converge) is still
     returned with ``located=False``, its ``residual`` telling how well.
     """
-    from .arclength import _correct, tangent
+    from .arclength import correct_with_factors, tangent
 
     before, after = _values(problem, obs0, t0), _values(problem, obs1, t1)
     found = []
@@ -134,7 +134,7 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
             u = None
             for trial in (s, 0.5 * (a + b), s + 1e-3 * (b - a)):  # the exact zero may be singular
                 s = trial
-                u, _it, _why, lu = _correct(problem, u0 + s * t0, t0, settings)
+                u, _it, _why, lu = correct_with_factors(problem, u0 + s * t0, t0, settings)
                 if u is not None:
                     break
             if u is None:

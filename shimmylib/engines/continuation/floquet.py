@@ -9,7 +9,7 @@ Two independent routes are offered:
 * :func:`monodromy_collocation` condenses the linearised collocation equations interval by interval
   (the interior nodes are eliminated, leaving a transfer matrix ``x_{i+1} = M_i x_i`` per interval)
   and multiplies the transfer matrices: the condensation is the one the linear solves of the
-  continuation use (:class:`.collocation.CondensedLU`), reused when it was made at the same orbit.
+  continuation use (:class:`.condensation.CondensedLU`), reused when it was made at the same orbit.
 * :func:`monodromy_variational` integrates ``Phi' = f_x(x(t)) Phi`` together with the orbit over one
   period with the variational propagator of :mod:`shimmylib.engines.dynamics.variational`.
 """
@@ -34,22 +34,17 @@ def monodromy_collocation(coll: Collocation, u: np.ndarray) -> np.ndarray:
     return coll.condensed(u).monodromy()
 
 
-def _local_maps(coll: Collocation, u: np.ndarray) -> np.ndarray:
-    """Per interval, the maps from its first node to its other nodes: ``(ntst, ncol, n, n)``; from the
-    condensation of the collocation blocks (:meth:`.Collocation.condensed`: the Newton or tangent
-    factorisation at ``u`` when there was one)."""
-    return coll.condensed(u).maps
-
-
 def fundamental_nodes(coll: Collocation, u: np.ndarray) -> np.ndarray:
     """The fundamental matrix of the linearised collocation equations at every node, ``(n_nodes, n, n)``.
 
     The same condensation as :func:`monodromy_collocation`, keeping the interior nodes: entry ``j``
     maps a perturbation at ``tau = 0`` to node ``j``; the last entry is the monodromy matrix. Applied
-    to a Floquet eigenvector it gives the eigenfunction along the orbit.
+    to a Floquet eigenvector it gives the eigenfunction along the orbit. The maps of each interval
+    come from :meth:`.Collocation.condensed` (the Newton or tangent factorisation at ``u`` when there
+    was one).
     """
     nodes = [np.eye(coll.n)]
-    for Li in _local_maps(coll, u):
+    for Li in coll.condensed(u).maps:  # per interval, its first node to its other nodes, (ncol, n, n)
         start = nodes[-1]
         nodes += [Lc @ start for Lc in Li]
     return np.array(nodes)

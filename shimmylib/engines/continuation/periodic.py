@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from . import floquet
-from .arclength import Branch, Settings, StopReason, _correct, continuation, correct, tangent
+from .arclength import Branch, Settings, StopReason, continuation, correct, correct_with_factors, tangent
 from .collocation import Collocation
 from .equilibria import signed_smallest_factor
 from .events import PointKind
@@ -159,7 +159,7 @@ class PeriodicOrbitProblem:
         u_new = coll.remesh(u, coll.adapted_mesh(u))
         t_new = np.concatenate([coll.interpolate(t[:k].reshape(coll.n_nodes, coll.n), old).ravel(), t[k:]])
         coll.set_reference(u_new)  # the phase reference on the new mesh's collocation points
-        u_fix, _, _, lu = _correct(self, u_new, t_new, Settings())
+        u_fix, _, _, lu = correct_with_factors(self, u_new, t_new, Settings())
         if u_fix is None:
             coll.set_mesh(old)
             coll.set_reference(u)
