@@ -51,7 +51,7 @@ def worker(scenario: str) -> dict:
     else:
         if scenario in ("cycles", "cached"):
             from shimmylib.analyses import limit_cycles
-            from shimmylib.compendium import cache
+            from shimmylib.runtime import cache
 
             if scenario == "cached":
                 cache.cache_key("limit_cycle_branch", {}, [limit_cycles.cached_branch])

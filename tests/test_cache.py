@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shimmylib.compendium import cache
+from shimmylib.runtime import cache
 from shimmylib.models.paper import paper_params
 
 

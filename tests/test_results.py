@@ -6,7 +6,8 @@ import re
 import numpy as np
 import pytest
 
-from shimmylib.compendium import cache, nbrun, results
+from shimmylib.compendium import nbrun, results
+from shimmylib.runtime import cache
 
 
 def test_claims_are_written_atomically_and_read_back(tmp_path):

@@ -26,7 +26,8 @@ import nbformat
 import numpy as np
 import pytest
 
-from shimmylib.compendium import executors, sweep
+from shimmylib.compendium import sweep
+from shimmylib.runtime import executors
 
 ROOT = Path(__file__).parent.parent
 POINT_CODE = """import os
@@ -479,7 +480,7 @@ def test_cli_exit_codes_are_documented_in_the_readme():
 
 
 def test_map_grid_recomputes_a_corrupt_cache_entry_and_names_it(tmp_path, monkeypatch):
-    from shimmylib.compendium import cache
+    from shimmylib.runtime import cache
 
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
     CALLS.clear()

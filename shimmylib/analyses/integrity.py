@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import optimize
 
-from ..compendium.cache import cached_arrays
-from ..compendium.executors import map_progress
+from ..runtime.cache import cached_arrays
+from ..runtime.executors import map_progress
 from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem, RayBisection
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_velocity

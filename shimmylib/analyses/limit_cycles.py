@@ -30,7 +30,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..compendium import cache
+from ..runtime import cache
 from ..engines.continuation import (Collocation, FoldCurveProblem, NSCurveProblem, PeriodicOrbitProblem,
                                     PointKind, Settings, StopReason, continuation, continue_orbits, correct,
                                     start_from_samples)

@@ -26,7 +26,7 @@ from typing import Callable, Mapping, Protocol, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..compendium.executors import map_progress
+from ..runtime.executors import map_progress
 from ..engines.dynamics import ClassifySettings
 from ..engines.system import System
 from ..models.parameters import Params

@@ -46,8 +46,8 @@ from numpy.typing import ArrayLike
 from scipy.signal import find_peaks
 from tqdm import tqdm
 
-from ..compendium.cache import cached_arrays
-from ..compendium.executors import map_progress
+from ..runtime.cache import cached_arrays
+from ..runtime.executors import map_progress
 from ..engines.continuation.floquet import nontrivial
 from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, PeriodicOrbit, Section, Status,
                                 Trajectory, check_state, classify_attractor, integrate, section_crossings, shoot_periodic_orbit)

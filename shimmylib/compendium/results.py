@@ -27,7 +27,7 @@ import re
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from .cache import atomic_write_text
+from ..runtime.cache import atomic_write_text
 
 __all__ = ["Claim", "Recorder", "results_dir", "claim_anchor", "load_claims", "tolerance_text"]
 

@@ -60,8 +60,8 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from .cache import atomic_write_bytes, atomic_write_text, cached_arrays
-from .executors import get_executor, map_progress
+from ..runtime.cache import atomic_write_bytes, atomic_write_text, cached_arrays
+from ..runtime.executors import get_executor, map_progress
 from .nbrun import validate_parameters
 
 __all__ = ["parameter_grid", "point_name", "map_grid", "PointResult", "SweepReport", "run_sweep",
