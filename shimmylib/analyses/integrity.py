@@ -189,7 +189,7 @@ def seed_grid(task: Callable[[tuple], list[tuple[float, ...]]], context: tuple, 
     ``(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V)))``, ``threads`` 1 with several workers (one
     Numba thread per process) and 0 in this process, returning one tuple of ``n_fields`` numbers per
     cell: radius, lower bound, limited_by_box (0 or 1), undecided runs, then any others. The chunks
-    run on ``workers`` local processes through :func:`shimmylib.compendium.executors.map_progress`
+    run on ``workers`` local processes through :func:`shimmylib.runtime.executors.map_progress`
     (``task`` must then be importable), or here with ``workers=1``. Arguments are those of
     :func:`grid_arguments` (already checked).
 

@@ -20,7 +20,7 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
   shooting branch linearly between its grid velocities.
 * :func:`velocity_sweep` is continuation by simulation: ``V`` is stepped along a grid and every run
   starts from the state where the previous one ended, so it follows one attractor until it vanishes
-  (run it up and down to see hysteresis); results are cached by :mod:`shimmylib.compendium.cache`.
+  (run it up and down to see hysteresis); results are cached by :mod:`shimmylib.runtime.cache`.
 * :func:`system_sweep` is the same sweep for any :class:`~shimmylib.engines.system.System` (the wheel
   models of :mod:`shimmylib.analyses.tyre_study`); :mod:`shimmylib.analyses.quasi` runs such sweeps
   around the Neimark-Sacker points of a model and decides whether the quasiperiodic motion is marginal.
@@ -30,7 +30,7 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
   (the sweeps' verdicts as a Markdown table, :data:`KIND_CODES`).
 * :func:`run_many` runs independent calls (the sweeps of several ``k_nl`` and directions, the cycle
   branches of several ``k_nl``) in parallel local processes through
-  :func:`shimmylib.compendium.executors.map_progress`; the results do not depend on how many.
+  :func:`shimmylib.runtime.executors.map_progress`; the results do not depend on how many.
 """
 
 from __future__ import annotations

@@ -1,1 +1,1 @@
-"""The compendium's machinery: on-disk cache, recorded claims, sweeps and executors, notebook runner, plotting."""
+"""The book's machinery: recorded claims, the reproduction page, sweeps, notebook runner, plotting."""

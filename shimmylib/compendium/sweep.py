@@ -33,7 +33,7 @@ sets of them), injected into the notebook as they are. In ``results.nc`` an axis
 not all numbers, all strings or all booleans is indexed by the values' ``repr`` text.
 
 Each point runs ``python -m shimmylib.compendium.nbrun execute`` in its own process, with its own
-``$SHIMMYLIB_RESULTS``, so points never share state; the executor (:mod:`shimmylib.compendium.executors`)
+``$SHIMMYLIB_RESULTS``, so points never share state; the executor (:mod:`shimmylib.runtime.executors`)
 decides where these runs are launched: local threads, or the workers of a dask.distributed cluster.
 """
 
@@ -211,11 +211,11 @@ def map_grid(fn: Callable[..., Any], axes: Mapping[str, Sequence[Any]], fields: 
         ``k_a=ranges[i]`` at the points where ``I_a`` is ``axes["I_a"][i]`` (each sequence as long as
         its axis).
     jobs, scheduler
-        Where the points run (:func:`shimmylib.compendium.executors.get_executor`, process pools).
+        Where the points run (:func:`shimmylib.runtime.executors.get_executor`, process pools).
     executor
         An open executor to use instead (left open), e.g. one pool shared by several grids.
     cache
-        If given, a :func:`shimmylib.compendium.cache.cached_arrays` name: the grid is computed once for these
+        If given, a :func:`shimmylib.runtime.cache.cached_arrays` name: the grid is computed once for these
         exact inputs (function, axes, fixed arguments, fields) and code (``fn``'s module and the
         library modules it imports).
 
@@ -514,7 +514,7 @@ def run_sweep(notebook: Path | str, axes: Mapping[str, Sequence[Any]], out: Path
     out
         Output folder (default ``_build/sweeps/<notebook stem>``); reusing it resumes the sweep.
     jobs, scheduler
-        Where points run (see :func:`shimmylib.compendium.executors.get_executor`): local threads, each
+        Where points run (see :func:`shimmylib.runtime.executors.get_executor`): local threads, each
         driving one notebook process, or a dask.distributed scheduler address / cluster / client.
     timeout
         Seconds allowed per point (``None``: no limit); a point over time is a failure.

@@ -181,7 +181,7 @@ def code_fingerprint(*code: Callable[..., Any] | types.ModuleType | str) -> str:
     comment or layout does not. Modules without Python source (built-ins, ``__main__`` of an
     interactive session) contribute nothing.
 
-    >>> code_fingerprint(code_fingerprint) == code_fingerprint("shimmylib.compendium.cache")
+    >>> code_fingerprint(code_fingerprint) == code_fingerprint("shimmylib.runtime.cache")
     True
     """
     seen: dict[str, str] = {}
