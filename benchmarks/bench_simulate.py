@@ -5,7 +5,7 @@ Per run: one book-quality classification (:func:`shimmylib.analyses.simulate.cla
 from the chapter's small perturbation, and one Newton shooting of that cycle with its monodromy matrix
 (:func:`~shimmylib.analyses.simulate.periodic_orbit`). Sweeps: the chapter's velocity sweeps (``--n-V``
 velocities from 0.8 to 6, 10 in the book, up and down, at book quality) for each ``--k-nl``, uncached; ours through
-:func:`~shimmylib.analyses.simulate.run_many` on ``--jobs`` processes, the baseline one after the other
+:func:`~shimmylib.runtime.fanout.fan_out` on ``--jobs`` processes, the baseline one after the other
 as chapter 5 ran them before.
 
 Baseline: the same measurements with the code of another checkout (``--baseline DIR``, for example
@@ -58,13 +58,15 @@ def _measure(code: str, k_nl: list[float], n_V: int, jobs: int) -> None:
     orbit = sim.periodic_orbit(p, 1.378, on_cycle[:, 0])
     runs["shooting"] = {"s": time.perf_counter() - t0, "cpu": time.process_time() - c0, "kind": orbit.status.value}
     V = np.linspace(0.8, 6.0, n_V)
-    calls = [dict(p=base.replace(k_nl=k), V=grid, x0=X0, settings=s, use_cache=False)
+    calls = [dict(p=base.replace(k_nl=k), V=grid, x0=X0, settings=s, use_cache=False, progress=False)
              for k in k_nl for grid in (V, V[::-1])]
+    if code == "new":
+        from shimmylib.runtime.fanout import fan_out  # not in a baseline checkout before it
     t0 = time.perf_counter()
     if code == "new":
-        sweeps = sim.run_many(sim.velocity_sweep, calls, jobs=jobs)
+        sweeps = fan_out(sim.velocity_sweep, calls, jobs=jobs)
     else:
-        sweeps = [sim.velocity_sweep(progress=False, **call) for call in calls]
+        sweeps = [sim.velocity_sweep(**call) for call in calls]
     sweep_s = time.perf_counter() - t0
     print(json.dumps({"runs": runs, "sweep_s": sweep_s, "warm_up_s": warm_up,
                       "kinds": [run["kind"].tolist() for run in sweeps],

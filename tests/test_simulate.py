@@ -16,9 +16,10 @@ from shimmylib.engines.dynamics import (Budget, ClassifySettings, Flow, Kind, Se
                                         shoot_periodic_orbit, spectrum_peaks)
 from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, SectionWindows, branch_amplitude, classify,
                                          cycle_branch, neighbour_cycle_ratios, neimark_sacker_velocities,
-                                         poincare_section, restarts, run_many, section_windows, shimmy_flow, simulate,
+                                         poincare_section, restarts, section_windows, shimmy_flow, simulate,
                                          sweep_table, sweep_verdicts, system_sweep, torus_amplitude,
                                          torus_velocities, unstable_cycle_amplitude, velocity_sweep)
+from shimmylib.runtime.fanout import fan_out
 from toy_models import TwoFrequencies
 
 FAST = ClassifySettings(t_transient=50.0, t_record=300.0, t_lyap=300.0, t_renorm=1.0, dt_sample=0.02)
@@ -299,17 +300,16 @@ def test_torus_bookkeeping_of_sweeps():
     assert np.isnan(branch_amplitude(branch, 3.5)) and np.isnan(branch_amplitude(None, 2.0))
 
 
-def test_run_many_gives_the_serial_results_in_order(tmp_path, monkeypatch):
+def test_velocity_sweeps_fanned_out_give_the_serial_results_in_order(tmp_path, monkeypatch):
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
     settings = FAST.replace(t_transient=40.0, t_record=40.0)
-    calls = [dict(p=Params(), V=V, x0=[0.05, 0, 0], settings=settings, use_cache=False) for V in ([1.0, 1.1], [1.3])]
-    parallel = run_many(velocity_sweep, calls, jobs=2)
+    calls = [dict(p=Params(), V=V, x0=[0.05, 0, 0], settings=settings, use_cache=False, progress=False)
+             for V in ([1.0, 1.1], [1.3])]
+    parallel = fan_out(velocity_sweep, calls, jobs=2)
     for call, ours in zip(calls, parallel):
-        serial = velocity_sweep(progress=False, **call)
+        serial = velocity_sweep(**call)
         assert list(ours["V"]) == list(call["V"]) and list(ours["kind"]) == list(serial["kind"])
         np.testing.assert_array_equal(ours["amplitude"], serial["amplitude"])
-    with pytest.raises(ValueError, match="function"):
-        run_many(classify, calls)
 
 
 # --------------------------------------------------------------------------- chapter 5's torus tools, any system

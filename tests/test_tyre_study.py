@@ -334,7 +334,7 @@ def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypa
     def no_compute(*args, **kwargs):
         raise AssertionError("the grid was computed again")
 
-    monkeypatch.setattr(integrity, "map_progress", no_compute)
+    monkeypatch.setattr(integrity, "fan_out", no_compute)
     ours = ts.lim_study("paper", P, "test", workers=1)
     assert np.array_equal(ours["V"], V_all[Q.n_V:])
     assert np.array_equal(ours["radius"], ch6["radius"][:, Q.n_V:], equal_nan=True)

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 from scipy import optimize
 
 from ..runtime.cache import cached_arrays
-from ..runtime.executors import map_progress
+from ..runtime.fanout import fan_out
 from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem, RayBisection
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_velocity
@@ -189,7 +189,7 @@ def seed_grid(task: Callable[[tuple], list[tuple[float, ...]]], context: tuple, 
     ``(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V)))``, ``threads`` 1 with several workers (one
     Numba thread per process) and 0 in this process, returning one tuple of ``n_fields`` numbers per
     cell: radius, lower bound, limited_by_box (0 or 1), undecided runs, then any others. The chunks
-    run on ``workers`` local processes through :func:`shimmylib.runtime.executors.map_progress`
+    run on ``workers`` local processes through :func:`shimmylib.runtime.fanout.fan_out`
     (``task`` must then be importable), or here with ``workers=1``. Arguments are those of
     :func:`grid_arguments` (already checked).
 
@@ -221,7 +221,7 @@ def seed_grid(task: Callable[[tuple], list[tuple[float, ...]]], context: tuple, 
     threads = 1 if workers > 1 else 0
     tasks = [(*context, [(k_nl[i], V[j], grid_seed(seeds[s], i, j, n_V)) for i, j, s in c], estimator, threads)
              for c in chunks]
-    results = map_progress(task, tasks, jobs=min(workers, max(len(tasks), 1)), desc=desc, progress=progress)
+    results = fan_out(task, [(t,) for t in tasks], jobs=workers, desc=desc, progress=progress)
     for c, values in zip(chunks, results):
         for (i, j, s), vals in zip(c, values):
             out[:, i, j, s] = vals

@@ -19,14 +19,13 @@ Speeds are in the model's speed unit (non-dimensional ``V`` for the wheels), wid
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..runtime.executors import map_progress
+from ..runtime.fanout import fan_out
 from ..engines.dynamics import ClassifySettings
 from ..engines.system import System
 from ..models.parameters import Params
@@ -224,18 +223,13 @@ def _model_sweep(model: Callable[[], ModelLike], p: Params, V: np.ndarray, x0: n
                         progress=False, use_cache=use_cache)
 
 
-def _apply(call: Mapping) -> dict[str, np.ndarray]:
-    return _model_sweep(**call)
-
-
 def _run_all(calls: list[dict], factory: Callable[[], ModelLike] | None, built: ModelLike,
              jobs: int | None) -> list[dict[str, np.ndarray]]:
     """The sweeps ``calls`` (keyword arguments of :func:`_model_sweep`), in ``jobs`` processes when the
     model comes from a picklable ``factory``, else in this process on ``built``."""
     if factory is None or len(calls) < 2 or jobs == 1:
-        return [_model_sweep(**(call | {"model": lambda: built})) for call in calls]
-    n_jobs = min(jobs or (os.cpu_count() or 1), len(calls))
-    return map_progress(_apply, calls, jobs=n_jobs, progress=False)
+        return fan_out(_model_sweep, [call | {"model": lambda: built} for call in calls])
+    return fan_out(_model_sweep, calls, jobs=jobs)
 
 
 @dataclass(frozen=True)

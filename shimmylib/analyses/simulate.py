@@ -28,16 +28,14 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
   points in consecutive windows, :class:`SectionWindows`), :func:`unstable_cycle_amplitude` (the
   amplitude of the cycle a torus surrounds, from a continuation branch) and :func:`sweep_table`
   (the sweeps' verdicts as a Markdown table, :data:`KIND_CODES`).
-* :func:`run_many` runs independent calls (the sweeps of several ``k_nl`` and directions, the cycle
-  branches of several ``k_nl``) in parallel local processes through
-  :func:`shimmylib.runtime.executors.map_progress`; the results do not depend on how many.
+* Independent calls (the sweeps of several ``k_nl`` and directions, the cycle branches of several
+  ``k_nl``) run in parallel through :func:`shimmylib.runtime.fanout.fan_out`; each is cached, and the
+  results do not depend on how many processes run them.
 """
 
 from __future__ import annotations
 
-import functools
 import math
-import os
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
@@ -47,7 +45,6 @@ from scipy.signal import find_peaks
 from tqdm import tqdm
 
 from ..runtime.cache import cached_arrays
-from ..runtime.executors import map_progress
 from ..engines.continuation.floquet import nontrivial
 from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, PeriodicOrbit, Section, Status,
                                 Trajectory, check_state, classify_attractor, integrate, section_crossings, shoot_periodic_orbit)
@@ -58,7 +55,7 @@ from ..models.parameters import Params, check_velocity
 __all__ = ["PSI_SECTION", "PRESETS", "ALGORITHM_VERSIONS", "MAX_SAMPLES", "SweepSettings", "shimmy_flow", "simulate",
            "poincare_section",
            "classify", "velocity_sweep", "periodic_orbit", "cycle_branch", "neimark_sacker_velocities",
-           "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope", "run_many",
+           "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope",
            "system_sweep", "restarts", "KIND_CODES", "sweep_verdicts", "sweep_table", "unstable_cycle_amplitude",
            "SectionWindows", "section_windows"]
 
@@ -673,33 +670,3 @@ def section_windows(flow_at: Callable[[float], Flow], V_path: Sequence[float], x
     spread = np.array([np.ptp(c[w]) if w.sum() > 2 else np.nan for w in windows])
     mean = np.array([c[w].mean() if w.any() else np.nan for w in windows])
     return SectionWindows(spread, mean, bool(completed))
-
-
-# --------------------------------------------------------------------------- independent runs in parallel
-#: The functions :func:`run_many` accepts: each call is independent of the others and cached.
-def _apply(function: Callable, call: Mapping) -> dict[str, np.ndarray]:
-    return function(**call)
-
-
-def run_many(function: Callable, calls: Sequence[Mapping], *, jobs: int | None = None) -> list[dict[str, np.ndarray]]:
-    """``[function(**call) for call in calls]`` with the calls spread over ``jobs`` local processes.
-
-    Parameters
-    ----------
-    function : callable
-        :func:`velocity_sweep`, :func:`system_sweep` or :func:`cycle_branch` (independent runs, each cached).
-    calls : sequence of mapping
-        Keyword arguments of each call.
-    jobs : int, optional
-        Worker processes (default ``os.cpu_count()``, at most one per call); 1 runs in this process.
-
-    Returns
-    -------
-    list of dict
-        The results in the order of ``calls``, whatever the number of jobs.
-    """
-    if function not in (velocity_sweep, system_sweep, cycle_branch):
-        raise ValueError(f"function must be simulate.velocity_sweep, system_sweep or cycle_branch, got {function!r}")
-    calls = [dict(call, progress=False) for call in calls]
-    jobs = min(jobs or (os.cpu_count() or 1), max(len(calls), 1))
-    return map_progress(functools.partial(_apply, function), calls, jobs=jobs, progress=False)

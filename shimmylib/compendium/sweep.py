@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import ast
 import concurrent.futures as cf
+import functools
 import hashlib
 import itertools
 import json
@@ -61,7 +62,8 @@ import numpy as np
 from tqdm import tqdm
 
 from ..runtime.cache import atomic_write_bytes, atomic_write_text, cached_arrays
-from ..runtime.executors import get_executor, map_progress
+from ..runtime.executors import get_executor
+from ..runtime.fanout import fan_out, with_warnings
 from .nbrun import validate_parameters
 
 __all__ = ["parameter_grid", "point_name", "map_grid", "PointResult", "SweepReport", "run_sweep",
@@ -174,15 +176,6 @@ def _sha256(path: Path) -> str:
 
 
 # --------------------------------------------------------------------------- library grids
-def _apply(task: tuple[Callable[..., Any], dict[str, Any]]) -> tuple[Any, list[str]]:
-    """Run one grid point, returning its result and the warnings it raised (lost in a worker otherwise)."""
-    fn, kwargs = task
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = fn(**kwargs)
-    return result, list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))
-
-
 def _field(result: Any, path: str) -> Any:
     for part in path.split("."):
         result = result[part] if isinstance(result, Mapping) else getattr(result, part)
@@ -252,9 +245,9 @@ def map_grid(fn: Callable[..., Any], axes: Mapping[str, Sequence[Any]], fields: 
         return {**fixed, **extra, **point}
 
     def compute() -> dict[str, np.ndarray]:
-        results = map_progress(_apply, [(fn, kwargs_at(point)) for point in grid], executor=executor,
-                               jobs=jobs, scheduler=scheduler, desc=desc or fn.__name__,
-                               return_exceptions=True, progress=progress)
+        results = fan_out(functools.partial(with_warnings, fn), [kwargs_at(point) for point in grid],
+                          executor=executor, jobs=jobs, scheduler=scheduler, desc=desc or fn.__name__,
+                          return_exceptions=True, progress=progress)
         failed = [isinstance(r, Exception) for r in results]
         out: dict[str, np.ndarray] = {
             "error": np.array([repr(r) if bad else "" for r, bad in zip(results, failed)]),
@@ -271,7 +264,7 @@ def map_grid(fn: Callable[..., Any], axes: Mapping[str, Sequence[Any]], fields: 
     description = {"fn": f"{fn.__module__}.{fn.__qualname__}", "axes": dict(axes), "fixed": fixed,
                    "along": along, "fields": list(fields)}
     # a grid with a failed point is not kept: a rerun retries it
-    arrays = cached_arrays(cache, description, compute, code=[fn, _apply],
+    arrays = cached_arrays(cache, description, compute, code=[fn, map_grid],
                            keep=lambda a: not np.any(a["error"] != "")) if cache else compute()
     dims = list(axes)
     ds = xr.Dataset({k: (dims, np.asarray(v).reshape(shape)) for k, v in arrays.items()},
