@@ -19,8 +19,9 @@ import sympy as sp
 from shimmylib.engines.continuation import (Collocation, ConvergenceWarning, EquilibriumProblem, Field, FoldCurve,
                                             FoldCurveProblem, HopfCurve, PeriodicOrbitProblem, PointKind, Settings,
                                             StopReason, VectorField, continuation, continue_orbits, correct, correct_at,
-                                            monodromy_collocation, monodromy_variational, multipliers, nontrivial,
-                                            start_from_samples, switch_direction)
+                                            monodromy_collocation, multipliers, nontrivial, start_from_samples,
+                                            switch_direction)
+from shimmylib.engines.dynamics import monodromy_variational
 from shimmylib.engines.system import from_sympy
 
 
@@ -465,7 +466,7 @@ def test_condensed_maps_are_the_linearised_collocation_equations():
 
 
 def test_permutation_parity_counts_inversions():
-    from shimmylib.engines.continuation.arclength import permutation_parity
+    from shimmylib.engines.continuation.corrector import permutation_parity
 
     rng = np.random.default_rng(0)
     for size in (1, 2, 3, 10, 37):

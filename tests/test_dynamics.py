@@ -9,9 +9,10 @@ import scipy.linalg
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from shimmylib.engines.continuation import Collocation, monodromy_collocation, monodromy_variational, multipliers
+from shimmylib.engines.continuation import Collocation, monodromy_collocation, multipliers
 from shimmylib.engines.dynamics import (Budget, Flow, Section, ShootingStatus, Status, classify_attractor, integrate,
-                                        largest_lyapunov, monodromy, propagate, section_crossings, shoot_periodic_orbit)
+                                        largest_lyapunov, monodromy, monodromy_variational, propagate, section_crossings,
+                                        shoot_periodic_orbit)
 from shimmylib.engines.dynamics.classify import ClassifySettings, Kind
 from shimmylib.engines.system import from_sympy
 

@@ -19,7 +19,8 @@ from shimmylib import Params
 from shimmylib.analyses import hopf, stability
 from shimmylib.analyses import limit_cycles as lc
 from shimmylib.engines.continuation import (Collocation, FoldCurveProblem, PointKind, Settings, StopReason, correct,
-                                            monodromy_variational, multipliers, nontrivial)
+                                            multipliers, nontrivial)
+from shimmylib.engines.dynamics import monodromy_variational
 from shimmylib.models import towed_wheel as model
 from shimmylib.models.paper import paper_params
 

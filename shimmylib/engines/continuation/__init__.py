@@ -14,8 +14,10 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.condensation` -- linear solves with the collocation matrix by condensation of each mesh
   interval and an almost block diagonal elimination (:class:`CondensedLU`), in the compiled kernels
   of :mod:`.kernels`;
-* :mod:`.floquet` -- monodromy matrices (condensation of the collocation blocks, variational
-  equations) and multipliers;
+* :mod:`.corrector` -- Newton's method on the bordered system and the tangent, which
+  :mod:`.arclength` and :mod:`.events` share;
+* :mod:`.floquet` -- monodromy matrices by condensation of the collocation blocks, and multipliers
+  (those of the variational equations are :mod:`shimmylib.engines.dynamics`'s);
 * :mod:`.events` -- test functions, :class:`PointKind`, location by bracketing;
 * :mod:`.periodic` -- branches of periodic orbits (start from an approximate orbit or a Hopf point);
 * :mod:`.branches` -- equilibrium branches and cycles from a Hopf point in one call;
@@ -28,15 +30,15 @@ To continue a new system, build it with :func:`shimmylib.engines.system.from_sym
 only bad input raises.
 """
 
-from .arclength import (Branch, ConvergenceWarning, Settings, SolveFailure, StopReason, continuation, correct,
-                        correct_at, switch_direction, tangent)
+from .arclength import Branch, ConvergenceWarning, Settings, StopReason, continuation, correct_at, switch_direction
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
 from .collocation import Collocation, CondensedLU
+from .corrector import SolveFailure, correct, tangent
 from .equilibria import EquilibriumProblem, FoldCurve, HopfCurve
 from .events import PointKind, SpecialPoint
 from .field import Field, VectorField
-from .floquet import is_stable, monodromy_collocation, monodromy_variational, multipliers, nontrivial
+from .floquet import is_stable, monodromy_collocation, multipliers, nontrivial
 from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hopf_guess,
                        start_from_samples)
 
@@ -44,5 +46,5 @@ __all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "Equili
            "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PeriodicOrbitProblem", "PointKind",
            "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
-           "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "start_from_samples",
+           "monodromy_collocation", "multipliers", "nontrivial", "start_from_samples",
            "switch_direction", "tangent"]

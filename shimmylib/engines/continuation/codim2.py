@@ -31,7 +31,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import floquet
-from .arclength import SolveFailure, Settings, StopReason, correct
+from .arclength import Settings, StopReason
+from .corrector import SolveFailure, correct
 from .collocation import Collocation
 from .events import PointKind
 from .field import second_derivatives

@@ -17,7 +17,7 @@ import functools
 import numpy as np
 import scipy.linalg as sla
 
-from .arclength import permutation_parity
+from .corrector import permutation_parity
 
 __all__ = ["CondensedLU", "LAPACK_SIZE"]
 

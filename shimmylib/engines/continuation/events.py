@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from .corrector import correct_with_factors, tangent
+
 __all__ = ["PointKind", "SpecialPoint", "locate", "sign_changes"]
 
 
@@ -113,8 +115,6 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
     ``xtol * ds`` within ``max_iter`` trials (or whose trial points do not converge) is still
     returned with ``located=False``, its ``residual`` telling how well.
     """
-    from .arclength import correct_with_factors, tangent
-
     before, after = _values(problem, obs0, t0), _values(problem, obs1, t1)
     found = []
     mu = problem.mu_index

@@ -10,18 +10,18 @@ Two independent routes are offered:
   (the interior nodes are eliminated, leaving a transfer matrix ``x_{i+1} = M_i x_i`` per interval)
   and multiplies the transfer matrices: the condensation is the one the linear solves of the
   continuation use (:class:`.condensation.CondensedLU`), reused when it was made at the same orbit.
-* :func:`monodromy_variational` integrates ``Phi' = f_x(x(t)) Phi`` together with the orbit over one
-  period with the variational propagator of :mod:`shimmylib.engines.dynamics.variational`.
+* :func:`shimmylib.engines.dynamics.variational.monodromy_variational` integrates ``Phi' = f_x(x(t)) Phi``
+  together with the orbit over one period with the dynamics engine's variational propagator (it
+  lives there, so that this module, which shooting uses for the multipliers, imports no dynamics).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .collocation import Collocation, VectorField
+from .collocation import Collocation
 
-__all__ = ["fundamental_nodes", "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial",
-           "is_stable"]
+__all__ = ["fundamental_nodes", "monodromy_collocation", "multipliers", "nontrivial", "is_stable"]
 
 
 def monodromy_collocation(coll: Collocation, u: np.ndarray) -> np.ndarray:
@@ -48,30 +48,6 @@ def fundamental_nodes(coll: Collocation, u: np.ndarray) -> np.ndarray:
         start = nodes[-1]
         nodes += [Lc @ start for Lc in Li]
     return np.array(nodes)
-
-
-def monodromy_variational(field: VectorField, x0: np.ndarray, T: float, par: np.ndarray,
-                          rtol: float = 1e-11, atol: float = 1e-12) -> np.ndarray:
-    """Monodromy matrix ``(n, n)`` from the variational equations integrated over ``[0, T]``.
-
-    ``x0`` (shape ``(n,)``) is a point on the orbit of period ``T`` (in the field's time units) and
-    ``par`` the field's parameter vector. The integration is the library's one variational propagator,
-    :func:`shimmylib.engines.dynamics.variational.monodromy` (exact Jacobian, step and wall-clock
-    budget, stiffness switch).
-
-    Raises
-    ------
-    ValueError
-        If ``x0`` does not have shape ``(n,)`` or ``T`` is not finite and positive.
-    shimmylib.engines.dynamics.PropagationError
-        If the integration does not complete; its ``status`` says how it ended.
-    """
-    from ..dynamics import Flow, PropagationError, Status, monodromy  # the dynamics engine uses this module
-
-    result = monodromy(Flow.from_system(field, par), x0, T, rtol=rtol, atol=atol)
-    if result.status is not Status.COMPLETED:
-        raise PropagationError(result)
-    return result.V
 
 
 def multipliers(M: np.ndarray) -> np.ndarray:

@@ -21,7 +21,8 @@ import math
 import numpy as np
 
 from . import floquet
-from .arclength import Branch, Settings, StopReason, continuation, correct, correct_with_factors, tangent
+from .arclength import Branch, Settings, StopReason, continuation
+from .corrector import correct, correct_with_factors, tangent
 from .collocation import Collocation
 from .equilibria import signed_smallest_factor
 from .events import PointKind

@@ -18,11 +18,11 @@ from .flows import SOLVERS, Budget, Flow, Status, Trajectory, check_state, integ
 from .lyapunov import LyapunovEstimate, largest_lyapunov
 from .sections import Crossings, Section, section_crossings
 from .shooting import PeriodicOrbit, ShootingStatus, shoot_periodic_orbit
-from .variational import (ATOL, RTOL, Propagation, PropagationError, monodromy, propagate, tangent_system,
-                          variational_flow)
+from .variational import (ATOL, RTOL, Propagation, PropagationError, monodromy, monodromy_variational, propagate,
+                          tangent_system, variational_flow)
 
 __all__ = ["ATOL", "KINDS", "RTOL", "SOLVERS", "Attractor", "Budget", "ClassifySettings", "Crossings", "Flow", "Kind",
            "LyapunovEstimate", "PeriodicOrbit", "Propagation", "PropagationError", "Section", "ShootingStatus",
            "Status", "Trajectory", "check_state", "classify_attractor", "curve_test", "integrate", "largest_lyapunov", "monodromy",
-           "propagate", "section_crossings", "shoot_periodic_orbit", "spectrum_peaks", "tangent_system",
+           "monodromy_variational", "propagate", "section_crossings", "shoot_periodic_orbit", "spectrum_peaks", "tangent_system",
            "variational_flow"]

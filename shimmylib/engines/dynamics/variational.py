@@ -9,7 +9,7 @@ implicit method gets the block-diagonal Jacobian ``diag(J, J, ..., J)`` of the a
 is exact for the tangent part) and the :class:`~shimmylib.engines.dynamics.flows.Status` verdict.
 
 Every variational computation of the library goes through it: Floquet multipliers
-(:func:`monodromy`, :func:`shimmylib.engines.continuation.floquet.monodromy_variational`), Newton
+(:func:`monodromy`, :func:`monodromy_variational`), Newton
 shooting (:mod:`.shooting`) and the largest Lyapunov exponent (:mod:`.lyapunov`), with the same
 default accuracy :data:`RTOL` / :data:`ATOL`.
 """
@@ -23,11 +23,12 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..continuation.field import Field
 from ..system import System, from_source
 from .flows import Budget, Flow, Status, Trajectory, integrate, kernel_field
 
 __all__ = ["RTOL", "ATOL", "Propagation", "variational_flow", "tangent_system", "propagate", "monodromy",
-           "PropagationError"]
+           "monodromy_variational", "PropagationError"]
 
 #: Default relative and absolute tolerance of every variational integration.
 RTOL: float = 1e-10
@@ -203,3 +204,25 @@ def monodromy(flow: Flow, x0: ArrayLike, T: float, *, rtol: float = RTOL, atol: 
     if not (np.isfinite(T) and T > 0):
         raise ValueError(f"period T must be finite and positive, got {T!r}")
     return propagate(flow, x0, (0.0, float(T)), rtol=rtol, atol=atol, method=method, budget=budget)
+
+
+def monodromy_variational(field: Field, x0: np.ndarray, T: float, par: np.ndarray,
+                          rtol: float = 1e-11, atol: float = 1e-12) -> np.ndarray:
+    """Monodromy matrix ``(n, n)`` from the variational equations integrated over ``[0, T]``.
+
+    ``x0`` (shape ``(n,)``) is a point on the orbit of period ``T`` (in the field's time units) and
+    ``par`` the field's parameter vector (``field`` a :class:`~shimmylib.engines.system.System` or
+    any continuation :class:`~shimmylib.engines.continuation.field.Field`). The integration is
+    :func:`monodromy` (exact Jacobian, step and wall-clock budget, stiffness switch).
+
+    Raises
+    ------
+    ValueError
+        If ``x0`` does not have shape ``(n,)`` or ``T`` is not finite and positive.
+    PropagationError
+        If the integration does not complete; its ``status`` says how it ended.
+    """
+    result = monodromy(Flow.from_system(field, par), x0, T, rtol=rtol, atol=atol)
+    if result.status is not Status.COMPLETED:
+        raise PropagationError(result)
+    return result.V
