@@ -9,7 +9,8 @@ import sympy as sp
 
 from shimmylib.analyses.integrity import parameter_vector
 from shimmylib.engines.basins.batched import (CERTIFIED, CONVERGED, ESCAPED, PREDICTED, STATUS_NAMES, UNDECIDED,
-                                              LinearRegime, Outcome, StopRules, compile_field, integrate)
+                                              LinearRegime, Outcome, StopRules, integrate)
+from shimmylib.engines.codegen import compile_field
 from shimmylib.models import towed_wheel as model
 from shimmylib.models.paper import paper_params
 

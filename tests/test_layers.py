@@ -158,7 +158,7 @@ def test_the_table_is_a_strict_order_of_the_layers():
 
 def test_the_graph_sees_relative_absolute_and_function_level_imports():
     g = graph(ROOT)
-    assert "shimmylib.engines.storage" in g["shimmylib.engines.basins.batched"]  # two levels up
+    assert "shimmylib.engines.codegen" in g["shimmylib.engines.basins.batched"]  # two levels up
     assert "shimmylib.runtime.executors" in g["shimmylib.runtime.fanout"]
     assert "shimmylib.engines.continuation.events" in g["shimmylib.engines.continuation.arclength"]  # in a function
     assert "shimmylib.engines.continuation.floquet" in g["shimmylib.engines.continuation.periodic"]  # from . import
@@ -209,10 +209,10 @@ def test_a_planted_package_without_a_row_is_seen(tree):
 
 
 def test_a_planted_circle_is_seen(tree):
-    """The storage module importing the system contract (which imports the batched integrator, which
+    """The storage module importing the system contract (which imports the code generator, which
     imports storage), inside a function; then the Runge-Kutta tableau importing the DOP853 kernels."""
     _plant(tree, "engines/storage.py", "def later():\n    from .system import System\n")
-    circle = ["shimmylib.engines.basins.batched", "shimmylib.engines.storage", "shimmylib.engines.system"]
+    circle = ["shimmylib.engines.codegen", "shimmylib.engines.storage", "shimmylib.engines.system"]
     assert circles(tree) == [circle]
     _plant(tree, "engines/rk.py", "from .dynamics import kernels")
     assert sorted(circles(tree)) == [circle, ["shimmylib.engines.dynamics.kernels", "shimmylib.engines.rk"]]

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from shimmylib.engines import codegen
 from shimmylib.engines import system as system_module
-from shimmylib.engines.system import compile_array, from_sympy
+from shimmylib.engines.codegen import compile_array
+from shimmylib.engines.system import from_sympy
 from shimmylib.models import towed_wheel
 from shimmylib.models.paper import paper_params
 
@@ -98,7 +100,7 @@ def test_numba_rhs_is_the_same_field():
     out = np.empty(2)
     HOPF.numba_rhs(np.array([0.3, -0.7]), np.array([0.2, 1.5]), out)
     assert np.allclose(out, HOPF.f([0.3, -0.7], [0.2, 1.5]), rtol=1e-15)
-    assert system_module._GENERATOR_VERSION >= 1
+    assert codegen.GENERATOR_VERSION >= 1
 
 
 # --------------------------------------------------------------------------- systems known by their source

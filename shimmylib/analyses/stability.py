@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..engines.system import compile_array
+from ..engines.codegen import compile_array
 from ..models.towed_wheel import jacobian, parameter_values, symbolic_model, system
 from ..models.parameters import Params, check_velocities
 

@@ -21,7 +21,8 @@ broadcast shape as trailing axes: ``f -> (n, ...)``, ``jac -> (n, n, ...)``, ``h
 
 Generated code
 --------------
-Every tensor is printed as a plain NumPy module (common subexpressions shared) and written once to
+Every tensor is printed by the one code generator, :mod:`shimmylib.engines.codegen`, as a plain
+NumPy module (common subexpressions shared) and written once to
 ``<cache>/systems/gen_<key>_<tensor>.py``, where the key (:attr:`System.key`) hashes the expressions,
 the symbol names and this generator's version; a fresh process that asks for the same model imports
 the module instead of differentiating and printing again. Tensors are generated on first use only
@@ -35,8 +36,8 @@ start-up. :func:`from_source` takes, instead of expressions, the state and param
 function that builds the expressions, the source files that function reads, and a label for the
 model's structural arguments (number of states, cells, scheme...). Such a system builds nothing and
 imports no SymPy until an expression is needed: its key is read from
-``<cache>/systems/model_<source key>.json``, the *source key* hashing the contents of those files and
-of this module (the code generator), the label and the names. On a miss, or an unreadable entry,
+``<cache>/systems/model_<source key>.json``, the *source key* hashing the contents of those files,
+of this module and of the code generator, the label and the names. On a miss, or an unreadable entry,
 the expressions are built and hashed, and the entry is written. An entry only names an expression
 key, so generated code stays keyed by expressions. It can point to old code only if the
 expressions change while none of the hashed files does (a builder that reads something outside its
@@ -66,11 +67,8 @@ import dataclasses
 import functools
 import hashlib
 import importlib.metadata
-import importlib.util
 import json
-import math
 import os
-import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -79,15 +77,14 @@ from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .codegen import GENERATOR_VERSION, array_module_source, cached_field, flat_entries, generated, load_generated
 from .storage import atomic_write_text, cache_dir
 
 if TYPE_CHECKING:  # SymPy is imported where expressions are built, not by importing this module
     import sympy as sp
 
-__all__ = ["StaleModelError", "StaleModelWarning", "System", "compile_array", "from_source", "from_sympy"]
+__all__ = ["StaleModelError", "StaleModelWarning", "System", "from_source", "from_sympy"]
 
-#: Bump when the printed code changes shape, so that old generated modules are not reused.
-_GENERATOR_VERSION = 2
 #: Environment variable that makes every source-keyed system check its entry against its expressions.
 VERIFY_ENV = "SHIMMYLIB_VERIFY"
 
@@ -104,85 +101,6 @@ class StaleModelError(RuntimeError):
     expressions (a :meth:`System.numba_rhs` or a ``_compiled`` function that a flow holds)."""
 
 
-def _tensor_source(name: str, entries: Sequence[tuple[int, sp.Expr]], shape: tuple[int, ...],
-                   args: Sequence[sp.Symbol]) -> str:
-    """Module source defining ``name(*args)``, which fills the nonzero ``entries`` (flat index,
-    expression) of ``shape``."""
-    import sympy as sp
-    from sympy.printing.numpy import NumPyPrinter
-
-    printer = NumPyPrinter({"fully_qualified_modules": False, "allow_unknown_functions": False})
-    temps, reduced = sp.cse([e for _, e in entries], symbols=sp.numbered_symbols("_t"))
-    arg_names = [f"_a{i}" for i in range(len(args))]
-    rename = {s: sp.Symbol(a) for s, a in zip(args, arg_names)}
-    lines = [f"def {name}({', '.join(arg_names)}):"]
-    # Python and NumPy float scalars are skipped: numpy.shape of a scalar costs microseconds, and an
-    # ODE solver calls these functions with scalar arguments at every stage
-    lines.append(f"    _shape = numpy.broadcast_shapes(*{{numpy.shape(_v) for _v in ({', '.join(arg_names)},)"
-                 f" if not isinstance(_v, float)}})")
-    lines.append(f"    _out = numpy.zeros(({math.prod(shape)},) + _shape)")
-    for t, e in temps:
-        lines.append(f"    {t} = {printer.doprint(e.xreplace(rename))}")
-    for (i, _), e in zip(entries, reduced):
-        lines.append(f"    _out[{i}] = {printer.doprint(e.xreplace(rename))}")
-    lines.append(f"    return _out.reshape({shape!r} + _shape)")
-    # only the functions used: ``from numpy import *`` would import numpy.testing and numpy.f2py
-    imports = [f"from {module} import {', '.join(sorted(names))}"
-               for module, names in sorted(printer.module_imports.items())]
-    return "\n".join(["import numpy", *imports, "", ""] + lines) + "\n"
-
-
-def _flat(array: sp.NDimArray) -> list[sp.Expr]:
-    """The entries of ``array`` in C order (a rank-1 array as it is)."""
-    return list(array.reshape(math.prod(array.shape))) if array.rank() > 1 else list(array)
-
-
-def _module_source(array: sp.NDimArray, args: Sequence[sp.Symbol], key: str) -> str:
-    """The generated module of ``g(*args)`` evaluating ``array``; its last line records ``key``."""
-    entries = [(i, e) for i, e in enumerate(_flat(array)) if e != 0]
-    return _tensor_source("g", entries, array.shape, args) + f"\n\nKEY = {key!r}\n"
-
-
-def _import(path: Path, key: str):
-    """``g`` of the generated module at ``path``; :class:`ValueError` unless the file ends with ``key``."""
-    stem = path.stem
-    spec = importlib.util.spec_from_file_location(stem, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[stem] = module
-    spec.loader.exec_module(module)
-    if getattr(module, "KEY", None) != key:
-        raise ValueError(f"{path} is incomplete")
-    return module.g
-
-
-def _generated_path(key: str) -> Path:
-    """Where the generated module of ``key`` lives: ``<cache>/systems/gen_<key>.py``."""
-    return cache_dir() / "systems" / f"gen_{key}.py"
-
-
-def _on_disk(key: str) -> Callable | None:
-    """The function ``g`` of the cached module ``gen_<key>.py``; None if it is missing or unreadable
-    (a corrupt or truncated file is deleted, to be generated again)."""
-    path = _generated_path(key)
-    if path.exists():
-        try:
-            return _import(path, key)
-        except Exception:
-            path.unlink(missing_ok=True)
-    return None
-
-
-def _generated(key: str, source: Callable[[str], str]) -> Callable:
-    """The function ``g`` of the cached module ``gen_<key>.py``, written from ``source(key)`` if it is
-    missing or unreadable (a corrupt or truncated file is generated again)."""
-    found = _on_disk(key)
-    if found is not None:
-        return found
-    path = _generated_path(key)
-    atomic_write_text(path, source(key))
-    return _import(path, key)
-
-
 def _derive_by_states(array: sp.NDimArray, x: Sequence[sp.Symbol]) -> sp.NDimArray:
     """``d array[...] / d x_k`` with the new index last (shape ``array.shape + (len(x),)``).
 
@@ -194,7 +112,7 @@ def _derive_by_states(array: sp.NDimArray, x: Sequence[sp.Symbol]) -> sp.NDimArr
     import sympy as sp
 
     n = len(x)
-    flat = _flat(array)
+    flat = flat_entries(array)
     out = [sp.S.Zero] * (len(flat) * n)
     for a, e in enumerate(flat):
         if e != 0:
@@ -203,51 +121,6 @@ def _derive_by_states(array: sp.NDimArray, x: Sequence[sp.Symbol]) -> sp.NDimArr
                 if xk in free:
                     out[a * n + k] = e.diff(xk)
     return sp.Array(out, array.shape + (n,))
-
-
-def _array_key(args: Sequence[sp.Symbol], array: sp.NDimArray) -> str:
-    import sympy as sp
-
-    text = repr((_GENERATOR_VERSION, [a.name for a in args], array.shape, sp.srepr(array)))
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
-
-
-def compile_array(args: Sequence[sp.Symbol] | Callable[[], Sequence[sp.Symbol]],
-                  array: sp.NDimArray | sp.Matrix | Sequence[sp.Expr] | None, *,
-                  key: str | None = None, build: Callable[[], sp.NDimArray] | None = None) -> Callable:
-    """Generate (once, cached on disk) a NumPy function ``g(*values)`` of a symbolic array.
-
-    This is the project's one code generator: :class:`System` uses it for every tensor, and analyses
-    use it for other expressions (coefficients of a characteristic polynomial, say).
-
-    Parameters
-    ----------
-    args : sequence of sympy.Symbol, or a function returning one
-        The function's arguments, in order; each may be given a scalar or an array, and the outputs
-        carry the broadcast shape as trailing axes. A function is called only when code is generated
-        (with ``key`` and ``build``, a cached module is loaded without building any symbol).
-    array : sympy array, matrix, sequence of expressions, or None
-        What to evaluate; ``g`` returns an array of shape ``array.shape + broadcast shape``.
-    key, build : str and callable, optional
-        For arrays that are expensive to build symbolically: a caller-chosen key (it must identify
-        the array, e.g. a hash of the model and the tensor's name) and a function that builds the
-        array only when no generated module with that key is on disk. Give either ``array`` or both.
-    """
-    if array is None and (key is None or build is None):
-        raise ValueError("give array, or both key and build")
-    symbols = args if callable(args) else lambda: args
-    if key is None:
-        import sympy as sp
-
-        array = sp.Array(array)
-        key = _array_key(symbols(), array)
-
-    def source(k: str) -> str:
-        import sympy as sp
-
-        return _module_source(sp.Array(array if array is not None else build()), symbols(), k)
-
-    return _generated(key, source)
 
 
 def _checked(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Model:
@@ -281,12 +154,13 @@ def _verify() -> bool:
 
 
 def _source_key(sources: Sequence[Path | str], label: str, states: tuple[str, ...], params: tuple[str, ...]) -> str:
-    """Hash of the contents of ``sources`` and of this module, the installed SymPy version (read from
-    its metadata, without importing it: a release may build the same model differently), ``label``
-    and the names (no paths: two checkouts of the same code share entries)."""
-    files = {Path(p).resolve() for p in sources} | {Path(__file__).resolve()}
+    """Hash of the contents of ``sources``, of this module and of :mod:`.codegen`, the installed SymPy
+    version (read from its metadata, without importing it: a release may build the same model
+    differently), ``label`` and the names (no paths: two checkouts of the same code share entries)."""
+    own = (Path(__file__), Path(__file__).with_name("codegen.py"))  # the system contract, the code generator
+    files = {Path(p).resolve() for p in (*sources, *own)}
     digests = sorted((f.name, hashlib.sha256(f.read_bytes()).hexdigest()) for f in files)
-    text = repr((_GENERATOR_VERSION, digests, _sympy_version(), label, states, params))
+    text = repr((GENERATOR_VERSION, digests, _sympy_version(), label, states, params))
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -380,7 +254,7 @@ class System:
     def _expression_key(self) -> str:
         import sympy as sp
 
-        text = repr((_GENERATOR_VERSION, self.states, self.params, [sp.srepr(e) for e in self.exprs]))
+        text = repr((GENERATOR_VERSION, self.states, self.params, [sp.srepr(e) for e in self.exprs]))
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     @functools.cached_property
@@ -492,10 +366,10 @@ class System:
     def _function(self, what: str) -> Callable:
         """The generated NumPy function of one tensor (built symbolically only if not on disk)."""
         if what not in self._code:
-            code = _on_disk(f"{self.key}_{what}")
+            code = load_generated(f"{self.key}_{what}")
             if code is None:  # a miss: build the model first (a source-keyed key is then checked)
                 x, q = self._symbols
-                code = _generated(f"{self.key}_{what}", lambda k: _module_source(self._symbolic(what), (*x, *q), k))
+                code = generated(f"{self.key}_{what}", lambda k: array_module_source(self._symbolic(what), (*x, *q), k))
             self._code[what] = code
         return self._code[what]
 
@@ -542,8 +416,6 @@ class System:
     @functools.cached_property
     def numba_rhs(self) -> Callable:
         """The field as a Numba function ``rhs(x, q, out)`` (float64 ``x`` (n,), ``q`` (k,), ``out`` (n,))."""
-        from .basins.batched import cached_field
-
         def build() -> tuple:
             import sympy as sp
 

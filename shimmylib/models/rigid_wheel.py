@@ -52,7 +52,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..engines.system import System, compile_array, from_source
+from ..engines.codegen import compile_array
+from ..engines.system import System, from_source
 from . import SOURCES
 from .parameters import Params, _real
 

@@ -2,9 +2,9 @@
 
 The integrator is generic over the vector field. A field is a Numba-compiled function
 ``rhs(x, q, out)`` that writes ``dx/dt`` for the state ``x`` (shape ``(n,)``) and the parameter
-vector ``q`` (shape ``(k,)``) into ``out``; :func:`compile_field` generates one from SymPy
-expressions, so that a model written once symbolically is also the model that is integrated
-(:func:`shimmylib.models.towed_wheel.numba_field` is the wheel's).
+vector ``q`` (shape ``(k,)``) into ``out``; :func:`shimmylib.engines.codegen.compile_field` generates
+one from SymPy expressions, so that a model written once symbolically is also the model that is
+integrated (:func:`shimmylib.models.towed_wheel.numba_field` is the wheel's).
 
 :func:`integrate` advances ``m`` trajectories, each with its own initial state and parameters, in a
 ``prange`` loop. Every trajectory has its own adaptive step (Hairer's DOPRI5 with the RMS error norm)
@@ -33,27 +33,20 @@ from __future__ import annotations
 import dataclasses
 import enum
 import functools
-import hashlib
-import importlib.util
 import math
-import sys
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import Callable
 
 import numba
 import numpy as np
 from numba import types
 from numpy.typing import ArrayLike
 
+from ..codegen import field_signature
 from ..rk import stage_state
-from ..storage import atomic_write_text, cache_dir
-
-if TYPE_CHECKING:  # SymPy is imported where a field is generated, not by importing this module
-    import sympy as sp
 
 __all__ = ["Outcome", "UNDECIDED", "CONVERGED", "CERTIFIED", "ESCAPED", "FAILED", "PREDICTED", "STATUS_NAMES",
-           "FIELD_SIGNATURE", "StopRules", "LinearRegime", "BatchResult", "compile_field", "integrate"]
+           "FIELD_SIGNATURE", "StopRules", "LinearRegime", "BatchResult", "integrate"]
 
 
 class Outcome(enum.IntEnum):
@@ -70,125 +63,9 @@ class Outcome(enum.IntEnum):
 UNDECIDED, CONVERGED, CERTIFIED, ESCAPED, FAILED, PREDICTED = (int(o) for o in Outcome)
 STATUS_NAMES: tuple[str, ...] = tuple(o.name.lower() for o in Outcome)
 
-#: Numba signature of every compiled field ``rhs(x, q, out)``.
-FIELD_SIGNATURE = types.void(types.float64[::1], types.float64[::1], types.float64[::1])
+#: Numba signature of every compiled field ``rhs(x, q, out)`` (:func:`shimmylib.engines.codegen.field_signature`).
+FIELD_SIGNATURE = field_signature()
 _FIELD_TYPE = types.FunctionType(FIELD_SIGNATURE)
-
-
-# --------------------------------------------------------------------------- code generation
-def _source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
-    """Python source of ``rhs(x, q, out)`` for the expressions, with common subexpressions shared."""
-    import sympy as sp
-    from sympy.printing.pycode import PythonCodePrinter
-
-    printer = PythonCodePrinter({"standard": "python3"})
-    temps, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_t"))
-    lines = ["import math", "", "", "def rhs(x, q, out):"]
-    lines += [f"    {s.name} = x[{i}]" for i, s in enumerate(states)]
-    lines += [f"    {s.name} = q[{i}]" for i, s in enumerate(params)]
-    lines += [f"    {t} = {printer.doprint(e)}" for t, e in temps]
-    lines += [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
-    return "\n".join(lines) + "\n"
-
-
-def compile_field(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
-                  params: Sequence[sp.Symbol] = ()) -> Callable:
-    """Compile SymPy expressions ``dx_i/dt = exprs[i]`` into a Numba field ``rhs(x, q, out)``.
-
-    Parameters
-    ----------
-    exprs : sequence of sympy.Expr, length n
-        Right-hand side, one expression per state.
-    states : sequence of sympy.Symbol, length n
-        State symbols, in the order of ``x``.
-    params : sequence of sympy.Symbol, length k
-        Parameter symbols, in the order of ``q``.
-
-    Returns
-    -------
-    numba dispatcher
-        ``rhs(x, q, out)`` with C-contiguous float64 arrays ``x`` (n,), ``q`` (k,), ``out`` (n,)
-        (signature :data:`FIELD_SIGNATURE`).
-
-    Notes
-    -----
-    The generated module is written once (as by :func:`cached_field`, keyed by the printed source,
-    and written again if damaged) to ``<cache>/numba_fields/field_<hash>.py`` and compiled with
-    ``cache=True``, so later processes (pool workers, notebook reruns) load the machine code from
-    disk instead of compiling again.
-    """
-    source = _checked_source(exprs, states, params)
-    digest = hashlib.sha256(source.encode()).hexdigest()
-    return _field(lambda: digest, lambda: source)
-
-
-def cached_field(key: Callable[[], str],
-                 build: Callable[[], tuple[Sequence[sp.Expr], Sequence[sp.Symbol], Sequence[sp.Symbol]]]) -> Callable:
-    """:func:`compile_field` of ``build()`` (expressions, states, parameters), found on disk by ``key()``.
-
-    ``key()`` must identify the expressions (e.g. :attr:`shimmylib.engines.system.System.key`); the
-    file ``<cache>/numba_fields/field_<hash>.py`` hashes it with this module's source, so that a change
-    of the printed code is a new file. ``build`` is called only when that file is missing or damaged
-    (it does not end with its own ``KEY`` line): a fresh process with the field on disk builds no
-    expression and imports no SymPy. On a miss the file is named by ``key()`` asked again after
-    ``build()``, which may have found the first answer stale.
-    """
-    return _field(key, lambda: _checked_source(*build()))
-
-
-def _field(key: Callable[[], str], source: Callable[[], str]) -> Callable:
-    """The field of the module named by ``key()``, written from ``source()`` if missing or damaged
-    (named by ``key()`` asked again after ``source()``)."""
-    path = _field_path(key())
-    if _whole(path):
-        return _jit(path)
-    text = source()
-    path = _field_path(key())
-    atomic_write_text(path, text + f"\n\nKEY = {path.stem!r}\n")
-    return _jit(path)
-
-
-def _field_path(key: str) -> Path:
-    return cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + _own_digest()).encode()).hexdigest()[:20]}.py"
-
-
-@functools.lru_cache(maxsize=1)
-def _own_digest() -> str:
-    """SHA-256 of this module's source (read once per process)."""
-    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-
-
-def _whole(path: Path) -> bool:
-    """Whether the field module at ``path`` ends with its own ``KEY`` line (written whole); a damaged
-    one is deleted, to be generated again."""
-    try:
-        whole = path.read_text().rstrip().endswith(f"KEY = {path.stem!r}")
-    except (OSError, UnicodeDecodeError):
-        return False
-    if not whole:
-        path.unlink(missing_ok=True)
-    return whole
-
-
-def _checked_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
-    """:func:`_source`, after checking the lengths and the free symbols (:class:`ValueError`)."""
-    import sympy as sp
-
-    if len(exprs) != len(states):
-        raise ValueError(f"{len(exprs)} expressions for {len(states)} states")
-    free = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - set(states) - set(params)
-    if free:
-        raise ValueError(f"expressions use symbols that are neither states nor parameters: {sorted(map(str, free))}")
-    return _source(exprs, states, params)
-
-
-def _jit(path: Path) -> Callable:
-    """The Numba field ``rhs`` of the generated module at ``path`` (machine code from Numba's disk cache)."""
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[path.stem] = module  # Numba's disk cache re-imports the module by name
-    spec.loader.exec_module(module)
-    return numba.njit(FIELD_SIGNATURE, cache=True, fastmath=False)(module.rhs)
 
 
 # --------------------------------------------------------------------------- the integrator
@@ -643,7 +520,7 @@ def integrate(rhs: Callable, x0: ArrayLike, q: ArrayLike, t_final: float, rules:
     Parameters
     ----------
     rhs : numba dispatcher
-        Field ``rhs(x, q, out)`` compiled with :data:`FIELD_SIGNATURE` (see :func:`compile_field`).
+        Field ``rhs(x, q, out)`` compiled with :data:`FIELD_SIGNATURE` (see :func:`shimmylib.engines.codegen.compile_field`).
     x0 : array (m, n)
         Initial states.
     q : array (m, k) or (k,)
