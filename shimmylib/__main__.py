@@ -22,7 +22,7 @@ import argparse
 import signal
 import sys
 
-from .compendium.nbrun import _parse_value
+from .compendium.nbrun import parse_value
 from .compendium.sweep import collect, run_sweep
 
 #: Exit status of ``python -m shimmylib`` -> meaning (the README lists them too).
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"-p {name} needs at least one value")
         if name in axes:
             ap.error(f"-p {name} given twice")
-        axes[name] = [_parse_value(v) for v in values]
+        axes[name] = [parse_value(v) for v in values]
     signal.signal(signal.SIGTERM, _raise_interrupt)  # a killed job stops its points cleanly
     try:
         report = run_sweep(args.notebook, axes, args.out, jobs=args.jobs, scheduler=args.scheduler,

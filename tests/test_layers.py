@@ -5,7 +5,8 @@ Bottom to top: ``engines`` (generic numerics), ``runtime`` (cache, executors, fa
 :data:`MAY_IMPORT` says which packages each may import; every package of shimmylib must have a row.
 Imports are read from the syntax trees (also those inside functions and ``TYPE_CHECKING`` blocks),
 relative ones resolved, so nothing is imported to check. Each rule is also broken on purpose, in a
-copy of the tree, to see that its check fails.
+copy of the tree, to see that its check fails; so is the rule that no module takes another's private
+names (``from x import _name``, ``x._name`` through an imported module).
 """
 
 from __future__ import annotations
@@ -102,6 +103,35 @@ def book_machinery_imports(root: Path) -> list[str]:
             for t in sorted(targets) if layer(t) == "compendium"]
 
 
+def private_imports(root: Path) -> list[str]:
+    """Private names taken across modules: ``from <module of the tree> import _name``, or
+    ``alias._name`` where ``alias`` is a module of the tree that the file imports (dunders allowed)."""
+    known = modules(root)
+    out = []
+    for name, path in known.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        tree = _parsed(path.read_text())
+        aliases: dict[str, str] = {}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                base = package.split(".")[:len(package.split(".")) - node.level + 1] if node.level else []
+                module = ".".join(base + ([node.module] if node.module else [])) if node.level else node.module or ""
+                if module not in known:
+                    continue
+                for a in node.names:
+                    if f"{module}.{a.name}" in known:
+                        aliases[a.asname or a.name] = f"{module}.{a.name}"
+                    elif a.name.startswith("_") and not a.name.startswith("__"):
+                        out.append(f"{name} imports {module}.{a.name}")
+            elif isinstance(node, ast.Import):
+                aliases.update({a.asname: a.name for a in node.names if a.asname and a.name in known})
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases
+                    and node.attr.startswith("_") and not node.attr.startswith("__")):
+                out.append(f"{name} uses {aliases[node.value.id]}.{node.attr}")
+    return sorted(set(out))
+
+
 def circles(root: Path) -> list[list[str]]:
     """The import circles among the modules (strongly connected components of more than one module,
     or a module that imports itself), each sorted; Tarjan's algorithm."""
@@ -143,6 +173,10 @@ def test_every_package_has_a_row_and_imports_point_down():
 
 def test_no_analysis_imports_the_book_machinery():
     assert not book_machinery_imports(ROOT), "\n".join(book_machinery_imports(ROOT))
+
+
+def test_no_private_name_is_taken_across_modules():
+    assert not private_imports(ROOT), "\n".join(private_imports(ROOT))
 
 
 def test_no_import_circle():
@@ -216,3 +250,11 @@ def test_a_planted_circle_is_seen(tree):
     assert circles(tree) == [circle]
     _plant(tree, "engines/rk.py", "from .dynamics import kernels")
     assert sorted(circles(tree)) == [circle, ["shimmylib.engines.dynamics.kernels", "shimmylib.engines.rk"]]
+
+
+def test_a_planted_private_import_is_seen(tree):
+    """A private helper imported from another module, and one read through a module alias."""
+    _plant(tree, "models/tyre.py", "from .parameters import _hidden")
+    _plant(tree, "analyses/design.py", "from ..engines import system as sysmod\n\nKEY = sysmod._hidden_key")
+    assert private_imports(tree) == ["shimmylib.analyses.design uses shimmylib.engines.system._hidden_key",
+                                     "shimmylib.models.tyre imports shimmylib.models.parameters._hidden"]

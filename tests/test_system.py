@@ -186,7 +186,7 @@ def test_a_stale_entry_found_after_code_was_handed_out_raises(model_file, handed
     first = _lazy([], model_file)
     first.numba_rhs if handed == "numba_rhs" else first.jac(x, par)
     stale = _lazy([], model_file, omega_sign=-1)
-    stale.numba_rhs if handed == "numba_rhs" else stale._compiled("jac")  # the old model's code, unchecked
+    stale.numba_rhs if handed == "numba_rhs" else stale.compiled("jac")  # the old model's code, unchecked
     with pytest.warns(system_module.StaleModelWarning), pytest.raises(system_module.StaleModelError, match=handed):
         stale.exprs
     assert np.allclose(stale.jac(x, par), [[-3.0, 1.5], [-1.5, -1.0]], rtol=1e-15)

@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-__all__ = ["notebook_parameters", "validate_parameters", "prepare", "execute"]
+__all__ = ["notebook_parameters", "validate_parameters", "parse_value", "prepare", "execute"]
 
 
 def _cells(notebook: Path | str) -> list[dict]:
@@ -116,10 +116,10 @@ def execute(notebook: Path | str, output: Path | str, parameters: dict[str, Any]
     _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent), progress_bar=progress_bar)
 
 
-def _parse_value(text: str) -> Any:
+def parse_value(text: str) -> Any:
     """``text`` as a Python literal, or ``text`` itself if it is not one.
 
-    >>> _parse_value("(0.0, 1.0)"), _parse_value("test"), _parse_value("'1'")
+    >>> parse_value("(0.0, 1.0)"), parse_value("test"), parse_value("'1'")
     ((0.0, 1.0), 'test', '1')
     """
     try:
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("output")
     ap.add_argument("-p", "--parameter", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"))
     args = ap.parse_args(argv)
-    params = {k: _parse_value(v) for k, v in args.parameter}
+    params = {k: parse_value(v) for k, v in args.parameter}
     if args.action == "prepare":
         prepare(args.notebook, args.output, params)
     else:

@@ -370,7 +370,7 @@ def locate_bautin(system: System, x: ArrayLike, par: Sequence[float], free: tupl
     if x0.shape != (system.n,) or par0.shape != (system.k,):
         raise ValueError(f"x and par must have shapes ({system.n},) and ({system.k},) for {system.name}, "
                          f"got {x0.shape} and {par0.shape}")
-    i, j = (system._index(f) for f in free)
+    i, j = (system.param_index(f) for f in free)
     if i == j:
         raise ValueError(f"free must name two distinct parameters, got {free!r}")
     if not (np.isfinite(l1_scale) and l1_scale > 0):

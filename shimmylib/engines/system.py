@@ -98,7 +98,7 @@ class StaleModelWarning(RuntimeWarning):
 
 class StaleModelError(RuntimeError):
     """A source-keyed system found its entry stale after it had handed out compiled code of the old
-    expressions (a :meth:`System.numba_rhs` or a ``_compiled`` function that a flow holds)."""
+    expressions (a :meth:`System.numba_rhs` or a :meth:`System.compiled` function that a flow holds)."""
 
 
 def _derive_by_states(array: sp.NDimArray, x: Sequence[sp.Symbol]) -> sp.NDimArray:
@@ -212,12 +212,17 @@ class System:
         """Number of parameters."""
         return len(self.params)
 
-    def param_index(self, name: str) -> int:
-        """Position of parameter ``name`` in ``par``; :class:`ValueError` naming it if unknown."""
-        try:
-            return self.params.index(name)
-        except ValueError:
-            raise ValueError(f"unknown parameter {name!r} of {self.name}; it has {list(self.params)}") from None
+    def param_index(self, k: int | str) -> int:
+        """Position in ``par`` of parameter ``k``, given by name or by position (``0 <= k < self.k``);
+        :class:`ValueError` naming it if unknown or out of range."""
+        if isinstance(k, str):
+            try:
+                return self.params.index(k)
+            except ValueError:
+                raise ValueError(f"unknown parameter {k!r} of {self.name}; it has {list(self.params)}") from None
+        if not (isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 0 <= k < self.k):
+            raise ValueError(f"parameter index must be in 0..{self.k - 1} for {self.name}, got {k!r}")
+        return int(k)
 
     def par(self, values: Mapping[str, ArrayLike]) -> list:
         """The parameter sequence from a mapping by name; every parameter must be given."""
@@ -248,7 +253,9 @@ class System:
         return self._model[2]
 
     @property
-    def _symbols(self) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+    def symbols(self) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+        """``(state symbols, parameter symbols)`` of the expressions, in the order of ``x`` and ``par``
+        (lengths ``n`` and ``k``; the model is built on first access)."""
         return self._model[:2]
 
     def _expression_key(self) -> str:
@@ -317,13 +324,13 @@ class System:
     def _jacobian_matrix(self) -> sp.Matrix:
         import sympy as sp
 
-        x, _ = self._symbols
+        x, _ = self.symbols
         return sp.Matrix(self.exprs).jacobian(x)
 
     def _symbolic(self, what: str) -> sp.Array:
         import sympy as sp
 
-        x, q = self._symbols
+        x, q = self.symbols
         if what == "f":
             return sp.Array(list(self.exprs))
         if what == "jac":
@@ -343,7 +350,7 @@ class System:
     def _hess_array(self) -> sp.Array:
         import sympy as sp
 
-        x, _ = self._symbols
+        x, _ = self.symbols
         return _derive_by_states(sp.Array(self._jacobian_matrix), x)
 
     @functools.cached_property
@@ -353,12 +360,18 @@ class System:
 
     @functools.cached_property
     def _handed(self) -> set[str]:
-        """Tensors whose function :meth:`_compiled` returned to a caller outside this class."""
+        """Tensors whose function :meth:`compiled` returned to a caller outside this class."""
         return set()
 
-    def _compiled(self, what: str) -> Callable:
+    def compiled(self, what: str) -> Callable:
         """The generated NumPy function of one tensor, for a caller that keeps it (a flow); a stale
-        entry found later raises :class:`StaleModelError` instead of silently dropping it."""
+        entry found later raises :class:`StaleModelError` instead of silently dropping it.
+
+        ``what`` names the tensor: ``"f"``, ``"jac"``, ``"hess"``, ``"d3"``, ``"dpar_<k>"`` or
+        ``"jacdpar_<k>"`` (``k`` a parameter's position). The function takes the ``n`` states and the
+        ``k`` parameters as separate arguments, ``g(*x, *par)``, and returns the tensor with the
+        broadcast shape as trailing axes (as :meth:`f`, :meth:`jac`, ... do).
+        """
         code = self._function(what)
         self._handed.add(what)
         return code
@@ -368,7 +381,7 @@ class System:
         if what not in self._code:
             code = load_generated(f"{self.key}_{what}")
             if code is None:  # a miss: build the model first (a source-keyed key is then checked)
-                x, q = self._symbols
+                x, q = self.symbols
                 code = generated(f"{self.key}_{what}", lambda k: array_module_source(self._symbolic(what), (*x, *q), k))
             self._code[what] = code
         return self._code[what]
@@ -392,11 +405,11 @@ class System:
 
     def dpar(self, x: ArrayLike, par: Sequence[ArrayLike], k: int | str) -> np.ndarray:
         """``df_i/dpar_k`` (``k`` an index or a parameter name); shape ``(n, ...)``."""
-        return self._eval(f"dpar_{self._index(k)}", x, par)
+        return self._eval(f"dpar_{self.param_index(k)}", x, par)
 
     def jac_dpar(self, x: ArrayLike, par: Sequence[ArrayLike], k: int | str) -> np.ndarray:
         """``d2 f_i / dx_j dpar_k``; shape ``(n, n, ...)``."""
-        return self._eval(f"jacdpar_{self._index(k)}", x, par)
+        return self._eval(f"jacdpar_{self.param_index(k)}", x, par)
 
     def hess(self, x: ArrayLike, par: Sequence[ArrayLike]) -> np.ndarray:
         """Second derivatives ``d2 f_i / dx_j dx_k``; shape ``(n, n, n, ...)``."""
@@ -406,20 +419,13 @@ class System:
         """Third derivatives ``d3 f_i / dx_j dx_k dx_l``; shape ``(n, n, n, n, ...)``."""
         return self._eval("d3", x, par)
 
-    def _index(self, k: int | str) -> int:
-        if isinstance(k, str):
-            return self.param_index(k)
-        if not (isinstance(k, (int, np.integer)) and 0 <= k < self.k):
-            raise ValueError(f"parameter index must be in 0..{self.k - 1} for {self.name}, got {k!r}")
-        return int(k)
-
     @functools.cached_property
     def numba_rhs(self) -> Callable:
         """The field as a Numba function ``rhs(x, q, out)`` (float64 ``x`` (n,), ``q`` (k,), ``out`` (n,))."""
         def build() -> tuple:
             import sympy as sp
 
-            x, q = self._symbols
+            x, q = self.symbols
             # plain positional names, so that a state called ``x`` or ``out`` cannot shadow an argument
             xs, qs = sp.symbols(f"_x0:{self.n}"), sp.symbols(f"_q0:{self.k}") if self.k else ()
             rename = dict(zip((*x, *q), (*xs, *qs)))

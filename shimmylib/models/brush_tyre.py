@@ -92,7 +92,7 @@ from numpy.typing import ArrayLike
 from ..engines.delay import chebyshev, clenshaw_curtis
 from ..engines.system import System, from_source
 from . import SOURCES
-from .parameters import Params, _real
+from .parameters import Params, check_real
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -124,7 +124,7 @@ class BrushTyre:
 
     def __post_init__(self) -> None:
         for name in ("a", "sigma", "k", "mu_Fz"):
-            value = _real("BrushTyre", name, getattr(self, name))
+            value = check_real("BrushTyre", name, getattr(self, name))
             if value < 0 or (value == 0 and name != "sigma"):
                 raise ValueError(f"BrushTyre.{name} must be positive{' or zero' if name == 'sigma' else ''}, "
                                  f"got {value!r}")

@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["DESCRIPTIONS", "Absorber", "Params", "WHEEL_NAMES", "ABSORBER_NAMES", "check_velocity", "check_velocities",
+__all__ = ["DESCRIPTIONS", "Absorber", "Params", "WHEEL_NAMES", "ABSORBER_NAMES", "check_real", "check_velocity", "check_velocities",
            "frequency_ratio", "stiffness_for_ratio", "damping_ratio", "damping_for_ratio"]
 
 #: What each parameter is (all non-dimensional, see the module docstring).
@@ -52,7 +52,7 @@ _WHY_POSITIVE = {"k_a": " (with k_a = 0 the absorber angle has no restoring spri
                         "isolated: a zero eigenvalue at every V)"}
 
 
-def _real(owner: str, name: str, value: object) -> float:
+def check_real(owner: str, name: str, value: object) -> float:
     """``value`` as a finite float, or :class:`TypeError` / :class:`ValueError` naming ``owner.name``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise TypeError(f"{owner}.{name} must be a real number, got {value!r} ({type(value).__name__})")
@@ -68,7 +68,7 @@ def _validate(obj: object) -> None:
     for f in fields(obj):  # type: ignore[arg-type]
         if f.name == "absorber":
             continue
-        value = _real(owner, f.name, getattr(obj, f.name))
+        value = check_real(owner, f.name, getattr(obj, f.name))
         if f.name in _POSITIVE and value <= 0:
             raise ValueError(f"{owner}.{f.name} must be positive, got {value!r}{_WHY_POSITIVE.get(f.name, '')}")
         if f.name in _NON_NEGATIVE and value < 0:

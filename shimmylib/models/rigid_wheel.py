@@ -55,7 +55,7 @@ from numpy.typing import ArrayLike
 from ..engines.codegen import compile_array
 from ..engines.system import System, from_source
 from . import SOURCES
-from .parameters import Params, _real
+from .parameters import Params, check_real
 
 __all__ = ["RigidStrut", "system", "parameters", "contact_force", "friction_load", "critical_speeds",
            "characteristic_coefficients"]
@@ -80,7 +80,7 @@ class RigidStrut:
 
     def __post_init__(self) -> None:
         for name in ("k_y", "c_y", "m_y", "mu_Fz"):
-            value = _real("RigidStrut", name, getattr(self, name))
+            value = check_real("RigidStrut", name, getattr(self, name))
             positive = name in ("k_y", "mu_Fz")
             if value < 0 or (value == 0 and positive):
                 kind = "positive" if positive else "non-negative"

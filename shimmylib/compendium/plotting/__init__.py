@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["STYLE", "COLORS", "CONTENT_WIDTH_IN", "MAX_PANELS_PER_ROW", "SMALLEST_FONT_PT", "DPI",
-           "use_style", "figure", "mark_stable_unstable", "stable_unstable_parts", "log_ticks", "legend_below"]
+           "use_style", "styled", "figure", "mark_stable_unstable", "stable_unstable_parts", "log_ticks", "legend_below"]
 
 #: Widest figure (inches): the book's content width. :func:`figure` never exceeds it.
 CONTENT_WIDTH_IN = 7.0
@@ -91,7 +91,9 @@ def use_style() -> None:
 
 
 @contextmanager
-def _styled() -> Iterator[None]:
+def styled() -> Iterator[None]:
+    """A context in which Matplotlib uses the book's :data:`STYLE` (restored on exit); interactive
+    mode, which a backend resolved inside may turn on, is kept."""
     with mpl.rc_context(STYLE):
         yield
         interactive = mpl.is_interactive()  # a backend resolved inside (Jupyter's inline) turns it on
@@ -118,7 +120,7 @@ def figure(ncols: int = 1, nrows: int = 1, width: float | None = None, height: f
     squeeze = kwargs.pop("squeeze", True)
     kwargs.setdefault("layout", "constrained")
     kwargs.pop("constrained_layout", None)
-    with _styled():
+    with styled():
         fig, grid = plt.subplots(rows, per_row, figsize=(w, h), squeeze=False, **kwargs)
     axes = np.empty((int(nrows), int(ncols)), dtype=object)
     for r in range(int(nrows)):

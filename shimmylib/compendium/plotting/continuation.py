@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from . import COLORS, _styled, figure, legend_below, stable_unstable_parts
+from . import COLORS, figure, legend_below, stable_unstable_parts, styled
 
 __all__ = ["k_nl_colors", "k_nl_label", "draw_branch", "draw_normal_form", "wheel_alone_figure",
            "hopf_neighbourhood_figure", "branches_3d", "branches_3d_interactive", "offline_html",
@@ -235,7 +235,7 @@ def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, 
     -------
     (Figure, Axes3D)
     """
-    with _styled():
+    with styled():
         fig = plt.figure(figsize=(7.0, 5.6), constrained_layout=True)
         ax = fig.add_subplot(projection="3d")
 

@@ -139,7 +139,7 @@ class Flow:
             if values.size != system.k:
                 raise ValueError(f"par must hold {system.k} values {list(system.params)} for {system.name}, "
                                  f"got {values.size}")
-            J, q = system._compiled("jac"), tuple(values.tolist())
+            J, q = system.compiled("jac"), tuple(values.tolist())
             return cls(kernel_field(system.numba_rhs, n, values), n, lambda t, x: J(*x.tolist(), *q),
                        bound=(system, values))
 

@@ -132,7 +132,7 @@ def _tangent_equations(system: System, k: int) -> tuple:
     """States ``(x, V)``, parameters and field ``(f(x), J(x) V)`` of :func:`tangent_system`, symbolically."""
     import sympy as sp
 
-    x, q = system._symbols
+    x, q = system.symbols
     n = system.n
     V = sp.Matrix(n, k, sp.symbols(f"_v0:{n}_0:{k}"))
     JV = sp.Matrix(system.exprs).jacobian(x) * V
