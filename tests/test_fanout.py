@@ -34,6 +34,19 @@ def test_fan_out_failures_raise_or_take_their_place():
     assert out[0] == 4 and isinstance(out[1], ZeroDivisionError) and out[2] == 9
 
 
+def test_a_serial_fan_out_stops_at_the_first_failure():
+    ran = []
+
+    def record(x):
+        ran.append(x)
+        return 1 / x
+
+    with pytest.raises(ZeroDivisionError):
+        fan_out(record, [(2,), (0,), (4,)])
+    assert ran == [2, 0]
+    assert fan_out(record, [(2,), (0,), (4,)], return_exceptions=True)[2] == 0.25 and ran[-1] == 4
+
+
 def test_fan_out_names_bad_arguments():
     with pytest.raises(TypeError, match="fn"):
         fan_out(3, [(1,)])

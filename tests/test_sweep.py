@@ -28,6 +28,7 @@ import pytest
 
 from shimmylib.compendium import sweep
 from shimmylib.runtime import executors
+from shimmylib.runtime.fanout import fan_out
 
 ROOT = Path(__file__).parent.parent
 POINT_CODE = """import os
@@ -69,28 +70,7 @@ def _square(x: float) -> float:
     return x * x
 
 
-def _fail_on_three(x: int) -> int:
-    if x == 3:
-        raise ArithmeticError("three")
-    return x
-
-
 # --------------------------------------------------------------------------- executors
-@pytest.mark.parametrize("jobs, kind", [(1, "process"), (2, "thread"), (2, "process")])
-def test_map_progress_returns_results_in_input_order(jobs, kind):
-    items = list(range(7, 0, -1))
-    assert executors.map_progress(_square, items, jobs=jobs, kind=kind, progress=False) == \
-        [x * x for x in items]
-
-
-def test_map_progress_failures_raise_or_take_their_place():
-    with pytest.raises(ArithmeticError, match="three"):
-        executors.map_progress(_fail_on_three, range(5), jobs=1, progress=False)
-    out = executors.map_progress(_fail_on_three, range(5), jobs=2, kind="thread", progress=False,
-                                 return_exceptions=True)
-    assert out[:3] == [0, 1, 2] and isinstance(out[3], ArithmeticError) and out[4] == 4
-
-
 @pytest.mark.parametrize("jobs", [0, -1, 1.5, True])
 def test_get_executor_rejects_bad_jobs(jobs):
     with pytest.raises(ValueError, match="jobs"):
@@ -109,7 +89,7 @@ def test_get_executor_uses_the_configured_scheduler(monkeypatch):
         ex = executors.get_executor(4)
         try:
             assert isinstance(ex, executors.DaskExecutor)
-            assert executors.map_progress(_square, [1, 2, 3], executor=ex, progress=False) == [1, 4, 9]
+            assert fan_out(_square, [(1,), (2,), (3,)], executor=ex) == [1, 4, 9]
         finally:
             ex.shutdown()
         with executors.get_executor(2, scheduler="local", kind="thread") as local:

@@ -12,8 +12,8 @@ of independent tasks. :func:`get_executor` turns the user's choice into a
 
 With no ``scheduler`` argument, the address in ``$SHIMMYLIB_SCHEDULER`` (or dask's own
 ``scheduler-address`` setting) is used when configured; ``scheduler="local"`` forces local execution.
-:func:`map_progress` maps a function over items through any of them, with a tqdm progress bar, and
-returns the results in input order, so the outcome never depends on the back end or on timing.
+:func:`shimmylib.runtime.fanout.fan_out` runs independent calls through any of them and returns the
+results in the order of the calls, so the outcome never depends on the back end or on timing.
 """
 
 from __future__ import annotations
@@ -21,12 +21,9 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
-from typing import Any, Callable, Iterable, Literal
+from typing import Any, Callable, Literal
 
-from tqdm import tqdm
-
-__all__ = ["SCHEDULER_ENV", "SerialExecutor", "DaskExecutor", "configured_scheduler", "get_executor",
-           "map_progress"]
+__all__ = ["SCHEDULER_ENV", "SerialExecutor", "DaskExecutor", "configured_scheduler", "get_executor"]
 
 #: Environment variable naming a dask.distributed scheduler address to use by default.
 SCHEDULER_ENV = "SHIMMYLIB_SCHEDULER"
@@ -125,57 +122,3 @@ def get_executor(jobs: int | None = None, scheduler: Any = None, *,
     if kind == "thread":
         return cf.ThreadPoolExecutor(max_workers=jobs)
     return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
-
-
-def map_progress(fn: Callable, items: Iterable, *, executor: cf.Executor | None = None,
-                 jobs: int | None = 1, scheduler: Any = None, kind: Literal["process", "thread"] = "process",
-                 desc: str | None = None, return_exceptions: bool = False, progress: bool = True) -> list:
-    """``[fn(item) for item in items]`` through an executor, with a progress bar.
-
-    Parameters
-    ----------
-    fn
-        The task; for process pools and clusters an importable, picklable function.
-    items
-        The task arguments, one per task.
-    executor
-        An executor to use (left open); if ``None`` one is made by :func:`get_executor` from
-        ``jobs``, ``scheduler`` and ``kind`` and shut down at the end.
-    return_exceptions
-        If True a failing task's exception takes its place in the result list and the others go
-        on; if False (default) the first failure cancels the pending tasks and is raised. A broken
-        pool (a worker killed, or a script without an ``if __name__ == "__main__"`` guard under
-        the spawn start method) is always raised.
-
-    Returns
-    -------
-    list
-        One result per item, in the order of ``items``, whatever the order of completion.
-    """
-    items = list(items)
-    own = executor is None
-    executor = get_executor(jobs, scheduler, kind=kind) if own else executor
-    results: list = [None] * len(items)
-    bar = tqdm(total=len(items), desc=desc, disable=not progress)
-    futures: dict[cf.Future, int] = {}
-    try:
-        for i, item in enumerate(items):
-            future = executor.submit(fn, item)
-            future.add_done_callback(lambda _: bar.update())
-            futures[future] = i
-            if not return_exceptions and future.done() and future.exception() is not None:
-                break  # a serial run stops at the first failure instead of finishing the grid
-        for future in cf.as_completed(futures):
-            try:
-                results[futures[future]] = future.result()
-            except Exception as exc:
-                if not return_exceptions or isinstance(exc, cf.BrokenExecutor):
-                    raise  # a dead pool is not the failure of one task
-                results[futures[future]] = exc
-    finally:
-        for future in futures:
-            future.cancel()
-        bar.close()
-        if own:
-            executor.shutdown(wait=True, cancel_futures=True)
-    return results

@@ -11,12 +11,13 @@ raises come back with its result (a worker process would otherwise lose them).
 from __future__ import annotations
 
 import concurrent.futures as cf
-import functools
 import os
 import warnings
 from typing import Any, Callable, Literal, Mapping, Sequence
 
-from .executors import map_progress
+from tqdm import tqdm
+
+from .executors import get_executor
 
 __all__ = ["fan_out", "with_warnings"]
 
@@ -62,7 +63,9 @@ def fan_out(fn: Callable[..., Any], calls: Sequence[Mapping[str, Any] | tuple], 
         The progress bar's label, and whether it is shown (default not).
     return_exceptions : bool
         If True a failing call's exception takes its place in the result list and the others go on;
-        if False (default) the first failure cancels the pending calls and is raised.
+        if False (default) the first failure cancels the pending calls and is raised (in this
+        process, the calls after it do not run). A broken pool (a worker killed, or a script without
+        an ``if __name__ == "__main__"`` guard under the spawn start method) is always raised.
 
     Returns
     -------
@@ -84,6 +87,30 @@ def fan_out(fn: Callable[..., Any], calls: Sequence[Mapping[str, Any] | tuple], 
         raise TypeError(f"calls must be mappings (keyword arguments) or tuples (positional ones), got {bad[0]!r}")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ValueError(f"jobs must be a positive integer or None, got {jobs!r}")
-    jobs = min(jobs or (os.cpu_count() or 1), max(len(calls), 1))
-    return map_progress(functools.partial(_call, fn), calls, executor=executor, jobs=jobs, scheduler=scheduler,
-                        kind=kind, desc=desc, return_exceptions=return_exceptions, progress=progress)
+    own = executor is None
+    if own:
+        executor = get_executor(min(jobs or (os.cpu_count() or 1), max(len(calls), 1)), scheduler, kind=kind)
+    results: list = [None] * len(calls)
+    bar = tqdm(total=len(calls), desc=desc, disable=not progress)
+    futures: dict[cf.Future, int] = {}
+    try:
+        for i, call in enumerate(calls):
+            future = executor.submit(_call, fn, call)
+            future.add_done_callback(lambda _: bar.update())
+            futures[future] = i
+            if not return_exceptions and future.done() and future.exception() is not None:
+                break  # a serial run stops at the first failure instead of finishing the grid
+        for future in cf.as_completed(futures):
+            try:
+                results[futures[future]] = future.result()
+            except Exception as exc:
+                if not return_exceptions or isinstance(exc, cf.BrokenExecutor):
+                    raise  # a dead pool is not the failure of one call
+                results[futures[future]] = exc
+    finally:
+        for future in futures:
+            future.cancel()
+        bar.close()
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
+    return results
