@@ -11,3 +11,6 @@ chapters:
 - file: notebooks/07_design_sweeps
 - file: notebooks/08_tyre_models
 - file: notebooks/reproduction
+- file: api/shimmylib/index
+  sections:
+  - glob: api/shimmylib/**/index

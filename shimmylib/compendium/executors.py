@@ -36,6 +36,7 @@ class SerialExecutor(cf.Executor):
     """Runs each task in the calling process as it is submitted (``jobs=1``; no pickling, no pool)."""
 
     def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> cf.Future:
+        """Run ``fn`` on ``args`` and ``kwargs`` now; its result or exception is in the returned future."""
         future: cf.Future = cf.Future()
         future.set_running_or_notify_cancel()
         try:
@@ -68,6 +69,7 @@ class DaskExecutor(cf.Executor):
         self._executor = self.client.get_executor(pure=False)
 
     def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> cf.Future:
+        """Send ``fn`` with ``args`` and ``kwargs`` to the cluster; the returned future holds its result."""
         return self._executor.submit(fn, *args, **kwargs)
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:

@@ -2,7 +2,7 @@
 structured elimination of the system left in the mesh-point values (as AUTO-07p solves it).
 
 :class:`CondensedLU` factorises the matrix of :meth:`.collocation.Collocation.factor`; the work is done
-by the compiled kernels of :mod:`.kernels` (loaded, with Numba, on the first factorisation).
+by the compiled kernels of :mod:`shimmylib.engines.continuation.kernels` (loaded, with Numba, on the first factorisation).
 
 References
 ----------
