@@ -24,8 +24,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-import auto_demos as demo
-from auto_demos import REFERENCE
+from shimmylib.compendium import auto_demos as demo
+from shimmylib.compendium.auto_demos import REFERENCE
 from shimmylib.engines.continuation import (Collocation, FoldCurve, FoldCurveProblem, HopfCurve, NSCurveProblem,
                                             PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
                                             continue_orbits, correct_at, cycles_from_hopf, double_period,
