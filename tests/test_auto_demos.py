@@ -213,10 +213,10 @@ def test_pp2_branch_points_fold_and_hopf_point():
     problem, trivial = equilibrium_branch(system, [0.0, 0.0], par, 0, (-0.01, 1.0))
     assert [s.kind for s in trivial.special] == [PointKind.BP] and close(trivial.special[0].u[-1], "pp2.BP1")
     bp = trivial.special[0]
-    d = switch_direction(problem, bp.u, bp.tangent)
-    d = d if d[0] > 0 else -d  # towards u1 > 0
-    prey = continuation(problem, bp.u + 0.02 * d, d, Settings(ds=0.01, ds_max=0.05, max_steps=200,
-                                                              bounds=(-0.01, 1.0)))
+    switch = switch_direction(problem, bp, ds=0.02)  # side 1: along +u1, the largest component
+    assert switch.ok and switch.u[0] > 0, switch.reason
+    prey = continuation(problem, switch.u, switch.tangent, Settings(ds=0.01, ds_max=0.05, max_steps=200,
+                                                                    bounds=(-0.01, 1.0)))
     assert np.allclose([u[1] for u in prey.points], 0.0, atol=1e-12)  # on u2 = 0
     assert [s.kind for s in prey.special][:2] == [PointKind.BP, PointKind.LP]
     assert close(prey.special[0].u[-1], "pp2.BP2") and close(prey.special[1].u[-1], "pp2.LP")
@@ -262,10 +262,10 @@ def tor_switched(tor_runs):
     """The asymmetric cycles, by branch switching at the symmetry-breaking branch point."""
     _, _, orbits, cycles = tor_runs
     bp = next(s for s in cycles.special if s.kind == PointKind.BP)
-    orbits.coll.set_reference(bp.u)
-    d = switch_direction(orbits, bp.u, bp.tangent)
-    return continue_orbits(orbits, bp.u + 1e-3 * d, d, Settings(ds=0.01, ds_max=0.05, max_steps=40,
-                                                                bounds=(-0.62, -0.4)))
+    switch = switch_direction(orbits, bp, ds=1e-3)
+    assert switch.ok, switch.reason
+    return continue_orbits(switch.problem, switch.u, switch.tangent, Settings(ds=0.01, ds_max=0.05, max_steps=40,
+                                                                              bounds=(-0.62, -0.4)))
 
 
 def test_tor_switch_at_the_branch_point_to_torus_and_period_doubling(tor_runs, tor_switched):
@@ -323,8 +323,9 @@ def test_lor_period_doubling_cascade():
     assert close(pd1[0].u[orbits.mu_index], "lor.PD1")
     assert close(pd1[0].observation["multipliers"][-1].real, "lor.PD1.mu", MULTIPLIER_RTOL)
 
-    orbits.coll.set_mesh(first.meshes[pd1[0].index])  # the mesh the PD point was located on
-    doubled, u1, d1 = double_period(orbits, pd1[0].u, 0.5)
+    mesh = orbits.coll.mesh.copy()
+    doubled, u1, d1 = double_period(orbits, pd1[0], 0.5)  # on the mesh the PD point was located on
+    assert np.array_equal(orbits.coll.mesh, mesh)  # the branch's problem is not re-meshed
     second = continue_orbits(doubled, u1, d1, settings)
     pd2 = [s for s in second.special if s.kind == PointKind.PD]
     assert second.status is StopReason.BOUNDS and len(pd2) == 1 and pd2[0].located

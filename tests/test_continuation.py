@@ -294,8 +294,9 @@ def test_branch_switching_at_a_transcritical_point():
     br = continuation(problem, np.array([0.0, -1.0]), np.array([0.0, 1.0]),
                       Settings(ds=0.13, ds_max=0.2, bounds=(-1.5, 1.0), max_steps=100))
     bp = next(s for s in br.special if s.kind == PointKind.BP)
-    d = switch_direction(problem, bp.u, bp.tangent)
-    other = continuation(problem, bp.u + 0.05 * d, d, Settings(ds=0.1, ds_max=0.2, bounds=(-1.5, 1.0)))
+    switch = switch_direction(problem, bp, ds=0.05)
+    assert switch.ok, switch.reason
+    other = continuation(problem, switch.u, switch.tangent, Settings(ds=0.1, ds_max=0.2, bounds=(-1.5, 1.0)))
     assert other.status is StopReason.BOUNDS
     assert np.allclose([u[0] - u[1] for u in other.points], 0.0, atol=1e-10)
     assert max(abs(u[1]) for u in other.points) > 0.9

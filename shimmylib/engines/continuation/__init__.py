@@ -16,7 +16,12 @@ The modules follow the objects of numerical bifurcation analysis:
   of :mod:`.kernels`;
 * :mod:`.floquet` -- monodromy matrices (condensation of the collocation blocks, variational
   equations) and multipliers;
-* :mod:`.events` -- test functions, :class:`PointKind`, location by bracketing;
+* :mod:`.events` -- test functions, :class:`PointKind`, user events (:class:`UserEvent`), location
+  by bracketing;
+* :mod:`.switching` -- branch switching at a branch point (:func:`switch_direction`, from the
+  algebraic branching equation);
+* :mod:`.restart` -- a branch read at a parameter value (:func:`point_at`) and a continuation
+  restarted from a stored point (:func:`restart`);
 * :mod:`.periodic` -- branches of periodic orbits (start from an approximate orbit or a Hopf point);
 * :mod:`.branches` -- equilibrium branches and cycles from a Hopf point in one call;
 * :mod:`.codim2` -- curves of folds of cycles and of Neimark-Sacker points in two parameters.
@@ -29,20 +34,22 @@ only bad input raises.
 """
 
 from .arclength import (Branch, ConvergenceWarning, Settings, SolveFailure, StopReason, continuation, correct,
-                        correct_at, switch_direction, tangent)
+                        correct_at, tangent)
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
 from .collocation import Collocation, CondensedLU
 from .equilibria import EquilibriumProblem, FoldCurve, HopfCurve
-from .events import PointKind, SpecialPoint
+from .events import PointKind, SpecialPoint, UserEvent
 from .field import Field, VectorField
 from .floquet import is_stable, monodromy_collocation, monodromy_variational, multipliers, nontrivial
 from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hopf_guess,
                        start_from_samples)
+from .restart import point_at, restart
+from .switching import BranchSwitch, SwitchStatus, switch_direction
 
-__all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
+__all__ = ["Branch", "BranchSwitch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
            "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PeriodicOrbitProblem", "PointKind",
            "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
-           "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "start_from_samples",
-           "switch_direction", "tangent"]
+           "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "point_at", "restart",
+           "start_from_samples", "switch_direction", "SwitchStatus", "tangent", "UserEvent"]

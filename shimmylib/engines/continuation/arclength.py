@@ -48,8 +48,11 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 from tqdm import tqdm
 
+from . import events as _events
+from .events import UserEvent
+
 __all__ = ["Settings", "Branch", "ConvergenceWarning", "SolveFailure", "StopReason", "correct",
-           "correct_with_factors", "correct_at", "tangent", "continuation", "switch_direction"]
+           "correct_with_factors", "correct_at", "tangent", "continuation"]
 
 
 class ConvergenceWarning(RuntimeWarning):
@@ -69,7 +72,8 @@ class StopReason(enum.Enum):
     :attr:`Settings.bounds`), ``MAX_STEPS`` (the step budget is used up), ``REACHED_EQUILIBRIUM``
     (a periodic orbit shrank to an equilibrium, i.e. the branch arrived at a Hopf point), ``BAUTIN``
     (a curve of folds of cycles merged into a Hopf point), ``BOGDANOV_TAKENS`` (a Hopf curve of
-    equilibria reached zero frequency). Failures (:attr:`ok` False): ``STEP_TOO_SMALL`` (the step was
+    equilibria reached zero frequency), ``USER_EVENT`` (a :class:`~.events.UserEvent` with
+    ``stop=True`` was located; it is the branch's last point). Failures (:attr:`ok` False): ``STEP_TOO_SMALL`` (the step was
     halved below ``ds_min``: the corrector failed or the tangent turned too sharply),
     ``CORRECTOR_FAILURE`` (the starting point did not converge; the branch has no points),
     ``MESH_FAILURE`` (the discretisation error estimate exceeded the problem's tolerance).
@@ -80,6 +84,7 @@ class StopReason(enum.Enum):
     REACHED_EQUILIBRIUM = "reached_equilibrium"
     BAUTIN = "bautin"
     BOGDANOV_TAKENS = "bogdanov_takens"
+    USER_EVENT = "user_event"
     STEP_TOO_SMALL = "step_too_small"
     CORRECTOR_FAILURE = "corrector_failure"
     MESH_FAILURE = "mesh_failure"
@@ -114,6 +119,10 @@ class Settings:
         Call the problem's ``adapt`` every this many accepted steps (0: never).
     progress : bool
         Show a tqdm progress bar.
+    events : tuple of UserEvent
+        User points to locate (a parameter, the period or any function of the point reaching a
+        value), reported as ``PointKind.USER`` special points; a ``stop`` event ends the branch there.
+        Names must be distinct.
     """
 
     ds: float = 0.02
@@ -126,6 +135,7 @@ class Settings:
     min_cos: float = 0.9
     adapt_every: int = 0
     progress: bool = False
+    events: tuple[UserEvent, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("ds", "ds_min", "ds_max", "tol", "min_cos"):
@@ -153,6 +163,12 @@ class Settings:
             raise ValueError(f"bounds must be increasing, got {self.bounds}")
         if not isinstance(self.progress, bool):
             raise TypeError(f"progress must be a bool, got {self.progress!r}")
+        if not isinstance(self.events, (tuple, list)) or not all(isinstance(e, UserEvent) for e in self.events):
+            raise TypeError(f"events must be a sequence of UserEvent, got {self.events!r}")
+        object.__setattr__(self, "events", tuple(self.events))
+        names = [e.name for e in self.events]
+        if len(set(names)) != len(names):
+            raise ValueError(f"events must have distinct names, got {names}")
 
 
 @dataclass
@@ -316,35 +332,17 @@ def correct_at(problem, u: np.ndarray, value: float, settings: Settings = Settin
     return correct(problem, guess, axis, settings)
 
 
-def switch_direction(problem, u: np.ndarray, t: np.ndarray, iterations: int = 4) -> np.ndarray:
-    """Direction of the other branch through a branch point ``u`` (located, with tangent ``t``).
-
-    At a simple branch point ``G_u`` has a two-dimensional kernel; the bordered matrix
-    ``[G_u; w t^T]`` is (nearly) singular there and its null vector, found by inverse iteration, is
-    the kernel direction orthogonal to ``t``: the tangent of the crossing branch. Start that branch
-    with ``continuation(problem, u + ds * d, d)`` (``-d`` for its other half). Returns the unit
-    vector ``d`` (in the weighted norm).
-    """
-    lu = _augmented(problem, u, problem.weights * t)
-    d = np.random.default_rng(0).standard_normal(u.size)
-    for _ in range(iterations):
-        d = lu.solve(d)
-        d /= math.sqrt(problem.weights @ d**2)
-    return d
-
-
 def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = Settings()) -> Branch:
     """Follow the branch through ``u0`` in the direction ``t0``; see the module docstring.
 
     ``u0`` is first corrected onto the branch by Newton's method on ``G(u) = 0,
     <t0, u - u0>_w = 0`` (one iteration when it is already a solution); ``t0`` also orients the first
     tangent. Special points are located by :func:`.events.locate` as soon as a test function changes
-    sign. The returned branch's ``status`` says why it ended; a numerical failure (start not
+    sign; a located :class:`~.events.UserEvent` with ``stop`` set ends the branch at its point
+    (:attr:`StopReason.USER_EVENT`; special points beyond it in that step are dropped). The returned branch's ``status`` says why it ended; a numerical failure (start not
     converged, step below ``ds_min``, a mesh that cannot resolve the solution) also issues a
     :class:`ConvergenceWarning`.
     """
-    from . import events
-
     u0, t0 = np.asarray(u0, dtype=float), np.asarray(t0, dtype=float)
     if u0.shape != problem.weights.shape or t0.shape != u0.shape:
         raise ValueError(f"u0 and t0 must have shape {problem.weights.shape}, got {u0.shape} and {t0.shape}")
@@ -359,7 +357,7 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
     except (RuntimeError, SolveFailure) as err:
         return _end(branch, StopReason.CORRECTOR_FAILURE, f"no tangent at the starting point ({err})")
     problem.accept(u, t)
-    obs = problem.observe(u, t) | {"det_sign": lu.det_sign()}
+    obs = _events.observe(problem, u, t, lu, settings.events)
     _append(problem, branch, u, t, obs)
     ds = settings.ds
     bar = tqdm(total=settings.max_steps, disable=not settings.progress, desc="continuation", leave=False)
@@ -379,9 +377,16 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
                     return _end(branch, StopReason.STEP_TOO_SMALL,
                                 f"step below ds_min at parameter {u[problem.mu_index]:.6g}: {why}")
                 ds /= 2
-            obs_new = problem.observe(u_new, t_new) | {"det_sign": lu.det_sign()}
-            branch.special += events.locate(problem, u, t, obs, u_new, t_new, obs_new, ds, settings,
-                                            index=len(branch.points) - 1)
+            obs_new = _events.observe(problem, u_new, t_new, lu, settings.events)
+            found = _events.locate(problem, u, t, obs, u_new, t_new, obs_new, ds, settings,
+                                   index=len(branch.points) - 1)
+            stop_at = _stop_event(found, settings)
+            if stop_at is not None:
+                branch.special += [p for p in found if p.arclength <= stop_at.arclength]
+                problem.accept(stop_at.u, stop_at.tangent)
+                _append(problem, branch, stop_at.u, stop_at.tangent, stop_at.observation)
+                return _end(branch, StopReason.USER_EVENT, f"user event {stop_at.label!r} reached")
+            branch.special += found
             u, t, obs = u_new, t_new, obs_new
             problem.accept(u, t)
             if settings.adapt_every and step % settings.adapt_every == 0 and hasattr(problem, "adapt"):
@@ -401,6 +406,12 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
         return _end(branch, StopReason.MAX_STEPS, f"max_steps ({settings.max_steps}) reached")
     finally:
         bar.close()
+
+
+def _stop_event(found: list, settings: Settings):
+    """The first located special point of a ``stop`` user event among ``found`` (in branch order)."""
+    stops = {e.name for e in settings.events if e.stop}
+    return next((p for p in found if p.kind == _events.PointKind.USER and p.label in stops and p.located), None)
 
 
 def _append(problem, branch: Branch, u, t, obs) -> None:

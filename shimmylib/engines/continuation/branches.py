@@ -9,7 +9,7 @@ their signatures. Both return the problem with the branch, because the problem m
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -59,21 +59,26 @@ def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float],
 
 def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPoint, bounds: tuple[float, float],
                      *, ntst: int = 40, ncol: int = 4, ds: float = 0.01, ds_max: float = 0.1,
-                     max_steps: int = 300, adapt_every: int = 3, amplitude: float = 1e-3
+                     max_steps: int = 300, adapt_every: int = 3, amplitude: float = 1e-3,
+                     component: int | str | Callable[[np.ndarray], float] = 0
                      ) -> tuple[PeriodicOrbitProblem, Branch]:
     """The branch of periodic orbits born at the Hopf point ``hopf`` of an equilibrium branch of ``problem``.
 
     The branch starts from the linear approximation of the small cycles (:func:`.periodic.hopf_guess`)
     of size ``amplitude`` and is continued in the same parameter as the equilibria, within ``bounds``;
-    it ends at another Hopf point (:attr:`~.arclength.StopReason.REACHED_EQUILIBRIUM`), at the bounds or
-    on its step budget. Points carry Floquet multipliers; LPC, PD, NS and BP points are located.
-    ``ntst`` mesh intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every``
-    steps.
+    it ends at another Hopf point (:attr:`~.arclength.StopReason.REACHED_EQUILIBRIUM`: the orbit's RMS
+    size over all states fell below half that of the first orbit), at the bounds or on its step
+    budget. Points carry Floquet multipliers; LPC, PD, NS and BP points are located. ``ntst`` mesh
+    intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every`` steps.
+    ``component`` chooses what each point's ``amplitude`` observation is: the maximum modulus of a
+    state (index or name) or a callable of the densely sampled orbit (see
+    :class:`.periodic.PeriodicOrbitProblem`).
     """
     x, par = problem.split(hopf.u)
     coll = Collocation(system, par, [problem.free], ntst=ntst, ncol=ncol)
-    orbits = PeriodicOrbitProblem(coll, min_amplitude=amplitude / 2)
+    orbits = PeriodicOrbitProblem(coll, component)
     tau, xs, T = hopf_guess(system, x, par, amplitude)
     u0, direction = start_from_samples(orbits, tau, xs, T, par, x)
+    orbits.min_size = 0.5 * orbits.size(u0)
     settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, adapt_every=adapt_every)
     return orbits, continue_orbits(orbits, u0, direction, settings)

@@ -19,17 +19,34 @@ Test functions used by the periodic-orbit problems (``m_i`` the nontrivial Floqu
 ``NS`` and ``PD`` are evaluated as the product's sign times its smallest factor's modulus
 (:func:`~shimmylib.engines.continuation.equilibria.signed_smallest_factor`): the same signs and
 zeros, without overflow or underflow for many multipliers.
+
+The fold tests (``LP``, ``LPC``, ``TURN``: a component of the unit tangent) count a sign change only
+where it is significant against the tangent's scale: one of the two values must exceed
+:data:`FOLD_FLOOR`. On a branch along which the parameter is constant the component is round-off
+(about 1e-16) and flips sign at random; a real fold passes through values of the order of the step.
+
+A :class:`UserEvent` (``Settings(events=...)``) adds the test ``quantity - value`` of a monitored
+quantity (a parameter, an entry of the problem's observation such as the period, or a function of
+the point): its zeros are located by the same bracketing and reported as ``PointKind.USER`` points
+named by the event (:attr:`SpecialPoint.label`); a ``stop`` event ends the branch there.
+
+Trial points of the bracketing start from the tangent prediction ``u_k + s t_k``; where that does
+not converge (next to a branch point the bordered Jacobian is nearly singular, and Newton's basin
+shrinks with the distance to it) they start from the linear interpolation between the corrected
+ends of the current bracket, whose error shrinks with the bracket.
 """
 
 from __future__ import annotations
 
 import enum
+import math
+import numbers
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["PointKind", "SpecialPoint", "locate", "sign_changes"]
+__all__ = ["FOLD_FLOOR", "PointKind", "SpecialPoint", "UserEvent", "locate", "observe", "sign_changes"]
 
 
 class PointKind(enum.StrEnum):
@@ -38,7 +55,8 @@ class PointKind(enum.StrEnum):
     Equilibria: ``LP`` (fold), ``HOPF``, ``BP`` (branch point); periodic orbits: ``LPC`` (fold of
     cycles), ``NS`` (Neimark-Sacker, torus), ``PD`` (period doubling), ``BP``, and ``HOPF`` where a
     cycle branch arrives at an equilibrium; two-parameter curves: ``TURN`` (the curve turns back in
-    its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens).
+    its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens); any branch: ``USER`` (a
+    :class:`UserEvent`: a monitored quantity reached a given value).
     """
 
     LP = "LP"
@@ -50,6 +68,72 @@ class PointKind(enum.StrEnum):
     TURN = "turn"
     CUSP = "cusp"
     BT = "BT"
+    USER = "user"
+
+
+#: Fold tests whose value is a component of the unit tangent (see the module docstring).
+FOLD_TESTS = frozenset({PointKind.LP, PointKind.LPC, PointKind.TURN})
+#: A fold test's sign change counts only if one of its two values exceeds this in modulus (the
+#: tangent is a unit vector in the problem's weighted norm: 1e-8 is far above its round-off, and far
+#: below the values next to a real fold at any step the step control accepts).
+FOLD_FLOOR = 1e-8
+
+
+@dataclass(frozen=True)
+class UserEvent:
+    """A point where a monitored quantity takes a given value (pass in :attr:`Settings.events`).
+
+    Attributes
+    ----------
+    name : str
+        Names the event; the located points carry it as :attr:`SpecialPoint.label`.
+    quantity : str or callable
+        ``"parameter"`` (the continuation parameter ``u[problem.mu_index]``), another string: that
+        entry of the problem's observation (e.g. ``"period"``, ``"amplitude"`` of a periodic orbit;
+        it must be a real number), or a callable ``quantity(u, observation) -> float`` of the
+        unknown vector and the observation.
+    value : float
+        The value of the quantity at the event (same units as the quantity).
+    stop : bool
+        End the branch at the located event (status :attr:`~.arclength.StopReason.USER_EVENT`,
+        the event's point the branch's last); otherwise it is only recorded in ``branch.special``.
+    """
+
+    name: str
+    quantity: str | Callable[[np.ndarray, dict], float]
+    value: float
+    stop: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise TypeError(f"name must be a non-empty string, got {self.name!r}")
+        if not (isinstance(self.quantity, str) or callable(self.quantity)):
+            raise TypeError(f"quantity must be 'parameter', an observation key or a callable, got {self.quantity!r}")
+        if (not isinstance(self.value, numbers.Real) or isinstance(self.value, bool)
+                or not math.isfinite(self.value)):
+            raise ValueError(f"value must be a finite real number, got {self.value!r}")
+        if not isinstance(self.stop, bool):
+            raise TypeError(f"stop must be a bool, got {self.stop!r}")
+
+    def measure(self, problem, u: np.ndarray, obs: dict) -> float:
+        """The monitored quantity at the point ``u`` with observation ``obs``."""
+        if callable(self.quantity):
+            return float(self.quantity(u, obs))
+        if self.quantity == "parameter":
+            return float(u[problem.mu_index])
+        if self.quantity not in obs:
+            raise ValueError(f"quantity: {self.quantity!r} is not observed by this problem "
+                             f"(observed: {sorted(k for k in obs if k != 'events')})")
+        return float(obs[self.quantity])
+
+
+def observe(problem, u: np.ndarray, t: np.ndarray, lu, events: tuple[UserEvent, ...] = ()) -> dict:
+    """The problem's observation at ``u`` with the branch point test's ``"det_sign"`` (from the LU of
+    the bordered Jacobian ``lu``) and, under ``"events"``, ``quantity - value`` of each user event."""
+    obs = problem.observe(u, t) | {"det_sign": lu.det_sign()}
+    if events:
+        obs["events"] = {e.name: e.measure(problem, u, obs) - e.value for e in events}
+    return obs
 
 
 @dataclass
@@ -74,6 +158,13 @@ class SpecialPoint:
         ``u`` is the best iterate, possibly an end of the bracket).
     parameter_bracket : (float, float)
         The continuation parameter at the branch points ``index`` and ``index + 1``.
+    label : str
+        The :class:`UserEvent`'s name for a ``USER`` point, else empty.
+    mesh : ndarray or None
+        The problem's discretisation state where the point was located (a periodic orbit's mesh;
+        None for equilibria): the mesh on which ``u`` is a solution.
+    arclength : float
+        Its arclength ``s`` from the branch point ``index`` (in the bracketing's parametrisation).
     """
 
     kind: PointKind
@@ -84,6 +175,9 @@ class SpecialPoint:
     residual: float
     located: bool = True
     parameter_bracket: tuple[float, float] = (float("nan"), float("nan"))
+    label: str = ""
+    mesh: np.ndarray | None = None
+    arclength: float = float("nan")
 
     @property
     def bracket(self) -> tuple[int, int]:
@@ -91,16 +185,22 @@ class SpecialPoint:
         return self.index, self.index + 1
 
 
+_USER = "user:"  # prefix of a user event's test name
+
+
 def _values(problem, obs: dict, t: np.ndarray) -> dict[str, float]:
     values = dict(problem.tests(obs, t))
     if "det_sign" in obs:
         values[PointKind.BP] = obs["det_sign"]
+    values.update({_USER + name: g for name, g in obs.get("events", {}).items()})
     return values
 
 
 def sign_changes(before: dict[str, float], after: dict[str, float]) -> list[str]:
-    """Names of test functions with a strict sign change between two points."""
-    return [k for k in after if k in before and before[k] * after[k] < 0]
+    """Names of test functions with a strict sign change between two points; a fold test's change
+    counts only if it is significant (:data:`FOLD_FLOOR`)."""
+    return [k for k in after if k in before and before[k] * after[k] < 0
+            and (k not in FOLD_TESTS or max(abs(before[k]), abs(after[k])) > FOLD_FLOOR)]
 
 
 def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, t1: np.ndarray,
@@ -108,58 +208,78 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
            ) -> list[SpecialPoint]:
     """Locate every test-function zero between ``u0`` (``s = 0``) and ``u1`` (``s = ds``).
 
-    ``obs0`` and ``obs1`` are the problem's observations at the two points (with ``"det_sign"``).
-    Returns the classified special points (possibly none); a zero that cannot be bracketed to
-    ``xtol * ds`` within ``max_iter`` trials (or whose trial points do not converge) is still
-    returned with ``located=False``, its ``residual`` telling how well.
+    ``obs0`` and ``obs1`` are the observations at the two points (from :func:`observe`, with
+    ``"det_sign"`` and the user events of ``settings.events``). Returns the classified special points
+    (possibly none) in the order of their arclength; a zero that cannot be bracketed to ``xtol * ds``
+    within ``max_iter`` trials (or whose trial points do not converge) is still returned with
+    ``located=False``, its ``residual`` telling how well.
     """
-    from .arclength import correct_with_factors, tangent
-
     before, after = _values(problem, obs0, t0), _values(problem, obs1, t1)
-    found = []
+    mesh = getattr(problem, "mesh_state", lambda: None)()
     mu = problem.mu_index
+    found = []
     for name in sign_changes(before, after):
-        sign_only = name == PointKind.BP
-        a, fa, b, fb = 0.0, before[name], ds, after[name]
-        best = (u1, t1, obs1, abs(fb))
-        side = 0
-        located = False
-        for _ in range(max_iter):
-            if b - a <= xtol * ds:
-                located = True
-                break
-            s = 0.5 * (a + b) if sign_only else (a * fb - b * fa) / (fb - fa)
-            if not a < s < b:
-                s = 0.5 * (a + b)
-            u = None
-            for trial in (s, 0.5 * (a + b), s + 1e-3 * (b - a)):  # the exact zero may be singular
-                s = trial
-                u, _it, _why, lu = correct_with_factors(problem, u0 + s * t0, t0, settings)
-                if u is not None:
-                    break
-            if u is None:
-                break
-            t, lu = tangent(problem, u, t0, lu)  # the corrector's last factors, as on the branch
-            obs = problem.observe(u, t)
-            obs["det_sign"] = lu.det_sign()
-            fs = _values(problem, obs, t)[name]
-            best = (u, t, obs, 0.0 if sign_only else abs(fs))
-            if fs == 0.0:
-                located = True
-                break
-            if np.sign(fs) == np.sign(fa):
-                a, fa = s, fs
-                if side == -1 and not sign_only:
-                    fb /= 2
-                side = -1
-            else:
-                b, fb = s, fs
-                if side == 1 and not sign_only:
-                    fa /= 2
-                side = 1
-        u, t, obs, res = best
-        kind = getattr(problem, "classify", lambda k, *_: k)(name, u, t, obs)
+        u, t, obs, res, located, s = _bracket(problem, name, u0, t0, before[name], u1, t1, obs1, after[name],
+                                              ds, settings, xtol, max_iter)
+        label = name[len(_USER):] if name.startswith(_USER) else ""
+        kind = PointKind.USER if label else getattr(problem, "classify", lambda k, *_: k)(name, u, t, obs)
         if kind is not None:
             found.append(SpecialPoint(PointKind(kind), index, u, t, obs, float(res), located,
-                                      (float(u0[mu]), float(u1[mu]))))
-    return found
+                                      (float(u0[mu]), float(u1[mu])), label, mesh, float(s)))
+    return sorted(found, key=lambda p: p.arclength)
+
+
+def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, max_iter):
+    """Illinois regula falsi (bisection for the sign-valued BP test) for the zero of test ``name`` on
+    ``s`` in ``(0, ds)``; returns ``(u, t, obs, |test|, located, s)`` of the best trial point."""
+    from .arclength import correct_with_factors, tangent
+
+    sign_only = name == PointKind.BP
+    a, fa, b, fb = 0.0, f0, ds, f1
+    ua, ub = u0, u1  # corrected points at the bracket's ends
+    best = (u1, t1, obs1, abs(fb), ds)
+    side = 0
+    located = False
+    for _ in range(max_iter):
+        if b - a <= xtol * ds:
+            located = True
+            break
+        s = 0.5 * (a + b) if sign_only else (a * fb - b * fa) / (fb - fa)
+        if not a < s < b:
+            s = 0.5 * (a + b)
+        u = None
+        for trial in (s, 0.5 * (a + b), s + 1e-3 * (b - a)):  # the exact zero may be singular
+            s = trial
+            interpolated = ua + (s - a) / (b - a) * (ub - ua)
+            for guess in (u0 + s * t0, interpolated):  # both on the hyperplane <t0, u - u0> = s
+                u, _it, _why, lu = correct_with_factors(problem, guess, t0, settings)
+                if u is not None:
+                    break
+            if u is not None:
+                break
+        if u is None:
+            break
+        t, lu = tangent(problem, u, t0, lu)  # the corrector's last factors, as on the branch
+        if sign_only:  # the observation (multipliers) is needed at the located point only
+            obs, fs = lu, lu.det_sign()
+        else:
+            obs = observe(problem, u, t, lu, settings.events)
+            fs = _values(problem, obs, t)[name]
+        best = (u, t, obs, 0.0 if sign_only else abs(fs), s)
+        if fs == 0.0:
+            located = True
+            break
+        if np.sign(fs) == np.sign(fa):
+            a, fa, ua = s, fs, u
+            if side == -1 and not sign_only:
+                fb /= 2
+            side = -1
+        else:
+            b, fb, ub = s, fs, u
+            if side == 1 and not sign_only:
+                fa /= 2
+            side = 1
+    u, t, obs, res, s = best
+    if not isinstance(obs, dict):  # a BP trial point (its factors kept): observe it now
+        obs = observe(problem, u, t, obs, settings.events)
+    return u, t, obs, res, located, s

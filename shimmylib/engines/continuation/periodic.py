@@ -15,8 +15,10 @@ criticality. :func:`double_period` starts the period-doubled branch at a period-
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -24,7 +26,7 @@ from . import floquet
 from .arclength import Branch, Settings, StopReason, continuation, correct, correct_with_factors, tangent
 from .collocation import Collocation
 from .equilibria import signed_smallest_factor
-from .events import PointKind
+from .events import PointKind, SpecialPoint
 from .field import Field
 
 __all__ = ["PeriodicOrbitProblem", "continue_orbits", "double_period", "hopf_guess", "start_from_samples"]
@@ -37,10 +39,13 @@ class PeriodicOrbitProblem:
     ----------
     coll : Collocation
         The discretisation (its mesh changes when the branch adapts it).
-    component : int
-        State component whose maximum modulus is reported as ``amplitude`` and whose largest
-        deviation from its mean over the orbit is reported as ``deviation`` (the two agree for an
-        orbit symmetric about an equilibrium at the origin).
+    component : int, str or callable
+        What is reported as ``amplitude``: a state, by index or by name (a
+        :class:`~shimmylib.engines.system.System`'s ``states``), whose maximum modulus over the orbit
+        it is (and whose largest deviation from its mean is reported as ``deviation``; the two
+        agree for an orbit symmetric about an equilibrium at the origin), or a callable
+        ``component(x) -> float`` of the orbit sampled densely, ``x`` of shape ``(n, K)`` (then
+        ``deviation`` is the largest deviation of any state from its mean).
     min_amplitude : float
         Orbits whose ``deviation`` is smaller than this count as the equilibrium: the branch stops with
         :attr:`~.arclength.StopReason.REACHED_EQUILIBRIUM` when the deviation falls below it, or when
@@ -52,12 +57,18 @@ class PeriodicOrbitProblem:
     mesh_tol : float
         The branch ends with :attr:`~.arclength.StopReason.MESH_FAILURE` when the estimated
         discretisation error, relative to the orbit's size, exceeds this value.
+    min_size : float
+        The same test as ``min_amplitude`` on the whole orbit: its RMS size ``size`` (:meth:`size`,
+        all states together), so that a state that barely takes part in the oscillation cannot end
+        the branch (:func:`.branches.cycles_from_hopf` uses this one, at half the starting size).
     """
 
-    def __init__(self, coll: Collocation, component: int = 0, min_amplitude: float = 0.0,
-                 mesh_tol: float = 1e-3):
-        self.coll, self.component = coll, int(component)
+    def __init__(self, coll: Collocation, component: int | str | Callable[[np.ndarray], float] = 0,
+                 min_amplitude: float = 0.0, mesh_tol: float = 1e-3, *, min_size: float = 0.0):
+        self.coll = coll
+        self.component = _component(coll.field, component)
         self.min_amplitude, self.mesh_tol = float(min_amplitude), float(mesh_tol)
+        self.min_size = float(min_size)
         self.mu_index = coll.parameter_index(0)
         self.at_equilibrium = False
 
@@ -67,6 +78,28 @@ class PeriodicOrbitProblem:
 
     def residual(self, u):
         return self.coll.residual(u)
+
+    def jacobian(self, u):
+        """The sparse Jacobian of :meth:`residual` (:meth:`.Collocation.jacobian`), e.g. for branch
+        switching."""
+        return self.coll.jacobian(u)
+
+    def on_mesh(self, mesh: np.ndarray) -> "PeriodicOrbitProblem":
+        """This problem on ``mesh`` (e.g. a branch point's ``meshes[k]``): ``self`` if it already has
+        that mesh, else a copy with its own copy of the collocation (this problem is not changed)."""
+        mesh = np.asarray(mesh, dtype=float)
+        if np.array_equal(mesh, self.coll.mesh):
+            return self
+        other = copy.copy(self)
+        other.coll = copy.copy(self.coll)
+        other.coll.set_mesh(mesh)
+        other.at_equilibrium = False
+        return other
+
+    def size(self, u: np.ndarray) -> float:
+        """The orbit's RMS size: the root mean square over the nodes of ``|x - mean x|`` (all states)."""
+        X = self.coll.split(u)[0]
+        return float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1))))
 
     def factor(self, u, rows):
         """The bordered Jacobian ``[G_u; rows]`` factorised by condensation
@@ -85,11 +118,17 @@ class PeriodicOrbitProblem:
         coll = self.coll
         mu = floquet.multipliers(floquet.monodromy_collocation(coll, u))
         X = coll.split(u)[0]
-        size = float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1))))
-        mean = np.einsum("i,c,ic->", coll.h, coll.gw, coll.at_gauss(X)[0][:, :, self.component])
-        deviation = float(np.max(np.abs(coll.dense(u)[1][self.component] - mean)))
-        return {"multipliers": mu, "amplitude": coll.maximum(u, self.component), "deviation": deviation,
-                "period": float(u[coll.period_index]), "stable": floquet.is_stable(mu), "size": size}
+        x = coll.dense(u)[1]
+        if callable(self.component):
+            means = np.einsum("i,c,icn->n", coll.h, coll.gw, coll.at_gauss(X)[0])
+            amplitude = float(self.component(x))
+            deviation = float(np.max(np.abs(x - means[:, None])))
+        else:
+            mean = np.einsum("i,c,ic->", coll.h, coll.gw, coll.at_gauss(X)[0][:, :, self.component])
+            amplitude = coll.maximum(u, self.component)
+            deviation = float(np.max(np.abs(x[self.component] - mean)))
+        return {"multipliers": mu, "amplitude": amplitude, "deviation": deviation,
+                "period": float(u[coll.period_index]), "stable": floquet.is_stable(mu), "size": self.size(u)}
 
     def max_step(self, obs, t) -> float:
         """The step that changes the orbit's RMS size by at most half of it (along the tangent ``t``),
@@ -116,7 +155,7 @@ class PeriodicOrbitProblem:
         """Keep a zero of the NS test only for a complex pair on the unit circle (not a neutral
         saddle), and of the PD test only for a real multiplier at -1."""
         m = floquet.nontrivial(obs["multipliers"])
-        if kind in (PointKind.LPC, PointKind.BP) and obs["deviation"] <= 2 * self.min_amplitude:
+        if kind in (PointKind.LPC, PointKind.BP) and self._small(obs, 2.0):
             self.at_equilibrium = True
             return PointKind.HOPF
         if kind == PointKind.NS:
@@ -125,6 +164,13 @@ class PeriodicOrbitProblem:
         if kind == PointKind.PD:
             return kind if np.min(np.abs(m + 1.0)) < 1e-3 else None
         return kind
+
+    def _small(self, obs, factor: float, strict: bool = False) -> bool:
+        """Whether the orbit counts as the equilibrium: its deviation or size below ``factor`` times
+        ``min_amplitude`` or ``min_size`` (``strict``: below, else at most)."""
+        if strict:
+            return obs["deviation"] < factor * self.min_amplitude or obs["size"] < factor * self.min_size
+        return obs["deviation"] <= factor * self.min_amplitude or obs["size"] <= factor * self.min_size
 
     def error_estimate(self, u) -> float:
         """Estimated interpolation error ``h^(m+1) |x^(m+1)| / (m+1)!`` relative to the orbit's size.
@@ -137,10 +183,11 @@ class PeriodicOrbitProblem:
         return float(np.max((dens * self.coll.h) ** (m + 1)) / math.factorial(m + 1) / size)
 
     def stop(self, u, obs) -> tuple[StopReason, str] | None:
-        if obs["deviation"] < self.min_amplitude or self.at_equilibrium:
+        if self._small(obs, 1.0, strict=True) or self.at_equilibrium:
             self.at_equilibrium = False  # the next branch of this problem starts afresh
             return (StopReason.REACHED_EQUILIBRIUM,
-                    f"amplitude below {self.min_amplitude:g}: the orbit shrank to an equilibrium (Hopf point)")
+                    f"deviation below {self.min_amplitude:g} or size below {self.min_size:g}: "
+                    "the orbit shrank to an equilibrium (Hopf point)")
         err = self.error_estimate(u)
         if err > self.mesh_tol:
             return (StopReason.MESH_FAILURE,
@@ -167,6 +214,22 @@ class PeriodicOrbitProblem:
         t_fix = tangent(self, u_fix, t_new, lu)[0]  # the corrector's last factors, as on the branch
         coll.set_reference(u_fix)
         return u_fix, t_fix
+
+
+def _component(field: Field, component) -> int | Callable[[np.ndarray], float]:
+    """A state index (from an index or a state name) or the callable itself; ValueError naming
+    ``component`` otherwise."""
+    if callable(component):
+        return component
+    if isinstance(component, str):
+        names = tuple(getattr(field, "states", ()))
+        if component not in names:
+            raise ValueError(f"component must be a state name of the field {names}, got {component!r}")
+        return names.index(component)
+    if not isinstance(component, (int, np.integer)) or isinstance(component, bool) or not 0 <= component < field.n:
+        raise ValueError(f"component must be a state index in 0..{field.n - 1}, a state name or a callable, "
+                         f"got {component!r}")
+    return int(component)
 
 
 @functools.cache
@@ -263,12 +326,12 @@ def hopf_guess(field: Field, x_eq: np.ndarray, par: np.ndarray, amplitude: float
     return tau, x, float(2 * np.pi / lam[k].imag)
 
 
-def double_period(problem: PeriodicOrbitProblem, u: np.ndarray, amplitude: float
-                  ) -> tuple[PeriodicOrbitProblem, np.ndarray, np.ndarray]:
-    """Start of the period-doubled branch at a period-doubling point ``u`` of ``problem``'s branch.
+def double_period(problem: PeriodicOrbitProblem, point: SpecialPoint | np.ndarray, amplitude: float,
+                  mesh: np.ndarray | None = None) -> tuple[PeriodicOrbitProblem, np.ndarray, np.ndarray]:
+    """Start of the period-doubled branch at a period-doubling point of ``problem``'s branch.
 
-    The orbit traversed twice (period ``2 T``, on the mesh of ``u`` repeated: ``2 ntst`` intervals)
-    is also a solution of the doubled problem; the new branch leaves it along the Floquet
+    The orbit traversed twice (period ``2 T``, on the mesh of the point repeated: ``2 ntst``
+    intervals) is also a solution of the doubled problem; the new branch leaves it along the Floquet
     eigenfunction ``phi`` of the multiplier -1, which is antiperiodic (``phi(t + T) = -phi(t)``), so
     ``(phi, -phi)`` is periodic with period ``2 T``. ``phi`` is the multiplier's eigenvector
     propagated through the linearised collocation equations, interval by interval.
@@ -276,13 +339,14 @@ def double_period(problem: PeriodicOrbitProblem, u: np.ndarray, amplitude: float
     Parameters
     ----------
     problem : PeriodicOrbitProblem
-        The problem of the branch, with its mesh as at ``u`` (e.g. ``special.u`` of a ``PD`` point
-        on a branch computed without mesh adaptation, or after ``coll.set_mesh`` to that point's
-        mesh).
-    u : ndarray
-        The period-doubling orbit.
+        The problem of the branch (its mesh is not changed).
+    point : SpecialPoint or ndarray
+        The ``PD`` point (its orbit ``u`` and the mesh it was located on), or the orbit ``u`` itself.
     amplitude : float
         Size of the initial step along ``phi`` (``phi`` is scaled to unit maximum modulus).
+    mesh : ndarray, optional
+        The mesh on which ``u`` solves the collocation equations when ``point`` is an array
+        (default: ``problem``'s current mesh); a SpecialPoint brings its own.
 
     Returns
     -------
@@ -290,6 +354,12 @@ def double_period(problem: PeriodicOrbitProblem, u: np.ndarray, amplitude: float
         The doubled problem (same settings as ``problem``) and the predicted point and direction to
         pass to :func:`continue_orbits` (which corrects ``u0`` holding its projection on ``phi``).
     """
+    if isinstance(point, SpecialPoint):
+        u, mesh = point.u, point.mesh
+    else:
+        u = np.asarray(point, dtype=float)
+    if mesh is not None:
+        problem = problem.on_mesh(mesh)
     if not amplitude > 0:
         raise ValueError(f"amplitude must be positive, got {amplitude!r}")
     coll = problem.coll
@@ -303,7 +373,8 @@ def double_period(problem: PeriodicOrbitProblem, u: np.ndarray, amplitude: float
     phi /= np.max(np.abs(phi))
     mesh = np.concatenate([coll.mesh[:-1] / 2, 0.5 + coll.mesh / 2])
     twice = Collocation(coll.field, par, coll.free, ntst=2 * coll.ntst, ncol=coll.ncol, mesh=mesh)
-    doubled = PeriodicOrbitProblem(twice, problem.component, problem.min_amplitude, problem.mesh_tol)
+    doubled = PeriodicOrbitProblem(twice, problem.component, problem.min_amplitude, problem.mesh_tol,
+                                   min_size=problem.min_size)
     orbit = twice.join(np.vstack([X[:-1], X]), 2 * T, par)
     direction = np.zeros_like(orbit)
     direction[: twice.period_index] = np.vstack([phi[:-1], -phi]).ravel()
