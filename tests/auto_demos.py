@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from shimmylib.engines.continuation import Branch, PeriodicOrbitProblem, Settings, correct_at
+from shimmylib.engines.continuation import Branch
 from shimmylib.engines.system import System, from_sympy
 
 #: Where the reference file lives relative to the repository (absent on a clone without ``shared/``).
@@ -204,15 +204,3 @@ START = {
 def points(branch: Branch, kind: str, index: int) -> list[float]:
     """The continuation parameter (component ``index`` of ``u``) at the special points of ``kind``."""
     return [float(s.u[index]) for s in branch.special if s.kind == kind]
-
-
-def orbit_at(orbits: PeriodicOrbitProblem, branch: Branch, value: float, after: int = 0) -> np.ndarray:
-    """The orbit of ``branch`` at parameter ``value``: the first crossing after point ``after``, corrected
-    at the fixed parameter on that point's mesh (the problem is left on that mesh)."""
-    mu = branch.column(orbits.mu_index)
-    k = after + int(np.flatnonzero(np.diff(np.sign(mu[after:] - value)) != 0)[0])
-    orbits.coll.set_mesh(branch.meshes[k])
-    orbits.coll.set_reference(branch.points[k])
-    u, _, why = correct_at(orbits, branch.points[k], value, Settings(max_iter=20))
-    assert u is not None, why
-    return u

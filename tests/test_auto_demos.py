@@ -29,7 +29,7 @@ from auto_demos import REFERENCE
 from shimmylib.engines.continuation import (Collocation, FoldCurve, FoldCurveProblem, HopfCurve, NSCurveProblem,
                                             PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
                                             continue_orbits, correct_at, cycles_from_hopf, double_period,
-                                            equilibrium_branch, nontrivial,
+                                            equilibrium_branch, nontrivial, point_at,
                                             start_from_samples, switch_direction)
 
 #: Periods of collocated orbits (ntst 25 to 80, degree 4, mesh adapted or uniform) against shooting.
@@ -117,7 +117,8 @@ def test_ab_cycles_from_the_hopf_point(ab_equilibria):
     problem, branch = runs["r2_2"]
     orbits, cycles = cycles_from_hopf(system, problem, branch.special[0], (0.0, 0.25), ntst=40)
     assert cycles.status is StopReason.BOUNDS
-    u = demo.orbit_at(orbits, cycles, REFERENCE["ab.r3_1.T"].at)
+    _, u, why = point_at(orbits, cycles, REFERENCE["ab.r3_1.T"].at)
+    assert u is not None, why
     assert close(u[orbits.coll.period_index], "ab.r3_1.T", PERIOD_RTOL)
 
 
@@ -148,7 +149,8 @@ def test_plp_cycles_join_the_two_hopf_points_through_two_folds(plp_runs):
     assert close(folds[0].u[orbits.mu_index], "plp.r2_1.LP") and close(folds[1].u[orbits.mu_index], "plp.r2_2.LP")
     for s in folds:  # a fold of cycles: a second multiplier at 1
         assert np.min(np.abs(nontrivial(s.observation["multipliers"]) - 1.0)) < 1e-4
-    u = demo.orbit_at(orbits, cycles, REFERENCE["plp.r2_1.T4"].at, after=folds[0].index)
+    _, u, why = point_at(orbits, cycles, REFERENCE["plp.r2_1.T4"].at, after=folds[0].index)
+    assert u is not None, why
     assert close(u[coll.period_index], "plp.r2_1.T4", PERIOD_RTOL)
 
 
@@ -200,7 +202,8 @@ def test_fhn_hopf_point_locus_and_cycle():
     orbits, cycles = cycles_from_hopf(system, problem, hb, (-0.01, 1.0), ntst=40, ds=0.01, ds_max=0.2)
     assert cycles.status is StopReason.BOUNDS
     assert [s.kind for s in cycles.special] == [PointKind.LPC]  # the canard explosion turns back once
-    u = demo.orbit_at(orbits, cycles, REFERENCE["fhn.r2.T"].at)
+    _, u, why = point_at(orbits, cycles, REFERENCE["fhn.r2.T"].at)
+    assert u is not None, why
     assert close(u[orbits.coll.period_index], "fhn.r2.T", PERIOD_RTOL)
 
 

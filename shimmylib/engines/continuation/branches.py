@@ -16,7 +16,7 @@ import numpy as np
 from .arclength import Branch, Settings, continuation
 from .collocation import Collocation
 from .equilibria import EquilibriumProblem
-from .events import SpecialPoint
+from .events import SpecialPoint, UserEvent
 from .field import Field
 from .periodic import PeriodicOrbitProblem, continue_orbits, hopf_guess, start_from_samples
 
@@ -25,7 +25,8 @@ __all__ = ["equilibrium_branch", "cycles_from_hopf"]
 
 def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float], free: int,
                        bounds: tuple[float, float], *, ds: float = 0.01, ds_max: float = 0.05,
-                       max_steps: int = 400, direction: float = 1.0) -> tuple[EquilibriumProblem, Branch]:
+                       max_steps: int = 400, direction: float = 1.0, events: Sequence[UserEvent] = ()
+                       ) -> tuple[EquilibriumProblem, Branch]:
     """The branch of equilibria through ``x0`` at ``par``, continued in ``par[free]``.
 
     Parameters
@@ -44,6 +45,8 @@ def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float],
         First and largest arclength step, and the step budget.
     direction : float
         Sign of the first step in ``par[free]``.
+    events : sequence of UserEvent
+        User points to locate (or stop at), see :attr:`~.arclength.Settings.events`.
 
     Returns
     -------
@@ -53,14 +56,14 @@ def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float],
     problem = EquilibriumProblem(system, par, free)
     t0 = np.zeros(system.n + 1)
     t0[-1] = 1.0 if direction >= 0 else -1.0
-    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds)
+    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, events=tuple(events))
     return problem, continuation(problem, problem.point(x0), t0, settings)
 
 
 def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPoint, bounds: tuple[float, float],
                      *, ntst: int = 40, ncol: int = 4, ds: float = 0.01, ds_max: float = 0.1,
                      max_steps: int = 300, adapt_every: int = 3, amplitude: float = 1e-3,
-                     component: int | str | Callable[[np.ndarray], float] = 0
+                     component: int | str | Callable[[np.ndarray], float] = 0, events: Sequence[UserEvent] = ()
                      ) -> tuple[PeriodicOrbitProblem, Branch]:
     """The branch of periodic orbits born at the Hopf point ``hopf`` of an equilibrium branch of ``problem``.
 
@@ -72,7 +75,8 @@ def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPo
     intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every`` steps.
     ``component`` chooses what each point's ``amplitude`` observation is: the maximum modulus of a
     state (index or name) or a callable of the densely sampled orbit (see
-    :class:`.periodic.PeriodicOrbitProblem`).
+    :class:`.periodic.PeriodicOrbitProblem`). ``events``: user points to locate or stop at (e.g. a
+    given period, :attr:`~.arclength.Settings.events`).
     """
     x, par = problem.split(hopf.u)
     coll = Collocation(system, par, [problem.free], ntst=ntst, ncol=ncol)
@@ -80,5 +84,6 @@ def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPo
     tau, xs, T = hopf_guess(system, x, par, amplitude)
     u0, direction = start_from_samples(orbits, tau, xs, T, par, x)
     orbits.min_size = 0.5 * orbits.size(u0)
-    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, adapt_every=adapt_every)
+    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, adapt_every=adapt_every,
+                        events=tuple(events))
     return orbits, continue_orbits(orbits, u0, direction, settings)

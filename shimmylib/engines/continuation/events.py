@@ -73,10 +73,12 @@ class PointKind(enum.StrEnum):
 
 #: Fold tests whose value is a component of the unit tangent (see the module docstring).
 FOLD_TESTS = frozenset({PointKind.LP, PointKind.LPC, PointKind.TURN})
-#: A fold test's sign change counts only if one of its two values exceeds this in modulus (the
-#: tangent is a unit vector in the problem's weighted norm: 1e-8 is far above its round-off, and far
-#: below the values next to a real fold at any step the step control accepts).
-FOLD_FLOOR = 1e-8
+#: A fold test's sign change counts only if one of its two values exceeds this in modulus. The
+#: tangent is a unit vector in the problem's weighted norm: its round-off is of order 1e-16 (on a
+#: branch of constant parameter the component comes out as 1e-27 or 0), while next to a real fold it
+#: is of the order of the step times the curvature -- 1e-9 in the canard explosion of AUTO's ``fhn``
+#: demo, where the parameter moves by 1e-10 over a whole family of orbits.
+FOLD_FLOOR = 1e-12
 
 
 @dataclass(frozen=True)
