@@ -26,8 +26,9 @@ from scipy.integrate import solve_ivp
 
 import auto_demos as demo
 from auto_demos import REFERENCE
-from shimmylib.engines.continuation import (Collocation, FoldCurve, FoldCurveProblem, HopfCurve, NSCurveProblem,
-                                            PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
+from shimmylib.engines.continuation import (Collocation, EquilibriumProblem, FoldCurve, FoldCurveProblem, HopfCurve,
+                                            NSCurveProblem, PeriodicOrbitProblem, PointKind, Settings, StopReason,
+                                            continuation,
                                             continue_orbits, correct_at, cycles_from_hopf, double_period,
                                             equilibrium_branch, nontrivial, point_at,
                                             start_from_samples, switch_direction)
@@ -255,9 +256,25 @@ def test_tor_cycles_fold_and_symmetry_breaking_branch_point(tor_runs):
     assert (lpc.kind, bp.kind) == (PointKind.LPC, PointKind.BP)
     assert close(lpc.u[i], "tor.r2.LP") and close(lpc.u[k], "tor.r2.LP.T", PERIOD_RTOL)
     assert close(np.max(np.abs(lpc.observation["multipliers"])), "tor.r2.LP.mu", MULTIPLIER_RTOL)
-    # at a branch point the corrector's bordered matrix is singular: bracketed by the determinant's
-    # sign, not located to the bracketing tolerance
-    assert close(bp.u[i], "tor.r2.BP")
+    assert bp.located and close(bp.u[i], "tor.r2.BP")
+
+
+def test_tor_branch_point_of_cycles_does_not_depend_on_the_step(tor_runs):
+    """Bisection on the determinant's sign, then the secant of the bordered test across the last
+    bracket: another step size gives the same point to 1e-8 (it gave 2e-3 apart before)."""
+    system, branch, orbits, cycles = tor_runs
+    hopf = next(s for s in branch.special if s.kind == PointKind.HOPF)
+    _, other = cycles_from_hopf(system, branch_problem(system), hopf, (-0.9, -0.4), ntst=25, ds=0.007,
+                                ds_max=0.03, max_steps=40, adapt_every=0)
+    first, second = (next(s for s in b.special if s.kind == PointKind.BP) for b in (cycles, other))
+    assert first.located and second.located
+    assert abs(first.u[orbits.mu_index] - second.u[orbits.mu_index]) < 1e-8
+    assert abs(first.u[orbits.coll.period_index] - second.u[orbits.coll.period_index]) < 1e-8
+
+
+def branch_problem(system):
+    """The equilibrium problem of tor's trivial branch (continued in rn)."""
+    return EquilibriumProblem(system, demo.START["tor"], 0)
 
 
 @pytest.fixture(scope="module")
@@ -266,7 +283,8 @@ def tor_switched(tor_runs):
     _, _, orbits, cycles = tor_runs
     bp = next(s for s in cycles.special if s.kind == PointKind.BP)
     switch = switch_direction(orbits, bp, ds=1e-3)
-    assert switch.ok, switch.reason
+    assert switch.ok, switch.reason  # the first point lies off the symmetric branch (checked there)
+    assert switch.distance > 0.5e-3
     return continue_orbits(switch.problem, switch.u, switch.tangent, Settings(ds=0.01, ds_max=0.05, max_steps=40,
                                                                               bounds=(-0.62, -0.4)))
 

@@ -179,6 +179,8 @@ class Branch:
     ``meshes[k]`` is the problem's discretisation state at that point (None for equilibria);
     ``special`` holds :class:`.events.SpecialPoint` objects in branch order; ``status`` says why the
     branch ended (test it, not the message); ``reason`` is a human-readable message with details.
+    Read it at a parameter value with :func:`.restart.point_at`, continue again from a stored point
+    with :func:`.restart.restart`, and switch at a branch point with :func:`.switching.switch_direction`.
     """
 
     points: list[np.ndarray] = field(default_factory=list)

@@ -30,6 +30,10 @@ quantity (a parameter, an entry of the problem's observation such as the period,
 the point): its zeros are located by the same bracketing and reported as ``PointKind.USER`` points
 named by the event (:attr:`SpecialPoint.label`); a ``stop`` event ends the branch there.
 
+The branch point test is the sign of a determinant: it is bracketed by bisection, and the zero is
+then placed by the secant of a continuous bordered test function across the final bracket (see
+:func:`_secant_branch_point`), so that its location does not depend on the step size.
+
 Trial points of the bracketing start from the tangent prediction ``u_k + s t_k``; where that does
 not converge (next to a branch point the bordered Jacobian is nearly singular, and Newton's basin
 shrinks with the distance to it) they start from the linear interpolation between the corrected
@@ -188,6 +192,12 @@ class SpecialPoint:
 
 
 _USER = "user:"  # prefix of a user event's test name
+#: A branch point counts as located once its bracket is below ``BP_XTOL * ds`` where the corrector
+#: stops converging (the bordered matrix of every corrector is singular at a branch point, and within
+#: about 1e-7 of it Newton's updates stall at the round-off its condition allows): the secant of the
+#: bordered test function across the bracket (:func:`_secant_branch_point`) is then accurate to the
+#: bracket's width squared.
+BP_XTOL = 1e-4
 
 
 def _values(problem, obs: dict, t: np.ndarray) -> dict[str, float]:
@@ -233,7 +243,8 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
 
 def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, max_iter):
     """Illinois regula falsi (bisection for the sign-valued BP test) for the zero of test ``name`` on
-    ``s`` in ``(0, ds)``; returns ``(u, t, obs, |test|, located, s)`` of the best trial point."""
+    ``s`` in ``(0, ds)``; returns ``(u, t, obs, |test|, located, s)`` of the best trial point (a BP
+    is located to ``xtol * ds``, or to :data:`BP_XTOL` ``* ds`` where the corrector stops converging)."""
     from .arclength import correct_with_factors, tangent
 
     sign_only = name == PointKind.BP
@@ -259,7 +270,8 @@ def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, ma
                     break
             if u is not None:
                 break
-        if u is None:
+        if u is None:  # next to a branch point the corrector's bordered matrix is (nearly) singular
+            located = sign_only and b - a <= BP_XTOL * ds
             break
         t, lu = tangent(problem, u, t0, lu)  # the corrector's last factors, as on the branch
         if sign_only:  # the observation (multipliers) is needed at the located point only
@@ -282,6 +294,40 @@ def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, ma
                 fa /= 2
             side = 1
     u, t, obs, res, s = best
+    if sign_only:  # the secant if it applies (the determinant's sign is round-off within 1e-11 of the point)
+        refined = _secant_branch_point(problem, t0, a, ua, b, ub)
+        if refined is not None:
+            s, u, obs = refined
+        located = located and (refined is not None or b - a <= xtol * ds)
     if not isinstance(obs, dict):  # a BP trial point (its factors kept): observe it now
         obs = observe(problem, u, t, obs, settings.events)
     return u, t, obs, res, located, s
+
+
+def _secant_branch_point(problem, t0, a, ua, b, ub):
+    """The branch point between the corrected bracket ends ``ua`` (``s = a``) and ``ub`` (``s = b``):
+    ``(s, u, factors)`` at the secant zero of the bordered test ``g(s) = -1 / (c^T B(s)^{-1} b)``, or
+    None if ``g`` does not change sign.
+
+    ``B(s)`` is the bordered Jacobian ``[G_u; w t0^T]`` and ``b, c`` are fixed vectors (any not
+    orthogonal to its singular vectors): ``g`` is continuous and linear in ``s`` near the point where
+    ``B`` is singular, so the secant through the ends of a bracket of width ``w`` has an error of order
+    ``w^2``; ``u`` is interpolated between the ends (no corrector: its matrix is singular there), with
+    an error of the same order.
+    """
+    from .arclength import _augmented
+
+    rng = np.random.default_rng(0)
+    left, right = rng.standard_normal(ua.size), rng.standard_normal(ua.size)
+    g, factors = [], None
+    for u in (ua, ub):
+        try:
+            lu = _augmented(problem, u, problem.weights * t0)
+            g.append(-1.0 / (right @ lu.solve(left)))
+        except (RuntimeError, ArithmeticError):
+            return None
+        factors = factors or lu
+    if not g[0] * g[1] < 0:
+        return None
+    s = a - g[0] * (b - a) / (g[1] - g[0])
+    return s, ua + (s - a) / (b - a) * (ub - ua), factors
