@@ -233,3 +233,45 @@ def test_a_branch_read_at_a_parameter_value_and_restarted_from_a_stored_point(ba
     assert len(fold) == 1 and fold[0].u[orbits.mu_index] == pytest.approx(lpc.u[orbits.mu_index], abs=1e-9)
     _, back = restart(orbits, br, k, Settings(ds=0.02, ds_max=0.05, bounds=(-1.0, 0.5), max_steps=3), reverse=True)
     assert back.points[-1][orbits.mu_index] > br.points[k][orbits.mu_index]  # towards the Hopf point at mu = 0
+
+
+# --------------------------------------------------------------------------- branch points of cycles (item 4)
+def _pitchfork_of_cycles():
+    """x' = x (1 - r^2) - y, y' = y (1 - r^2) + x, w' = w (mu - w^2): the unit circle with w = 0 for
+    every mu (multiplier exp(2 pi mu) of w), and with w = +-sqrt(mu) for mu > 0: a pitchfork of cycles at
+    mu = 0 (period 2 pi on both branches)."""
+    w, mu = sp.symbols("w mu")
+    r2 = x**2 + y**2
+    return from_sympy([x, y, w], [mu], [x * (1 - r2) - y, y * (1 - r2) + x, w * (mu - w**2)], name="pitchfork_cycles")
+
+
+def _symmetric_cycles(system, ds: float):
+    from shimmylib.engines.continuation import Collocation, PeriodicOrbitProblem, continue_orbits, start_from_samples
+
+    orbits = PeriodicOrbitProblem(Collocation(system, [-0.3], [0], ntst=20, ncol=4))
+    tau = np.linspace(0.0, 1.0, 64)
+    xs = np.stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau), np.zeros_like(tau)])
+    u0, axis = start_from_samples(orbits, tau, xs, 2 * np.pi, np.array([-0.3]), None)
+    return orbits, continue_orbits(orbits, u0, axis, Settings(ds=ds, ds_max=ds, bounds=(-0.3, 0.3)))
+
+
+def test_pitchfork_of_cycles_located_independently_of_the_step_and_switched():
+    system = _pitchfork_of_cycles()
+    found = []
+    for ds in (0.05, 0.037):
+        orbits, cycles = _symmetric_cycles(system, ds)
+        bp = [s for s in cycles.special if s.kind == PointKind.BP]
+        assert len(bp) == 1 and bp[0].located
+        found.append(bp[0])
+    assert abs(found[0].u[orbits.mu_index]) < 1e-9 and abs(found[1].u[orbits.mu_index]) < 1e-9
+    switch = switch_direction(orbits, found[0], ds=0.02)
+    assert switch.status is SwitchStatus.OK, switch.reason
+    k = orbits.coll.period_index
+    assert np.allclose(switch.direction[:k].reshape(-1, 3)[:, :2], 0.0, atol=1e-8)  # along w only
+    new = continuation(switch.problem, switch.u, switch.tangent, Settings(ds=0.02, ds_max=0.05, bounds=(-0.3, 0.3)))
+    assert new.status is StopReason.BOUNDS
+    for u in new.points:
+        X = u[:k].reshape(-1, 3)
+        assert np.allclose(X[:, 2] ** 2, u[orbits.mu_index], atol=1e-9) and X[0, 2] > 0  # w = +sqrt(mu)
+        assert np.allclose(X[:, 0] ** 2 + X[:, 1] ** 2, 1.0, atol=1e-9)
+        assert u[k] == pytest.approx(2 * np.pi, abs=1e-9)
