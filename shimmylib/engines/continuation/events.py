@@ -23,7 +23,8 @@ zeros, without overflow or underflow for many multipliers.
 The fold tests (``LP``, ``LPC``, ``TURN``: a component of the unit tangent) count a sign change only
 where it is significant against the tangent's scale: one of the two values must exceed
 :data:`FOLD_FLOOR`. On a branch along which the parameter is constant the component is round-off
-(about 1e-16) and flips sign at random; a real fold passes through values of the order of the step.
+(1e-27 on the line a = 0 of ``x' = a x (x - 1)``) and flips sign at random; next to a real fold it is
+of the order of the step times the curvature.
 
 A :class:`UserEvent` (``Settings(events=...)``) adds the test ``quantity - value`` of a monitored
 quantity (a parameter, an entry of the problem's observation such as the period, or a function of
@@ -32,7 +33,9 @@ named by the event (:attr:`SpecialPoint.label`); a ``stop`` event ends the branc
 
 The branch point test is the sign of a determinant: it is bracketed by bisection, and the zero is
 then placed by the secant of a continuous bordered test function across the final bracket (see
-:func:`_secant_branch_point`), so that its location does not depend on the step size.
+:func:`_secant_branch_point`), so that its location does not depend on the step size. The point
+returned there is interpolated between the corrected ends of that bracket (within the bracket's width
+squared of the branch), as no corrector converges at the branch point itself.
 
 Trial points of the bracketing start from the tangent prediction ``u_k + s t_k``; where that does
 not converge (next to a branch point the bordered Jacobian is nearly singular, and Newton's basin
