@@ -25,7 +25,10 @@ A problem is any object with
   test-function values, whose sign changes :mod:`.events` turns into special points;
 * optionally ``stop(u, obs) -> (StopReason, str) | None`` (a status and a message to end the branch
   there), ``adapt(u, t) -> (u, t)`` (mesh adaptation), ``max_step(obs, t) -> float`` (a
-  problem-specific step limit) and ``classify(kind, u, t, obs) -> PointKind | None``.
+  problem-specific step limit) and ``classify(kind, u, t, obs) -> PointKind | None``;
+* for the helpers of :mod:`.switching` and :mod:`.restart`: ``jacobian(u)`` (branch switching) and,
+  for a discretised problem, ``mesh_state()`` and ``on_mesh(mesh)`` (the problem on a stored point's
+  mesh: itself, or a copy, never re-meshed in place).
 
 :class:`.equilibria.EquilibriumProblem` is the simplest such problem (``f(x, par) = 0``).
 
