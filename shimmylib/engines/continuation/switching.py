@@ -18,11 +18,12 @@ crossing branch's. The kernels come from a singular value decomposition of the w
 ``G_uu[phi_i, phi_j]`` from central differences of the exact Jacobian along ``phi_j`` (error of
 order ``h^2``).
 
-:func:`switch_direction` then takes the first step itself: it corrects ``u* + h d`` with the
-pseudo-arclength condition along ``d``, and accepts it only if the corrected point lies off the old
-branch (its distance from the old tangent line is at least half of what the step along ``d`` implies)
-and the tangent there is nearer ``d`` than the old tangent; otherwise it halves the step, twice at most,
-and then reports :attr:`SwitchStatus.SAME_BRANCH`. A point that is not a simple branch point gives
+:func:`switch_direction` then takes the first steps itself: it corrects ``u* + h d`` with the
+pseudo-arclength condition along ``d`` and continues two more steps of the same size, and accepts the
+first point only if it lies off the old branch (its distance from the old tangent line is at least
+half of what the step along ``d`` implies), the distance grows over the steps, and the tangent at the
+first point is nearer ``d`` than the old tangent; otherwise it halves the step, twice at most, and
+then reports :attr:`SwitchStatus.SAME_BRANCH`. A point that is not a simple branch point gives
 :attr:`SwitchStatus.NOT_SIMPLE`. Nothing here raises for a valid problem.
 
 References
@@ -129,6 +130,27 @@ def _crossing_directions(C: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     return tuple(V @ (np.array([a, sign * b]) / math.hypot(a, b)) for sign in (1.0, -1.0))
 
 
+def _first_steps(problem, u: np.ndarray, d: np.ndarray, step: float, settings: Settings, count: int = 3
+                 ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Up to ``count`` predictor-corrector steps of size ``step`` from the branch point ``u`` along
+    ``d``: the ``(point, unit tangent)`` pairs reached (fewer if a corrector or tangent fails; none if
+    the first does)."""
+    path, here, direction = [], u, d
+    problem.accept(u, d)  # each try starts from the branch point's phase reference
+    for _ in range(count):
+        v = correct(problem, here + step * direction, direction, settings)[0]
+        if v is None:
+            break
+        try:
+            t_v = tangent(problem, v, direction)[0]
+        except (RuntimeError, SolveFailure):
+            break
+        problem.accept(v, t_v)
+        path.append((v, t_v))
+        here, direction = v, t_v
+    return path
+
+
 def switch_direction(problem, point: SpecialPoint, *, side: int = 1, ds: float = 0.01,
                      settings: Settings = Settings(), h: float = 1e-5) -> BranchSwitch:
     """The first point of the branch crossing the old one at the located branch point ``point``.
@@ -188,21 +210,20 @@ def switch_direction(problem, point: SpecialPoint, *, side: int = 1, ds: float =
     across_norm = math.sqrt(w @ across**2)
     why, distance, converged = "", 0.0, False
     for step in (ds, ds / 2, ds / 4):
-        u1, _, why = correct(problem, u + step * d, d, settings)
-        if u1 is None:
+        path = _first_steps(problem, u, d, step, settings)
+        if not path:
+            why = f"the first step {step:.3g} along the crossing direction did not converge"
             continue
         converged = True
-        off = (u1 - u) - (w @ ((u1 - u) * t)) * t
-        distance = math.sqrt(w @ off**2)
-        try:
-            t1 = tangent(problem, u1, d)[0]
-        except (RuntimeError, SolveFailure) as err:
-            why = f"no tangent at the first point ({err})"
-            continue
-        if distance >= 0.5 * step * across_norm and abs(w @ (t1 * d)) > abs(w @ (t1 * t)):
+        off = [(v - u) - (w @ ((v - u) * t)) * t for v, _ in path]
+        distances = [math.sqrt(w @ o**2) for o in off]
+        distance = distances[-1]
+        u1, t1 = path[0]
+        leaves = distances[0] >= 0.5 * step * across_norm and all(np.diff(distances) > 0)
+        if leaves and abs(w @ (t1 * d)) > abs(w @ (t1 * t)):
             problem.accept(u1, t1)
             return BranchSwitch(SwitchStatus.OK, problem, u1, t1, d, distance)
-        why = (f"the step {step:.3g} converged to a point {distance:.3g} off the old branch "
-               f"(expected about {step * across_norm:.3g})")
+        why = (f"steps of {step:.3g} reached distances {np.array(distances)} from the old branch "
+               f"(expected about {step * across_norm:.3g} after the first, growing)")
     status = SwitchStatus.SAME_BRANCH if converged else SwitchStatus.CORRECTOR_FAILURE
     return BranchSwitch(status, problem, direction=d, distance=distance, reason=why)
