@@ -52,6 +52,20 @@ def test_switching_onto_a_line_of_constant_parameter_and_off_it_again(three_line
     assert back.ok and back.u[-1] < 0 and np.allclose(back.u[:3], [1.0, 0.0, 0.0], atol=1e-12)
 
 
+def test_switching_without_the_coupling_finds_the_crossing_branch_too():
+    """x' = a x (x - 1), y' = -y: at (1, 0, 0) the crossing branch is x = 1 with a free (the issue's
+    second case, where the inverse iteration returned (0.19, 0, 0.98))."""
+    system = from_sympy([x, y], [a], [a * x * (x - 1), -y], name="two_lines")
+    problem = EquilibriumProblem(system, [0.0], 0)
+    line = continuation(problem, problem.point([0.5, 0.0]), np.array([1.0, 0.0, 0.0]),
+                        Settings(ds=0.05, ds_max=0.1, max_steps=20))
+    bp = next(s for s in line.special if s.kind == PointKind.BP)
+    switch = switch_direction(problem, bp, ds=0.05)
+    assert switch.ok, switch.reason
+    assert np.allclose(switch.direction, [0.0, 0.0, 1.0], atol=1e-8)
+    assert np.allclose(switch.u, [1.0, 0.0, 0.05], atol=1e-12)
+
+
 def test_switching_reports_a_regular_point_and_a_step_back_onto_the_old_branch(three_lines, monkeypatch):
     problem, trivial = three_lines
     regular = events.SpecialPoint(PointKind.BP, 0, trivial.points[0], trivial.tangents[0], {}, 0.0)

@@ -217,7 +217,7 @@ def switch_direction(problem, point: SpecialPoint, *, side: int = 1, ds: float =
         converged = True
         off = [(v - u) - (w @ ((v - u) * t)) * t for v, _ in path]
         distances = [math.sqrt(w @ o**2) for o in off]
-        distance = distances[-1]
+        distance = distances[0]
         u1, t1 = path[0]
         leaves = distances[0] >= 0.5 * step * across_norm and all(np.diff(distances) > 0)
         if leaves and abs(w @ (t1 * d)) > abs(w @ (t1 * t)):
