@@ -47,9 +47,9 @@ from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hop
 from .restart import point_at, restart
 from .switching import BranchSwitch, SwitchStatus, switch_direction
 
-__all__ = ["Branch", "BranchSwitch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
+__all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
            "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PeriodicOrbitProblem", "PointKind",
            "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
-           "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "point_at", "restart",
-           "start_from_samples", "switch_direction", "SwitchStatus", "tangent", "UserEvent"]
+           "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "start_from_samples",
+           "switch_direction", "tangent", "BranchSwitch", "point_at", "restart", "SwitchStatus", "UserEvent"]

@@ -76,8 +76,9 @@ class StopReason(enum.Enum):
     (a periodic orbit shrank to an equilibrium, i.e. the branch arrived at a Hopf point), ``BAUTIN``
     (a curve of folds of cycles merged into a Hopf point), ``BOGDANOV_TAKENS`` (a Hopf curve of
     equilibria reached zero frequency), ``USER_EVENT`` (a :class:`~.events.UserEvent` with
-    ``stop=True`` was located; it is the branch's last point). Failures (:attr:`ok` False): ``STEP_TOO_SMALL`` (the step was
-    halved below ``ds_min``: the corrector failed or the tangent turned too sharply),
+    ``stop=True`` was located; it is the branch's last point). Failures (:attr:`ok` False):
+    ``STEP_TOO_SMALL`` (the step was halved below ``ds_min``: the corrector failed or the tangent
+    turned too sharply),
     ``CORRECTOR_FAILURE`` (the starting point did not converge; the branch has no points),
     ``MESH_FAILURE`` (the discretisation error estimate exceeded the problem's tolerance).
     """
@@ -344,7 +345,8 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
     <t0, u - u0>_w = 0`` (one iteration when it is already a solution); ``t0`` also orients the first
     tangent. Special points are located by :func:`.events.locate` as soon as a test function changes
     sign; a located :class:`~.events.UserEvent` with ``stop`` set ends the branch at its point
-    (:attr:`StopReason.USER_EVENT`; special points beyond it in that step are dropped). The returned branch's ``status`` says why it ended; a numerical failure (start not
+    (:attr:`StopReason.USER_EVENT`; special points beyond it in that step are dropped). The
+    returned branch's ``status`` says why it ended; a numerical failure (start not
     converged, step below ``ds_min``, a mesh that cannot resolve the solution) also issues a
     :class:`ConvergenceWarning`.
     """
