@@ -26,10 +26,11 @@ from scipy.integrate import solve_ivp
 
 from shimmylib.compendium import auto_demos as demo
 from shimmylib.compendium.auto_demos import REFERENCE
-from shimmylib.engines.continuation import (Collocation, FoldCurve, FoldCurveProblem, HopfCurve, NSCurveProblem,
-                                            PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
+from shimmylib.engines.continuation import (Collocation, EquilibriumProblem, FoldCurve, FoldCurveProblem, HopfCurve,
+                                            NSCurveProblem, PeriodicOrbitProblem, PointKind, Settings, StopReason,
+                                            continuation,
                                             continue_orbits, correct_at, cycles_from_hopf, double_period,
-                                            equilibrium_branch, nontrivial,
+                                            equilibrium_branch, nontrivial, point_at,
                                             start_from_samples, switch_direction)
 
 #: Periods of collocated orbits (ntst 25 to 80, degree 4, mesh adapted or uniform) against shooting.
@@ -117,7 +118,8 @@ def test_ab_cycles_from_the_hopf_point(ab_equilibria):
     problem, branch = runs["r2_2"]
     orbits, cycles = cycles_from_hopf(system, problem, branch.special[0], (0.0, 0.25), ntst=40)
     assert cycles.status is StopReason.BOUNDS
-    u = demo.orbit_at(orbits, cycles, REFERENCE["ab.r3_1.T"].at)
+    _, u, why = point_at(orbits, cycles, REFERENCE["ab.r3_1.T"].at)
+    assert u is not None, why
     assert close(u[orbits.coll.period_index], "ab.r3_1.T", PERIOD_RTOL)
 
 
@@ -148,7 +150,8 @@ def test_plp_cycles_join_the_two_hopf_points_through_two_folds(plp_runs):
     assert close(folds[0].u[orbits.mu_index], "plp.r2_1.LP") and close(folds[1].u[orbits.mu_index], "plp.r2_2.LP")
     for s in folds:  # a fold of cycles: a second multiplier at 1
         assert np.min(np.abs(nontrivial(s.observation["multipliers"]) - 1.0)) < 1e-4
-    u = demo.orbit_at(orbits, cycles, REFERENCE["plp.r2_1.T4"].at, after=folds[0].index)
+    _, u, why = point_at(orbits, cycles, REFERENCE["plp.r2_1.T4"].at, after=folds[0].index)
+    assert u is not None, why
     assert close(u[coll.period_index], "plp.r2_1.T4", PERIOD_RTOL)
 
 
@@ -200,7 +203,8 @@ def test_fhn_hopf_point_locus_and_cycle():
     orbits, cycles = cycles_from_hopf(system, problem, hb, (-0.01, 1.0), ntst=40, ds=0.01, ds_max=0.2)
     assert cycles.status is StopReason.BOUNDS
     assert [s.kind for s in cycles.special] == [PointKind.LPC]  # the canard explosion turns back once
-    u = demo.orbit_at(orbits, cycles, REFERENCE["fhn.r2.T"].at)
+    _, u, why = point_at(orbits, cycles, REFERENCE["fhn.r2.T"].at)
+    assert u is not None, why
     assert close(u[orbits.coll.period_index], "fhn.r2.T", PERIOD_RTOL)
 
 
@@ -213,10 +217,10 @@ def test_pp2_branch_points_fold_and_hopf_point():
     problem, trivial = equilibrium_branch(system, [0.0, 0.0], par, 0, (-0.01, 1.0))
     assert [s.kind for s in trivial.special] == [PointKind.BP] and close(trivial.special[0].u[-1], "pp2.BP1")
     bp = trivial.special[0]
-    d = switch_direction(problem, bp.u, bp.tangent)
-    d = d if d[0] > 0 else -d  # towards u1 > 0
-    prey = continuation(problem, bp.u + 0.02 * d, d, Settings(ds=0.01, ds_max=0.05, max_steps=200,
-                                                              bounds=(-0.01, 1.0)))
+    switch = switch_direction(problem, bp, ds=0.02)  # side 1: along +u1, the largest component
+    assert switch.ok and switch.u[0] > 0, switch.reason
+    prey = continuation(problem, switch.u, switch.tangent, Settings(ds=0.01, ds_max=0.05, max_steps=200,
+                                                                    bounds=(-0.01, 1.0)))
     assert np.allclose([u[1] for u in prey.points], 0.0, atol=1e-12)  # on u2 = 0
     assert [s.kind for s in prey.special][:2] == [PointKind.BP, PointKind.LP]
     assert close(prey.special[0].u[-1], "pp2.BP2") and close(prey.special[1].u[-1], "pp2.LP")
@@ -252,9 +256,25 @@ def test_tor_cycles_fold_and_symmetry_breaking_branch_point(tor_runs):
     assert (lpc.kind, bp.kind) == (PointKind.LPC, PointKind.BP)
     assert close(lpc.u[i], "tor.r2.LP") and close(lpc.u[k], "tor.r2.LP.T", PERIOD_RTOL)
     assert close(np.max(np.abs(lpc.observation["multipliers"])), "tor.r2.LP.mu", MULTIPLIER_RTOL)
-    # at a branch point the corrector's bordered matrix is singular: bracketed by the determinant's
-    # sign, not located to the bracketing tolerance
-    assert close(bp.u[i], "tor.r2.BP")
+    assert bp.located and close(bp.u[i], "tor.r2.BP")
+
+
+def test_tor_branch_point_of_cycles_does_not_depend_on_the_step(tor_runs):
+    """Bisection on the determinant's sign, then the secant of the bordered test across the last
+    bracket: another step size gives the same point to 1e-8 (it gave 2e-3 apart before)."""
+    system, branch, orbits, cycles = tor_runs
+    hopf = next(s for s in branch.special if s.kind == PointKind.HOPF)
+    _, other = cycles_from_hopf(system, branch_problem(system), hopf, (-0.9, -0.4), ntst=25, ds=0.007,
+                                ds_max=0.03, max_steps=40, adapt_every=0)
+    first, second = (next(s for s in b.special if s.kind == PointKind.BP) for b in (cycles, other))
+    assert first.located and second.located
+    assert abs(first.u[orbits.mu_index] - second.u[orbits.mu_index]) < 1e-8
+    assert abs(first.u[orbits.coll.period_index] - second.u[orbits.coll.period_index]) < 1e-8
+
+
+def branch_problem(system):
+    """The equilibrium problem of tor's trivial branch (continued in rn)."""
+    return EquilibriumProblem(system, demo.START["tor"], 0)
 
 
 @pytest.fixture(scope="module")
@@ -262,10 +282,11 @@ def tor_switched(tor_runs):
     """The asymmetric cycles, by branch switching at the symmetry-breaking branch point."""
     _, _, orbits, cycles = tor_runs
     bp = next(s for s in cycles.special if s.kind == PointKind.BP)
-    orbits.coll.set_reference(bp.u)
-    d = switch_direction(orbits, bp.u, bp.tangent)
-    return continue_orbits(orbits, bp.u + 1e-3 * d, d, Settings(ds=0.01, ds_max=0.05, max_steps=40,
-                                                                bounds=(-0.62, -0.4)))
+    switch = switch_direction(orbits, bp, ds=1e-3)
+    assert switch.ok, switch.reason  # the first point lies off the symmetric branch (checked there)
+    assert switch.distance > 0.5e-3
+    return continue_orbits(switch.problem, switch.u, switch.tangent, Settings(ds=0.01, ds_max=0.05, max_steps=40,
+                                                                              bounds=(-0.62, -0.4)))
 
 
 def test_tor_switch_at_the_branch_point_to_torus_and_period_doubling(tor_runs, tor_switched):
@@ -323,8 +344,9 @@ def test_lor_period_doubling_cascade():
     assert close(pd1[0].u[orbits.mu_index], "lor.PD1")
     assert close(pd1[0].observation["multipliers"][-1].real, "lor.PD1.mu", MULTIPLIER_RTOL)
 
-    orbits.coll.set_mesh(first.meshes[pd1[0].index])  # the mesh the PD point was located on
-    doubled, u1, d1 = double_period(orbits, pd1[0].u, 0.5)
+    mesh = orbits.coll.mesh.copy()
+    doubled, u1, d1 = double_period(orbits, pd1[0], 0.5)  # on the mesh the PD point was located on
+    assert np.array_equal(orbits.coll.mesh, mesh)  # the branch's problem is not re-meshed
     second = continue_orbits(doubled, u1, d1, settings)
     pd2 = [s for s in second.special if s.kind == PointKind.PD]
     assert second.status is StopReason.BOUNDS and len(pd2) == 1 and pd2[0].located
