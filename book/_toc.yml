@@ -10,6 +10,7 @@ chapters:
 - file: notebooks/06_integrity
 - file: notebooks/07_design_sweeps
 - file: notebooks/08_tyre_models
+- file: notebooks/10_engines_auto_demos
 - file: notebooks/reproduction
 - file: api/shimmylib/index
   sections:

@@ -31,6 +31,8 @@ MULTIPLIER_RTOL = 1e-6
 DEMOS = ("ab", "pp2", "plp", "fhn", "tor", "lor")
 #: The second parameter of ab's equilibrium runs (AUTO's r2_2 ... r2_6, single-precision values).
 AB_P2 = {"r2_2": 14.0000006, "r2_3": 15.0000007, "r2_4": 16.0000008, "r2_5": 17.0000009, "r2_6": 18.000001}
+#: The ab runs the chapter draws (every run is compared).
+DRAWN_AB = ("r2_2", "r2_6")
 
 
 @dataclass(frozen=True)
@@ -88,11 +90,14 @@ def _equilibrium_curve(label: str, branch: Branch, state: int = 0) -> Curve:
 
 
 def _orbit_curve(label: str, orbits: PeriodicOrbitProblem, branch: Branch) -> Curve:
-    """Parameter against the orbit's size along a branch of periodic orbits."""
+    """Parameter against the orbit's RMS size along a branch of periodic orbits (each point on its mesh)."""
+    def size(u: np.ndarray, mesh) -> float:
+        return orbits.size(u) if mesh is None else orbits.on_mesh(mesh).size(u)
+
     mu = branch.column(orbits.mu_index)
-    size = np.array([orbits.size(u) for u in branch.points])
-    marks = [(s.kind.name, float(s.u[orbits.mu_index]), float(orbits.size(s.u))) for s in branch.special]
-    return Curve(label, mu, size, marks)
+    sizes = np.array([size(u, mesh) for u, mesh in zip(branch.points, branch.meshes)])
+    marks = [(s.kind.name, float(s.u[orbits.mu_index]), size(s.u, s.mesh)) for s in branch.special]
+    return Curve(label, mu, sizes, marks)
 
 
 def _two_parameter_curve(label: str, locus: Branch) -> Curve:
@@ -123,7 +128,7 @@ def ab_runs() -> DemoRun:
         hopf[free] = curve, continuation(curve, z0, t0, Settings(ds=0.01, ds_max=0.2, max_steps=200, bounds=bounds))
     p2, b2 = eq["r2_2"]
     orbits, cycles = cycles_from_hopf(system, p2, b2.special[0], (0.0, 0.25), ntst=40)
-    curves = [_equilibrium_curve(f"equilibria, p2 = {AB_P2[run]:.4g}", b) for run, (_, b) in eq.items()]
+    curves = [_equilibrium_curve(f"equilibria, p2 = {AB_P2[run]:.3g}", eq[run][1]) for run in DRAWN_AB]
     curves += [_orbit_curve("cycles, p2 = 14", orbits, cycles)]
     return DemoRun("ab", {"equilibria": eq, "folds": folds, "hopf": hopf, "cycles": (orbits, cycles)}, curves)
 

@@ -19,6 +19,10 @@ import sympy as sp
 from shimmylib.engines.continuation import Branch
 from shimmylib.engines.system import System, from_sympy
 
+#: Relative tolerance of a value checked against an exact value or an independent SciPy re-solution.
+EXACT_RTOL = 1e-9
+#: Relative tolerance of a value checked against AUTO's own output only.
+AUTO_RTOL = 1e-7
 #: Where the reference file lives relative to the repository (absent on a clone without ``shared/``).
 DEMOS_JSON = "../shared/reference/auto-demos/demos.json"
 
@@ -43,7 +47,7 @@ class Ref:
 
     @property
     def rtol(self) -> float:
-        return 1e-7 if self.kind == "auto" else 1e-9
+        return AUTO_RTOL if self.kind == "auto" else EXACT_RTOL
 
 
 def fhn_hopf_a(b: float, c: float) -> float:
