@@ -9,14 +9,14 @@ their signatures. Both return the problem with the branch, because the problem m
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
 from .arclength import Branch, Settings, continuation
 from .collocation import Collocation
 from .equilibria import EquilibriumProblem
-from .events import SpecialPoint
+from .events import SpecialPoint, UserEvent
 from .field import Field
 from .periodic import PeriodicOrbitProblem, continue_orbits, hopf_guess, start_from_samples
 
@@ -25,7 +25,8 @@ __all__ = ["equilibrium_branch", "cycles_from_hopf"]
 
 def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float], free: int,
                        bounds: tuple[float, float], *, ds: float = 0.01, ds_max: float = 0.05,
-                       max_steps: int = 400, direction: float = 1.0) -> tuple[EquilibriumProblem, Branch]:
+                       max_steps: int = 400, direction: float = 1.0, events: Sequence[UserEvent] = ()
+                       ) -> tuple[EquilibriumProblem, Branch]:
     """The branch of equilibria through ``x0`` at ``par``, continued in ``par[free]``.
 
     Parameters
@@ -44,6 +45,8 @@ def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float],
         First and largest arclength step, and the step budget.
     direction : float
         Sign of the first step in ``par[free]``.
+    events : sequence of UserEvent
+        User points to locate (or stop at), see :attr:`~.arclength.Settings.events`.
 
     Returns
     -------
@@ -53,27 +56,34 @@ def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float],
     problem = EquilibriumProblem(system, par, free)
     t0 = np.zeros(system.n + 1)
     t0[-1] = 1.0 if direction >= 0 else -1.0
-    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds)
+    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, events=tuple(events))
     return problem, continuation(problem, problem.point(x0), t0, settings)
 
 
 def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPoint, bounds: tuple[float, float],
                      *, ntst: int = 40, ncol: int = 4, ds: float = 0.01, ds_max: float = 0.1,
-                     max_steps: int = 300, adapt_every: int = 3, amplitude: float = 1e-3
+                     max_steps: int = 300, adapt_every: int = 3, amplitude: float = 1e-3,
+                     component: int | str | Callable[[np.ndarray], float] = 0, events: Sequence[UserEvent] = ()
                      ) -> tuple[PeriodicOrbitProblem, Branch]:
     """The branch of periodic orbits born at the Hopf point ``hopf`` of an equilibrium branch of ``problem``.
 
     The branch starts from the linear approximation of the small cycles (:func:`.periodic.hopf_guess`)
     of size ``amplitude`` and is continued in the same parameter as the equilibria, within ``bounds``;
-    it ends at another Hopf point (:attr:`~.arclength.StopReason.REACHED_EQUILIBRIUM`), at the bounds or
-    on its step budget. Points carry Floquet multipliers; LPC, PD, NS and BP points are located.
-    ``ntst`` mesh intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every``
-    steps.
+    it ends at another Hopf point (:attr:`~.arclength.StopReason.REACHED_EQUILIBRIUM`: the orbit's RMS
+    size over all states fell below half that of the first orbit), at the bounds or on its step
+    budget. Points carry Floquet multipliers; LPC, PD, NS and BP points are located. ``ntst`` mesh
+    intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every`` steps.
+    ``component`` chooses what each point's ``amplitude`` observation is: the maximum modulus of a
+    state (index or name) or a callable of the densely sampled orbit (see
+    :class:`.periodic.PeriodicOrbitProblem`). ``events``: user points to locate or stop at (e.g. a
+    given period, :attr:`~.arclength.Settings.events`).
     """
     x, par = problem.split(hopf.u)
     coll = Collocation(system, par, [problem.free], ntst=ntst, ncol=ncol)
-    orbits = PeriodicOrbitProblem(coll, min_amplitude=amplitude / 2)
+    orbits = PeriodicOrbitProblem(coll, component)
     tau, xs, T = hopf_guess(system, x, par, amplitude)
     u0, direction = start_from_samples(orbits, tau, xs, T, par, x)
-    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, adapt_every=adapt_every)
+    orbits.min_size = 0.5 * orbits.size(u0)
+    settings = Settings(ds=ds, ds_max=ds_max, max_steps=max_steps, bounds=bounds, adapt_every=adapt_every,
+                        events=tuple(events))
     return orbits, continue_orbits(orbits, u0, direction, settings)
