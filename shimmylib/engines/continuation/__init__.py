@@ -19,6 +19,7 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.events` -- test functions, :class:`PointKind`, location by bracketing;
 * :mod:`.periodic` -- branches of periodic orbits (start from an approximate orbit or a Hopf point);
 * :mod:`.branches` -- equilibrium branches and cycles from a Hopf point in one call;
+* :mod:`.hopf_curve_events` -- generalised Hopf, zero-Hopf and double Hopf points on Hopf curves;
 * :mod:`.codim2` -- curves of folds of cycles and of Neimark-Sacker points in two parameters.
 
 To continue a new system, build it with :func:`shimmylib.engines.system.from_sympy` and call

@@ -27,7 +27,11 @@ solutions of
 unknowns ``z = (x, v, kappa, p_a, p_b)``: at a Hopf point ``kappa = omega^2 > 0`` and ``v`` lies in
 the real two-dimensional eigenspace of ``+- i omega``. The system stays regular through ``kappa = 0``
 (a Bogdanov-Takens point, test function ``BT``); the curve ends there with
-:attr:`~.arclength.StopReason.BOGDANOV_TAKENS` unless ``through_bt`` is set.
+:attr:`~.arclength.StopReason.BOGDANOV_TAKENS` unless ``through_bt`` is set. Generalised Hopf
+(``GH``, ``l1 = 0``, when the field has third derivatives), zero-Hopf (``ZH``) and double Hopf
+(``HH``) points are detected and located with the test functions of :mod:`.hopf_curve_events`; at a
+double Hopf point :meth:`HopfCurve.start` with ``omega=`` the second frequency switches onto the
+other Hopf curve.
 
 All Jacobians are exact: they use the field's second derivatives ``hess`` and ``jac_dpar``. Branch
 points of the curves themselves are not reported.
@@ -197,9 +201,6 @@ class _TwoParameterCurve:
         Jp = [self.jac_dpar(xc, par, k)[:, :, 0] for k in self.free]
         return J, H, fp, Jp
 
-    def _eigenvalues(self, x, par):
-        return np.linalg.eigvals(self.field.jac(x[:, None], par)[:, :, 0])
-
     def accept(self, z, t) -> None:
         return None
 
@@ -290,30 +291,42 @@ class HopfCurve(_TwoParameterCurve):
 
     Unknowns ``z = (x, v, kappa, p_a, p_b)``; :class:`.arclength.Settings` bounds apply to ``p_b``.
     Build the starting point with :meth:`start`. ``through_bt``: continue past a Bogdanov-Takens point
-    onto the neutral-saddle curve (``kappa < 0``) instead of ending there.
+    onto the neutral-saddle curve (``kappa < 0``) instead of ending there. Every point's observation
+    holds ``eigenvalues``, ``kappa``, ``omega``, ``l1`` (nan if the field has no ``d3``), and the
+    remaining spectrum's ``omega_2`` and ``lambda_0`` (:func:`.hopf_curve_events.hopf_curve_observation`);
+    the special points ``GH``, ``ZH``, ``HH`` and ``BT`` carry them.
     """
 
     def __init__(self, field: Field, par: Sequence[float], free: Sequence[int], through_bt: bool = False):
+        from .hopf_curve_events import third_derivatives
+
         self.n_extra = field.n + 1
         super().__init__(field, par, free, "a Hopf curve")
         self.through_bt = bool(through_bt)
+        self.d3 = third_derivatives(field)
         self.c1 = self.c2 = None
 
-    def start(self, x: Sequence[float], par: Sequence[float] | None = None) -> tuple[Array, Array]:
+    def start(self, x: Sequence[float], par: Sequence[float] | None = None, omega: float | None = None
+              ) -> tuple[Array, Array]:
         """``(z0, t0)`` at (or near) a Hopf point ``x`` (parameters ``par``, default this curve's).
 
-        ``v`` is the real part of the eigenvector of the eigenvalue pair nearest the imaginary axis,
-        ``kappa`` its ``(Im lambda)^2``; ``t0`` points along ``+p_b``.
+        ``v`` is the real part of the eigenvector of the eigenvalue pair nearest the imaginary axis
+        (nearest ``i omega`` if ``omega`` is given: at a double Hopf point, ``omega_2`` of the ``HH``
+        point starts the other Hopf curve), ``kappa`` its ``(Im lambda)^2``; ``t0`` points along
+        ``+p_b``.
         """
         x = _state(self.field, x)
         if par is not None:
             self.par = _full_par(par)
+        if omega is not None and not (np.isfinite(omega) and omega > 0):
+            raise ValueError(f"omega must be a positive frequency, got {omega!r}")
         J = self.field.jac(x[:, None], self.par)[:, :, 0]
         lam, vec = np.linalg.eig(J)
         pair = np.flatnonzero(lam.imag > 0)
         if pair.size == 0:
             raise ValueError(f"x: no complex eigenvalue pair at this equilibrium (eigenvalues {lam})")
-        k = int(pair[np.argmin(np.abs(lam[pair].real))])
+        score = np.abs(lam[pair].real) if omega is None else np.abs(lam[pair] - 1j * omega)
+        k = int(pair[np.argmin(score)])
         q = vec[:, k] / vec[np.argmax(np.abs(vec[:, k])), k]  # largest component real
         vr, vi = q.real, q.imag
         self.c1 = vr / (vr @ vr)
@@ -356,12 +369,24 @@ class HopfCurve(_TwoParameterCurve):
         self.c1 = v / (v @ v)  # keeps <c1, v> = 1; <c2, v> = 0 holds with c2 unchanged
 
     def observe(self, z, t) -> dict:
+        from .hopf_curve_events import hopf_curve_observation
+
         x, v, kappa, par = self.split_kappa(z)
-        return {"eigenvalues": self._eigenvalues(x, par), "kappa": kappa,
-                "omega": float(np.sqrt(kappa)) if kappa > 0 else float("nan")}
+        xc = x[:, None]
+        return hopf_curve_observation(self.field.jac(xc, par)[:, :, 0], kappa, self.hess(xc, par)[..., 0],
+                                      None if self.d3 is None else self.d3(xc, par)[..., 0])
 
     def tests(self, obs, t) -> dict:
-        return {PointKind.BT: obs["kappa"]}
+        from .hopf_curve_events import hopf_curve_tests
+
+        return hopf_curve_tests(obs)
+
+    def classify(self, kind, z, t, obs):
+        """Branch points of the curve are not reported; GH, ZH and HH zeros are checked
+        (:func:`.hopf_curve_events.classify`)."""
+        from .hopf_curve_events import classify
+
+        return None if kind == PointKind.BP else classify(kind, obs)
 
     def stop(self, z, obs):
         if obs["kappa"] <= 0 and not self.through_bt:

@@ -38,7 +38,8 @@ class PointKind(enum.StrEnum):
     Equilibria: ``LP`` (fold), ``HOPF``, ``BP`` (branch point); periodic orbits: ``LPC`` (fold of
     cycles), ``NS`` (Neimark-Sacker, torus), ``PD`` (period doubling), ``BP``, and ``HOPF`` where a
     cycle branch arrives at an equilibrium; two-parameter curves: ``TURN`` (the curve turns back in
-    its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens).
+    its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens); on Hopf curves also ``GH``
+    (generalised Hopf, Bautin: ``l1 = 0``), ``ZH`` (zero-Hopf) and ``HH`` (double Hopf).
     """
 
     LP = "LP"
@@ -50,6 +51,9 @@ class PointKind(enum.StrEnum):
     TURN = "turn"
     CUSP = "cusp"
     BT = "BT"
+    GH = "GH"
+    ZH = "ZH"
+    HH = "HH"
 
 
 @dataclass

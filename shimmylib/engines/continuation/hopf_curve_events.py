@@ -1,0 +1,120 @@
+"""Codimension-two points on a curve of Hopf points of equilibria: their test functions and classification.
+
+On a Hopf curve (:class:`.equilibria.HopfCurve`) the Jacobian ``A = f_x`` has the critical pair
+``+- i omega`` (``omega^2 = kappa``); the other ``n - 2`` eigenvalues ``lambda_k`` (the *remaining
+spectrum*) and the normal form decide what happens along it. The test functions, each vanishing
+linearly at its point (Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed., sec. 10.3):
+
+======  ===================================================  =======================================
+``GH``  ``l1``, the first Lyapunov coefficient               generalised Hopf (Bautin) point
+``ZH``  ``prod_k lambda_k`` (sign times smallest modulus)    zero-Hopf: a real eigenvalue crosses 0
+``HH``  ``prod_{k<l} (lambda_k + lambda_l)`` (likewise)      double Hopf: a second pair crosses the axis
+``BT``  ``kappa``                                            Bogdanov-Takens (``omega -> 0``)
+======  ===================================================  =======================================
+
+(``BT`` is :class:`.equilibria.HopfCurve`'s own test.) ``l1`` comes from
+:func:`shimmylib.engines.normal_form.first_lyapunov_coefficient` with the field's exact second and
+third derivatives; it has poles where ``A`` is singular or ``2 i omega`` is an eigenvalue (a
+zero-Hopf point, a 1:2 resonance), through which it also changes sign: :func:`classify` keeps a
+``GH`` zero only where ``|l1|`` is small, and a ``ZH`` / ``HH`` zero only where the vanishing factor
+belongs to a real eigenvalue / a complex pair (not a neutral saddle ``lambda_k + lambda_l = 0``).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from ..normal_form import first_lyapunov_coefficient, multilinear_forms
+from .equilibria import hopf_test, signed_smallest_factor
+from .events import PointKind
+
+__all__ = ["GH_TOL", "classify", "hopf_curve_observation", "hopf_curve_tests", "remaining_spectrum",
+           "third_derivatives"]
+
+Array = np.ndarray
+
+#: Largest ``|l1|`` at a located zero of the ``GH`` test that is kept as a Bautin point (a sign
+#: change through a pole of ``l1`` ends with ``|l1|`` large).
+GH_TOL = 1e-6
+
+#: Imaginary parts below this count as a real eigenvalue.
+_IMAG_TOL = 1e-8
+
+
+def remaining_spectrum(lam: Array, kappa: float) -> Array:
+    """The eigenvalues ``lam`` (shape ``(n,)``) without the critical pair ``+- sqrt(-kappa)``
+    (``+- i omega`` for ``kappa = omega^2 > 0``); shape ``(n - 2,)``."""
+    target = np.sqrt(complex(-kappa))
+    first = int(np.argmin(np.abs(lam - target)))
+    rest = np.delete(lam, first)
+    second = int(np.argmin(np.abs(rest + target)))
+    return np.delete(rest, second)
+
+
+def hopf_curve_observation(A: Array, kappa: float, D2: Array, D3: Array | None) -> dict:
+    """Per-point data of a Hopf curve at the Jacobian ``A`` (``(n, n)``).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        The Jacobian at the equilibrium.
+    kappa : float
+        ``omega^2`` of the critical pair.
+    D2, D3 : ndarray, shapes (n, n, n) and (n, n, n, n)
+        Second and third derivatives of the field there; ``D3`` None: ``l1`` is not computed.
+
+    Returns
+    -------
+    dict
+        ``eigenvalues`` (n,), ``remaining`` (n - 2,), ``omega`` (nan for ``kappa <= 0``), ``l1``
+        (nan without ``D3`` or for ``kappa <= 0``), ``omega_2`` (the smallest positive imaginary part
+        of a remaining eigenvalue nearest the axis, the second frequency at a double Hopf point; nan
+        if none) and ``lambda_0`` (the real remaining eigenvalue nearest 0; nan if none).
+    """
+    lam = np.linalg.eigvals(A)
+    rest = remaining_spectrum(lam, kappa)
+    omega = float(np.sqrt(kappa)) if kappa > 0 else float("nan")
+    l1 = float("nan")
+    if D3 is not None and kappa > 0:
+        with np.errstate(all="ignore"):
+            l1 = float(first_lyapunov_coefficient(A, *multilinear_forms(D2, D3), omega=omega).l1)
+    pairs = rest[rest.imag > _IMAG_TOL]
+    real = rest[np.abs(rest.imag) <= _IMAG_TOL].real
+    omega_2 = float(pairs[np.argmin(np.abs(pairs.real))].imag) if pairs.size else float("nan")
+    lambda_0 = float(real[np.argmin(np.abs(real))]) if real.size else float("nan")
+    return {"eigenvalues": lam, "remaining": rest, "kappa": float(kappa), "omega": omega, "l1": l1,
+            "omega_2": omega_2, "lambda_0": lambda_0}
+
+
+def hopf_curve_tests(obs: dict) -> dict[str, float]:
+    """The ``GH`` (if ``l1`` is known), ``ZH``, ``HH`` and ``BT`` test functions of an observation
+    made by :func:`hopf_curve_observation`."""
+    rest = obs["remaining"]
+    tests = {PointKind.ZH: signed_smallest_factor(rest), PointKind.HH: hopf_test(rest),
+             PointKind.BT: obs["kappa"]}
+    if np.isfinite(obs["l1"]):
+        tests[PointKind.GH] = obs["l1"]
+    return tests
+
+
+def classify(kind: str, obs: dict) -> str | None:
+    """``kind`` if the located zero is the point it names, else None (a pole of ``l1``, a neutral
+    saddle in the remaining spectrum); other kinds pass unchanged."""
+    rest = obs["remaining"]
+    if kind == PointKind.GH:
+        return kind if abs(obs["l1"]) < GH_TOL else None
+    if kind == PointKind.ZH:
+        return kind if abs(rest[np.argmin(np.abs(rest))].imag) <= _IMAG_TOL else None
+    if kind == PointKind.HH:
+        i, j = np.triu_indices(rest.size, 1)
+        k = int(np.argmin(np.abs(rest[i] + rest[j])))
+        return kind if abs(rest[i[k]].imag) > _IMAG_TOL and abs(rest[i[k]] - np.conj(rest[j[k]])) < 1e-6 else None
+    return kind
+
+
+def third_derivatives(field) -> Callable | None:
+    """The field's ``d3(x, par) -> (n, n, n, n, K)`` if it has one (a System does), else None."""
+    d3 = getattr(field, "d3", None)
+    return d3 if callable(d3) else None

@@ -1,0 +1,102 @@
+"""Codimension-two points on Hopf curves of equilibria, on systems whose answers are closed forms.
+
+Each system has the Hopf curve ``mu = nu^2`` (a rotation block ``(mu - nu^2) +- i``) and one more
+ingredient whose zero is known exactly: a cubic coefficient affine in ``nu`` (a Bautin point), a real
+eigenvalue ``mu - 1/4`` (zero-Hopf), a second rotation block ``(mu - 1/4) +- i sqrt(2)`` (double
+Hopf); the Takens-Bogdanov normal form gives the Bogdanov-Takens point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from shimmylib.engines.continuation import HopfCurve, PointKind, Settings, StopReason, continuation
+from shimmylib.engines.system import from_sympy
+
+x, y, w, x2, y2, mu, nu = sp.symbols("x y w x2 y2 mu nu")
+SETTINGS = Settings(ds=0.05, ds_max=0.1, bounds=(-1.0, 0.8), max_steps=200)
+
+
+def _curve(system):
+    """The Hopf curve from the Hopf point at the origin, (mu, nu) = (0, 0), towards nu > 0."""
+    curve = HopfCurve(system, [0.0, 0.0], (0, 1))
+    z0, t0 = curve.start(np.zeros(system.n))
+    return curve, continuation(curve, z0, t0, SETTINGS)
+
+
+def _only(locus, kind):
+    points = [s for s in locus.special if s.kind == kind]
+    assert len(points) == 1 and points[0].located, [(s.kind, s.u[-2:]) for s in locus.special]
+    return points[0]
+
+
+def test_bautin_point_where_the_cubic_coefficient_vanishes():
+    """z' = ((mu - nu^2) + i) z + (nu - 0.3) z |z|^2 - z |z|^4: l1 = 2 (nu - 0.3) exactly (omega = 1, the
+    normalisation <q, q> = 1), so the Bautin point is (mu, nu) = (0.09, 0.3)."""
+    r2, g = x**2 + y**2, mu - nu**2
+    c = (nu - sp.Rational(3, 10)) * r2 - r2**2
+    system = from_sympy([x, y], [mu, nu], [g * x - y + c * x, x + g * y + c * y], name="bautin_affine_l1")
+    curve, locus = _curve(system)
+    assert locus.status is StopReason.BOUNDS
+    nus = np.array([p[-1] for p in locus.points])
+    assert np.allclose([o["l1"] for o in locus.observations], 2 * (nus - 0.3), atol=1e-10)
+    gh = _only(locus, PointKind.GH)
+    assert gh.u[-2:] == pytest.approx([0.09, 0.3], abs=1e-10)
+    assert abs(gh.observation["l1"]) < 1e-10 and gh.observation["omega"] == pytest.approx(1.0, abs=1e-10)
+    assert not [s for s in locus.special if s.kind in (PointKind.ZH, PointKind.HH, PointKind.BT)]
+
+
+def test_zero_hopf_point_where_the_real_eigenvalue_crosses_zero():
+    """Eigenvalues (mu - nu^2) +- i and mu - 1/4 (block triangular): ZH at (1/4, 1/2). The quadratic
+    coupling gives l1 a pole there, whose sign change is not a Bautin point."""
+    g = mu - nu**2
+    system = from_sympy([x, y, w], [mu, nu], [g * x - y + x * w, x + g * y, (mu - sp.Rational(1, 4)) * w + x**2],
+                        name="zero_hopf_triangular")
+    _, locus = _curve(system)
+    zh = _only(locus, PointKind.ZH)
+    assert zh.u[-2:] == pytest.approx([0.25, 0.5], abs=1e-10)
+    assert abs(zh.observation["lambda_0"]) < 1e-10
+    assert not [s for s in locus.special if s.kind == PointKind.GH]
+
+
+def _double_hopf():
+    g, h = mu - nu**2, mu - sp.Rational(1, 4)
+    s2 = sp.sqrt(2)
+    return from_sympy([x, y, x2, y2], [mu, nu],
+                      [g * x - y + x2**2, x + g * y, h * x2 - s2 * y2 + x * y, s2 * x2 + h * y2], name="double_hopf")
+
+
+def test_double_hopf_point_and_switching_onto_the_other_hopf_curve():
+    """Pairs (mu - nu^2) +- i and (mu - 1/4) +- i sqrt(2): HH at (1/4, 1/2) with omega_2 = sqrt(2); the
+    other Hopf curve, started there with omega = omega_2, is mu = 1/4 with kappa = 2 and meets the first
+    again at nu = -1/2."""
+    system = _double_hopf()
+    curve, locus = _curve(system)
+    hh = _only(locus, PointKind.HH)
+    assert hh.u[-2:] == pytest.approx([0.25, 0.5], abs=1e-10)
+    assert hh.observation["omega_2"] == pytest.approx(np.sqrt(2), abs=1e-9)
+    other = HopfCurve(system, curve.split(hh.u)[2], (0, 1))
+    z0, t0 = other.start(hh.u[:4], omega=hh.observation["omega_2"])
+    second = continuation(other, z0, -t0, SETTINGS)
+    assert second.status is StopReason.BOUNDS and second.points[-1][-1] < -0.9
+    assert np.allclose([p[-2] for p in second.points], 0.25, atol=1e-10)
+    assert np.allclose([o["kappa"] for o in second.observations], 2.0, atol=1e-10)
+    crossings = [s for s in second.special if s.kind == PointKind.HH and s.u[-1] < 0]
+    assert len(crossings) == 1 and crossings[0].u[-1] == pytest.approx(-0.5, abs=1e-10)
+    assert crossings[0].observation["omega_2"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_bogdanov_takens_point_of_the_takens_bogdanov_normal_form():
+    """x' = y, y' = b1 + b2 x + x^2 - x y: the Hopf curve b1 = 0, b2 < 0 (omega^2 = -b2) reaches the BT
+    point at the origin, located there with omega -> 0; no other codimension-two point on the way."""
+    b1, b2 = sp.symbols("b1 b2")
+    system = from_sympy([x, y], [b1, b2], [y, b1 + b2 * x + x**2 - x * y], name="takens_bogdanov")
+    curve = HopfCurve(system, [0.0, -1.0], (0, 1))
+    z0, t0 = curve.start([0.0, 0.0])
+    locus = continuation(curve, z0, t0, Settings(ds=0.05, ds_max=0.2, bounds=(-2.0, 1.0)))
+    assert locus.status is StopReason.BOGDANOV_TAKENS
+    bt = _only(locus, PointKind.BT)
+    assert np.allclose(bt.u[-2:], 0.0, atol=1e-10) and abs(bt.observation["kappa"]) < 1e-10
+    assert [s.kind for s in locus.special] == [PointKind.BT]
