@@ -1,29 +1,36 @@
-"""Curves of folds of cycles and of Neimark-Sacker points in two parameters.
+"""Curves of folds of cycles, period doublings and Neimark-Sacker points in two parameters.
 
-Fold of cycles (LPC) -- minimally augmented system. With ``z = (X, T, mu, nu)`` and ``A = G_{(X,T)}``
-the square Jacobian of the collocation system with respect to the orbit and its period, the scalar
-``g(z)`` is defined by the bordered solve
+Fold of cycles (LPC) and period doubling (PD) -- minimally augmented systems. With ``z = (X, T, mu, nu)``
+and ``A(z)`` a square operator of the linearised collocation equations, the scalar ``g(z)`` is defined
+by the bordered solve
 
 .. math::
 
     \\begin{pmatrix} A & b \\\\ c^T & 0 \\end{pmatrix} \\begin{pmatrix} v \\\\ g \\end{pmatrix}
     = \\begin{pmatrix} 0 \\\\ 1 \\end{pmatrix},
 
-and ``g = 0`` exactly where ``A`` is singular, i.e. at a fold of cycles. The curve ``G(z) = 0,
-g(z) = 0`` is followed by pseudo-arclength continuation; the gradient ``g_z = -w^T A_z v`` (``w`` from
-the transposed bordered system) is assembled exactly from the field's second derivatives and the
-parameter derivatives of its Jacobian. The borders ``b, c`` are refreshed with ``w, v`` after every
-step.
+and ``g = 0`` exactly where ``A`` is singular. For a fold of cycles ``A = G_{(X,T)}``, the Jacobian of
+the collocation system with respect to the orbit and its period; for a period doubling ``A`` is the
+linearised collocation operator ``v' - T f_x(x) v`` with the antiperiodic boundary condition
+``v(0) + v(1) = 0`` (:meth:`.Collocation.floquet_factor`), singular exactly where -1 is a Floquet
+multiplier. The curve ``G(z) = 0, g(z) = 0`` is followed by pseudo-arclength continuation; the
+gradient ``g_z = -w^T A_z v`` (``w`` from the transposed bordered system) is assembled exactly from
+the field's second derivatives and the parameter derivatives of its Jacobian. The borders ``b, c``
+are refreshed with ``w, v`` after every step. :meth:`FoldCurveProblem.from_point` and
+:meth:`PDCurveProblem.from_point` start a curve at a located ``LPC`` / ``PD`` point of any branch of
+cycles, the second parameter named.
 
 Neimark-Sacker (NS) -- the zero set of the smooth test function ``|m|^2 - 1`` of the complex pair of
 Floquet multipliers nearest the unit circle, as a curve in the ``(mu, nu)`` plane. Away from folds
 the orbit is a smooth function of ``(mu, nu)``: each evaluation corrects the orbit at fixed
 parameters from a nearby one, and the gradient in the plane is taken by forward differences.
+:meth:`NSCurveProblem.from_point` starts it at a located ``NS`` point.
 
 References
 ----------
 W. Govaerts, *Numerical Methods for Bifurcations of Dynamical Equilibria*, SIAM (2000), ch. 3-4
-(minimally augmented systems).
+(minimally augmented systems); E. J. Doedel, W. Govaerts, Yu. A. Kuznetsov, "Computation of periodic
+solution bifurcations in ODEs using bordered systems", SIAM J. Numer. Anal. 41 (2003) 401-435.
 """
 
 from __future__ import annotations
@@ -33,58 +40,92 @@ import numpy as np
 from . import floquet
 from .arclength import SolveFailure, Settings, StopReason, correct
 from .collocation import Collocation
-from .events import PointKind
+from .events import PointKind, SpecialPoint
 from .field import second_derivatives
 from .periodic import PeriodicOrbitProblem
 
-__all__ = ["FoldCurveProblem", "NSCurveProblem"]
+__all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "parameter_index"]
 
 
-class FoldCurveProblem:
-    """Folds of cycles in the free parameters ``(mu, nu) = coll.free`` (a two-parameter Collocation).
+def parameter_index(field, k: int | str, size: int, name: str = "nu") -> int:
+    """Index of parameter ``k`` (a name of ``field``, e.g. a System's, or an index below ``size``);
+    :class:`ValueError` naming ``name`` otherwise."""
+    if isinstance(k, str):
+        if not hasattr(field, "param_index"):
+            raise ValueError(f"{name}: the field has no parameter names; give an index, got {k!r}")
+        return int(field.param_index(k))
+    if not isinstance(k, (int, np.integer)) or isinstance(k, bool) or not 0 <= k < size:
+        raise ValueError(f"{name} must be a parameter name or an index in 0..{size - 1}, got {k!r}")
+    return int(k)
 
-    The continuation parameter (``mu_index``, bounds of :class:`.Settings`) is ``nu``. Test function
-    ``TURN`` (the ``nu`` component of the tangent) marks where the curve turns back in ``nu``, e.g. a
-    cusp of cycles seen in the parameter plane. ``stop`` ends the curve with
-    :attr:`~.arclength.StopReason.BAUTIN` when the orbit shrinks below ``min_amplitude`` (the fold of
-    cycles merging into a Hopf point: a Bautin point).
+
+def _two_parameter_start(problem: PeriodicOrbitProblem, point: SpecialPoint, kind: PointKind, nu: int | str,
+                         mesh: np.ndarray | None) -> tuple[Collocation, np.ndarray, np.ndarray]:
+    """The Collocation with the free parameters ``(mu, nu)`` on the mesh of ``point`` (default the
+    branch's current one), the point's orbit in its layout, and the unit ``+nu`` direction."""
+    if not isinstance(point, SpecialPoint) or point.kind != kind:
+        raise ValueError(f"point must be a located {kind} point of a branch of cycles, got "
+                         f"{getattr(point, 'kind', type(point).__name__)!r}")
+    coll = problem.coll
+    index = parameter_index(coll.field, nu, coll.par.size)
+    if index == coll.free[0]:
+        raise ValueError(f"nu must differ from the branch's parameter (index {index})")
+    X, T, par = coll.split(point.u)
+    two = Collocation(coll.field, par, (coll.free[0], index), ntst=coll.ntst, ncol=coll.ncol,
+                      mesh=coll.mesh if mesh is None else mesh)
+    z0 = two.join(X, T, par)
+    t0 = np.zeros_like(z0)
+    t0[two.parameter_index(1)] = 1.0
+    return two, z0, t0
+
+
+class _MinimallyAugmentedCurve:
+    """Shared machinery of the minimally augmented curves of cycles (see the module docstring).
+
+    Subclasses give ``n_null`` (the size of ``v``), :meth:`_bordered_factor` (the bordered ``A`` at
+    ``z``) and :meth:`_period_part` (the period component of ``v``, 0 where ``v`` has none).
     """
 
-    def __init__(self, coll: Collocation, component: int = 0, min_amplitude: float = 0.0):
+    kind: PointKind
+    n_null: int
+
+    def __init__(self, coll: Collocation, component: int, what: str):
         if len(coll.free) != 2:
-            raise ValueError("a fold curve needs a Collocation with two free parameters")
-        self.hess, self.jac_dpar = second_derivatives(coll.field, "a fold-of-cycles curve")
-        self.coll, self.component, self.min_amplitude = coll, int(component), float(min_amplitude)
+            raise ValueError(f"coll: {what} needs a Collocation with two free parameters, got {coll.free}")
+        self.hess, self.jac_dpar = second_derivatives(coll.field, what)
+        self.coll, self.component = coll, int(component)
         self.mu_index = coll.parameter_index(1)
-        self.n_orbit = coll.period_index + 1  # columns of A: nodes and period
         self.b = self.c = None
         self._last: tuple[bytes, tuple[np.ndarray, np.ndarray, float]] | None = None  # _bordered at one z
+
+    @classmethod
+    def from_point(cls, problem: PeriodicOrbitProblem, point: SpecialPoint, nu: int | str,
+                   mesh: np.ndarray | None = None, **options) -> tuple["_MinimallyAugmentedCurve", np.ndarray,
+                                                                        np.ndarray]:
+        """``(curve, z0, t0)`` at a located point of a branch of ``problem``, the second free
+        parameter ``nu`` (its name or index).
+
+        The curve's Collocation has the free parameters ``(mu, nu)`` (``mu`` the branch's) on
+        ``mesh`` (default the branch problem's current mesh: that of ``point`` unless the branch
+        adapted its mesh after it); ``options`` go to the constructor. ``t0`` points along ``+nu``
+        (pass ``-t0`` to :func:`.arclength.continuation` for the other direction).
+        """
+        coll, z0, t0 = _two_parameter_start(problem, point, cls.kind, nu, mesh)
+        curve = cls(coll, problem.component, **options)
+        curve.initialise(z0)
+        return curve, z0, t0
 
     @property
     def weights(self) -> np.ndarray:
         return self.coll.weights
-
-    def initialise(self, z: np.ndarray) -> None:
-        """Borders from approximate null vectors of ``A`` and ``A^T`` at (or near) a fold."""
-        self.coll.set_reference(z)
-        lu = self.coll.factor(z, parameters=False)
-        rng = np.random.default_rng(0)
-        r = rng.standard_normal(self.n_orbit)
-        v = lu.solve(r)
-        v = lu.solve(v / np.linalg.norm(v))
-        w = lu.solve(r, trans="T")
-        w = lu.solve(w / np.linalg.norm(w), trans="T")
-        self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
-        self._last = None
 
     def _bordered(self, z):
         """``(v, w, g)`` of the bordered system at ``z`` (kept for the last ``z``: the residual and the
         Jacobian of a Newton step share it)."""
         key = np.asarray(z, dtype=float).tobytes() + self.coll.par.tobytes()
         if self._last is None or self._last[0] != key:
-            lu = self.coll.factor(z, rows=np.append(self.c, 0.0)[None, :], columns=self.b[:, None],
-                                  parameters=False)
-            rhs = np.zeros(self.n_orbit + 1)
+            lu = self._bordered_factor(z)
+            rhs = np.zeros(self.n_null + 1)
             rhs[-1] = 1.0
             vg, wg = lu.solve(rhs), lu.solve(rhs, trans="T")
             self._last = (key, (vg[:-1], wg[:-1], vg[-1]))
@@ -111,7 +152,7 @@ class FoldCurveProblem:
         xc = coll.at_gauss(X)[0]
         flat = xc.reshape(-1, n).T
         vc = coll.at_gauss(v[: n * M].reshape(M, n))[0].reshape(-1, n).T  # (n, K)
-        vT = v[n * M]
+        vT = self._period_part(v)
         wc = w[: n * coll.ntst * coll.ncol].reshape(-1, n).T  # collocation rows, (n, K)
         J = np.moveaxis(coll.linearisation(z, 0)[0].reshape(-1, n, n), 0, -1)  # (n, n, K), as factorised
         H = self.hess(flat, par)
@@ -144,6 +185,45 @@ class FoldCurveProblem:
     def tests(self, obs, t) -> dict[str, float]:
         return {PointKind.TURN: float(t[self.mu_index])}
 
+
+class FoldCurveProblem(_MinimallyAugmentedCurve):
+    """Folds of cycles in the free parameters ``(mu, nu) = coll.free`` (a two-parameter Collocation).
+
+    The continuation parameter (``mu_index``, bounds of :class:`.Settings`) is ``nu``. Test function
+    ``TURN`` (the ``nu`` component of the tangent) marks where the curve turns back in ``nu``, e.g. a
+    cusp of cycles seen in the parameter plane. ``stop`` ends the curve with
+    :attr:`~.arclength.StopReason.BAUTIN` when the orbit shrinks below ``min_amplitude`` (the fold of
+    cycles merging into a Hopf point: a Bautin point). Start it with :meth:`initialise` at (or near)
+    a fold, or with :meth:`from_point` at an ``LPC`` point of a branch.
+    """
+
+    kind = PointKind.LPC
+
+    def __init__(self, coll: Collocation, component: int = 0, min_amplitude: float = 0.0):
+        super().__init__(coll, component, "a fold-of-cycles curve")
+        self.min_amplitude = float(min_amplitude)
+        self.n_orbit = self.n_null = coll.period_index + 1  # columns of A: nodes and period
+
+    def initialise(self, z: np.ndarray) -> None:
+        """Borders from approximate null vectors of ``A`` and ``A^T`` at (or near) a fold."""
+        self.coll.set_reference(z)
+        lu = self.coll.factor(z, parameters=False)
+        rng = np.random.default_rng(0)
+        r = rng.standard_normal(self.n_orbit)
+        v = lu.solve(r)
+        v = lu.solve(v / np.linalg.norm(v))
+        w = lu.solve(r, trans="T")
+        w = lu.solve(w / np.linalg.norm(w), trans="T")
+        self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
+        self._last = None
+
+    def _bordered_factor(self, z):
+        return self.coll.factor(z, rows=np.append(self.c, 0.0)[None, :], columns=self.b[:, None],
+                                parameters=False)
+
+    def _period_part(self, v: np.ndarray) -> float:
+        return v[self.coll.n * self.coll.n_nodes]
+
     def stop(self, z, obs) -> tuple[StopReason, str] | None:
         if obs["amplitude"] < self.min_amplitude:
             return (StopReason.BAUTIN,
@@ -151,20 +231,58 @@ class FoldCurveProblem:
         return None
 
 
+class PDCurveProblem(_MinimallyAugmentedCurve):
+    """Period-doubling points in the free parameters ``(mu, nu) = coll.free`` (a two-parameter
+    Collocation), by the minimally augmented system of the antiperiodic operator.
+
+    Unknowns ``z = (X, T, mu, nu)`` as for :class:`FoldCurveProblem`; the continuation parameter is
+    ``nu``; test function ``TURN``. Start it with :meth:`initialise` at (or near) a period doubling,
+    or with :meth:`from_point` at a ``PD`` point of a branch. Each point's observation has its
+    ``multipliers`` (one of them -1 to the curve's accuracy), ``amplitude`` and ``period``.
+    """
+
+    kind = PointKind.PD
+
+    def __init__(self, coll: Collocation, component: int = 0):
+        super().__init__(coll, component, "a period-doubling curve")
+        self.n_null = coll.n * coll.n_nodes  # a perturbation's node values
+
+    def initialise(self, z: np.ndarray, rounds: int = 3) -> None:
+        """Borders from approximate null vectors of ``A`` and ``A^T`` at (or near) a period doubling:
+        ``rounds`` bordered solves, each from the previous null vectors (the first from random
+        borders)."""
+        self.coll.set_reference(z)
+        rng = np.random.default_rng(0)
+        self.c, self.b = rng.standard_normal(self.n_null), rng.standard_normal(self.n_null)
+        for _ in range(rounds):
+            self._last = None
+            v, w, _ = self._bordered(z)
+            self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
+        self._last = None
+
+    def _bordered_factor(self, z):
+        return self.coll.floquet_factor(z, -1.0, self.b[:, None], np.append(self.c, 0.0)[None, :])
+
+    def _period_part(self, v: np.ndarray) -> float:
+        return 0.0
+
+
 class NSCurveProblem:
     """Zero set of the NS test function in the plane of ``(mu, nu) = (par[coll.free[0]], par[index_nu])``.
 
     Unknowns ``u = (mu, nu)``. ``coll`` has the single free parameter ``mu`` and holds the orbit
     ``z`` of the last accepted point; each evaluation fixes both parameters and corrects the orbit.
-    The continuation parameter is ``nu``. ``scale`` gives the typical size of a unit step in each
-    parameter (the arclength uses ``(d mu / scale_0)^2 + (d nu / scale_1)^2``).
+    The continuation parameter is ``nu`` (``index_nu``: its name or index). ``scale`` gives the
+    typical size of a unit step in each parameter (the arclength uses
+    ``(d mu / scale_0)^2 + (d nu / scale_1)^2``). :meth:`from_point` starts it at an ``NS`` point.
     """
 
-    def __init__(self, coll: Collocation, z: np.ndarray, index_nu: int, component: int = 0,
+    def __init__(self, coll: Collocation, z: np.ndarray, index_nu: int | str, component: int = 0,
                  scale: tuple[float, float] = (1.0, 1.0), settings: Settings = Settings(max_iter=12)):
         if len(coll.free) != 1:
             raise ValueError("the NS curve needs a Collocation with one free parameter")
-        self.coll, self.index_nu, self.component, self.settings = coll, int(index_nu), int(component), settings
+        index_nu = parameter_index(coll.field, index_nu, coll.par.size, "index_nu")
+        self.coll, self.index_nu, self.component, self.settings = coll, index_nu, int(component), settings
         self.orbits = PeriodicOrbitProblem(coll, component)
         self.z = z.copy()
         self.coll.set_reference(z)
@@ -172,6 +290,20 @@ class NSCurveProblem:
         self.weights = 1.0 / np.asarray(scale, dtype=float) ** 2
         self.steps = 1e-6 * np.asarray(scale, dtype=float)
         self._cache: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
+
+    @classmethod
+    def from_point(cls, problem: PeriodicOrbitProblem, point: SpecialPoint, nu: int | str,
+                   mesh: np.ndarray | None = None, **options) -> tuple["NSCurveProblem", np.ndarray, np.ndarray]:
+        """``(curve, u0, t0)`` at a located ``NS`` point of a branch of ``problem``, the second
+        parameter ``nu`` (its name or index); ``u0 = (mu, nu)`` there and ``t0`` the unit ``+nu``
+        direction. The curve's orbits live on a copy of the branch's Collocation on ``mesh`` (default
+        the branch problem's current mesh); ``options`` (``scale``, ``settings``) go to the
+        constructor."""
+        two, z, _ = _two_parameter_start(problem, point, PointKind.NS, nu, mesh)
+        X, T, par = two.split(z)
+        one = Collocation(two.field, par, two.free[:1], ntst=two.ntst, ncol=two.ncol, mesh=two.mesh)
+        curve = cls(one, one.join(X, T, par), two.free[1], problem.component, **options)
+        return curve, par[list(two.free)], np.array([0.0, 1.0]) / np.sqrt(curve.weights[1])
 
     def orbit(self, u, guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The corrected orbit and its multipliers at parameters ``u = (mu, nu)``.

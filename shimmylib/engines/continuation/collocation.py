@@ -339,6 +339,45 @@ class Collocation:
         self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)
         return lu
 
+    def floquet_factor(self, u: Array, sigma: float, columns: Array, rows: Array) -> "CondensedLU":
+        """Factors of the linearised collocation operator at ``u`` with the boundary condition
+        ``sigma v(0) - v(1) = 0``, bordered by ``k`` columns and rows.
+
+        The matrix acts on ``(V, y)``, ``V`` the node values of a perturbation ``v`` (``n * n_nodes``)
+        and ``y`` (``k`` scalars); its rows are ``v'(tau_c) - T f_x(x(tau_c)) v(tau_c)`` at the
+        collocation points, then the ``n`` boundary rows, then ``rows``. ``sigma = -1``: singular
+        exactly where the (collocation) monodromy matrix has the multiplier -1 (a period doubling);
+        ``sigma = 1`` is the periodic problem without period and phase.
+
+        Parameters
+        ----------
+        u : array (n_unknowns,)
+        sigma : float
+        columns : array (n * n_nodes, k)
+            The border columns over the collocation and boundary rows.
+        rows : array (k, n * n_nodes + k)
+            The border rows.
+        """
+        n, M, N, m = self.n, self.n_nodes, self.ntst, self.ncol
+        columns, rows = np.asarray(columns, dtype=float), np.atleast_2d(np.asarray(rows, dtype=float))
+        k = columns.shape[1] if columns.ndim == 2 else -1
+        if columns.shape != (n * M, k) or rows.shape != (k, n * M + k):
+            raise ValueError(f"columns must have shape ({n * M}, k) and rows (k, {n * M} + k), "
+                             f"got {columns.shape} and {rows.shape}")
+        C = columns[: n * N * m].reshape(N, m * n, k)
+        B = np.zeros((n + k, n * M + k))
+        B[:n, :n] = sigma * np.eye(n)
+        B[:n, n * (M - 1): n * M] = -np.eye(n)
+        B[:n, n * M:] = columns[n * N * m:]
+        B[n:] = rows
+        last = self._last_factor
+        if last is not None and np.array_equal(last[0], u) and np.array_equal(last[1], self.par):
+            return last[2].rebordered(C, B)  # the same collocation blocks
+        J, T, _, _ = self.linearisation(u, 0)
+        lu = CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B)
+        self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)  # its blocks serve factor()
+        return lu
+
     def condensed(self, u: Array, rtol: float = 1e-9) -> "CondensedLU":
         """The condensation at ``u``, for its local maps: the last :meth:`factor` if it was made at
         these parameters and mesh and at ``u`` to within ``rtol`` (relative to ``1 + |u|_inf``: the

@@ -1,0 +1,129 @@
+"""Two-parameter curves of period doublings and of Neimark-Sacker points, on systems whose Floquet
+multipliers are closed forms.
+
+The unit-circle cycle ``(u, v) = (cos omega t, sin omega t)`` of ``u' = u - omega v - u r^2``,
+``v' = omega u + v - v r^2`` (``omega = 1 + b``, period ``T = 2 pi / omega``) drives a linear system
+in ``y`` that does not act back:
+
+* period doubling: ``y' = [beta_bar I + delta [[u, v], [v, -u]] + omega/2 [[0, -1], [1, 0]]] y`` is
+  ``z' = diag(beta_1, beta_2) z`` in the frame rotating by half the cycle's phase,
+  ``y = R(omega t / 2) z`` (``beta_bar``, ``delta`` the mean and half difference of ``beta_1, beta_2``),
+  so after one period ``y(T) = R(pi) exp(B T) y(0)``: the multipliers ``-exp(beta_i T)``. With
+  ``beta_1 = a + b^2 - 1`` the period doublings lie on the parabola ``a = 1 - b^2``;
+* torus: ``y' = [[beta, -gamma], [gamma, beta]] y`` has the multipliers ``exp((beta +- i gamma) T)``,
+  a Neimark-Sacker point at ``beta = a + b^2 - 1 = 0``, the same parabola.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from shimmylib.engines.continuation import (Collocation, NSCurveProblem, PDCurveProblem, PeriodicOrbitProblem,
+                                            PointKind, Settings, StopReason, continuation, continue_orbits,
+                                            start_from_samples)
+from shimmylib.engines.system import from_sympy
+
+u, v, y1, y2, a, b = sp.symbols("u v y1 y2 a b")
+OMEGA = 1 + b
+BETA_2, GAMMA = -1, sp.Rational(3, 10)
+
+
+def _oscillator():
+    r2 = u**2 + v**2
+    return [u - OMEGA * v - u * r2, OMEGA * u + v - v * r2]
+
+
+def _pd_system():
+    beta_1 = a + b**2 - 1
+    mean, half = (beta_1 + BETA_2) / 2, (beta_1 - BETA_2) / 2
+    return from_sympy([u, v, y1, y2], [a, b], _oscillator() + [
+        (mean + half * u) * y1 + (half * v - OMEGA / 2) * y2,
+        (half * v + OMEGA / 2) * y1 + (mean - half * u) * y2], name="pd_rotating_frame")
+
+
+def _torus_system():
+    beta = a + b**2 - 1
+    return from_sympy([u, v, y1, y2], [a, b], _oscillator() + [beta * y1 - GAMMA * y2, GAMMA * y1 + beta * y2],
+                      name="torus_driven_focus")
+
+
+def _branch(system, kind):
+    """The cycle branch in a at b = 0 from a = 0.5 up to a = 1.5, with its one located point of ``kind``."""
+    coll = Collocation(system, [0.5, 0.0], [system.param_index("a")], ntst=20, ncol=4)
+    problem = PeriodicOrbitProblem(coll)
+    tau = np.linspace(0, 1, 65)
+    samples = np.stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau), 0 * tau, 0 * tau])
+    u0, d = start_from_samples(problem, tau, samples, 2 * np.pi, coll.par, None)
+    branch = continue_orbits(problem, u0, d, Settings(ds=0.1, ds_max=0.2, bounds=(0.0, 1.5)))
+    found = [s for s in branch.special if s.kind == kind]
+    assert branch.status is StopReason.BOUNDS and len(found) == 1 and found[0].located
+    assert found[0].u[coll.parameter_index(0)] == pytest.approx(1.0, abs=1e-9)
+    return problem, found[0]
+
+
+def _check_parabola(curve, locus, coll_of):
+    a_, b_ = locus.column(coll_of.parameter_index(0)), locus.column(coll_of.parameter_index(1))
+    assert np.allclose(a_, 1 - b_**2, atol=1e-9)
+    assert np.allclose([o["period"] for o in locus.observations], 2 * np.pi / (1 + b_), atol=1e-9)
+    return b_
+
+
+def test_period_doubling_curve_is_the_parabola_of_the_closed_form():
+    """From the PD point of the branch in a (a = 1, b = 0), the PD curve in (a, b) is a = 1 - b^2 with
+    T = 2 pi / (1 + b), to 1e-9, both ways; one multiplier is -1 along it."""
+    system = _pd_system()
+    problem, pd = _branch(system, PointKind.PD)
+    settings = Settings(ds=0.05, ds_max=0.1, bounds=(-0.3, 0.4), max_steps=60)
+    reached = []
+    for sign in (1, -1):
+        curve, z0, t0 = PDCurveProblem.from_point(problem, pd, "b")
+        locus = continuation(curve, z0, sign * t0, settings)
+        assert locus.status is StopReason.BOUNDS
+        b_ = _check_parabola(curve, locus, curve.coll)
+        reached.append(b_[-1])
+        assert all(np.min(np.abs(o["multipliers"] + 1)) < 1e-8 for o in locus.observations)
+    assert reached[0] > 0.4 and reached[1] < -0.3
+
+
+def test_period_doubling_test_function_gradient_is_exact():
+    """g_z of the bordered antiperiodic system against central differences of g (the borders fixed)."""
+    problem, pd = _branch(_pd_system(), PointKind.PD)
+    curve, z0, _ = PDCurveProblem.from_point(problem, pd, "b")
+    z = z0.copy()
+    z[curve.coll.parameter_index(0)] += 0.01  # off the curve: g != 0
+    z[: curve.coll.period_index] += 1e-3 * np.sin(np.arange(curve.coll.period_index))
+    grad = curve.gradient(z)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        d = rng.standard_normal(z.size)
+        h = 1e-6
+        g = [curve._bordered(z + s * h * d)[2] for s in (1, -1)]
+        assert grad @ d == pytest.approx((g[0] - g[1]) / (2 * h), rel=1e-6, abs=1e-9)
+
+
+def test_torus_curve_is_the_parabola_of_the_closed_form():
+    """From the NS point of the branch in a, the NS curve in (a, b), named by "b", is a = 1 - b^2 with
+    the multipliers exp((a + b^2 - 1 +- i gamma) T) of modulus 1 and argument gamma T."""
+    problem, ns = _branch(_torus_system(), PointKind.NS)
+    curve, u0, t0 = NSCurveProblem.from_point(problem, ns, "b")
+    locus = continuation(curve, u0, t0, Settings(ds=0.05, ds_max=0.1, bounds=(-0.3, 0.3), max_steps=40))
+    assert locus.status is StopReason.BOUNDS and locus.points[-1][1] > 0.3
+    a_, b_ = locus.column(0), locus.column(1)
+    assert np.allclose(a_, 1 - b_**2, atol=1e-8)
+    T = 2 * np.pi / (1 + b_)
+    assert np.allclose([o["period"] for o in locus.observations], T, atol=1e-9)
+    for o, Tk in zip(locus.observations, T):
+        m = o["multipliers"][np.argmin(np.abs(o["multipliers"] - np.exp(0.3j * Tk)))]
+        assert abs(m - np.exp(0.3j * Tk)) < 1e-8
+
+
+def test_a_curve_start_refuses_a_point_of_another_kind_and_an_unknown_parameter():
+    problem, pd = _branch(_pd_system(), PointKind.PD)
+    with pytest.raises(ValueError, match="point"):
+        NSCurveProblem.from_point(problem, pd, "b")
+    with pytest.raises(ValueError, match="unknown parameter"):
+        PDCurveProblem.from_point(problem, pd, "c")
+    with pytest.raises(ValueError, match="nu"):
+        PDCurveProblem.from_point(problem, pd, "a")
