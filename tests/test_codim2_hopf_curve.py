@@ -100,3 +100,29 @@ def test_bogdanov_takens_point_of_the_takens_bogdanov_normal_form():
     bt = _only(locus, PointKind.BT)
     assert np.allclose(bt.u[-2:], 0.0, atol=1e-10) and abs(bt.observation["kappa"]) < 1e-10
     assert [s.kind for s in locus.special] == [PointKind.BT]
+
+
+def test_bautin_point_on_the_hopf_curve_of_auto_demo_ab():
+    """AUTO's ab demo (A -> B reactor, p3 = 3): the Hopf curve from the Hopf point of the p1 branch at
+    p2 = 14, continued towards smaller p2, has one generalised Hopf point; it is the solution of the
+    three defining equations solved directly (normal_form.locate_bautin, Powell's method from a point
+    of the curve two steps before it)."""
+    import auto_demos as demo
+    from shimmylib.engines.continuation import equilibrium_branch
+    from shimmylib.engines.normal_form import BautinStatus, locate_bautin
+
+    system = demo.ab()
+    problem, branch = equilibrium_branch(system, [0.0, 0.0], [0.0, 14.0, 3.0], 0, (-0.01, 0.25))
+    hb = next(s for s in branch.special if s.kind == PointKind.HOPF)
+    x0, par = problem.split(hb.u)
+    curve = HopfCurve(system, par, (0, 1))
+    z0, t0 = curve.start(x0)
+    locus = continuation(curve, z0, -t0, Settings(ds=0.01, ds_max=0.2, max_steps=40))  # p2 from 14 down to 11
+    gh = _only(locus, PointKind.GH)
+    near = locus.points[gh.index - 1]
+    xs, _, p_near = curve.split(near)
+    direct = locate_bautin(system, xs, p_near, (0, 1))
+    assert direct.status is BautinStatus.LOCATED
+    assert gh.u[-2:] == pytest.approx(direct.par[:2], rel=1e-9)
+    assert gh.u[:2] == pytest.approx(direct.x, abs=1e-9)
+    assert gh.observation["omega"] == pytest.approx(direct.omega, rel=1e-9)
