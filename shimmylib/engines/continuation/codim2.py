@@ -72,7 +72,7 @@ def _two_parameter_start(problem: PeriodicOrbitProblem, point: SpecialPoint, kin
         raise ValueError(f"nu must differ from the branch's parameter (index {index})")
     X, T, par = coll.split(point.u)
     two = Collocation(coll.field, par, (coll.free[0], index), ntst=coll.ntst, ncol=coll.ncol,
-                      mesh=coll.mesh if mesh is None else mesh)
+                      mesh=coll.mesh if mesh is None else mesh, rotations=coll.rotations)
     z0 = two.join(X, T, par)
     t0 = np.zeros_like(z0)
     t0[two.parameter_index(1)] = 1.0
@@ -301,7 +301,8 @@ class NSCurveProblem:
         constructor."""
         two, z, _ = _two_parameter_start(problem, point, PointKind.NS, nu, mesh)
         X, T, par = two.split(z)
-        one = Collocation(two.field, par, two.free[:1], ntst=two.ntst, ncol=two.ncol, mesh=two.mesh)
+        one = Collocation(two.field, par, two.free[:1], ntst=two.ntst, ncol=two.ncol, mesh=two.mesh,
+                          rotations=two.rotations)
         curve = cls(one, one.join(X, T, par), two.free[1], problem.component, **options)
         return curve, par[list(two.free)], np.array([0.0, 1.0]) / np.sqrt(curve.weights[1])
 

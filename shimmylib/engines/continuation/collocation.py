@@ -10,9 +10,15 @@ last node of an interval is the first of the next). The unknown vector is
 The equations are (with ``m = ncol`` Gauss-Legendre points per interval)
 
 * collocation: ``x'(tau_c) - T f(x(tau_c), par) = 0`` at every Gauss point (``n * ntst * m`` rows);
-* periodicity: ``x(0) - x(1) = 0`` (``n`` rows);
-* integral phase condition: ``int_0^1 <x(tau), x_ref'(tau)> dtau = 0`` (one row), which fixes the
-  time shift against a reference orbit (the previous point of a branch).
+* periodicity: ``x(0) - x(1) = 0`` (``n`` rows); for a *rotation*, an orbit periodic modulo ``2 pi``
+  in angle states (a pendulum's whirling motion), ``x(1) - x(0) = rho`` with ``rho_i = 2 pi k_i`` for
+  those states (``rotations``), 0 for the others;
+* integral phase condition: ``int_0^1 <x(tau) - x_ref(tau), x_ref'(tau)> dtau = 0`` (one row), which
+  fixes the time shift against a reference orbit (the previous point of a branch); without rotations
+  ``int <x_ref, x_ref'> = 0`` and the condition reads ``int <x, x_ref'> = 0``.
+
+The rotation only shifts the periodicity rows' right-hand side: the Jacobian, the linearised
+equations and hence the Floquet multipliers (:mod:`.floquet`) are those of the periodic problem.
 
 With one free parameter this is one equation short of square, which pseudo-arclength continuation
 supplies. The Jacobian blocks come from the field's exact Jacobian evaluated at all collocation points
@@ -33,7 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sps
@@ -80,6 +86,26 @@ def _basis(ncol: int, s: Array, derivative: int) -> Array:
     return S @ C
 
 
+def _rotation_vector(field: Field, rotations: Mapping[int | str, float] | None) -> Array:
+    """``x(1) - x(0)`` per state, shape ``(n,)``, from ``{state index or name: rho}``."""
+    rho = np.zeros(field.n)
+    if rotations is None:
+        return rho
+    if not isinstance(rotations, Mapping):
+        raise TypeError(f"rotations must be a mapping {{state: 2 pi k}}, got {rotations!r}")
+    names = tuple(getattr(field, "states", ()))
+    for state, value in rotations.items():
+        if isinstance(state, str) and state in names:
+            state = names.index(state)
+        if not isinstance(state, (int, np.integer)) or isinstance(state, bool) or not 0 <= state < field.n:
+            raise ValueError(f"rotations: {state!r} is not a state of the field (index 0..{field.n - 1}"
+                             f"{' or one of ' + str(list(names)) if names else ''})")
+        if not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and value != 0):
+            raise ValueError(f"rotations: the increase of state {state} must be finite and nonzero, got {value!r}")
+        rho[int(state)] = float(value)
+    return rho
+
+
 class Collocation:
     """The collocation system of a periodic orbit on a given mesh.
 
@@ -96,10 +122,14 @@ class Collocation:
         Number of mesh intervals and collocation points per interval (degree of the polynomials).
     mesh : array, optional
         Mesh points ``0 = tau_0 < ... < tau_ntst = 1``; uniform by default.
+    rotations : mapping, optional
+        ``{state: rho}``: the orbit is a rotation in these states, ``x_state(1) - x_state(0) = rho``
+        (e.g. ``{0: 2 * np.pi}`` for one turn of an angle per period); a state is its index or, for a
+        field with ``states`` names (a System), its name.
     """
 
     def __init__(self, field: Field, par: Sequence[float], free: Sequence[int], ntst: int,
-                 ncol: int = 4, mesh: Array | None = None):
+                 ncol: int = 4, mesh: Array | None = None, rotations: Mapping[int | str, float] | None = None):
         if ntst < 2:
             raise ValueError(f"ntst must be at least 2, got {ntst}")
         self.field = field
@@ -108,6 +138,8 @@ class Collocation:
         if any(not 0 <= k < self.par.size for k in self.free):
             raise ValueError(f"free parameter indices {self.free} out of range for {self.par.size} parameters")
         self.n, self.ntst, self.ncol = field.n, int(ntst), int(ncol)
+        self.rotation = _rotation_vector(field, rotations)  # x(1) - x(0), (n,)
+        self._phase_offset = 0.0  # int <x_ref, x_ref'>, nonzero only for a rotation
         self.gauss, self.gw, self.L, self.D = lagrange_matrices(self.ncol)
         self.set_mesh(np.linspace(0.0, 1.0, ntst + 1) if mesh is None else mesh)
         self.reference: Array | None = None  # x_ref' at the collocation points, (ntst, ncol, n)
@@ -166,21 +198,29 @@ class Collocation:
         return self.L @ Xi, (self.D @ Xi) / self.h[:, None, None]
 
     # ------------------------------------------------------------------ equations
+    @property
+    def rotations(self) -> dict[int, float]:
+        """``{state index: x(1) - x(0)}`` of the rotating states (empty for a periodic orbit)."""
+        return {int(i): float(self.rotation[i]) for i in np.flatnonzero(self.rotation)}
+
     def set_reference(self, u: Array) -> None:
         """Use the orbit in ``u`` as phase reference (its tau-derivative at the Gauss points)."""
-        self.reference = self.at_gauss(self.split(u)[0])[1]
+        xc, self.reference = self.at_gauss(self.split(u)[0])
+        if np.any(self.rotation):
+            self._phase_offset = float(np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self.reference))
 
     def set_reference_derivative(self, dX: Array) -> None:
         """Phase reference given directly as a profile whose derivative is used (e.g. a tangent)."""
         self.reference = self.at_gauss(np.asarray(dX).reshape(self.n_nodes, self.n))[1]
+        self._phase_offset = 0.0
 
     def residual(self, u: Array) -> Array:
         """The ``n_unknowns - len(free)`` equations: collocation, periodicity, phase."""
         X, T, par = self.split(u)
         xc, dxc = self.at_gauss(X)
         fc = self._f_at(xc, par)
-        phase = np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self._ref())
-        return np.concatenate([(dxc - T * fc).ravel(), X[0] - X[-1], [phase]])
+        phase = np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self._ref()) - self._phase_offset
+        return np.concatenate([(dxc - T * fc).ravel(), X[0] - X[-1] + self.rotation, [phase]])
 
     def _f_at(self, xc: Array, par: Array) -> Array:
         """The field at the collocation points ``xc`` (``(ntst, ncol, n)``), kept for the last
@@ -442,17 +482,20 @@ class Collocation:
     def from_samples(self, tau: Array, x: Array, T: float, par: Array) -> Array:
         """Unknown vector interpolating a sampled orbit ``x`` (``(n, K)`` at ``tau`` in ``[0, 1]``).
 
-        The samples are interpolated periodically (cubic splines) onto the nodes of this mesh.
+        The samples are interpolated periodically (cubic splines) onto the nodes of this mesh; the
+        rotating states' samples are continuous (not wrapped), their ramp ``rho tau`` is taken out for
+        the interpolation and put back.
         """
         from scipy.interpolate import CubicSpline
 
         tau, x = np.asarray(tau, dtype=float), np.asarray(x, dtype=float)
         if x.shape != (self.n, tau.size):
             raise ValueError(f"samples must have shape (n, len(tau)) = ({self.n}, {tau.size})")
+        x = x - self.rotation[:, None] * tau
         if tau[-1] < 1.0:
             tau, x = np.append(tau, 1.0), np.concatenate([x, x[:, :1]], axis=1)
         x[:, -1] = x[:, 0]
-        X = CubicSpline(tau, x, axis=1, bc_type="periodic")(self.times).T
+        X = CubicSpline(tau, x, axis=1, bc_type="periodic")(self.times).T + self.rotation * self.times[:, None]
         return self.join(X, T, par)
 
     def monitor(self, u: Array) -> Array:

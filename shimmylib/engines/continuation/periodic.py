@@ -302,9 +302,10 @@ def double_period(problem: PeriodicOrbitProblem, u: np.ndarray, amplitude: float
     phi = np.real(nodes @ vec[:, k])  # (n_nodes, n)
     phi /= np.max(np.abs(phi))
     mesh = np.concatenate([coll.mesh[:-1] / 2, 0.5 + coll.mesh / 2])
-    twice = Collocation(coll.field, par, coll.free, ntst=2 * coll.ntst, ncol=coll.ncol, mesh=mesh)
+    twice = Collocation(coll.field, par, coll.free, ntst=2 * coll.ntst, ncol=coll.ncol, mesh=mesh,
+                        rotations={k: 2 * rho for k, rho in coll.rotations.items()})
     doubled = PeriodicOrbitProblem(twice, problem.component, problem.min_amplitude, problem.mesh_tol)
-    orbit = twice.join(np.vstack([X[:-1], X]), 2 * T, par)
+    orbit = twice.join(np.vstack([X[:-1], X + coll.rotation]), 2 * T, par)
     direction = np.zeros_like(orbit)
     direction[: twice.period_index] = np.vstack([phi[:-1], -phi]).ravel()
     direction /= np.sqrt(twice.weights @ direction**2)
