@@ -126,3 +126,28 @@ def test_bautin_point_on_the_hopf_curve_of_auto_demo_ab():
     assert gh.u[-2:] == pytest.approx(direct.par[:2], rel=1e-9)
     assert gh.u[:2] == pytest.approx(direct.x, abs=1e-9)
     assert gh.observation["omega"] == pytest.approx(direct.omega, rel=1e-9)
+
+
+def test_bautin_points_of_the_paper_wheel_on_its_hopf_curve_in_the_trail_plane():
+    """The tuned wheel at the paper's k_nl threshold (FIG7_K_NL[2]): the Hopf curve in (V, e) from the
+    lowest Hopf point, both ways within 0.2 < e < 1.2, meets two Bautin points, those that
+    analyses.hopf.bautin_points finds by sampling e and solving l1 = 0 on the Hopf boundary."""
+    from shimmylib.analyses import hopf
+    from shimmylib.analyses.limit_cycles import engine_parameters
+    from shimmylib.models.paper import FIG7_K_NL, paper_params
+
+    p = paper_params(k_nl=FIG7_K_NL[2])
+    reference = [(b.V, b.value) for b in hopf.bautin_points(p, np.linspace(0.2, 1.2, 120))]
+    lowest = min(hopf.hopf_points(p), key=lambda h: h.V)
+    system, par = engine_parameters(p, lowest.V)
+    curve = HopfCurve(system, par, (system.param_index("V"), system.param_index("e")))
+    z0, t0 = curve.start(np.zeros(system.n))
+    found = []
+    for sign in (1, -1):
+        locus = continuation(curve, z0, sign * t0, Settings(ds=0.02, ds_max=0.05, bounds=(0.2, 1.2), max_steps=400))
+        assert locus.status is StopReason.BOUNDS
+        found.append(_only(locus, PointKind.GH))
+    for gh in found:
+        V, e = gh.u[-2:]
+        assert min(abs(V - r[0]) + abs(e - r[1]) for r in reference) < 1e-8
+        assert abs(gh.observation["l1"]) < 1e-12

@@ -105,9 +105,10 @@ class _MinimallyAugmentedCurve:
         """``(curve, z0, t0)`` at a located point of a branch of ``problem``, the second free
         parameter ``nu`` (its name or index).
 
-        The curve's Collocation has the free parameters ``(mu, nu)`` (``mu`` the branch's) on
-        ``mesh`` (default the branch problem's current mesh: that of ``point`` unless the branch
-        adapted its mesh after it); ``options`` go to the constructor. ``t0`` points along ``+nu``
+        The curve's Collocation has the free parameters ``(mu, nu)`` (``mu`` the branch's) and the
+        branch's rotations, on ``mesh``: default the branch problem's current mesh, which is that of
+        ``point`` unless the branch adapted its mesh after it (then pass
+        ``branch.meshes[point.index]``); ``options`` go to the constructor. ``t0`` points along ``+nu``
         (pass ``-t0`` to :func:`.arclength.continuation` for the other direction).
         """
         coll, z0, t0 = _two_parameter_start(problem, point, cls.kind, nu, mesh)
@@ -297,8 +298,8 @@ class NSCurveProblem:
         """``(curve, u0, t0)`` at a located ``NS`` point of a branch of ``problem``, the second
         parameter ``nu`` (its name or index); ``u0 = (mu, nu)`` there and ``t0`` the unit ``+nu``
         direction. The curve's orbits live on a copy of the branch's Collocation on ``mesh`` (default
-        the branch problem's current mesh); ``options`` (``scale``, ``settings``) go to the
-        constructor."""
+        the branch problem's current mesh; ``branch.meshes[point.index]`` if the branch adapted it
+        after the point); ``options`` (``scale``, ``settings``) go to the constructor."""
         two, z, _ = _two_parameter_start(problem, point, PointKind.NS, nu, mesh)
         X, T, par = two.split(z)
         one = Collocation(two.field, par, two.free[:1], ntst=two.ntst, ncol=two.ncol, mesh=two.mesh,

@@ -15,9 +15,10 @@ linearly at its point (Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd 
 (``BT`` is :class:`.equilibria.HopfCurve`'s own test.) ``l1`` comes from
 :func:`shimmylib.engines.normal_form.first_lyapunov_coefficient` with the field's exact second and
 third derivatives; it has poles where ``A`` is singular or ``2 i omega`` is an eigenvalue (a
-zero-Hopf point, a 1:2 resonance), through which it also changes sign: :func:`classify` keeps a
-``GH`` zero only where ``|l1|`` is small, and a ``ZH`` / ``HH`` zero only where the vanishing factor
-belongs to a real eigenvalue / a complex pair (not a neutral saddle ``lambda_k + lambda_l = 0``).
+zero-Hopf point, a 1:2 resonance), through which it also changes sign: :func:`classify` drops a
+``GH`` zero where a remaining eigenvalue is within :data:`POLE_RTOL` ``omega`` of ``0`` or ``2 i omega``
+(the sign change was a pole), and keeps a ``ZH`` / ``HH`` zero only where the vanishing factor belongs
+to a real eigenvalue / a complex pair (not a neutral saddle ``lambda_k + lambda_l = 0``).
 """
 
 from __future__ import annotations
@@ -30,14 +31,14 @@ from ..normal_form import first_lyapunov_coefficient, multilinear_forms
 from .equilibria import hopf_test, signed_smallest_factor
 from .events import PointKind
 
-__all__ = ["GH_TOL", "classify", "hopf_curve_observation", "hopf_curve_tests", "remaining_spectrum",
+__all__ = ["POLE_RTOL", "classify", "hopf_curve_observation", "hopf_curve_tests", "remaining_spectrum",
            "third_derivatives"]
 
 Array = np.ndarray
 
-#: Largest ``|l1|`` at a located zero of the ``GH`` test that is kept as a Bautin point (a sign
-#: change through a pole of ``l1`` ends with ``|l1|`` large).
-GH_TOL = 1e-6
+#: A located sign change of ``l1`` is a pole, not a Bautin point, where a remaining eigenvalue lies
+#: within this fraction of ``omega`` of ``0`` or ``+-2 i omega`` (bracketing ends on the pole).
+POLE_RTOL = 1e-6
 
 #: Imaginary parts below this count as a real eigenvalue.
 _IMAG_TOL = 1e-8
@@ -104,7 +105,9 @@ def classify(kind: str, obs: dict) -> str | None:
     saddle in the remaining spectrum); other kinds pass unchanged."""
     rest = obs["remaining"]
     if kind == PointKind.GH:
-        return kind if abs(obs["l1"]) < GH_TOL else None
+        omega = obs["omega"]
+        poles = np.abs(np.concatenate([rest, rest - 2j * omega, rest + 2j * omega]))
+        return kind if not np.any(poles < POLE_RTOL * omega) else None
     if kind == PointKind.ZH:
         return kind if abs(rest[np.argmin(np.abs(rest))].imag) <= _IMAG_TOL else None
     if kind == PointKind.HH:
