@@ -262,7 +262,8 @@ class PDCurveProblem(_MinimallyAugmentedCurve):
         self._last = None
 
     def _bordered_factor(self, z):
-        return self.coll.floquet_factor(z, -1.0, self.b[:, None], np.append(self.c, 0.0)[None, :])
+        eye = np.eye(self.coll.n)
+        return self.coll.floquet_factor(z, (eye, eye), self.b[:, None], np.append(self.c, 0.0)[None, :])
 
     def _period_part(self, v: np.ndarray) -> float:
         return 0.0

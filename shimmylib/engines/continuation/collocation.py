@@ -379,44 +379,54 @@ class Collocation:
         self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)
         return lu
 
-    def floquet_factor(self, u: Array, sigma: float, columns: Array, rows: Array) -> "CondensedLU":
-        """Factors of the linearised collocation operator at ``u`` with the boundary condition
-        ``sigma v(0) - v(1) = 0``, bordered by ``k`` columns and rows.
+    def floquet_factor(self, u: Array, boundary: tuple[Array, Array], columns: Array, rows: Array
+                       ) -> "CondensedLU":
+        """Factors of the linearised collocation operator at ``u`` acting on ``c`` copies of a
+        perturbation, with the boundary rows ``P_0 v(0) + P_1 v(1)``, bordered by ``k`` columns and rows.
 
-        The matrix acts on ``(V, y)``, ``V`` the node values of a perturbation ``v`` (``n * n_nodes``)
-        and ``y`` (``k`` scalars); its rows are ``v'(tau_c) - T f_x(x(tau_c)) v(tau_c)`` at the
-        collocation points, then the ``n`` boundary rows, then ``rows``. ``sigma = -1``: singular
-        exactly where the (collocation) monodromy matrix has the multiplier -1 (a period doubling);
-        ``sigma = 1`` is the periodic problem without period and phase.
+        The matrix acts on ``(V, y)``, ``V`` the node values of ``v = (v_1, ..., v_c)`` (each of
+        ``n`` components, node-major: ``c n`` values per node) and ``y`` (``k`` scalars); its rows are
+        ``v_i'(tau) - T f_x(x(tau)) v_i(tau)`` at the collocation points, then the ``c n`` boundary
+        rows, then ``rows``. ``c = 1``, ``P_0 = P_1 = I``: ``v(0) + v(1) = 0``, singular exactly where the
+        (collocation) monodromy matrix has the multiplier -1 (a period doubling).
 
         Parameters
         ----------
         u : array (n_unknowns,)
-        sigma : float
-        columns : array (n * n_nodes, k)
+        boundary : (P_0, P_1), arrays (c n, c n)
+        columns : array (c n n_nodes, k)
             The border columns over the collocation and boundary rows.
-        rows : array (k, n * n_nodes + k)
+        rows : array (k, c n n_nodes + k)
             The border rows.
         """
         n, M, N, m = self.n, self.n_nodes, self.ntst, self.ncol
+        P0, P1 = (np.asarray(P, dtype=float) for P in boundary)
+        cn = P0.shape[0]
+        if cn % n or P0.shape != (cn, cn) or P1.shape != (cn, cn):
+            raise ValueError(f"boundary must be two square matrices of a multiple of {n} rows, "
+                             f"got {P0.shape} and {P1.shape}")
         columns, rows = np.asarray(columns, dtype=float), np.atleast_2d(np.asarray(rows, dtype=float))
         k = columns.shape[1] if columns.ndim == 2 else -1
-        if columns.shape != (n * M, k) or rows.shape != (k, n * M + k):
-            raise ValueError(f"columns must have shape ({n * M}, k) and rows (k, {n * M} + k), "
+        if columns.shape != (cn * M, k) or rows.shape != (k, cn * M + k):
+            raise ValueError(f"columns must have shape ({cn * M}, k) and rows (k, {cn * M} + k), "
                              f"got {columns.shape} and {rows.shape}")
-        C = columns[: n * N * m].reshape(N, m * n, k)
-        B = np.zeros((n + k, n * M + k))
-        B[:n, :n] = sigma * np.eye(n)
-        B[:n, n * (M - 1): n * M] = -np.eye(n)
-        B[:n, n * M:] = columns[n * N * m:]
-        B[n:] = rows
+        C = columns[: cn * N * m].reshape(N, m * cn, k)
+        B = np.zeros((cn + k, cn * M + k))
+        B[:cn, :cn], B[:cn, cn * (M - 1): cn * M] = P0, P1
+        B[:cn, cn * M:] = columns[cn * N * m:]
+        B[cn:] = rows
         last = self._last_factor
-        if last is not None and np.array_equal(last[0], u) and np.array_equal(last[1], self.par):
+        if cn == n and last is not None and np.array_equal(last[0], u) and np.array_equal(last[1], self.par):
             return last[2].rebordered(C, B)  # the same collocation blocks
         J, T, _, _ = self.linearisation(u, 0)
-        lu = CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B)
-        self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)  # its blocks serve factor()
-        return lu
+        if cn == n:
+            lu = CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B)
+            self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)  # its blocks serve factor()
+            return lu
+        copies = np.zeros(J.shape[:2] + (cn, cn))
+        for i in range(0, cn, n):
+            copies[:, :, i:i + n, i:i + n] = J
+        return CondensedLU.from_jacobian(copies, T, self._Dh, self.L, C, B)
 
     def condensed(self, u: Array, rtol: float = 1e-9) -> "CondensedLU":
         """The condensation at ``u``, for its local maps: the last :meth:`factor` if it was made at
