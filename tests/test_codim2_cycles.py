@@ -22,7 +22,7 @@ import sympy as sp
 
 from shimmylib.engines.continuation import (Collocation, NSCurveProblem, PDCurveProblem, PeriodicOrbitProblem,
                                             PointKind, Settings, StopReason, continuation, continue_orbits,
-                                            start_from_samples)
+                                            TorusCurveProblem, start_from_samples)
 from shimmylib.engines.system import from_sympy
 
 u, v, y1, y2, a, b = sp.symbols("u v y1 y2 a b")
@@ -127,3 +127,33 @@ def test_a_curve_start_refuses_a_point_of_another_kind_and_an_unknown_parameter(
         PDCurveProblem.from_point(problem, pd, "c")
     with pytest.raises(ValueError, match="nu"):
         PDCurveProblem.from_point(problem, pd, "a")
+
+
+def test_torus_curve_by_the_minimally_augmented_system_is_the_parabola():
+    """TorusCurveProblem from the same NS point: a = 1 - b^2, T = 2 pi / (1 + b) and
+    kappa = cos(gamma T) along the curve, both ways."""
+    problem, ns = _branch(_torus_system(), PointKind.NS)
+    settings = Settings(ds=0.05, ds_max=0.1, bounds=(-0.2, 0.3), max_steps=40)
+    for sign, end in ((1, 0.3), (-1, -0.2)):
+        curve, z0, t0 = TorusCurveProblem.from_point(problem, ns, "b")
+        locus = continuation(curve, z0, sign * t0, settings)
+        assert locus.status is StopReason.BOUNDS and sign * (locus.points[-1][-2] - end) > 0
+        b_ = _check_parabola(curve, locus, curve.coll)
+        assert np.allclose(locus.column(-1), np.cos(0.3 * 2 * np.pi / (1 + b_)), atol=1e-9)
+
+
+def test_torus_defining_entries_gradients_are_exact():
+    """The gradients of the two defining entries of G against central differences (borders fixed)."""
+    problem, ns = _branch(_torus_system(), PointKind.NS)
+    curve, z0, _ = TorusCurveProblem.from_point(problem, ns, "b")
+    z = z0.copy()
+    z[curve.coll.parameter_index(0)] += 0.01
+    z[-1] += 0.01
+    z[: curve.coll.period_index] += 1e-3 * np.sin(np.arange(curve.coll.period_index))
+    V, W, _ = curve._bordered(z)
+    d = np.random.default_rng(2).standard_normal(z.size)
+    h = 1e-6
+    G = [curve._bordered(z + s * h * d)[2] for s in (1, -1)]
+    for i, j in curve.entries:
+        assert curve._entry_gradient(z, V, W, i, j) @ d == pytest.approx((G[0][i, j] - G[1][i, j]) / (2 * h),
+                                                                          rel=1e-6, abs=1e-9)

@@ -21,7 +21,8 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.branches` -- equilibrium branches and cycles from a Hopf point in one call;
 * :mod:`.hopf_curve_events` -- generalised Hopf, zero-Hopf and double Hopf points on Hopf curves;
 * :mod:`.codim2` -- curves of folds of cycles, period doublings and Neimark-Sacker points in two
-  parameters.
+  parameters;
+* :mod:`.torus_curve` -- curves of Neimark-Sacker points by a minimally augmented system.
 
 To continue a new system, build it with :func:`shimmylib.engines.system.from_sympy` and call
 :func:`equilibrium_branch` and :func:`cycles_from_hopf` (:mod:`.branches`); for finer control make a
@@ -35,6 +36,7 @@ from .arclength import (Branch, ConvergenceWarning, Settings, SolveFailure, Stop
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
 from .codim2 import PDCurveProblem
+from .torus_curve import TorusCurveProblem
 from .collocation import Collocation, CondensedLU
 from .equilibria import EquilibriumProblem, FoldCurve, HopfCurve
 from .events import PointKind, SpecialPoint
@@ -45,7 +47,7 @@ from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hop
 
 __all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
            "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PDCurveProblem", "PeriodicOrbitProblem", "PointKind",
-           "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
+           "Settings", "SolveFailure", "SpecialPoint", "StopReason", "TorusCurveProblem", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
            "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "start_from_samples",
            "switch_direction", "tangent"]

@@ -44,7 +44,7 @@ from .events import PointKind, SpecialPoint
 from .field import second_derivatives
 from .periodic import PeriodicOrbitProblem
 
-__all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "parameter_index"]
+__all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "pairing_gradient", "parameter_index"]
 
 
 def parameter_index(field, k: int | str, size: int, name: str = "nu") -> int:
@@ -77,6 +77,37 @@ def _two_parameter_start(problem: PeriodicOrbitProblem, point: SpecialPoint, kin
     t0 = np.zeros_like(z0)
     t0[two.parameter_index(1)] = 1.0
     return two, z0, t0
+
+
+def pairing_gradient(coll: Collocation, hess, jac_dpar, z: np.ndarray, vc: np.ndarray, wc: np.ndarray,
+                     vT: float) -> np.ndarray:
+    """``d/dz (w^T A(z) v)`` for the collocation rows of ``A`` (``v' - T f_x(x) v - vT f(x)``), exact.
+
+    ``vc``, ``wc`` (both ``(n, K)``): ``v`` at the collocation points and ``w``'s entries on the
+    collocation rows; ``vT`` the period component of ``v`` (0 for a perturbation without one);
+    ``hess``, ``jac_dpar``: the field's second derivatives. Shape ``(n_unknowns,)`` of ``coll``.
+    """
+    field = coll.field
+    n, M = coll.n, coll.n_nodes
+    X, T, par = coll.split(z)
+    xc = coll.at_gauss(X)[0]
+    flat = xc.reshape(-1, n).T
+    J = np.moveaxis(coll.linearisation(z, 0)[0].reshape(-1, n, n), 0, -1)  # (n, n, K), as factorised
+    H = hess(flat, par)
+    dx = -T * np.einsum("aK,akbK,kK->bK", wc, H, vc) - vT * np.einsum("aK,abK->bK", wc, J)
+    grad = np.zeros(coll.n_unknowns)
+    dxi = dx.T.reshape(coll.ntst, coll.ncol, n)
+    node_grad = np.einsum("cj,icb->ijb", coll.L, dxi)  # (ntst, ncol + 1, n)
+    nodes = np.arange(coll.ntst)[:, None] * coll.ncol + np.arange(coll.ncol + 1)
+    gX = np.zeros((M, n))
+    np.add.at(gX, nodes, node_grad)
+    grad[: n * M] = gX.ravel()
+    grad[coll.period_index] = -np.sum(wc * np.einsum("abK,bK->aK", J, vc))
+    for k, index in enumerate(coll.free):
+        Jp = jac_dpar(flat, par, index)
+        fp = field.dpar(flat, par, index)
+        grad[coll.parameter_index(k)] = np.sum(-T * wc * np.einsum("abK,bK->aK", Jp, vc) - vT * wc * fp)
+    return grad
 
 
 class _MinimallyAugmentedCurve:
@@ -147,30 +178,11 @@ class _MinimallyAugmentedCurve:
         made here); shape ``(n_unknowns,)``."""
         if v is None or w is None:
             v, w, _ = self._bordered(z)
-        coll, field = self.coll, self.coll.field
+        coll = self.coll
         n, M = coll.n, coll.n_nodes
-        X, T, par = coll.split(z)
-        xc = coll.at_gauss(X)[0]
-        flat = xc.reshape(-1, n).T
         vc = coll.at_gauss(v[: n * M].reshape(M, n))[0].reshape(-1, n).T  # (n, K)
-        vT = self._period_part(v)
         wc = w[: n * coll.ntst * coll.ncol].reshape(-1, n).T  # collocation rows, (n, K)
-        J = np.moveaxis(coll.linearisation(z, 0)[0].reshape(-1, n, n), 0, -1)  # (n, n, K), as factorised
-        H = self.hess(flat, par)
-        dx = -T * np.einsum("aK,akbK,kK->bK", wc, H, vc) - vT * np.einsum("aK,abK->bK", wc, J)
-        grad = np.zeros(coll.n_unknowns)
-        dxi = dx.T.reshape(coll.ntst, coll.ncol, n)
-        node_grad = np.einsum("cj,icb->ijb", coll.L, dxi)  # (ntst, ncol + 1, n)
-        nodes = np.arange(coll.ntst)[:, None] * coll.ncol + np.arange(coll.ncol + 1)
-        gX = np.zeros((M, n))
-        np.add.at(gX, nodes, node_grad)
-        grad[: n * M] = gX.ravel()
-        grad[coll.period_index] = -np.sum(wc * np.einsum("abK,bK->aK", J, vc))
-        for k, index in enumerate(coll.free):
-            Jp = self.jac_dpar(flat, par, index)
-            fp = field.dpar(flat, par, index)
-            grad[coll.parameter_index(k)] = np.sum(-T * wc * np.einsum("abK,bK->aK", Jp, vc) - vT * wc * fp)
-        return -grad
+        return -pairing_gradient(coll, self.hess, self.jac_dpar, z, vc, wc, self._period_part(v))
 
     def accept(self, z, t) -> None:
         self.coll.set_reference(z)
