@@ -30,7 +30,7 @@ from shimmylib.engines.continuation import (Collocation, FoldCurve, FoldCurvePro
                                             PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
                                             continue_orbits, correct_at, cycles_from_hopf, double_period,
                                             equilibrium_branch, nontrivial,
-                                            start_from_samples, switch_direction)
+                                            start_from_samples, switch_direction, TorusCurveProblem)
 
 #: Periods of collocated orbits (ntst 25 to 80, degree 4, mesh adapted or uniform) against shooting.
 PERIOD_RTOL = 1e-8
@@ -294,6 +294,18 @@ def test_tor_torus_curve_in_two_parameters(tor_runs, tor_switched):
     assert locus.status is StopReason.BOUNDS
     z = correct_at(curve, locus.points[-1], be)[0]
     assert close(z[0], "tor.r5.rn") and close(curve.orbit(z)[0][coll.period_index], "tor.r5.T")
+
+
+def test_tor_torus_curve_by_the_minimally_augmented_system(tor_runs, tor_switched):
+    """The same end point with TorusCurveProblem (exact gradients), started from the NS point by name."""
+    _, _, orbits, _ = tor_runs
+    ns = next(s for s in tor_switched.special if s.kind == PointKind.NS)
+    curve, z0, t0 = TorusCurveProblem.from_point(orbits, ns, "be")
+    be = REFERENCE["tor.r5.rn"].at
+    locus = continuation(curve, z0, -t0, Settings(ds=0.01, ds_max=0.05, max_steps=60, bounds=(be, 0.6)))
+    assert locus.status is StopReason.BOUNDS
+    z = correct_at(curve, locus.points[-1], be)[0]
+    assert close(z[curve.coll.parameter_index(0)], "tor.r5.rn") and close(z[curve.coll.period_index], "tor.r5.T")
 
 
 # --------------------------------------------------------------------------- lor
