@@ -44,7 +44,8 @@ from .events import PointKind, SpecialPoint
 from .field import second_derivatives
 from .periodic import PeriodicOrbitProblem
 
-__all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "pairing_gradient", "parameter_index"]
+__all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "pairing_gradient", "parameter_index",
+           "two_parameter_start"]
 
 
 def parameter_index(field, k: int | str, size: int, name: str = "nu") -> int:
@@ -59,12 +60,12 @@ def parameter_index(field, k: int | str, size: int, name: str = "nu") -> int:
     return int(k)
 
 
-def _two_parameter_start(problem: PeriodicOrbitProblem, point: SpecialPoint, kind: PointKind, nu: int | str,
+def two_parameter_start(problem: PeriodicOrbitProblem, point: SpecialPoint, kind: PointKind, nu: int | str,
                          mesh: np.ndarray | None) -> tuple[Collocation, np.ndarray, np.ndarray]:
     """The Collocation with the free parameters ``(mu, nu)`` on the mesh of ``point`` (default the
     branch's current one), the point's orbit in its layout, and the unit ``+nu`` direction."""
     if not isinstance(point, SpecialPoint) or point.kind != kind:
-        raise ValueError(f"point must be a located {kind} point of a branch of cycles, got "
+        raise ValueError(f"point must be a {kind} point of a branch of cycles, got "
                          f"{getattr(point, 'kind', type(point).__name__)!r}")
     coll = problem.coll
     index = parameter_index(coll.field, nu, coll.par.size)
@@ -142,7 +143,7 @@ class _MinimallyAugmentedCurve:
         ``branch.meshes[point.index]``); ``options`` go to the constructor. ``t0`` points along ``+nu``
         (pass ``-t0`` to :func:`.arclength.continuation` for the other direction).
         """
-        coll, z0, t0 = _two_parameter_start(problem, point, cls.kind, nu, mesh)
+        coll, z0, t0 = two_parameter_start(problem, point, cls.kind, nu, mesh)
         curve = cls(coll, problem.component, **options)
         curve.initialise(z0)
         return curve, z0, t0
@@ -215,14 +216,14 @@ class FoldCurveProblem(_MinimallyAugmentedCurve):
     def __init__(self, coll: Collocation, component: int = 0, min_amplitude: float = 0.0):
         super().__init__(coll, component, "a fold-of-cycles curve")
         self.min_amplitude = float(min_amplitude)
-        self.n_orbit = self.n_null = coll.period_index + 1  # columns of A: nodes and period
+        self.n_null = coll.period_index + 1  # columns of A: nodes and period
 
     def initialise(self, z: np.ndarray) -> None:
         """Borders from approximate null vectors of ``A`` and ``A^T`` at (or near) a fold."""
         self.coll.set_reference(z)
         lu = self.coll.factor(z, parameters=False)
         rng = np.random.default_rng(0)
-        r = rng.standard_normal(self.n_orbit)
+        r = rng.standard_normal(self.n_null)
         v = lu.solve(r)
         v = lu.solve(v / np.linalg.norm(v))
         w = lu.solve(r, trans="T")
@@ -313,7 +314,7 @@ class NSCurveProblem:
         direction. The curve's orbits live on a copy of the branch's Collocation on ``mesh`` (default
         the branch problem's current mesh; ``branch.meshes[point.index]`` if the branch adapted it
         after the point); ``options`` (``scale``, ``settings``) go to the constructor."""
-        two, z, _ = _two_parameter_start(problem, point, PointKind.NS, nu, mesh)
+        two, z, _ = two_parameter_start(problem, point, PointKind.NS, nu, mesh)
         X, T, par = two.split(z)
         one = Collocation(two.field, par, two.free[:1], ntst=two.ntst, ncol=two.ncol, mesh=two.mesh,
                           rotations=two.rotations)

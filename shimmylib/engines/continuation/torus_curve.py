@@ -37,7 +37,7 @@ import itertools
 import numpy as np
 
 from . import floquet
-from .codim2 import _two_parameter_start, pairing_gradient
+from .codim2 import two_parameter_start, pairing_gradient
 from .collocation import Collocation
 from .events import PointKind, SpecialPoint
 from .field import second_derivatives
@@ -86,7 +86,7 @@ class TorusCurveProblem:
         parameter ``nu`` (its name or index); ``kappa`` from the point's multiplier pair on the unit
         circle. ``mesh`` as for :meth:`.codim2.FoldCurveProblem.from_point`; ``t0`` points along
         ``+nu``."""
-        coll, z0, t0 = _two_parameter_start(problem, point, PointKind.NS, nu, mesh)
+        coll, z0, t0 = two_parameter_start(problem, point, PointKind.NS, nu, mesh)
         m = floquet.nontrivial(point.observation["multipliers"])
         pair = m[m.imag > 0]
         kappa = float(pair[np.argmin(np.abs(np.abs(pair) - 1.0))].real)
