@@ -48,6 +48,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import hopf_curve_events
 from .arclength import StopReason
 from .events import PointKind
 from .field import Field, second_derivatives
@@ -298,12 +299,10 @@ class HopfCurve(_TwoParameterCurve):
     """
 
     def __init__(self, field: Field, par: Sequence[float], free: Sequence[int], through_bt: bool = False):
-        from .hopf_curve_events import third_derivatives
-
         self.n_extra = field.n + 1
         super().__init__(field, par, free, "a Hopf curve")
         self.through_bt = bool(through_bt)
-        self.d3 = third_derivatives(field)
+        self.d3 = hopf_curve_events.third_derivatives(field)
         self.c1 = self.c2 = None
 
     def start(self, x: Sequence[float], par: Sequence[float] | None = None, omega: float | None = None
@@ -369,24 +368,18 @@ class HopfCurve(_TwoParameterCurve):
         self.c1 = v / (v @ v)  # keeps <c1, v> = 1; <c2, v> = 0 holds with c2 unchanged
 
     def observe(self, z, t) -> dict:
-        from .hopf_curve_events import hopf_curve_observation
-
         x, v, kappa, par = self.split_kappa(z)
         xc = x[:, None]
-        return hopf_curve_observation(self.field.jac(xc, par)[:, :, 0], kappa, self.hess(xc, par)[..., 0],
+        return hopf_curve_events.hopf_curve_observation(self.field.jac(xc, par)[:, :, 0], kappa, self.hess(xc, par)[..., 0],
                                       None if self.d3 is None else self.d3(xc, par)[..., 0])
 
     def tests(self, obs, t) -> dict:
-        from .hopf_curve_events import hopf_curve_tests
-
-        return hopf_curve_tests(obs)
+        return hopf_curve_events.hopf_curve_tests(obs)
 
     def classify(self, kind, z, t, obs):
         """Branch points of the curve are not reported; GH, ZH and HH zeros are checked
         (:func:`.hopf_curve_events.classify`)."""
-        from .hopf_curve_events import classify
-
-        return None if kind == PointKind.BP else classify(kind, obs)
+        return None if kind == PointKind.BP else hopf_curve_events.classify(kind, obs)
 
     def stop(self, z, obs):
         if obs["kappa"] <= 0 and not self.through_bt:

@@ -28,8 +28,9 @@ from typing import Callable
 import numpy as np
 
 from ..normal_form import first_lyapunov_coefficient, multilinear_forms
-from .equilibria import hopf_test, signed_smallest_factor
+from . import equilibria  # (equilibria imports this module: its functions are looked up when called)
 from .events import PointKind
+from .field import Field
 
 __all__ = ["POLE_RTOL", "classify", "hopf_curve_observation", "hopf_curve_tests", "remaining_spectrum",
            "third_derivatives"]
@@ -93,7 +94,7 @@ def hopf_curve_tests(obs: dict) -> dict[str, float]:
     """The ``GH`` (if ``l1`` is known), ``ZH``, ``HH`` and ``BT`` test functions of an observation
     made by :func:`hopf_curve_observation`."""
     rest = obs["remaining"]
-    tests = {PointKind.ZH: signed_smallest_factor(rest), PointKind.HH: hopf_test(rest),
+    tests = {PointKind.ZH: equilibria.signed_smallest_factor(rest), PointKind.HH: equilibria.hopf_test(rest),
              PointKind.BT: obs["kappa"]}
     if np.isfinite(obs["l1"]):
         tests[PointKind.GH] = obs["l1"]
@@ -117,7 +118,7 @@ def classify(kind: str, obs: dict) -> str | None:
     return kind
 
 
-def third_derivatives(field) -> Callable | None:
+def third_derivatives(field: Field) -> Callable | None:
     """The field's ``d3(x, par) -> (n, n, n, n, K)`` if it has one (a System does), else None."""
     d3 = getattr(field, "d3", None)
     return d3 if callable(d3) else None
