@@ -157,3 +157,17 @@ def test_torus_defining_entries_gradients_are_exact():
     for i, j in curve.entries:
         assert curve._entry_gradient(z, V, W, i, j) @ d == pytest.approx((G[0][i, j] - G[1][i, j]) / (2 * h),
                                                                           rel=1e-6, abs=1e-9)
+
+
+def test_curve_problems_refuse_a_collocation_with_one_free_parameter_and_bad_borders():
+    system = _pd_system()
+    one = Collocation(system, [1.0, 0.0], [0], ntst=4)
+    for cls in (PDCurveProblem, TorusCurveProblem):
+        with pytest.raises(ValueError, match="coll"):
+            cls(one)
+    u = one.join(np.zeros((one.n_nodes, 4)), 2 * np.pi, one.par)
+    eye = np.eye(4)
+    with pytest.raises(ValueError, match="columns"):
+        one.floquet_factor(u, (eye, eye), np.zeros((3, 1)), np.zeros((1, 4 * one.n_nodes + 1)))
+    with pytest.raises(ValueError, match="boundary"):
+        one.floquet_factor(u, (np.eye(3), np.eye(3)), np.zeros((4 * one.n_nodes, 1)), np.zeros((1, 4 * one.n_nodes + 1)))

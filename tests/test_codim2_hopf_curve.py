@@ -151,3 +151,11 @@ def test_bautin_points_of_the_paper_wheel_on_its_hopf_curve_in_the_trail_plane()
         V, e = gh.u[-2:]
         assert min(abs(V - r[0]) + abs(e - r[1]) for r in reference) < 1e-8
         assert abs(gh.observation["l1"]) < 1e-12
+
+
+def test_a_hopf_curve_start_refuses_a_frequency_that_is_not_positive():
+    system = _double_hopf()
+    curve = HopfCurve(system, [0.25, 0.5], (0, 1))
+    for omega in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="omega"):
+            curve.start(np.zeros(4), omega=omega)
