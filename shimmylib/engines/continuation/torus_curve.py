@@ -19,8 +19,9 @@ columns ``B`` and two rows ``C``,
     = \\begin{pmatrix} 0 \\\\ I_2 \\end{pmatrix},
 
 the 2 x 2 matrix ``G(z, kappa)`` vanishes at the point; two of its entries, chosen once at the start
-as the pair whose gradients make the curve's Jacobian best conditioned, are the defining equations
-next to the collocation system: unknowns ``(X, T, mu, nu, kappa)``, a curve. The gradients
+as the pair whose gradients make the curve's Jacobian best conditioned (estimated by inverse
+iteration), are the defining equations next to the collocation system: unknowns
+``(X, T, mu, nu, kappa)``, a curve. The gradients
 ``G_ij,z = -W_i^T A_z V_j`` are exact (the field's second derivatives, as for the folds and period
 doublings of :mod:`.codim2`); the borders are refreshed from ``V`` and ``W`` after every step.
 
@@ -135,16 +136,25 @@ class TorusCurveProblem:
         return -grad
 
     def _choose_entries(self, z) -> None:
-        """The pair of entries of ``G`` whose gradients, below the collocation Jacobian, have the
-        largest smallest singular value (a dense SVD per pair, once at the start)."""
+        """The pair of entries of ``G`` whose gradients, below the collocation Jacobian (and a random
+        row making it square), give the best conditioned matrix: the smallest growth
+        ``|A^{-1} r| / |r|`` of two inverse iterations from a random ``r``, by condensation."""
         V, W, _ = self._bordered(z)
-        rows = np.hstack([self.coll.jacobian(z[:-1]).toarray(), np.zeros((self.weights.size - 3, 1))])
         grads = {e: self._entry_gradient(z, V, W, *e) for e in itertools.product(range(2), range(2))}
-        best = -1.0
+        rng = np.random.default_rng(1)
+        row, r = rng.standard_normal(self.weights.size), rng.standard_normal(self.weights.size)
+        columns = np.zeros((self.weights.size - 3, 1))
+        best = np.inf
         for pair in itertools.combinations(grads, 2):
-            sigma = np.linalg.svd(np.vstack([rows, grads[pair[0]], grads[pair[1]]]), compute_uv=False)[-1]
-            if sigma > best:
-                best, self.entries = sigma, pair
+            rows = np.vstack([grads[pair[0]], grads[pair[1]], row])
+            try:
+                lu = self.coll.factor(z[:-1], rows=rows, columns=columns)
+                x = lu.solve(r / np.linalg.norm(r))
+                growth = np.linalg.norm(lu.solve(x / np.linalg.norm(x))) * np.linalg.norm(x)
+            except RuntimeError:  # exactly singular
+                continue
+            if growth < best:
+                best, self.entries = growth, pair
 
     # ------------------------------------------------------------------ the continuation problem
     def initialise(self, z: Array, rounds: int = 3) -> None:
