@@ -171,3 +171,43 @@ def test_curve_problems_refuse_a_collocation_with_one_free_parameter_and_bad_bor
         one.floquet_factor(u, (eye, eye), np.zeros((3, 1)), np.zeros((1, 4 * one.n_nodes + 1)))
     with pytest.raises(ValueError, match="boundary"):
         one.floquet_factor(u, (np.eye(3), np.eye(3)), np.zeros((4 * one.n_nodes, 1)), np.zeros((1, 4 * one.n_nodes + 1)))
+
+
+def test_torus_curve_of_the_paper_wheel_crosses_the_upper_hopf_velocity_where_the_book_ns_locus_does():
+    """The wheel with a soft absorber (k_nl = -0.1): from the first NS point of the cycles of the lowest
+    Hopf point, TorusCurveProblem in (V, k_nl) meets V = V_H at the two k_nl that the book's NS locus
+    (analyses.limit_cycles.ns_curve: |m|^2 - 1 with finite differences) gives there, to 1e-9."""
+    from shimmylib.analyses import hopf, stability
+    from shimmylib.analyses import limit_cycles as lc
+    from shimmylib.engines.continuation import correct, floquet
+    from shimmylib.models.paper import paper_params
+
+    p = paper_params(k_nl=-0.1)
+    point = lc.cycles_from_hopf(p, hopf.hopf_points(p)[0], V_range=(0.05, 40.0), quality="test").points("NS")[0]
+    V_H = stability.unstable_intervals(p)[0][1]
+    book = sorted(c.k_nl for c in lc.crossings(lc.ns_curve(p, point, (-0.12, 0.0), +1, "test"), V_H))
+    coll = point.orbit.collocation(p, free=("V", "k_nl"))
+    X, T, _ = coll.split(np.append(point.orbit.u, p.absorber.k_nl))
+    m = floquet.nontrivial(point.multipliers)
+    pair = m[m.imag > 0]
+    z0 = np.append(coll.join(X, T, coll.par), pair[np.argmin(np.abs(np.abs(pair) - 1))].real)
+    curve = TorusCurveProblem(coll)
+    curve.initialise(z0)
+    t0 = np.zeros_like(z0)
+    t0[coll.parameter_index(1)] = 1.0
+    locus = continuation(curve, z0, t0, Settings(ds=0.05, ds_max=0.5, max_steps=200, bounds=(-0.12, 0.0)))
+    assert locus.status is StopReason.BOUNDS
+    iV = coll.parameter_index(0)
+    d = locus.column(iV) - V_H
+    found = []
+    for i in np.flatnonzero(d[:-1] * d[1:] < 0):
+        w = d[i] / (d[i] - d[i + 1])
+        guess = (1 - w) * locus.points[i] + w * locus.points[i + 1]
+        guess[iV] = V_H
+        fixed_V = np.zeros_like(guess)
+        fixed_V[iV] = 1.0
+        coll.set_reference(guess[:-1])
+        u, _, why = correct(curve, guess, fixed_V, Settings(max_iter=20))
+        assert u is not None, why
+        found.append(u[coll.parameter_index(1)])
+    assert sorted(found) == pytest.approx(book, abs=1e-9)
