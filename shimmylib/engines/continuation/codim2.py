@@ -35,20 +35,22 @@ solution bifurcations in ODEs using bordered systems", SIAM J. Numer. Anal. 41 (
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from . import floquet
 from .arclength import SolveFailure, Settings, StopReason, correct
 from .collocation import Collocation
 from .events import PointKind, SpecialPoint
-from .field import second_derivatives
+from .field import Field, second_derivatives
 from .periodic import PeriodicOrbitProblem
 
 __all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "pairing_gradient", "parameter_index",
            "two_parameter_start"]
 
 
-def parameter_index(field, k: int | str, size: int, name: str = "nu") -> int:
+def parameter_index(field: Field, k: int | str, size: int, name: str = "nu") -> int:
     """Index of parameter ``k`` (a name of ``field``, e.g. a System's, or an index below ``size``);
     :class:`ValueError` naming ``name`` otherwise."""
     if isinstance(k, str):
@@ -80,8 +82,8 @@ def two_parameter_start(problem: PeriodicOrbitProblem, point: SpecialPoint, kind
     return two, z0, t0
 
 
-def pairing_gradient(coll: Collocation, hess, jac_dpar, z: np.ndarray, vc: np.ndarray, wc: np.ndarray,
-                     vT: float) -> np.ndarray:
+def pairing_gradient(coll: Collocation, hess: Callable, jac_dpar: Callable, z: np.ndarray, vc: np.ndarray,
+                     wc: np.ndarray, vT: float) -> np.ndarray:
     """``d/dz (w^T A(z) v)`` for the collocation rows of ``A`` (``v' - T f_x(x) v - vT f(x)``), exact.
 
     ``vc``, ``wc`` (both ``(n, K)``): ``v`` at the collocation points and ``w``'s entries on the
