@@ -84,6 +84,7 @@ def test_period_doubling_curve_is_the_parabola_of_the_closed_form():
         b_ = _check_parabola(curve, locus, curve.coll)
         reached.append(b_[-1])
         assert all(np.min(np.abs(o["multipliers"] + 1)) < 1e-8 for o in locus.observations)
+        assert locus.special == []  # no turn in b, no spurious branch point
     assert reached[0] > 0.4 and reached[1] < -0.3
 
 
@@ -131,7 +132,8 @@ def test_a_curve_start_refuses_a_point_of_another_kind_and_an_unknown_parameter(
 
 def test_torus_curve_by_the_minimally_augmented_system_is_the_parabola():
     """TorusCurveProblem from the same NS point: a = 1 - b^2, T = 2 pi / (1 + b) and
-    kappa = cos(gamma T) along the curve, both ways."""
+    kappa = cos(gamma T) along the curve, both ways, with the 1:4 and 1:3 resonances where gamma T is
+    pi / 2 and 2 pi / 3."""
     problem, ns = _branch(_torus_system(), PointKind.NS)
     settings = Settings(ds=0.05, ds_max=0.1, bounds=(-0.2, 0.3), max_steps=40)
     for sign, end in ((1, 0.3), (-1, -0.2)):
@@ -140,6 +142,10 @@ def test_torus_curve_by_the_minimally_augmented_system_is_the_parabola():
         assert locus.status is StopReason.BOUNDS and sign * (locus.points[-1][-2] - end) > 0
         b_ = _check_parabola(curve, locus, curve.coll)
         assert np.allclose(locus.column(-1), np.cos(0.3 * 2 * np.pi / (1 + b_)), atol=1e-9)
+        # the strong resonances gamma T = 2 pi / k: b = 0.6 / 0.5 - 1 = 0.2 (1:4) and 0.6 / (2/3) - 1 = -0.1 (1:3)
+        resonances = [(s.kind, s.u[-2]) for s in locus.special if s.kind != PointKind.TURN]
+        assert len(resonances) == 1 and resonances[0][0] == (PointKind.R4 if sign > 0 else PointKind.R3)
+        assert resonances[0][1] == pytest.approx(0.2 if sign > 0 else -0.1, abs=1e-9)
 
 
 def test_torus_defining_entries_gradients_are_exact():

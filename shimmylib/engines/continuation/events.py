@@ -39,7 +39,8 @@ class PointKind(enum.StrEnum):
     cycles), ``NS`` (Neimark-Sacker, torus), ``PD`` (period doubling), ``BP``, and ``HOPF`` where a
     cycle branch arrives at an equilibrium; two-parameter curves: ``TURN`` (the curve turns back in
     its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens); on Hopf curves also ``GH``
-    (generalised Hopf, Bautin: ``l1 = 0``), ``ZH`` (zero-Hopf) and ``HH`` (double Hopf).
+    (generalised Hopf, Bautin: ``l1 = 0``), ``ZH`` (zero-Hopf) and ``HH`` (double Hopf); on torus curves
+    of cycles the strong resonances ``R1`` ... ``R4`` (critical multipliers ``exp(+- 2 pi i / k)``).
     """
 
     LP = "LP"
@@ -54,6 +55,10 @@ class PointKind(enum.StrEnum):
     GH = "GH"
     ZH = "ZH"
     HH = "HH"
+    R1 = "R1"
+    R2 = "R2"
+    R3 = "R3"
+    R4 = "R4"
 
 
 @dataclass

@@ -50,8 +50,10 @@ Array = np.ndarray
 
 
 def _orthonormal(columns: Array) -> Array:
-    """An orthonormal basis ``(N, 2)`` of the span of two columns."""
-    return np.linalg.qr(columns)[0]
+    """An orthonormal basis ``(N, 2)`` of the span of two columns, continuous in them (the QR factor
+    ``R`` with a positive diagonal): refreshed borders keep their orientation from step to step."""
+    Q, R = np.linalg.qr(columns)
+    return Q * np.sign(np.diag(R))
 
 
 class TorusCurveProblem:
@@ -60,7 +62,9 @@ class TorusCurveProblem:
 
     Unknowns ``z = (X, T, mu, nu, kappa)``: the collocation unknowns and ``kappa = cos theta`` of the
     critical multipliers ``exp(+- i theta)``. The continuation parameter (``mu_index``, bounds of
-    :class:`.arclength.Settings`) is ``nu``; test function ``TURN``. Each point's observation has its
+    :class:`.arclength.Settings`) is ``nu``; test functions ``TURN`` and the strong resonances ``R1``
+    ... ``R4`` (``kappa = 1, -1, -1/2, 0``: the multipliers ``exp(+- 2 pi i / k)``, where the
+    curve meets the 1:k resonance points). Each point's observation has its
     ``multipliers``, ``amplitude``, ``period`` and ``kappa``. Where ``|kappa|`` passes 1 the critical
     multipliers become a real pair ``m, 1/m`` (a neutral saddle of cycles, through a 1:1 or 1:2
     resonance), which the system continues as AUTO does.
@@ -196,4 +200,7 @@ class TorusCurveProblem:
                 "period": float(z[self.coll.period_index]), "kappa": float(z[-1])}
 
     def tests(self, obs, t) -> dict[str, float]:
-        return {PointKind.TURN: float(t[self.mu_index])}
+        """``TURN`` and the strong resonances: ``kappa - cos(2 pi / k)`` for ``R1`` ... ``R4``."""
+        kappa = obs["kappa"]
+        return {PointKind.TURN: float(t[self.mu_index]), PointKind.R1: kappa - 1.0, PointKind.R2: kappa + 1.0,
+                PointKind.R3: kappa + 0.5, PointKind.R4: kappa}
