@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from shimmylib.engines.continuation import (Collocation, NSCurveProblem, PDCurveProblem, PeriodicOrbitProblem,
-                                            PointKind, Settings, StopReason, continuation, continue_orbits,
-                                            TorusCurveProblem, start_from_samples)
+from shimmylib.engines.continuation import (Collocation, FoldCurveProblem, NSCurveProblem, PDCurveProblem,
+                                            PeriodicOrbitProblem, PointKind, Settings, StopReason,
+                                            TorusCurveProblem, continuation, continue_orbits, start_from_samples)
 from shimmylib.engines.system import from_sympy
 
 u, v, y1, y2, a, b = sp.symbols("u v y1 y2 a b")
@@ -217,3 +217,26 @@ def test_torus_curve_of_the_paper_wheel_crosses_the_upper_hopf_velocity_where_th
         assert u is not None, why
         found.append(u[coll.parameter_index(1)])
     assert sorted(found) == pytest.approx(book, abs=1e-9)
+
+
+def test_fold_of_cycles_curve_from_a_point_ends_at_the_bautin_point():
+    """r' = r (mu + nu r^2 - r^4), theta' = 1: folds of cycles on mu = -nu^2 / 4 (r^2 = nu / 2). From the
+    LPC point of the branch in mu at nu = 1, the curve named by "nu" follows that parabola towards
+    nu = 0 and ends (BAUTIN) where the cycle shrinks below min_amplitude, at the Bautin point."""
+    x, y, mu, nu = sp.symbols("x y mu nu")
+    r2 = x**2 + y**2
+    g = mu + nu * r2 - r2**2
+    system = from_sympy([x, y], [mu, nu], [g * x - y, g * y + x], name="bautin_two_parameter")
+    coll = Collocation(system, [0.0, 1.0], [0], ntst=20, ncol=4)
+    problem = PeriodicOrbitProblem(coll)
+    tau = np.linspace(0, 1, 65)
+    circle = np.stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau)])
+    u0, d = start_from_samples(problem, tau, 0.05 * circle, 2 * np.pi, coll.par, np.zeros(2))
+    branch = continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5)))
+    lpc = next(s for s in branch.special if s.kind == PointKind.LPC)
+    curve, z0, t0 = FoldCurveProblem.from_point(problem, lpc, "nu", min_amplitude=0.05)
+    locus = continuation(curve, z0, -t0, Settings(ds=0.05, ds_max=0.3, bounds=(-1.0, 2.0)))
+    assert locus.status is StopReason.BAUTIN
+    mu_, nu_ = locus.column(curve.coll.parameter_index(0)), locus.column(curve.coll.parameter_index(1))
+    assert np.allclose(mu_, -nu_**2 / 4, atol=1e-9) and 0 < nu_[-1] < 2 * 0.05**2
+    assert np.allclose([o["amplitude"] ** 2 for o in locus.observations], nu_ / 2, atol=1e-9)
