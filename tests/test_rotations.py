@@ -102,5 +102,7 @@ def test_rotations_refuse_an_unknown_state_and_a_zero_turn():
         Collocation(PENDULUM, [0.0, 0.0], [1], ntst=4, rotations={"phi": 2 * np.pi})
     with pytest.raises(ValueError, match="rotations"):
         Collocation(PENDULUM, [0.0, 0.0], [1], ntst=4, rotations={0: 0.0})
+    with pytest.raises(ValueError, match="rotations"):
+        Collocation(PENDULUM, [0.0, 0.0], [1], ntst=4, rotations={0: True})
     with pytest.raises(TypeError, match="rotations"):
         Collocation(PENDULUM, [0.0, 0.0], [1], ntst=4, rotations=[0])

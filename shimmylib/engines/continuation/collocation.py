@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -100,7 +101,8 @@ def _rotation_vector(field: Field, rotations: Mapping[int | str, float] | None) 
         if not isinstance(state, (int, np.integer)) or isinstance(state, bool) or not 0 <= state < field.n:
             raise ValueError(f"rotations: {state!r} is not a state of the field (index 0..{field.n - 1}"
                              f"{' or one of ' + str(list(names)) if names else ''})")
-        if not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and value != 0):
+        if not (isinstance(value, numbers.Real) and not isinstance(value, bool) and np.isfinite(value)
+                and value != 0):
             raise ValueError(f"rotations: the increase of state {state} must be finite and nonzero, got {value!r}")
         rho[int(state)] = float(value)
     return rho
