@@ -176,7 +176,8 @@ def test_curve_problems_refuse_a_collocation_with_one_free_parameter_and_bad_bor
     with pytest.raises(ValueError, match="columns"):
         one.floquet_factor(u, (eye, eye), np.zeros((3, 1)), np.zeros((1, 4 * one.n_nodes + 1)))
     with pytest.raises(ValueError, match="boundary"):
-        one.floquet_factor(u, (np.eye(3), np.eye(3)), np.zeros((4 * one.n_nodes, 1)), np.zeros((1, 4 * one.n_nodes + 1)))
+        one.floquet_factor(u, (np.eye(3), np.eye(3)), np.zeros((4 * one.n_nodes, 1)),
+                           np.zeros((1, 4 * one.n_nodes + 1)))
 
 
 def test_torus_curve_of_the_paper_wheel_crosses_the_upper_hopf_velocity_where_the_book_ns_locus_does():

@@ -36,7 +36,6 @@ from .arclength import (Branch, ConvergenceWarning, Settings, SolveFailure, Stop
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
 from .codim2 import PDCurveProblem
-from .torus_curve import TorusCurveProblem
 from .collocation import Collocation, CondensedLU
 from .equilibria import EquilibriumProblem, FoldCurve, HopfCurve
 from .events import PointKind, SpecialPoint
@@ -44,10 +43,13 @@ from .field import Field, VectorField
 from .floquet import is_stable, monodromy_collocation, monodromy_variational, multipliers, nontrivial
 from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hopf_guess,
                        start_from_samples)
+from .torus_curve import TorusCurveProblem
 
 __all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
-           "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PDCurveProblem", "PeriodicOrbitProblem", "PointKind",
-           "Settings", "SolveFailure", "SpecialPoint", "StopReason", "TorusCurveProblem", "VectorField", "continuation",
+           "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PeriodicOrbitProblem", "PointKind",
+           "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
            "monodromy_collocation", "monodromy_variational", "multipliers", "nontrivial", "start_from_samples",
            "switch_direction", "tangent"]
+__all__ += ["PDCurveProblem"]
+__all__ += ["TorusCurveProblem"]

@@ -370,8 +370,9 @@ class HopfCurve(_TwoParameterCurve):
     def observe(self, z, t) -> dict:
         x, v, kappa, par = self.split_kappa(z)
         xc = x[:, None]
-        return hopf_curve_events.hopf_curve_observation(self.field.jac(xc, par)[:, :, 0], kappa, self.hess(xc, par)[..., 0],
-                                      None if self.d3 is None else self.d3(xc, par)[..., 0])
+        return hopf_curve_events.hopf_curve_observation(
+            self.field.jac(xc, par)[:, :, 0], kappa, self.hess(xc, par)[..., 0],
+            None if self.d3 is None else self.d3(xc, par)[..., 0])
 
     def tests(self, obs, t) -> dict:
         return hopf_curve_events.hopf_curve_tests(obs)
