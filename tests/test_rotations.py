@@ -16,7 +16,7 @@ import sympy as sp
 from scipy.integrate import quad, solve_ivp
 
 from shimmylib.engines.continuation import (Collocation, PeriodicOrbitProblem, Settings, StopReason, continue_orbits,
-                                            correct, multipliers, nontrivial,
+                                            correct, monodromy_variational, multipliers, nontrivial,
                                             start_from_samples)
 from shimmylib.engines.system import from_sympy
 
@@ -65,8 +65,8 @@ def test_whirling_orbit_of_the_free_pendulum_has_the_quadrature_period():
 
 def test_whirling_orbits_of_the_damped_driven_pendulum_continued_in_F():
     """gamma = 0.5, F from 2 down to 1.2 and up to 3: the power balance and exp(-gamma T) hold along
-    the branch (its mesh adapted every third step), and one turn integrated from the last orbit's first
-    point closes after its period."""
+    the branch (its mesh adapted every third step), one turn integrated from the last orbit's first
+    point closes after its period, and the variational equations give the same multiplier."""
     gamma_, F0 = 0.5, 2.0
     coll = Collocation(PENDULUM, [gamma_, F0], [PENDULUM.param_index("F")], ntst=30, ncol=4, rotations=TURN)
     assert coll.rotations == {0: 2 * np.pi}
@@ -95,6 +95,8 @@ def test_whirling_orbits_of_the_damped_driven_pendulum_continued_in_F():
         end_state = solve_ivp(lambda t, x: PENDULUM.f(x[:, None], par)[:, 0], (0, T), X[0], rtol=1e-12,
                               atol=1e-12).y[:, -1]
         assert end_state == pytest.approx(X[0] + [2 * np.pi, 0.0], abs=1e-8)
+        m = nontrivial(multipliers(monodromy_variational(PENDULUM, X[0], T, par)))  # the variational route
+        assert m[0] == pytest.approx(np.exp(-gamma_ * T), rel=1e-8)
 
 
 def test_rotations_refuse_an_unknown_state_and_a_zero_turn():
