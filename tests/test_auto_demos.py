@@ -28,8 +28,8 @@ import pytest
 from shimmylib.compendium import auto_demo_runs as runs
 from shimmylib.compendium import auto_demos as demo
 from shimmylib.compendium.auto_demos import REFERENCE
-from shimmylib.engines.continuation import (EquilibriumProblem, PointKind, StopReason, cycles_from_hopf, double_period,
-                                            nontrivial)
+from shimmylib.engines.continuation import (EquilibriumProblem, PointKind, Settings, StopReason, TorusCurveProblem,
+                                            continuation, correct_at, cycles_from_hopf, double_period, nontrivial)
 
 
 @pytest.fixture(scope="module")
@@ -166,6 +166,21 @@ def test_lor_structure(demos):
     mesh = orbits.coll.mesh.copy()
     double_period(orbits, pd1[0], 0.5)
     assert np.array_equal(orbits.coll.mesh, mesh)
+
+
+def test_tor_torus_curve_by_the_minimally_augmented_system(demos):
+    """The same end point as the chapter's NS curve with TorusCurveProblem (exact gradients), started
+    from the NS point by name."""
+    b = demos["tor"].branches
+    orbits = b["cycles"][0]
+    ns = runs.special(b["switched"], PointKind.NS)[0]
+    curve, z0, t0 = TorusCurveProblem.from_point(orbits, ns, "be")
+    be = REFERENCE["tor.r5.rn"].at
+    locus = continuation(curve, z0, -t0, Settings(ds=0.01, ds_max=0.05, max_steps=60, bounds=(be, 0.6)))
+    assert locus.status is StopReason.BOUNDS
+    z = correct_at(curve, locus.points[-1], be)[0]
+    for key, value in (("tor.r5.rn", z[curve.coll.parameter_index(0)]), ("tor.r5.T", z[curve.coll.period_index])):
+        assert abs(value - REFERENCE[key].value) <= REFERENCE[key].rtol * abs(REFERENCE[key].value), key
 
 
 # --------------------------------------------------------------------------- the reference values

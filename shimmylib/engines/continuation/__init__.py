@@ -26,7 +26,10 @@ The modules follow the objects of numerical bifurcation analysis:
   restarted from a stored point (:func:`restart`);
 * :mod:`.periodic` -- branches of periodic orbits (start from an approximate orbit or a Hopf point);
 * :mod:`.branches` -- equilibrium branches and cycles from a Hopf point in one call;
-* :mod:`.codim2` -- curves of folds of cycles and of Neimark-Sacker points in two parameters.
+* :mod:`.hopf_curve_events` -- generalised Hopf, zero-Hopf and double Hopf points on Hopf curves;
+* :mod:`.codim2` -- curves of folds of cycles, period doublings and Neimark-Sacker points in two
+  parameters;
+* :mod:`.torus_curve` -- curves of Neimark-Sacker points by a minimally augmented system.
 
 To continue a new system, build it with :func:`shimmylib.engines.system.from_sympy` and call
 :func:`equilibrium_branch` and :func:`cycles_from_hopf` (:mod:`.branches`); for finer control make a
@@ -38,6 +41,7 @@ only bad input raises.
 from .arclength import Branch, ConvergenceWarning, Settings, StopReason, continuation, correct_at
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
+from .codim2 import PDCurveProblem
 from .collocation import Collocation, CondensedLU
 from .corrector import SolveFailure, correct, tangent
 from .equilibria import EquilibriumProblem, FoldCurve, HopfCurve
@@ -48,10 +52,12 @@ from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hop
                        start_from_samples)
 from .restart import point_at, restart
 from .switching import BranchSwitch, SwitchStatus, switch_direction
+from .torus_curve import TorusCurveProblem
 
 __all__ = ["Branch", "Collocation", "CondensedLU", "ConvergenceWarning", "EquilibriumProblem", "Field", "FoldCurve",
            "FoldCurveProblem", "HopfCurve", "NSCurveProblem", "PeriodicOrbitProblem", "PointKind",
            "Settings", "SolveFailure", "SpecialPoint", "StopReason", "VectorField", "continuation",
            "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
            "monodromy_collocation", "multipliers", "nontrivial", "start_from_samples",
-           "switch_direction", "tangent", "BranchSwitch", "point_at", "restart", "SwitchStatus", "UserEvent"]
+           "switch_direction", "tangent", "BranchSwitch", "point_at", "restart", "SwitchStatus", "UserEvent",
+           "PDCurveProblem", "TorusCurveProblem"]

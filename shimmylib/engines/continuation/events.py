@@ -64,8 +64,10 @@ class PointKind(enum.StrEnum):
     Equilibria: ``LP`` (fold), ``HOPF``, ``BP`` (branch point); periodic orbits: ``LPC`` (fold of
     cycles), ``NS`` (Neimark-Sacker, torus), ``PD`` (period doubling), ``BP``, and ``HOPF`` where a
     cycle branch arrives at an equilibrium; two-parameter curves: ``TURN`` (the curve turns back in
-    its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens); any branch: ``USER`` (a
-    :class:`UserEvent`: a monitored quantity reached a given value).
+    its continuation parameter), ``CUSP``, ``BT`` (Bogdanov-Takens); on Hopf curves also ``GH``
+    (generalised Hopf, Bautin: ``l1 = 0``), ``ZH`` (zero-Hopf) and ``HH`` (double Hopf); on torus curves
+    of cycles the strong resonances ``R1`` ... ``R4`` (critical multipliers ``exp(+- 2 pi i / k)``); any
+    branch: ``USER`` (a :class:`UserEvent`: a monitored quantity reached a given value).
     """
 
     LP = "LP"
@@ -78,6 +80,13 @@ class PointKind(enum.StrEnum):
     CUSP = "cusp"
     BT = "BT"
     USER = "user"
+    GH = "GH"
+    ZH = "ZH"
+    HH = "HH"
+    R1 = "R1"
+    R2 = "R2"
+    R3 = "R3"
+    R4 = "R4"
 
 
 #: Fold tests whose value is a component of the unit tangent (see the module docstring).
