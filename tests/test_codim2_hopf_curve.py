@@ -107,7 +107,7 @@ def test_bautin_point_on_the_hopf_curve_of_auto_demo_ab():
     p2 = 14, continued towards smaller p2, has one generalised Hopf point; it is the solution of the
     three defining equations solved directly (normal_form.locate_bautin, Powell's method from a point
     of the curve two steps before it)."""
-    import auto_demos as demo
+    from shimmylib.compendium import auto_demos as demo
     from shimmylib.engines.continuation import equilibrium_branch
     from shimmylib.engines.normal_form import BautinStatus, locate_bautin
 

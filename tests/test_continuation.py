@@ -478,7 +478,7 @@ def test_permutation_parity_counts_inversions():
 
 
 def test_hopf_test_function_has_the_products_sign_without_overflow():
-    from shimmylib.engines.continuation.equilibria import hopf_test
+    from shimmylib.engines.continuation.events import hopf_test
 
     rng = np.random.default_rng(3)
     for n in (2, 3, 5, 8):

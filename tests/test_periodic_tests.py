@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from shimmylib.engines.continuation import PeriodicOrbitProblem, PointKind
-from shimmylib.engines.continuation.equilibria import signed_smallest_factor
+from shimmylib.engines.continuation.events import signed_smallest_factor
 
 
 def _tests(multipliers) -> dict:

@@ -16,8 +16,9 @@ import sympy as sp
 from scipy.integrate import quad, solve_ivp
 
 from shimmylib.engines.continuation import (Collocation, PeriodicOrbitProblem, Settings, StopReason, continue_orbits,
-                                            correct, monodromy_variational, multipliers, nontrivial,
+                                            correct, multipliers, nontrivial,
                                             start_from_samples)
+from shimmylib.engines.dynamics import monodromy_variational
 from shimmylib.engines.system import from_sympy
 
 theta, omega, gamma, F = sp.symbols("theta omega gamma F")

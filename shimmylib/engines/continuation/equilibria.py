@@ -50,10 +50,10 @@ import numpy as np
 
 from . import hopf_curve_events
 from .arclength import StopReason
-from .events import PointKind
+from .events import PointKind, hopf_test
 from .field import Field, second_derivatives
 
-__all__ = ["EquilibriumProblem", "FoldCurve", "HopfCurve", "hopf_test", "signed_smallest_factor"]
+__all__ = ["EquilibriumProblem", "FoldCurve", "HopfCurve"]
 
 Array = np.ndarray
 
@@ -133,38 +133,6 @@ class EquilibriumProblem:
         lam = obs["eigenvalues"]
         k = int(np.argmin(np.abs(lam.real)))
         return PointKind.HOPF if abs(lam[k].imag) > 1e-8 else None
-
-
-def signed_smallest_factor(factors: np.ndarray) -> float:
-    """The sign of ``Re prod(factors)`` times the smallest factor's modulus (``factors`` shape ``(k,)``,
-    real or complex; 1 for ``k = 0``).
-
-    A test function with the sign of the plain product that neither overflows nor underflows for
-    many factors: the sign is taken from the product of the factors divided by their moduli (each of
-    modulus one). It vanishes exactly where a factor does, and it is continuous where the product is
-    real (factors closed under conjugation, as those of a real system's eigenvalues or multipliers):
-    it changes sign only through zero, linearly where a single factor crosses zero. Not smooth where
-    the smallest factor changes, which bracketing on the sign (:func:`.events.locate`) tolerates.
-    """
-    size = np.abs(factors)
-    if size.size == 0:
-        return 1.0
-    if size.min() == 0.0:
-        return 0.0
-    sign = np.sign(np.real(np.prod(factors / size)))
-    return float(sign * size.min())
-
-
-def hopf_test(lam: np.ndarray) -> float:
-    """Hopf test function of eigenvalues ``lam`` (shape ``(n,)``): the sign of
-    ``prod_{i<j} (lambda_i + lambda_j)`` times its smallest factor's modulus.
-
-    It changes sign exactly where the product does (a pair crosses the imaginary axis, or a neutral
-    saddle), vanishes linearly there, and neither overflows nor underflows for large ``n`` (the plain
-    product of ``n (n - 1) / 2`` factors does beyond a few tens of states).
-    """
-    i, j = np.triu_indices(lam.size, 1)
-    return signed_smallest_factor(lam[i] + lam[j])
 
 
 class _TwoParameterCurve:

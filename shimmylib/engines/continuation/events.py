@@ -17,7 +17,7 @@ Test functions used by the periodic-orbit problems (``m_i`` the nontrivial Floqu
 =======  =====================================================  ========================
 
 ``NS`` and ``PD`` are evaluated as the product's sign times its smallest factor's modulus
-(:func:`~shimmylib.engines.continuation.equilibria.signed_smallest_factor`): the same signs and
+(:func:`signed_smallest_factor`): the same signs and
 zeros, without overflow or underflow for many multipliers.
 
 The fold tests (``LP``, ``LPC``, ``TURN``: a component of the unit tangent) count a sign change only
@@ -55,7 +55,8 @@ import numpy as np
 
 from .corrector import bordered_factors, correct_with_factors, tangent
 
-__all__ = ["FOLD_FLOOR", "PointKind", "SpecialPoint", "UserEvent", "locate", "observe", "sign_changes"]
+__all__ = ["FOLD_FLOOR", "PointKind", "SpecialPoint", "UserEvent", "hopf_test", "locate", "observe", "sign_changes",
+           "signed_smallest_factor"]
 
 
 class PointKind(enum.StrEnum):
@@ -87,6 +88,38 @@ class PointKind(enum.StrEnum):
     R2 = "R2"
     R3 = "R3"
     R4 = "R4"
+
+
+def signed_smallest_factor(factors: np.ndarray) -> float:
+    """The sign of ``Re prod(factors)`` times the smallest factor's modulus (``factors`` shape ``(k,)``,
+    real or complex; 1 for ``k = 0``).
+
+    A test function with the sign of the plain product that neither overflows nor underflows for
+    many factors: the sign is taken from the product of the factors divided by their moduli (each of
+    modulus one). It vanishes exactly where a factor does, and it is continuous where the product is
+    real (factors closed under conjugation, as those of a real system's eigenvalues or multipliers):
+    it changes sign only through zero, linearly where a single factor crosses zero. Not smooth where
+    the smallest factor changes, which bracketing on the sign (:func:`.events.locate`) tolerates.
+    """
+    size = np.abs(factors)
+    if size.size == 0:
+        return 1.0
+    if size.min() == 0.0:
+        return 0.0
+    sign = np.sign(np.real(np.prod(factors / size)))
+    return float(sign * size.min())
+
+
+def hopf_test(lam: np.ndarray) -> float:
+    """Hopf test function of eigenvalues ``lam`` (shape ``(n,)``): the sign of
+    ``prod_{i<j} (lambda_i + lambda_j)`` times its smallest factor's modulus.
+
+    It changes sign exactly where the product does (a pair crosses the imaginary axis, or a neutral
+    saddle), vanishes linearly there, and neither overflows nor underflows for large ``n`` (the plain
+    product of ``n (n - 1) / 2`` factors does beyond a few tens of states).
+    """
+    i, j = np.triu_indices(lam.size, 1)
+    return signed_smallest_factor(lam[i] + lam[j])
 
 
 #: Fold tests whose value is a component of the unit tangent (see the module docstring).

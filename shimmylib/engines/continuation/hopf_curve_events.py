@@ -28,8 +28,7 @@ from typing import Callable
 import numpy as np
 
 from ..normal_form import first_lyapunov_coefficient, multilinear_forms
-from . import equilibria  # (equilibria imports this module: its functions are looked up when called)
-from .events import PointKind
+from .events import PointKind, hopf_test, signed_smallest_factor
 from .field import Field
 
 __all__ = ["POLE_RTOL", "classify", "hopf_curve_observation", "hopf_curve_tests", "remaining_spectrum",
@@ -71,7 +70,7 @@ def hopf_curve_observation(A: Array, kappa: float, D2: Array, D3: Array | None) 
     -------
     dict
         ``eigenvalues`` (n,), ``remaining`` (n - 2,), ``omega`` (nan for ``kappa <= 0``), ``l1``
-        (nan without ``D3`` or for ``kappa <= 0``), ``omega_2`` (the smallest positive imaginary part
+        (nan without ``D3``, for ``kappa <= 0`` or exactly at a pole of ``l1``), ``omega_2`` (the smallest positive imaginary part
         of a remaining eigenvalue nearest the axis, the second frequency at a double Hopf point; nan
         if none) and ``lambda_0`` (the real remaining eigenvalue nearest 0; nan if none).
     """
@@ -81,7 +80,10 @@ def hopf_curve_observation(A: Array, kappa: float, D2: Array, D3: Array | None) 
     l1 = float("nan")
     if D3 is not None and kappa > 0:
         with np.errstate(all="ignore"):
-            l1 = float(first_lyapunov_coefficient(A, *multilinear_forms(D2, D3), omega=omega).l1)
+            try:
+                l1 = float(first_lyapunov_coefficient(A, *multilinear_forms(D2, D3), omega=omega).l1)
+            except np.linalg.LinAlgError:  # exactly at a pole of l1 (0 or 2i omega in the spectrum)
+                pass
     pairs = rest[rest.imag > _IMAG_TOL]
     real = rest[np.abs(rest.imag) <= _IMAG_TOL].real
     omega_2 = float(pairs[np.argmin(np.abs(pairs.real))].imag) if pairs.size else float("nan")
@@ -94,7 +96,7 @@ def hopf_curve_tests(obs: dict) -> dict[str, float]:
     """The ``GH`` (if ``l1`` is known), ``ZH``, ``HH`` and ``BT`` test functions of an observation
     made by :func:`hopf_curve_observation`."""
     rest = obs["remaining"]
-    tests = {PointKind.ZH: equilibria.signed_smallest_factor(rest), PointKind.HH: equilibria.hopf_test(rest),
+    tests = {PointKind.ZH: signed_smallest_factor(rest), PointKind.HH: hopf_test(rest),
              PointKind.BT: obs["kappa"]}
     if np.isfinite(obs["l1"]):
         tests[PointKind.GH] = obs["l1"]

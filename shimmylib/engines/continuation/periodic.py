@@ -26,7 +26,7 @@ from . import floquet
 from .arclength import Branch, Settings, StopReason, continuation
 from .corrector import correct, correct_with_factors, tangent
 from .collocation import Collocation
-from .equilibria import signed_smallest_factor
+from .events import signed_smallest_factor
 from .events import PointKind, SpecialPoint
 from .field import Field
 
@@ -143,7 +143,7 @@ class PeriodicOrbitProblem:
 
         NS and PD are the signs of ``Re prod_{i<j} (m_i m_j - 1)`` and ``Re prod_i (m_i + 1)`` over
         the nontrivial multipliers ``m`` times the smallest factor's modulus
-        (:func:`.equilibria.signed_smallest_factor`): the plain products' signs and zeros without
+        (:func:`.events.signed_smallest_factor`): the plain products' signs and zeros without
         their overflow or underflow for many strongly unstable or contracting multipliers.
         """
         m = floquet.nontrivial(obs["multipliers"])
