@@ -306,3 +306,100 @@ def test_hopf_points_agree_with_the_unstable_intervals_on_random_parameters(p):
     for h in hopf.hopf_points(p):
         lam = stability.eigenvalues(p, h.V)
         assert np.min(np.abs(lam - 1j * h.omega)) <= 1e-6 * h.omega
+
+
+# --------------------------------------------------------------------------- undamped absorbers (issue 22, item 1)
+ISSUE_22 = Params(c_psi=0.06495414142747136, k_psi=44.23139064757621, sigma0=0.9514682329137469, e=1.2245579974160763,
+                  absorber=Absorber(k_a=0.07219780890659085, c_a=0.0, I_a=0.026362920375552365, k_nl=0.02826923684647631))
+# c_a = 0: both complex pairs cross the axis at one V (a double root of Delta_{n-1})
+DOUBLE_HOPF = Params(I_z=1.2917794490869408, m=6.268673473466384, c_psi=0.0009158613209925657, k_psi=0.4637632434367071,
+                     sigma0=0.06050784469467631, e=0.011909744834452562, a=0.16863042091046085,
+                     absorber=Absorber(k_a=0.044334686308660845, c_a=0.0, I_a=0.027385778626343584, k_nl=-0.278))
+# c_a = 0: two pairs cross 2.4e-4 apart in V, closer than Delta_{n-1} resolves (one root at the cluster centre)
+CLUSTER = Params(I_z=1.3400487486077708, m=0.6249460415214844, c_psi=0.00231779503831297, k_psi=745.2012838134432,
+                 sigma0=3.066001405684104, e=0.034861675892662716, a=0.020449782779851523,
+                 absorber=Absorber(k_a=2.1704675219251386, c_a=0.0, I_a=0.0027764111722532623, k_nl=-0.584))
+
+
+def _crossing(p: Params, h: hopf.HopfPoint, rtol: float) -> tuple[complex, complex]:
+    """The eigenvalue nearest ``i omega`` just below and just above ``h.V`` (V (1 -+ rtol))."""
+    lam = [stability.eigenvalues(p, h.V * (1 + s * rtol)) for s in (-1, 1)]
+    return tuple(l[np.argmin(np.abs(l - 1j * h.omega))] for l in lam)
+
+
+def test_the_issue_22_undamped_absorber_gets_all_four_hopf_points():
+    """unstable_intervals certifies (0.0892, 27.745); the crossing at V = 26.8475 has a second pair 7.5e-8
+    from the axis, which spoiled the polynomial's frequency (5.40816 instead of 5.40846) and made
+    hopf_points refuse the set. Each point is now a pair of the Jacobian on the axis, crossing there."""
+    U = stability.unstable_intervals(ISSUE_22)
+    assert U.status == stability.Certificate.CERTIFIED and len(U) == 1
+    points = hopf.hopf_points(ISSUE_22)
+    V = [h.V for h in points]
+    assert len(points) == 4 and np.allclose([V[0], V[-1]], U[0], rtol=1e-12)
+    assert np.allclose(V, stability.real_roots(stability.boundary_polynomials(ISSUE_22)[1])[:4], rtol=1e-14)
+    assert points[2].V == pytest.approx(26.8475, abs=1e-4) and points[2].omega == pytest.approx(5.408456, rel=1e-6)
+    for h in points:
+        lam = stability.eigenvalues(ISSUE_22, h.V)
+        k = np.argmin(np.abs(lam - 1j * h.omega))
+        assert abs(lam[k] - 1j * h.omega) <= 1e-11 * h.omega  # the eigenvalue itself, to rounding
+        below, above = _crossing(ISSUE_22, h, 1e-5)
+        assert np.sign(above.real - below.real) == np.sign(h.dRe_dV) != 0
+        assert (above.real - below.real) / (2e-5 * h.V) == pytest.approx(h.dRe_dV, rel=1e-4)
+        assert np.isfinite(h.l1)
+
+
+@pytest.mark.parametrize("p, V", [(DOUBLE_HOPF, 502.6222240172676), (CLUSTER, 3090.155489622717)],
+                         ids=["double-root", "cluster"])
+def test_two_pairs_crossing_together_give_two_hopf_points(p, V):
+    """Where both complex pairs cross at one boundary, each gets its Hopf point there (the second pair
+    was left out, and a dense eigenvalue scan counted two unstable eigenvalues too many above it)."""
+    U = stability.unstable_intervals(p)
+    assert U[-1][1] == pytest.approx(V, rel=1e-12)
+    at = [h for h in hopf.hopf_points(p) if h.V == U[-1][1]]
+    assert len(at) == 2 and abs(at[0].omega - at[1].omega) > 0.1
+    lam = stability.eigenvalues(p, V)
+    for h in at:
+        assert np.min(np.abs(lam - 1j * h.omega)) <= 1e-9 * np.abs(lam).max() and h.dRe_dV < 0
+        below, above = _crossing(p, h, 1e-3)  # both pairs leave the right half plane across the cluster
+        assert below.real > 0 > above.real
+
+
+def test_a_refusal_names_parameters_of_the_linearisation_not_k_nl():
+    """k_nl (and the tyre's curvature factors) do not enter the Jacobian at x = 0, so a refusal for
+    unresolved eigenvalues must not blame them, however far from Table 1 they are."""
+    with pytest.raises(ValueError, match=r"double precision resolves \(k_a = 1e\+12\)") as err:
+        hopf.hopf_points(TUNED.replace(k_a=1e12, k_nl=1e9, Et=1e9))
+    assert "k_nl" not in str(err.value) and "Et" not in str(err.value)
+
+
+def _undamped(rng: np.random.Generator) -> Params:
+    log = lambda lo, hi: float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+    c_a = 0.0 if rng.random() < 0.5 else log(1e-9, 1e-5)
+    return Params(I_z=log(0.05, 5.0), m=log(0.1, 10.0), c_psi=log(1e-4, 1.0), k_psi=log(1e-2, 1e3),
+                  sigma0=log(0.05, 5.0), e=log(0.01, 3.0), a=log(0.01, 1.0),
+                  absorber=Absorber(k_a=log(1e-3, 10.0), c_a=c_a, I_a=log(1e-3, 1.0), k_nl=rng.uniform(-1, 1)))
+
+
+def test_hopf_points_of_random_undamped_absorbers_account_for_a_dense_eigenvalue_scan():
+    """80 sets with c_a = 0 or c_a in [1e-9, 1e-5] (issue 22: 65 % of the c_a = 0 sets were refused).
+    None is refused, and the number of eigenvalues in the right half plane along a dense scan in V
+    (an independent method) is the count at the first scan point plus two for each Hopf point passed
+    with dRe_dV > 0, minus two for each with dRe_dV < 0; scan points where an eigenvalue is within
+    1e-9 of the spectral radius from the axis, or within 1e-6 of a Hopf point, are not judged."""
+    rng = np.random.default_rng(22)
+    V_scan = np.geomspace(1e-3, 1e4, 1500)
+    judged = 0
+    for _ in range(80):
+        p = _undamped(rng)
+        assert not np.isfinite(stability.real_roots(stability.boundary_polynomials(p)[0])).any()  # no real crossing
+        points = hopf.hopf_points(p)
+        lam = stability.eigenvalues(p, V_scan)
+        clear = np.all(np.abs(lam.real) > 1e-9 * np.abs(lam).max(axis=-1, keepdims=True), axis=-1)
+        for h in points:
+            clear &= np.abs(np.log(V_scan / h.V)) > 1e-6
+        count = np.sum(lam.real > 0, axis=-1)
+        first = int(np.argmax(clear))
+        passed = np.array([sum(2 * np.sign(h.dRe_dV) for h in points if V_scan[first] < h.V < v) for v in V_scan])
+        np.testing.assert_array_equal(count[clear], (count[first] + passed)[clear], err_msg=repr(p))
+        judged += int(clear.sum())
+    assert judged > 0.5 * 80 * V_scan.size  # the scan judges most of its points

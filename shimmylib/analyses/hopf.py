@@ -13,10 +13,11 @@ so the small cycle has ``r^2 = -lambda_V (V - V_cr) / (omega l1)`` and, to first
 
 The Hopf velocities are the positive real roots of the Hurwitz determinant Delta_{n-1}(V) (see
 :mod:`shimmylib.analyses.stability`) at which the characteristic polynomial has a pair ``+-i omega``:
-where Delta_{n-1} vanishes the polynomial has two roots ``+-mu`` with ``mu^2 = s`` the common root of
-its even and odd parts in ``s = lambda^2``, and the point is a Hopf point when ``s = -omega^2 < 0``
-(roots with ``s > 0`` are neutral saddles). This test compares no eigenvalue with another, so it
-holds however far apart the time scales are.
+where Delta_{n-1} vanishes two eigenvalues sum to zero, and the point is a Hopf point when they are a
+conjugate pair on the imaginary axis (two real ones ``+-mu`` make a neutral saddle). The pair is the
+one of the Jacobian's eigenvalues whose sum vanishes nearest that V, so a second pair close to the
+axis (a nearly undamped absorber) is not mistaken for it; its frequency is checked against the
+characteristic polynomial.
 
 The paper's constant ``rho`` of Eq. (10) is the same cubic coefficient for another amplitude: the
 real Jordan coordinates ``(y1, y2)`` of the unit eigenvector, ``x = y1 Re(q) - y2 Im(q)``, with
@@ -45,7 +46,7 @@ from ..models import SOURCES
 from ..models import towed_wheel as model
 from ..models.paper import paper_params
 from ..models.parameters import Params, check_velocity
-from .stability import boundary_polynomials, characteristic_polynomial, real_roots
+from .stability import NEAR_REAL_RTOL, boundary_polynomials, characteristic_polynomial, real_roots
 
 __all__ = ["HopfPoint", "hopf_points", "rho_in_k_nl", "critical_k_nl", "predicted_amplitude", "predicted_cycle",
            "HopfBoundary", "hopf_boundary", "BautinPoint", "bautin_points", "RHO_NORMALISATION",
@@ -56,9 +57,10 @@ Grid = Mapping[str, ArrayLike] | None
 #: The paper's ``rho`` (Eq. 10) is ``RHO_NORMALISATION * Re(c1) = RHO_NORMALISATION * omega * l1``.
 RHO_NORMALISATION = 0.25
 
-#: Largest relative distance ``|lambda - i omega| / omega`` between the pair given by the characteristic
-#: polynomial and the eigenvalue the normal form uses; beyond it the parameter set is refused, because
-#: double precision cannot resolve its eigenvalues (time scales too far apart).
+#: Tolerance of the two checks at a Hopf point (:func:`_crossing_pairs`): the critical pair's growth rate,
+#: relative to the spectral radius, and the characteristic polynomial at each eigenvalue, relative to the
+#: size of its terms; beyond it the parameter set is refused, because double precision cannot resolve its
+#: eigenvalues (time scales too far apart).
 PAIR_RTOL = 1e-6
 
 #: Why :func:`hopf_points` and friends offer ``frozen_sigma``.
@@ -107,72 +109,127 @@ def _par(p: Params, V: ArrayLike, grid: Grid) -> list:
     return [np.asarray(V, dtype=float), *model.parameter_values(p, grid).values()]
 
 
-def _pair_square(a: np.ndarray) -> np.ndarray:
-    """``s = lambda^2`` of the root pair ``+-lambda`` of polynomials ``a`` (n + 1, ...), highest power first.
-
-    Where Delta_{n-1} = 0, the even part ``E(s)`` and the odd part ``O(s)`` of the polynomial
-    (``P(lambda) = E(lambda^2) + lambda O(lambda^2)``) have a common root ``s``; Euclid's algorithm
-    reduces them to a linear polynomial whose root it is.
-    """
-    n = a.shape[0] - 1
-    u = [a[n - 2 * i] for i in range(n // 2 + 1)]  # E, lowest power first
-    v = [a[n - 2 * i - 1] for i in range((n - 1) // 2 + 1)]  # O
-    while len(u) > 2 and len(v) > 2:
-        if len(u) < len(v):
-            u, v = v, u
-        d = len(u) - len(v)
-        u = [v[-1] * u[m] - u[-1] * (v[m - d] if m >= d else 0.0) for m in range(len(u) - 1)]
-    lin = v if len(v) == 2 else u
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return -lin[0] / lin[1]
-
-
 def _hopf_velocities(p: Params, name: str, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """V and omega of every Hopf point for each value of parameter ``name``; shapes (N, K), sorted by V.
 
-    NaN-padded. The V are the positive real roots of Delta_{n-1}(V) where the pair is ``+-i omega``
-    (module docstring).
+    NaN-padded. The V are the positive real roots of Delta_{n-1}(V) at which a conjugate pair is on the
+    imaginary axis (:func:`_crossing_pairs`; module docstring). Two pairs crossing together (a double
+    root of Delta_{n-1}, which an undamped absorber produces) give two points at one V; a pair that
+    crosses near two roots (within :data:`~shimmylib.analyses.stability.NEAR_REAL_RTOL`) is counted once,
+    at the root where it is the crossing pair.
     """
     _, delta = boundary_polynomials(p, {name: values})
-    V = real_roots(delta).reshape(values.size, -1)  # (N, K), NaN-padded
-    c = characteristic_polynomial(p, {name: values[:, None]})  # (n + 1, 2, N, 1)
-    s = _pair_square(c[:, 0] + np.where(np.isfinite(V), V, 1.0) * c[:, 1])
-    V = np.where(s < 0, V, np.nan)
-    order = np.argsort(V, axis=-1)  # NaN last
-    V = np.take_along_axis(V, order, axis=-1)
-    omega = np.take_along_axis(np.sqrt(np.where(s < 0, -s, np.nan)), order, axis=-1)
+    roots = real_roots(delta).reshape(values.size, -1)  # (N, K), NaN-padded
+    found = np.isfinite(roots)
+    pairs = len(np.triu_indices(p.n_states, 1)[0])
+    omega, best = np.full(roots.shape + (pairs,), np.nan), np.zeros(roots.shape + (pairs,), bool)
+    if np.any(found):
+        omega[found], best[found] = _crossing_pairs(p, name, np.broadcast_to(values[:, None], roots.shape)[found],
+                                                    roots[found])
+    V = np.broadcast_to(roots[..., None], omega.shape).reshape(values.size, -1)
+    omega, best = omega.reshape(V.shape), best.reshape(V.shape)
+    near = lambda x: np.abs(x[:, :, None] - x[:, None, :]) <= NEAR_REAL_RTOL * np.abs(x[:, :, None])
+    repeated = np.any(near(V) & near(omega) & best[:, None, :], axis=-1) & ~best  # counted where it is best
+    V = np.where(np.isfinite(omega) & ~repeated, V, np.nan)
+    order = np.argsort(V, axis=-1, kind="stable")  # NaN last
+    V, omega = np.take_along_axis(V, order, axis=-1), np.take_along_axis(omega, order, axis=-1)
     keep = max(1, int(np.max(np.sum(np.isfinite(V), axis=-1), initial=0)))
     return V[:, :keep], omega[:, :keep]
 
 
+@functools.cache
+def _linear_parameters(n: int) -> frozenset[str]:
+    """Names of the parameters that enter the Jacobian at x = 0 of the ``n``-state wheel (not k_nl, Bt, ...)."""
+    m = model.symbolic_model(n)
+    J0 = m.jacobian.subs({s: 0 for s in m.x})
+    return frozenset(str(s) for s in J0.free_symbols) & set(m.param_names)
+
+
 def _extreme_parameters(p: Params) -> str:
-    """The parameters of ``p`` furthest from Table 1, for a refusal message."""
+    """The parameters of ``p`` that enter the linearisation and lie furthest from Table 1, for a refusal."""
     ref = paper_params(k_nl=1.0).values()
-    ratio = {k: abs(math.log10(abs(v) / abs(ref[k]))) for k, v in p.values().items() if v != 0 and ref[k] != 0}
+    linear = _linear_parameters(p.n_states)
+    ratio = {k: abs(math.log10(abs(v) / abs(ref[k]))) for k, v in p.values().items()
+             if k in linear and v != 0 and ref[k] != 0}
     worst = sorted(ratio, key=ratio.get, reverse=True)
     far = [k for k in worst if ratio[k] > 3] or worst[:1]
     return ", ".join(f"{k} = {p.values()[k]:.3g}" for k in far)
 
 
-def _normal_form(p: Params, name: str, values: np.ndarray, V: np.ndarray, omega: np.ndarray,
-                 frozen_sigma: bool = False) -> tuple[nf.LyapunovData, np.ndarray]:
-    """Normal-form data and exact ``d lambda / dV`` at Hopf points ``(values, V)``, all shape (M,).
+def _crossing_pairs(p: Params, name: str, values: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs ``+-i omega`` on the imaginary axis at roots V (shape (M,)) of Delta_{n-1}.
+
+    Delta_{n-1} is, up to a factor, the product of ``lambda_i + lambda_j`` over the pairs of eigenvalues,
+    so at its root V some pair sums to zero: a conjugate pair on the imaginary axis (a Hopf point) or
+    two real eigenvalues ``+-mu`` (a neutral saddle, no Hopf point). The pair is found among the
+    eigenvalues of the Jacobian: of the conjugate pairs and the pairs of real eigenvalues, the one whose
+    sum, followed to first order in V (``d lambda / dV`` from the eigenvectors), vanishes nearest V.
+    Comparing crossings in V, not distances to the axis, tells the crossing pair from a second pair that
+    stays close to the axis (a nearly undamped absorber), which spoils the frequency that the
+    characteristic polynomial alone gives (the common root of its even and odd parts). Any other
+    conjugate pair that crosses within ``NEAR_REAL_RTOL V`` of V crosses there too (a double Hopf point):
+    that is the width of a cluster of roots that :func:`~shimmylib.analyses.stability.real_roots` takes
+    at its centre, which is where two pairs that cross close together (both within rounding of the
+    axis, so that Delta_{n-1} cannot separate them) have their boundary.
+    Each Hopf pair is then checked twice: its growth rate vanishes to :data:`PAIR_RTOL` of the spectral
+    radius, and every eigenvalue is a root of the characteristic polynomial to :data:`PAIR_RTOL` of the
+    size of its terms (two independent computations: LAPACK and the symbolic coefficients; the normal
+    form uses them all).
+
+    Returns
+    -------
+    omega : ndarray, shape (M, P)
+        For each of the ``P = n (n - 1) / 2`` pairs of eigenvalues, the frequency of a conjugate pair
+        that crosses the axis at V, NaN for the others.
+    best : ndarray of bool, shape (M, P)
+        The pair that vanishes nearest V (True also where it is a neutral saddle).
 
     Raises
     ------
     ValueError
-        If the eigenvalue solver cannot resolve the pair ``+-i omega`` found from the polynomial.
+        If a check fails: double precision does not resolve the eigenvalues of the parameter set (the
+        message names the parameters that enter the linearisation furthest from Table 1).
     """
+    system = model.system(p.n_states)
+    x0 = np.zeros((p.n_states,) + V.shape)
+    par = _par(p, V, {name: values})
+    J = np.moveaxis(system.jac(x0, par), (0, 1), (-2, -1))  # (M, n, n)
+    J_V = np.moveaxis(system.jac_dpar(x0, par, "V"), (0, 1), (-2, -1))  # the equilibrium stays at x = 0
+    lam, Q = np.linalg.eig(J)
+    dlam = np.diagonal(np.linalg.solve(Q, J_V @ Q), axis1=-2, axis2=-1)
+    i, j = np.triu_indices(p.n_states, 1)
+    conjugate = (lam[:, i].imag > 0) & (lam[:, j] == np.conj(lam[:, i]))
+    candidate = conjugate | ((lam[:, i].imag == 0) & (lam[:, j].imag == 0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distance = np.abs((lam[:, i] + lam[:, j]).real / (dlam[:, i] + dlam[:, j]).real)
+    distance = np.where(candidate & ~np.isnan(distance), distance, np.inf)
+    best = np.arange(i.size) == np.argmin(distance, axis=-1)[:, None]
+    hopf = conjugate & (best | (distance <= NEAR_REAL_RTOL * V[:, None]))
+    off_axis = np.where(hopf, np.abs(lam[:, i].real), 0.0) / np.abs(lam).max(axis=-1, keepdims=True)
+    c = characteristic_polynomial(p, {name: values})
+    a = np.moveaxis(c[:, 0] + V * c[:, 1], 0, -1)[:, None, :]  # (M, 1, n + 1), highest power first
+    terms = a * lam[..., None] ** np.arange(a.shape[-1] - 1, -1, -1)  # (M, n, n + 1)
+    residual = np.abs(np.sum(terms, axis=-1)) / np.sum(np.abs(terms), axis=-1)  # (M, n)
+    checks = ((off_axis.max(axis=-1), np.argmax(off_axis, axis=-1)),
+              (np.where(hopf.any(axis=-1), residual.max(axis=-1), 0.0), np.argmax(residual, axis=-1)))
+    for what, where in checks:
+        if not np.all(what <= PAIR_RTOL):
+            k = int(np.argmax(np.where(what <= PAIR_RTOL, -np.inf, np.nan_to_num(what, nan=np.inf))))
+            found = (f"its crossing pair has Re = {lam[k, i[where[k]]].real:.3e} ({what[k]:.1e} of the spectral "
+                     f"radius)" if what is checks[0][0] else f"the eigenvalue {lam[k, where[k]]:.6g} of the "
+                     f"Jacobian is a root of the characteristic polynomial only to {what[k]:.1e} (relative)")
+            raise ValueError(f"the parameter set is outside what double precision resolves ({_extreme_parameters(p)}): "
+                             f"the Hurwitz determinant vanishes at V = {V[k]:.6g}, but {found}")
+    return np.where(hopf, lam[:, i].imag, np.nan), best
+
+
+def _normal_form(p: Params, name: str, values: np.ndarray, V: np.ndarray, omega: np.ndarray,
+                 frozen_sigma: bool = False) -> tuple[nf.LyapunovData, np.ndarray]:
+    """Normal-form data and exact ``d lambda / dV`` at Hopf points ``(values, V)`` with the crossing pair's
+    ``omega`` (:func:`_crossing_pairs`), all shape (M,)."""
     system = _system(p, frozen_sigma)
     x0 = np.zeros((p.n_states,) + V.shape)
     par = _par(p, V, {name: values})
-    lam = np.linalg.eigvals(np.moveaxis(system.jac(x0, par), (0, 1), (-2, -1)))
-    error = np.min(np.abs(lam - 1j * omega[..., None]), axis=-1) / omega
-    if np.any(error > PAIR_RTOL):
-        i = int(np.argmax(error))
-        raise ValueError(f"the parameter set is outside what double precision resolves ({_extreme_parameters(p)}): "
-                         f"at the Hopf point V = {V[i]:.6g} the pair +-i {omega[i]:.6g} of the characteristic "
-                         f"polynomial is an eigenvalue of the Jacobian only to {error[i]:.1e} (relative)")
     L = nf.lyapunov_coefficient(system, x0, par, omega=omega)
     return L, nf.eigenvalue_derivative(system, x0, par, "V", L)
 
@@ -244,8 +301,10 @@ def hopf_points(p: Params, frozen_sigma: bool = False) -> list[HopfPoint]:
     ------
     ValueError
         If the eigenvalues of the parameter set cannot be resolved in double precision at a Hopf
-        point (:data:`PAIR_RTOL`; for example an inertia of 1e100 next to Table 1 values): the message
-        names the parameters furthest from Table 1.
+        point (:data:`PAIR_RTOL`; for example an inertia of 1e50 next to Table 1 values): the message
+        names the parameters that enter the linearisation furthest from Table 1 (never k_nl), and says
+        which check failed. Undamped and nearly undamped absorbers are resolved: each crossing pair is
+        told from a second pair close to the axis by the eigenvalues (:func:`_crossing_pairs`).
 
     >>> [(round(h.V, 4), h.criticality) for h in hopf_points(Params())]
     [(0.2247, 'supercritical'), (89.712, 'supercritical')]
