@@ -115,6 +115,95 @@ def test_the_manifest_name_is_reserved(tmp_path):
         cache.cached_arrays("demo", {}, lambda: {"__manifest__": np.zeros(1)}, directory=tmp_path)
 
 
+# --------------------------------------------------------------------------- issue 22, item 2
+def _make_read_only(monkeypatch) -> None:
+    """From now on the cache's file system is read-only (EROFS refuses root too; chmod would not)."""
+    def refuse(*args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(Path, "unlink", refuse)
+    monkeypatch.setattr(cache, "atomic_write_bytes", refuse)
+
+
+@pytest.mark.parametrize("damage", [_truncate, _garble, _foreign])
+def test_a_bad_entry_in_a_read_only_cache_is_recomputed_and_returned_uncached(tmp_path, monkeypatch, damage):
+    compute = Counter()
+    path = _entry(tmp_path, compute)
+    damage(path)
+    _make_read_only(monkeypatch)
+    with pytest.warns(cache.CacheWarning) as record:
+        out = cache.cached_arrays("limit_cycle_branch", {"k": 1}, compute, directory=tmp_path)
+    messages = [str(w.message) for w in record]
+    assert compute.calls == 2 and out["amplitude"][-1] == 16.0
+    assert any("unreadable" in t and "not removed" in t and str(path) in t for t in messages)
+    assert any("could not be written" in t and "not cached" in t for t in messages)
+    assert path.exists()  # left as it was: the cache is read-only
+
+
+def test_a_folder_at_an_entry_path_is_recomputed_and_reported(tmp_path):
+    compute = Counter()
+    path = cache.cache_path("demo", {"k": 1}, [Counter], directory=tmp_path)
+    (path / "inside").mkdir(parents=True)
+    for call in (1, 2):  # every call recomputes, and says why
+        with pytest.warns(cache.CacheWarning, match="is a folder") as record:
+            out = cache.cached_arrays("demo", {"k": 1}, compute, directory=tmp_path, code=[Counter])
+        assert compute.calls == call and out["V"][-1] == 2.0
+        assert str(path) in str(record[0].message) and "left in place" in str(record[0].message)
+    assert (path / "inside").is_dir()  # someone's folder is not deleted
+
+
+def test_an_entry_of_another_computation_copied_onto_a_key_is_recomputed(tmp_path):
+    calls = []
+
+    def compute(k):
+        calls.append(k)
+        return {"V": np.array([float(k)])}
+
+    for k in (1, 2):
+        cache.cached_arrays("demo", {"k": k}, lambda: compute(k), directory=tmp_path, code=[Counter])
+    one, two = (cache.cache_path("demo", {"k": k}, [Counter], directory=tmp_path) for k in (1, 2))
+    one.write_bytes(two.read_bytes())  # a valid entry, with an intact manifest, of k = 2
+    with pytest.warns(cache.CacheWarning, match="another computation") as record:
+        out = cache.cached_arrays("demo", {"k": 1}, lambda: compute(1), directory=tmp_path, code=[Counter])
+    assert out["V"].tolist() == [1.0] and calls == [1, 2, 1] and str(one) in str(record[0].message)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the rewritten entry is k = 1's again
+        assert cache.cached_arrays("demo", {"k": 1}, lambda: compute(1), directory=tmp_path,
+                                   code=[Counter])["V"].tolist() == [1.0]
+    assert calls == [1, 2, 1]
+
+
+def test_temporaries_left_by_a_killed_writer_are_removed_by_the_next_write(tmp_path):
+    """A writer killed with SIGKILL between mkstemp and the rename leaves ``.<key>.npz.<random>.tmp``;
+    a child process is killed so, and the next write into the folder removes the file once it is
+    STALE_TEMPORARY_S old, while a temporary file of a write in progress (fresh) is kept."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    folder = tmp_path / "demo"
+    script = textwrap.dedent(f"""
+        import os, tempfile
+        fd, tmp = tempfile.mkstemp(dir={str(folder)!r}, prefix=".0123.npz.", suffix=".tmp")
+        os.write(fd, b"x" * 1_000_000)
+        print(tmp, flush=True)
+        os.kill(os.getpid(), {int(signal.SIGKILL)})
+    """)
+    folder.mkdir()
+    child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert child.returncode == -signal.SIGKILL
+    stale = Path(child.stdout.strip())
+    assert stale.stat().st_size == 1_000_000
+    old = time.time() - cache.STALE_TEMPORARY_S - 60
+    os.utime(stale, (old, old))
+    fresh = folder / ".4567.npz.abcd.tmp"
+    fresh.write_bytes(b"in progress")
+    cache.cached_arrays("demo", {"k": 1}, Counter(), directory=tmp_path)
+    assert not stale.exists() and fresh.exists()
+    assert len(list(folder.glob("*.npz"))) == 1
+
+
 # --------------------------------------------------------------------------- code fingerprints
 @pytest.fixture
 def package(tmp_path, monkeypatch):

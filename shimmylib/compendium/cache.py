@@ -10,10 +10,14 @@ is remembered under ``<cache>/code_digests/`` by its bytes, so that a fresh proc
 library in milliseconds.
 
 Results are stored as ``.npz`` files under ``$SHIMMYLIB_CACHE`` (default ``~/.cache/shimmylib``),
-``<cache>/<name>/<key>.npz``, each with a manifest (array names and SHA-256 of their bytes). Files
-are written to a temporary name and renamed, so an interrupted run never leaves a truncated entry.
-An entry that cannot be read back (truncated, emptied, garbled, an array missing or changed) is
-reported by path in a :class:`CacheWarning`, removed and recomputed. An entry that cannot be
+``<cache>/<name>/<key>.npz``, each with a manifest (array names and SHA-256 of their bytes) and the
+computation's identity (name, description and code fingerprint: what the key is the hash of), so that
+a valid entry of another computation found under a key is told apart. Files are written to a
+temporary name and renamed, so an interrupted run never leaves a truncated entry; temporary files
+that a killed writer left behind are removed by the next write into their folder once they are
+:data:`STALE_TEMPORARY_S` old. An entry that cannot be read back (truncated, emptied, garbled, an
+array missing or changed, another computation's, a folder) is reported by path in a
+:class:`CacheWarning`, removed (where the cache is writable) and recomputed. An entry that cannot be
 written (read-only folder, full disk) is reported the same way and the computed result returned.
 
 Why not ``joblib.Memory``: it keys on the decorated function's own code only, not on the functions
@@ -32,6 +36,7 @@ import importlib.util
 import io
 import json
 import sys
+import time
 import types
 import warnings
 from pathlib import Path
@@ -42,9 +47,15 @@ import numpy as np
 from ..engines.storage import atomic_write_bytes, atomic_write_text, cache_dir
 
 __all__ = ["CacheWarning", "cache_dir", "cache_key", "cache_path", "code_fingerprint", "atomic_write_text",
-           "atomic_write_bytes", "cached_arrays"]
+           "atomic_write_bytes", "cached_arrays", "STALE_TEMPORARY_S"]
 
 _MANIFEST = "__manifest__"
+_IDENTITY = "__identity__"
+_FORMAT = 2  # entries hold their identity since format 2; the format is part of the key
+
+#: Age (s) after which a temporary file beside the entries (``.<key>.npz.*.tmp``, left by a writer
+#: killed mid-write) is removed by the next write into that folder; a live write takes seconds.
+STALE_TEMPORARY_S = 600.0
 
 
 class CacheWarning(RuntimeWarning):
@@ -196,41 +207,59 @@ def code_fingerprint(*code: Callable[..., Any] | types.ModuleType | str) -> str:
 
 
 # --------------------------------------------------------------------------- entries
+def _identity(name: str, description: Any, code: Iterable[Callable[..., Any] | types.ModuleType | str]) -> str:
+    """The computation's identity as canonical JSON: name, inputs, code fingerprint and entry format."""
+    code = list(code)
+    inputs = {"name": name, "inputs": _jsonable(description), "format": _FORMAT}
+    if code:
+        inputs["code"] = code_fingerprint(*code)
+    return json.dumps(inputs, sort_keys=True, default=repr)
+
+
+def _key_of(identity: str) -> str:
+    return hashlib.sha256(identity.encode()).hexdigest()[:24]
+
+
 def cache_key(name: str, description: Any, code: Iterable[Callable[..., Any] | types.ModuleType | str] = ()) -> str:
     """Stable hexadecimal key of computation ``name`` with inputs ``description`` and code ``code``.
 
     ``code`` (functions or modules, see :func:`code_fingerprint`) is the code the result depends
     on; with none, the key depends on the inputs only.
     """
-    code = list(code)
-    inputs = {"name": name, "inputs": _jsonable(description)}
-    if code:
-        inputs["code"] = code_fingerprint(*code)
-    text = json.dumps(inputs, sort_keys=True, default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
+    return _key_of(_identity(name, description, code))
 
 
 def cache_path(name: str, description: Any, code: Iterable[Callable[..., Any] | types.ModuleType | str] = (),
                directory: Path | str | None = None) -> Path:
     """The file of a :func:`cached_arrays` entry: ``<directory or cache_dir()>/<name>/<key>.npz``."""
-    return Path(directory or cache_dir()) / name / f"{cache_key(name, description, code)}.npz"
+    return _path(name, _identity(name, description, code), directory)
+
+
+def _path(name: str, identity: str, directory: Path | str | None) -> Path:
+    return Path(directory or cache_dir()) / name / f"{_key_of(identity)}.npz"
 
 
 def _digest(array: np.ndarray) -> str:
     return hashlib.sha256(f"{array.dtype.str}{array.shape}".encode() + np.ascontiguousarray(array).tobytes()).hexdigest()
 
 
-def _encode(arrays: dict[str, np.ndarray]) -> bytes:
+def _encode(arrays: dict[str, np.ndarray], identity: str) -> bytes:
     manifest = json.dumps({k: _digest(v) for k, v in arrays.items()}, sort_keys=True)
     buf = io.BytesIO()
-    np.savez(buf, **arrays, **{_MANIFEST: np.array(manifest)})
+    np.savez(buf, **arrays, **{_MANIFEST: np.array(manifest), _IDENTITY: np.array(identity)})
     return buf.getvalue()
 
 
-def _load(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of entry ``path``; ``ValueError`` if it is not exactly what :func:`_encode` wrote."""
+def _load(path: Path, identity: str) -> dict[str, np.ndarray]:
+    """The arrays of entry ``path``; ``ValueError`` unless it is exactly what :func:`_encode` wrote for
+    the computation ``identity``."""
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a folder, not an entry (it is left in place)")
     with np.load(path, allow_pickle=False) as data:
         arrays = {k: data[k] for k in data.files}
+    stored = str(arrays.pop(_IDENTITY, ""))
+    if stored != identity:
+        raise ValueError(f"the entry belongs to another computation ({stored[:200] or 'no identity stored'})")
     manifest = json.loads(str(arrays.pop(_MANIFEST)))
     if sorted(manifest) != sorted(arrays):
         raise ValueError(f"arrays {sorted(arrays)} do not match the manifest {sorted(manifest)}")
@@ -266,24 +295,50 @@ def cached_arrays(name: str, description: Any, compute: Callable[[], dict[str, n
     Returns
     -------
     dict of ndarray
-        The result. An unreadable entry gives a :class:`CacheWarning` naming its path, is removed and
-        recomputed; an entry that cannot be written gives one too, and the result is returned.
+        The result. An unreadable entry (also another computation's entry, or a folder at the entry's
+        path) gives a :class:`CacheWarning` naming its path, is removed where it can be (a file in a
+        writable cache) and recomputed; an entry that cannot be written gives one too, and the result
+        is returned uncached.
     """
-    path = cache_path(name, description, [compute] if code is None else code, directory)
+    identity = _identity(name, description, [compute] if code is None else code)
+    path = _path(name, identity, directory)
     if path.exists():
         try:
-            return _load(path)
+            return _load(path, identity)
         except Exception as exc:  # any unreadable entry, whatever numpy/zipfile/json raised
-            warnings.warn(f"cache entry {path} is unreadable ({type(exc).__name__}: {exc}); removed, recomputing",
-                          CacheWarning, stacklevel=2)
-            path.unlink(missing_ok=True)
+            warnings.warn(f"cache entry {path} is unreadable ({type(exc).__name__}: {exc}); "
+                          f"{_remove(path)}, recomputing", CacheWarning, stacklevel=2)
     result = {k: np.asarray(v) for k, v in compute().items()}
-    if _MANIFEST in result:
-        raise ValueError(f"compute() returned the reserved array name {_MANIFEST!r}")
+    reserved = sorted({_MANIFEST, _IDENTITY} & set(result))
+    if reserved:
+        raise ValueError(f"compute() returned the reserved array name {reserved[0]!r}")
     if keep is None or keep(result):
         try:
-            atomic_write_bytes(path, _encode(result))
+            _remove_stale_temporaries(path.parent)
+            atomic_write_bytes(path, _encode(result, identity))
         except OSError as exc:
             warnings.warn(f"cache entry {path} could not be written ({exc}); the result is not cached",
                           CacheWarning, stacklevel=2)
     return result
+
+
+def _remove(path: Path) -> str:
+    """Remove the unreadable entry ``path`` if it is a file; say what was done, for the warning."""
+    if path.is_dir():
+        return "a folder is left in place"
+    try:
+        path.unlink(missing_ok=True)
+    except OSError as exc:  # a read-only cache
+        return f"not removed ({type(exc).__name__}: {exc})"
+    return "removed"
+
+
+def _remove_stale_temporaries(folder: Path) -> None:
+    """Delete the entries' temporary files in ``folder`` older than :data:`STALE_TEMPORARY_S`."""
+    now = time.time()
+    for tmp in folder.glob(".*.npz.*.tmp") if folder.is_dir() else ():
+        try:
+            if now - tmp.stat().st_mtime > STALE_TEMPORARY_S:
+                tmp.unlink()
+        except OSError:  # removed by a concurrent writer, or not ours to remove: the write goes on
+            continue
