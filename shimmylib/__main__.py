@@ -8,19 +8,22 @@ Sweep a notebook over a grid of parameter values (see :mod:`shimmylib.compendium
     python -m shimmylib collect _build/sweeps/hopf_k_nl
 
 Values are Python literals (``0.8``, ``'test'``, ``True``, ``"(0.0, 1.0)"``, ``"[1, 2]"``); anything
-else is taken as a string. Run the same command again to resume an interrupted sweep or to rerun the
-points that failed.
+else is taken as a string, except a value that starts with ``(`` or ``[``, which must be a literal.
+Run the same command again to resume an interrupted sweep or to rerun the points that failed. A
+sweep into a folder that another sweep is writing waits for it (saying so), then skips what it did.
 
 Exit status (see :data:`EXIT_CODES`): 0 every point done, 1 some points failed (each named on
-stderr with its folder), 2 usage error or bad input (nothing ran), 3 the output folder could not be
-written, 130 interrupted.
+stderr with its folder) or no point recorded anything, 2 usage error or bad input (nothing ran),
+3 the output folder could not be written, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import signal
 import sys
+import warnings
 
 from .compendium.nbrun import _parse_value
 from .compendium.sweep import collect, run_sweep
@@ -28,9 +31,11 @@ from .compendium.sweep import collect, run_sweep
 #: Exit status of ``python -m shimmylib`` -> meaning (the README lists them too).
 EXIT_CODES = {
     0: "every point done (sweep) or the table written (collect)",
-    1: "some points failed; each is named on stderr with the folder holding its error and notebook",
+    1: "some points failed; each is named on stderr with the folder holding its error and notebook; or no "
+       "point recorded anything (the notebook records no claim or value at these parameters)",
     2: "usage error or bad input (unknown option, missing or malformed notebook, undeclared parameter, "
-       "--out a file, not a sweep folder); nothing ran",
+       "a value starting with '(' or '[' that is not a Python literal, --out a file, not a sweep folder); "
+       "nothing ran",
     3: "the output folder could not be written (read-only, disk full); what was computed is kept",
     130: "interrupted (Ctrl-C or SIGTERM); run the same command again to resume",
 }
@@ -43,6 +48,24 @@ def _raise_interrupt(signum, frame):
 def _error(message: str, code: int) -> int:
     print(f"error: {message}", file=sys.stderr)
     return code
+
+
+def _value(name: str, text: str) -> object:
+    """The value of ``-p name text``: a Python literal, or the text itself (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        If ``text`` starts with ``(`` or ``[`` but is not a literal (a tuple or list mistyped, which
+        would otherwise reach the notebook as a string).
+    """
+    if text.lstrip().startswith(("(", "[")):
+        try:
+            return ast.literal_eval(text)
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError) as exc:
+            raise ValueError(f"-p {name}: {text!r} starts with '(' or '[' but is not a Python literal "
+                             f"({type(exc).__name__}: {exc})") from None
+    return _parse_value(text)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,11 +100,16 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"-p {name} needs at least one value")
         if name in axes:
             ap.error(f"-p {name} given twice")
-        axes[name] = [_parse_value(v) for v in values]
+        try:
+            axes[name] = [_value(name, v) for v in values]
+        except ValueError as exc:
+            ap.error(str(exc))
     signal.signal(signal.SIGTERM, _raise_interrupt)  # a killed job stops its points cleanly
     try:
-        report = run_sweep(args.notebook, axes, args.out, jobs=args.jobs, scheduler=args.scheduler,
-                           timeout=args.timeout, force=args.force)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="no point of the sweep", category=RuntimeWarning)
+            report = run_sweep(args.notebook, axes, args.out, jobs=args.jobs, scheduler=args.scheduler,
+                               timeout=args.timeout, force=args.force)
     except KeyboardInterrupt:
         print("sweep interrupted; run the same command again to resume", file=sys.stderr)
         return 130
@@ -92,7 +120,12 @@ def main(argv: list[str] | None = None) -> int:
     print(report.summary())
     if report.collect_error:
         return 3
-    return 1 if report.failed else 0
+    if report.failed:
+        return 1
+    if report.silent:
+        return _error(f"no point recorded anything: the notebook records no claim or value at these "
+                      f"parameters (see the notebooks in {report.out / 'points'})", 1)
+    return 0
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import textwrap
 import time
 import warnings
 from pathlib import Path
@@ -430,6 +431,85 @@ def test_values_that_are_not_literals_are_refused_before_anything_runs(tmp_path,
     with pytest.raises(ValueError, match="axis 'x'.*not a Python literal"):
         sweep.run_sweep(notebook, {"x": [object()]}, tmp_path / "s", jobs=1, progress=False)
     assert not (tmp_path / "s").exists()
+
+
+# --------------------------------------------------------------------------- issue 22, items 3 and 4
+def test_two_sweeps_started_at_once_into_one_folder_run_each_point_once(tmp_path, notebook):
+    """They raced (a raw papermill FileNotFoundError, a computed point marked failed); now the second
+    waits for the first's lock, says so, and then skips every point the first has done."""
+    out = tmp_path / "sweep"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    procs = [subprocess.Popen(_cli(notebook, out), cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    results = [proc.communicate(timeout=300) for proc in procs]
+    assert [proc.returncode for proc in procs] == [0, 0], results
+    summaries = sorted(next(line for line in stdout.splitlines() if "points:" in line) for stdout, _ in results)
+    assert summaries[0].startswith("2 points: 0 run, 2 already done, 0 failed")
+    assert summaries[1].startswith("2 points: 2 run, 0 already done, 0 failed")
+    waiter = next(stderr for stdout, stderr in results if "0 run, 2 already done" in stdout)
+    assert f"another sweep is writing into {out}" in waiter and "has finished; going on" in waiter
+    for x in (1, 2):
+        point = out / "points" / sweep.point_name({"x": x, "delay": 3.0})
+        assert (point / "point.json").exists() and not (point / "error.txt").exists()
+    attempts = out / "attempts"
+    assert not attempts.exists() or not any(attempts.iterdir())
+    assert sorted(v for v, _ in _values(out, "x_squared").values()) == [1, 4]
+
+
+def test_a_lock_held_by_a_killed_sweep_is_released_with_it(tmp_path, notebook):
+    out = tmp_path / "s"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import os, signal, sys
+        from filelock import FileLock
+        FileLock({str(out / sweep.LOCK_NAME)!r}, preserve_lock_file=True).acquire()
+        print("held", flush=True)
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    holder.wait(timeout=30)
+    report = sweep.run_sweep(notebook, {"x": [2.0]}, out, jobs=1, progress=False)
+    assert report.count("done") == 1 and report.recorded == 1
+
+
+@pytest.mark.parametrize("value", ["(0.0, 1.0", "[1, 2,,]", " (a, b)", "[0.0, nan]"])
+def test_cli_a_value_starting_with_a_bracket_that_is_not_a_literal_exits_2(tmp_path, notebook, value):
+    result = _run_cli("sweep", str(notebook), "-p", "pair", "(0.0, 2.0)", value, "--out", str(tmp_path / "o"),
+                      cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert f"-p pair: {value!r} starts with '(' or '[' but is not a Python literal" in result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.fixture(scope="module")
+def silent_notebook(tmp_path_factory) -> Path:
+    """A notebook that records ``x`` only where its parameter ``record`` is True."""
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    params = nbformat.v4.new_code_cell("x = 1.0\nrecord = True")
+    params.metadata["tags"] = ["parameters"]
+    code = ("from shimmylib.compendium.results import Recorder\n\n"
+            "if record:\n    Recorder('silent').value('x', x)")
+    nb.cells = [params, nbformat.v4.new_code_cell(code)]
+    path = tmp_path_factory.mktemp("silent") / "silent.ipynb"
+    nbformat.write(nb, path)
+    return path
+
+
+def test_a_sweep_in_which_no_point_recorded_anything_warns_and_exits_1(tmp_path, silent_notebook):
+    out = tmp_path / "s"
+    result = _run_cli("sweep", str(silent_notebook), "-p", "x", "1", "2", "-p", "record", "False",
+                      "--out", str(out), "--jobs", "1", cwd=tmp_path)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "2 run, 0 already done, 0 failed" in result.stdout and "no point recorded anything" in result.stdout
+    assert "error: no point recorded anything" in result.stderr and str(out / "points") in result.stderr
+    with pytest.warns(RuntimeWarning, match="no point of the sweep .* recorded anything"):
+        report = sweep.run_sweep(silent_notebook, {"x": [1, 2], "record": [False]}, out, jobs=1, progress=False)
+    assert report.recorded == 0 and report.count("skipped") == 2
+    # one point that records is enough
+    mixed = _run_cli("sweep", str(silent_notebook), "-p", "x", "1", "-p", "record", "False", "True",
+                     "--out", str(tmp_path / "m"), "--jobs", "1", cwd=tmp_path)
+    assert mixed.returncode == 0 and "no point recorded" not in mixed.stdout + mixed.stderr, mixed.stderr
 
 
 # --------------------------------------------------------------------------- the command line (issue 14)

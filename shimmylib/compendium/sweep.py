@@ -26,7 +26,11 @@ place and marks the point failed (``error.txt``); the next run of the sweep runs
 without ``force``. A successful run whose folder cannot be moved into place (a read-only or full
 disk) stays in ``OUT/attempts`` and is installed by the next run. An interrupted sweep (Ctrl-C, a
 killed job) resumes by running again: points done for the same parameters and notebook source are
-skipped. Every failure is reported with the point's name and the folder to look in.
+skipped. Every failure is reported with the point's name and the folder to look in. One sweep at a
+time writes into an output folder: a second one started into the same folder says so on stderr and
+waits for the first (a lock, ``OUT/.sweep.lock``, that the system releases if its holder dies), then
+skips the points that one has done. A sweep in which no point recorded anything says so
+(:attr:`SweepReport.recorded`).
 
 Parameter values are Python literals (numbers, strings, booleans, None, and tuples, lists, dicts and
 sets of them), injected into the notebook as they are. In ``results.nc`` an axis whose values are
@@ -58,6 +62,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
+from filelock import FileLock, Timeout
 from tqdm import tqdm
 
 from .cache import atomic_write_bytes, atomic_write_text, cached_arrays
@@ -65,7 +70,10 @@ from .executors import get_executor, map_progress
 from .nbrun import validate_parameters
 
 __all__ = ["parameter_grid", "point_name", "map_grid", "PointResult", "SweepReport", "run_sweep",
-           "collect", "results_table", "results_dataset"]
+           "collect", "results_table", "results_dataset", "LOCK_NAME"]
+
+#: The lock file in a sweep's output folder, held by the one sweep writing there (see :func:`run_sweep`).
+LOCK_NAME = ".sweep.lock"
 
 _LIVE: set[subprocess.Popen] = set()  # point processes launched from this process
 _LIVE_LOCK = threading.Lock()
@@ -457,12 +465,14 @@ class SweepReport:
     """What :func:`run_sweep` did: one :class:`PointResult` per grid point, in grid order.
 
     ``collect_error`` says why ``results.csv`` / ``results.nc`` could not be written (empty if
-    they were).
+    they were); ``recorded`` is the number of points whose last good run recorded at least one claim
+    or value (0 with every point done means the notebook records nothing at these parameters).
     """
 
     out: Path
     points: list[PointResult] = field(default_factory=list)
     collect_error: str = ""
+    recorded: int = 0
 
     def count(self, status: str) -> int:
         """Number of points with this ``status`` (``"done"``, ``"skipped"`` or ``"failed"``)."""
@@ -472,9 +482,16 @@ class SweepReport:
     def failed(self) -> list[PointResult]:
         return [p for p in self.points if p.status == "failed"]
 
+    @property
+    def silent(self) -> bool:
+        """Some points ran well, and not one point recorded anything (the failed ones are reported apart)."""
+        return self.recorded == 0 and len(self.failed) < len(self.points)
+
     def summary(self) -> str:
         text = (f"{len(self.points)} points: {self.count('done')} run, {self.count('skipped')} "
                 f"already done, {self.count('failed')} failed; results in {self.out}")
+        if self.silent:
+            text += "\nno point recorded anything: the notebook records no claim or value at these parameters"
         return text + (f"\nresults.csv and results.nc not written: {self.collect_error}" if self.collect_error else "")
 
 
@@ -525,7 +542,12 @@ def run_sweep(notebook: Path | str, axes: Mapping[str, Sequence[Any]], out: Path
     Returns
     -------
     SweepReport
-        The per-point outcomes; ``OUT/results.csv`` holds the collected table (:func:`collect`).
+        The per-point outcomes; ``OUT/results.csv`` holds the collected table (:func:`collect`). If no
+        point recorded anything (``report.recorded == 0``), a :class:`RuntimeWarning` says so.
+
+    Another sweep writing into ``out`` is waited for (a message on stderr says so), and the points
+    it has done are then skipped; the lock is taken after the input checks, so bad input is refused
+    at once.
 
     Raises
     ------
@@ -542,6 +564,47 @@ def run_sweep(notebook: Path | str, axes: Mapping[str, Sequence[Any]], out: Path
     grid = parameter_grid(axes)
     validate_parameters(notebook, axes)
     sha = _sha256(notebook)
+    lock = _lock(out)
+    try:
+        return _sweep_points(notebook, axes, grid, out, sha, jobs=jobs, scheduler=scheduler, timeout=timeout,
+                             force=force, progress=progress)
+    finally:
+        lock.release()
+
+
+def _lock(out: Path) -> FileLock:
+    """The acquired lock of output folder ``out``; if another sweep holds it, say so on stderr and wait.
+
+    The lock is an OS file lock (``flock``), so a sweep that is killed releases it with its process.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(out / LOCK_NAME, preserve_lock_file=True)
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        print(f"sweep: another sweep is writing into {out} (it holds {out / LOCK_NAME}); waiting for it to "
+              f"finish, then the points it has done are skipped", file=sys.stderr, flush=True)
+        lock.acquire()
+        print(f"sweep: the other sweep into {out} has finished; going on", file=sys.stderr, flush=True)
+    return lock
+
+
+def _recorded(point_dir: Path) -> bool:
+    """Whether the point's last good run recorded at least one claim or value."""
+    for path in (point_dir / "results").glob("*.json"):
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(record, dict) and (record.get("claims") or record.get("values")):
+            return True
+    return False
+
+
+def _sweep_points(notebook: Path, axes: dict[str, list], grid: list[dict[str, Any]], out: Path, sha: str, *,
+                  jobs: int | None, scheduler: Any, timeout: float | None, force: bool,
+                  progress: bool) -> SweepReport:
+    """The body of :func:`run_sweep`, run while holding the output folder's lock."""
     atomic_write_text(out / "sweep.json", json.dumps(
         {"notebook": str(notebook), "notebook_sha256": sha,
          "axes": {k: [_encode(v) for v in vals] for k, vals in axes.items()}}, indent=1))
@@ -587,6 +650,10 @@ def run_sweep(notebook: Path | str, axes: Mapping[str, Sequence[Any]], out: Path
         bar.close()
     executor.shutdown(wait=True)
     report.points = [outcomes[point_name(p)] for p in grid]
+    report.recorded = sum(_recorded(out / "points" / point_name(p)) for p in grid)
+    if report.silent:
+        warnings.warn(f"no point of the sweep into {out} recorded anything: the notebook records no claim or value "
+                      f"at these parameters", RuntimeWarning, stacklevel=3)
     try:
         collect(out)
     except OSError as exc:
