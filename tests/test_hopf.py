@@ -403,3 +403,18 @@ def test_hopf_points_of_random_undamped_absorbers_account_for_a_dense_eigenvalue
         np.testing.assert_array_equal(count[clear], (count[first] + passed)[clear], err_msg=repr(p))
         judged += int(clear.sum())
     assert judged > 0.5 * 80 * V_scan.size  # the scan judges most of its points
+
+
+def test_a_hopf_point_beside_a_near_zero_eigenvalue_is_refused_only_when_it_has_too_few_digits():
+    """No steering stiffness or damping and a nearly undamped absorber: a Hopf point at V ~ 1e-12 next
+    to a real eigenvalue of order V, which double precision resolves to about 1e-17 absolute. With
+    c_a = 5.6e-9 it keeps five digits (the point is found, and its frequency is the eigenvalue's);
+    with c_a = 1e-12 fewer than three (SPECTRUM_RTOL), and the refusal says why."""
+    free = dict(I_z=1.0, m=1.0, c_psi=0.0, k_psi=0.0, sigma0=1.0, e=np.exp(-3.0), a=0.0)
+    p = Params(**free, absorber=Absorber(k_a=1.0, c_a=np.exp(-19.0), I_a=1.0, k_nl=0.0))
+    first = hopf.hopf_points(p)[0]
+    assert first.V == pytest.approx(5.8247517e-13, rel=1e-6)
+    assert np.min(np.abs(stability.eigenvalues(p, first.V) - 1j * first.omega)) <= 1e-12
+    with pytest.raises(ValueError, match=r"resolves \(c_a = 1e-12\).*of the spectral radius\) has .* relative "
+                                         r"residual .*more than 0.001\): its time scales are too far apart"):
+        hopf.hopf_points(p.replace(c_a=1e-12))

@@ -50,18 +50,24 @@ from .stability import NEAR_REAL_RTOL, boundary_polynomials, characteristic_poly
 
 __all__ = ["HopfPoint", "hopf_points", "rho_in_k_nl", "critical_k_nl", "predicted_amplitude", "predicted_cycle",
            "HopfBoundary", "hopf_boundary", "BautinPoint", "bautin_points", "RHO_NORMALISATION",
-           "FROZEN_SIGMA_NOTE", "PRESETS", "PAIR_RTOL"]
+           "FROZEN_SIGMA_NOTE", "PRESETS", "PAIR_RTOL", "SPECTRUM_RTOL"]
 
 Grid = Mapping[str, ArrayLike] | None
 
 #: The paper's ``rho`` (Eq. 10) is ``RHO_NORMALISATION * Re(c1) = RHO_NORMALISATION * omega * l1``.
 RHO_NORMALISATION = 0.25
 
-#: Tolerance of the two checks at a Hopf point (:func:`_crossing_pairs`): the critical pair's growth rate,
-#: relative to the spectral radius, and the characteristic polynomial at each eigenvalue, relative to the
-#: size of its terms; beyond it the parameter set is refused, because double precision cannot resolve its
-#: eigenvalues (time scales too far apart).
+#: Tolerance of the checks on the critical pair at a Hopf point (:func:`_crossing_pairs`): its growth rate,
+#: relative to the spectral radius, and the characteristic polynomial at it, relative to the size of its
+#: terms; beyond it the parameter set is refused, because double precision cannot resolve its eigenvalues
+#: (time scales too far apart).
 PAIR_RTOL = 1e-6
+
+#: Tolerance of the same polynomial check on the rest of the spectrum, which enters the normal form through
+#: the resolvents ``A^{-1}`` and ``(2 i omega - A)^{-1}``: a tiny eigenvalue (V near 0 with no steering
+#: stiffness) has few correct digits of its own and is accepted, one that is wrong at the scale of the
+#: spectrum (masses of 1e50) is not.
+SPECTRUM_RTOL = 1e-3
 
 #: Why :func:`hopf_points` and friends offer ``frozen_sigma``.
 FROZEN_SIGMA_NOTE = ("Holding the relaxation length at sigma0 in the cubic terms of the normal form (instead of "
@@ -167,14 +173,15 @@ def _crossing_pairs(p: Params, name: str, values: np.ndarray, V: np.ndarray) -> 
     Comparing crossings in V, not distances to the axis, tells the crossing pair from a second pair that
     stays close to the axis (a nearly undamped absorber), which spoils the frequency that the
     characteristic polynomial alone gives (the common root of its even and odd parts). Any other
-    conjugate pair that crosses within ``NEAR_REAL_RTOL V`` of V crosses there too (a double Hopf point):
-    that is the width of a cluster of roots that :func:`~shimmylib.analyses.stability.real_roots` takes
-    at its centre, which is where two pairs that cross close together (both within rounding of the
-    axis, so that Delta_{n-1} cannot separate them) have their boundary.
-    Each Hopf pair is then checked twice: its growth rate vanishes to :data:`PAIR_RTOL` of the spectral
-    radius, and every eigenvalue is a root of the characteristic polynomial to :data:`PAIR_RTOL` of the
-    size of its terms (two independent computations: LAPACK and the symbolic coefficients; the normal
-    form uses them all).
+    conjugate pair that is on the axis too (to :data:`PAIR_RTOL`) and crosses within ``NEAR_REAL_RTOL V``
+    of V crosses there as well (a double Hopf point): that is the width of a cluster of roots that
+    :func:`~shimmylib.analyses.stability.real_roots` takes at its centre, which is where two pairs that
+    cross close together (both within rounding of the axis, so that Delta_{n-1} cannot separate them)
+    have their boundary.
+    Each Hopf pair is then checked: its growth rate vanishes to :data:`PAIR_RTOL` of the spectral
+    radius, it is a root of the characteristic polynomial to :data:`PAIR_RTOL` of the size of its terms
+    (two independent computations: LAPACK and the symbolic coefficients), and so is every other
+    eigenvalue to :data:`SPECTRUM_RTOL` (the normal form uses them all).
 
     Returns
     -------
@@ -204,22 +211,31 @@ def _crossing_pairs(p: Params, name: str, values: np.ndarray, V: np.ndarray) -> 
         distance = np.abs((lam[:, i] + lam[:, j]).real / (dlam[:, i] + dlam[:, j]).real)
     distance = np.where(candidate & ~np.isnan(distance), distance, np.inf)
     best = np.arange(i.size) == np.argmin(distance, axis=-1)[:, None]
-    hopf = conjugate & (best | (distance <= NEAR_REAL_RTOL * V[:, None]))
-    off_axis = np.where(hopf, np.abs(lam[:, i].real), 0.0) / np.abs(lam).max(axis=-1, keepdims=True)
+    off = np.abs(lam[:, i].real) / np.abs(lam).max(axis=-1, keepdims=True)
+    hopf = conjugate & (best | ((distance <= NEAR_REAL_RTOL * V[:, None]) & (off <= PAIR_RTOL)))
+    off_axis = np.where(conjugate & best, off, 0.0)
     c = characteristic_polynomial(p, {name: values})
     a = np.moveaxis(c[:, 0] + V * c[:, 1], 0, -1)[:, None, :]  # (M, 1, n + 1), highest power first
     terms = a * lam[..., None] ** np.arange(a.shape[-1] - 1, -1, -1)  # (M, n, n + 1)
     residual = np.abs(np.sum(terms, axis=-1)) / np.sum(np.abs(terms), axis=-1)  # (M, n)
-    checks = ((off_axis.max(axis=-1), np.argmax(off_axis, axis=-1)),
-              (np.where(hopf.any(axis=-1), residual.max(axis=-1), 0.0), np.argmax(residual, axis=-1)))
-    for what, where in checks:
-        if not np.all(what <= PAIR_RTOL):
-            k = int(np.argmax(np.where(what <= PAIR_RTOL, -np.inf, np.nan_to_num(what, nan=np.inf))))
-            found = (f"its crossing pair has Re = {lam[k, i[where[k]]].real:.3e} ({what[k]:.1e} of the spectral "
-                     f"radius)" if what is checks[0][0] else f"the eigenvalue {lam[k, where[k]]:.6g} of the "
-                     f"Jacobian is a root of the characteristic polynomial only to {what[k]:.1e} (relative)")
+    pair_residual = np.where(hopf, residual[:, i], 0.0)
+    on_hopf = hopf.any(axis=-1)
+    checks = [  # (measure per root, eigenvalue it is worst at, tolerance, what it says)
+        (off_axis.max(axis=-1), lam[np.arange(V.size), i[np.argmax(off_axis, axis=-1)]], PAIR_RTOL,
+         "of the spectral radius from the axis"),
+        (pair_residual.max(axis=-1), lam[np.arange(V.size), i[np.argmax(pair_residual, axis=-1)]], PAIR_RTOL,
+         "relative residual as a root of the characteristic polynomial"),
+        (np.where(on_hopf, residual.max(axis=-1), 0.0), lam[np.arange(V.size), np.argmax(residual, axis=-1)],
+         SPECTRUM_RTOL, "relative residual as a root of the characteristic polynomial")]
+    for measure, at, tol, what in checks:
+        bad = ~(measure <= tol)
+        if np.any(bad):
+            k = int(np.argmax(np.where(bad, np.nan_to_num(measure, nan=np.inf), -np.inf)))
+            scale = abs(at[k]) / np.abs(lam[k]).max()
             raise ValueError(f"the parameter set is outside what double precision resolves ({_extreme_parameters(p)}): "
-                             f"the Hurwitz determinant vanishes at V = {V[k]:.6g}, but {found}")
+                             f"the Hurwitz determinant vanishes at V = {V[k]:.6g}, but the eigenvalue {at[k]:.6g} "
+                             f"of the Jacobian there ({scale:.1e} of the spectral radius) has {measure[k]:.1e} "
+                             f"{what} (more than {tol:g}): its time scales are too far apart")
     return np.where(hopf, lam[:, i].imag, np.nan), best
 
 
