@@ -8,7 +8,9 @@ budget (checked on the step count and on the verdict a time budget gives, never 
   field is refused naming the field.
 * ``stability.unstable_intervals`` against a dense eigenvalue scan (an independent method), and
   ``stability.is_stable`` against the eigenvalues; bad velocities are refused naming V.
-* ``hopf.hopf_points``: never refuses a valid set (undamped and nearly undamped absorbers included);
+* ``hopf.hopf_points``: never refuses a valid set (undamped and nearly undamped absorbers included)
+  unless the Jacobian at a Hopf speed has an eigenvalue at rounding level (a zero-Hopf point to double
+  precision, checked on the eigenvalues);
   each point has an eigenvalue pair on the imaginary axis at ``+-i omega``, and is an end of an
   unstable interval when the rest of the spectrum is stable; every end of a certified interval set
   where a complex pair crosses is a Hopf point.
@@ -196,6 +198,9 @@ ISSUE_22_UNDAMPED = Params(c_psi=0.06495414142747136, k_psi=44.23139064757621, s
 # c_a below about 1e-11 that eigenvalue keeps fewer than three digits and the set is refused (test_hopf)
 # two pairs crossing 7e-4 apart in V, each at its own root of Delta (the second was taken as a double Hopf
 # point of the first root and refused for being off the axis there)
+# c_psi = 0: a root of Delta at V = 8.5e-15 beside a real eigenvalue at 3e-15 of the spectral radius (refused)
+ZERO_HOPF = Params(I_z=1.0, m=7.38905609893065, c_psi=0.0, k_psi=1.0, sigma0=1.0, e=1.0644944589178593, a=1.0,
+                   absorber=Absorber(k_a=1.0, c_a=2.2603294069810542e-06, I_a=0.0024787521766663585, k_nl=0.0))
 CLOSE_CROSSINGS = Params(I_z=1.2840254166877414, m=0.1353352832366127, c_psi=0.2450605392455259,
                          k_psi=5.0784190371800815, sigma0=1.0, e=1.0, a=1.0,
                          absorber=Absorber(k_a=math.e, c_a=5.829466373086881e-05, I_a=1.0, k_nl=0.0))
@@ -203,18 +208,32 @@ FREE_STEERING = Params(I_z=1.0, m=1.0, c_psi=0.0, k_psi=0.0, sigma0=1.0, e=math.
                        absorber=Absorber(k_a=1.0, c_a=math.exp(-19.0), I_a=1.0, k_nl=0.0))
 
 
+def _singular_at_a_root(p: Params) -> bool:
+    """Whether at some root V of Delta_{n-1} the Jacobian has an eigenvalue within 1e-9 of the spectral
+    radius from zero: a zero-Hopf point to double precision (no steering stiffness at V ~ 1e-14), where
+    the normal form's A^{-1} has no correct digits and hopf_points may refuse the set."""
+    for V in stability.real_roots(stability.boundary_polynomials(p)[1]):
+        if np.isfinite(V):
+            lam = stability.eigenvalues(p, V)
+            if np.abs(lam).min() <= 1e-9 * np.abs(lam).max():
+                return True
+    return False
+
+
 @examples(cost=2, quick=25)
 @given(hopf_wheels)
 @example(ISSUE_22_UNDAMPED)
 @example(FREE_STEERING)
 @example(CLOSE_CROSSINGS)
+@example(ZERO_HOPF)
 def test_hopf_points_are_interval_ends_with_a_pair_on_the_axis(p):
     U = stability.unstable_intervals(p)
     assume(U.status != stability.Certificate.FAILED)
     try:
         points = hopf.hopf_points(p)
-    except ValueError as exc:  # every set drawn here is valid input whose eigenvalues double precision resolves
-        pytest.fail(f"hopf_points refused a valid parameter set {p!r} ({U.status!r}): {exc}")
+    except ValueError as exc:  # warranted only where double precision cannot resolve the spectrum (below)
+        assert _singular_at_a_root(p), f"hopf_points refused a valid parameter set {p!r} ({U.status!r}): {exc}"
+        return
     ends = np.array([x for iv in U for x in iv if 0 < x < np.inf])
     a0_roots = stability.real_roots(stability.boundary_polynomials(p)[0])
     for x in ends if U.status == stability.Certificate.CERTIFIED else ():  # each certified crossing of a pair
