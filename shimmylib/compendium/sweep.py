@@ -30,7 +30,7 @@ skipped. Every failure is reported with the point's name and the folder to look 
 time writes into an output folder: a second one started into the same folder says so on stderr and
 waits for the first (a lock, ``OUT/.sweep.lock``, that the system releases if its holder dies), then
 skips the points that one has done. A sweep in which no point recorded anything says so
-(:attr:`SweepReport.recorded`).
+(:attr:`SweepReport.silent`).
 
 Parameter values are Python literals (numbers, strings, booleans, None, and tuples, lists, dicts and
 sets of them), injected into the notebook as they are. In ``results.nc`` an axis whose values are
@@ -466,7 +466,7 @@ class SweepReport:
 
     ``collect_error`` says why ``results.csv`` / ``results.nc`` could not be written (empty if
     they were); ``recorded`` is the number of points whose last good run recorded at least one claim
-    or value (0 with every point done means the notebook records nothing at these parameters).
+    or value (see :attr:`silent`).
     """
 
     out: Path
@@ -542,8 +542,8 @@ def run_sweep(notebook: Path | str, axes: Mapping[str, Sequence[Any]], out: Path
     Returns
     -------
     SweepReport
-        The per-point outcomes; ``OUT/results.csv`` holds the collected table (:func:`collect`). If no
-        point recorded anything (``report.recorded == 0``), a :class:`RuntimeWarning` says so.
+        The per-point outcomes; ``OUT/results.csv`` holds the collected table (:func:`collect`). If
+        points ran and none recorded anything (``report.silent``), a :class:`RuntimeWarning` says so.
 
     Another sweep writing into ``out`` is waited for (a message on stderr says so), and the points
     it has done are then skipped; the lock is taken after the input checks, so bad input is refused
