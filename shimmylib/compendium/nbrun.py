@@ -8,6 +8,10 @@ and tuples, lists, dicts and sets of them); on the command line a value that is 
 taken as a string. They are injected as the same literals: papermill alone writes a tuple as its
 string and a dict's keys as strings.
 
+:func:`execute` talks to its kernel over IPC (Unix sockets in a private temporary folder), not TCP:
+no port is opened, and the kernel does not print its "running over TCP without encryption" warning
+into the progress bar.
+
 Command line (used by the Makefile)::
 
     python -m shimmylib.compendium.nbrun prepare IN.ipynb OUT.ipynb -p quality test
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -112,8 +117,28 @@ def prepare(notebook: Path | str, output: Path | str, parameters: dict[str, Any]
 
 def execute(notebook: Path | str, output: Path | str, parameters: dict[str, Any],
             cwd: Path | str | None = None, progress_bar: bool = True) -> None:
-    """Execute the notebook with ``parameters`` into ``output`` (cells run in ``cwd``)."""
-    _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent), progress_bar=progress_bar)
+    """Execute the notebook with ``parameters`` into ``output`` (cells run in ``cwd``), its kernel
+    reached over IPC (see the module docstring) and shut down at the end, whatever happens."""
+    from jupyter_client.manager import KernelManager
+
+    with tempfile.TemporaryDirectory(prefix="nbrun-") as sockets:
+        km = KernelManager(kernel_name=_kernel_name(notebook), transport="ipc", ip=str(Path(sockets) / "kernel"))
+        try:
+            _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent),
+                       progress_bar=progress_bar, km=km)
+        finally:
+            if km.has_kernel:
+                km.shutdown_kernel(now=True)
+
+
+def _kernel_name(notebook: Path | str) -> str:
+    """The kernel the notebook names in its metadata; ``python3`` if it names none or cannot be read
+    (:func:`validate_parameters` then reports the file)."""
+    try:
+        spec = json.loads(Path(notebook).read_text(encoding="utf-8"))["metadata"]["kernelspec"]
+        return str(spec["name"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return "python3"
 
 
 def _parse_value(text: str) -> Any:

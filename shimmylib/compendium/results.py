@@ -19,6 +19,7 @@ The results directory is ``$SHIMMYLIB_RESULTS`` if set, else ``./results``.
 
 from __future__ import annotations
 
+import enum
 import hashlib
 import json
 import math
@@ -153,7 +154,14 @@ def _emit_anchor(anchor: str) -> None:
 
 
 def _plain(x):
-    """Convert NumPy scalars to Python numbers for JSON."""
+    """Convert NumPy scalars to Python numbers, and enum members to their name, for JSON.
+
+    >>> import enum, numpy as np
+    >>> _plain(np.float64(0.5)), _plain(enum.Enum("Kind", "JUMP EDGE").EDGE), _plain("jump")
+    (0.5, 'EDGE', 'jump')
+    """
+    if isinstance(x, enum.Enum):
+        return x.name
     if hasattr(x, "item") and getattr(x, "shape", None) == ():
         return x.item()
     return x
