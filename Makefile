@@ -51,15 +51,20 @@ clean:
 	rm -rf _build
 
 # Headless Chromium and its chromedriver (selenium drives it) for tests/test_book_browser.py,
-# apt-installed when missing (root, or sudo without a password); if that fails the browser tests
-# skip and say so.
+# apt-installed when missing: as root (as in CI, .ci/run) or with sudo without a password,
+# non-interactively, after an apt-get update, the log in $(BROWSER_LOG). Where that fails the layout
+# tests skip and the test run ends with a banner saying the layout was not checked (tests/conftest.py).
 .PHONY: browser-deps
+BROWSER_LOG := _build/browser-deps.log
 browser-deps:
 	@{ command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1; } && \
 	  command -v chromedriver >/dev/null 2>&1 || \
-	  { $(if $(filter 0,$(shell id -u)),,sudo -n) sh -c 'apt-get update -qq && \
-	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver' >/dev/null 2>&1 || \
-	    echo "browser-deps: could not install chromium; the browser tests will be skipped" >&2; }
+	  { mkdir -p $(dir $(BROWSER_LOG)) && \
+	    $(if $(filter 0,$(shell id -u)),,sudo -n) env DEBIAN_FRONTEND=noninteractive sh -c \
+	      'apt-get update -qq && apt-get install -y -qq -o DPkg::Lock::Timeout=300 chromium chromium-driver' \
+	      >$(BROWSER_LOG) 2>&1 && echo "browser-deps: installed chromium and chromedriver" || \
+	    echo "browser-deps: could not install chromium and chromedriver (see $(BROWSER_LOG));" \
+	      "the layout tests will be skipped and the run will say so" >&2; }
 
 test: browser-deps
 

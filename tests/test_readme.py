@@ -226,3 +226,11 @@ def test_python_example_prints_what_the_readme_says(source, promised, tmp_path):
         radius = ((1 - (1 + 4 * -0.1) ** 0.5) / 2) ** 0.5
         assert abs(hopf) < 1e-8 and abs(fold + 0.25) < 1e-6
         assert radius * (1 - 1e-3) <= lim <= radius * 1.02
+
+
+def test_ci_runs_the_readmes_test_command():
+    ci = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()
+          if line.strip() and not line.lstrip().startswith("#")]
+    readme = [c for block in blocks("bash") for c in commands(block)]
+    assert ci[-1] == "make test" and "make test" in readme
+    assert not any(line.startswith(("make ", "pytest", "python")) for line in ci[:-1]), ci
