@@ -19,7 +19,8 @@ Two substitutions keep the commands cheap, and are the only changes made to a co
 Not run: the ``make book`` / ``make test`` lines (they are the build itself; ``make env`` runs, in
 the repository, where the environment is already set up), the commands that check the built book
 (they need ``make book`` first; the browser test checks a small book) and commands with a
-placeholder (``...``, or an upper-case name such as ``HOST``), each named in the test's output.
+placeholder (``...``, or an upper-case name such as ``HOST``); a block with nothing to run is
+skipped with their reasons.
 """
 
 from __future__ import annotations
@@ -133,7 +134,7 @@ def _shell_params():
         skipped = [what for action, what in planned if action == "skip"]
         runnable = [(action, what) for action, what in planned if action != "skip"]
         marks = [] if runnable else [pytest.mark.skip(reason="; ".join(skipped))]
-        out.append(pytest.param(runnable, skipped, promised, id=f"bash{i}", marks=marks))
+        out.append(pytest.param(runnable, promised, id=f"bash{i}", marks=marks))
     return out
 
 
@@ -167,8 +168,8 @@ def test_examples_find_the_promised_output():
     assert examples("bash")[0][1] is None  # `make book` / `make test` promise nothing
 
 
-@pytest.mark.parametrize(("runnable", "skipped", "promised"), _shell_params())
-def test_shell_example_runs(runnable, skipped, promised, workdir):
+@pytest.mark.parametrize(("runnable", "promised"), _shell_params())
+def test_shell_example_runs(runnable, promised, workdir):
     env = {**os.environ, "SHIMMYLIB_RESULTS": str(workdir / "results"), "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
     printed = ""
     for action, command in runnable:
