@@ -1,5 +1,5 @@
 # Two entry points (see README): `make book` builds the whole book, `make test` runs every test.
-# Both create the virtual environment from environment.txt on first use.
+# Both create the virtual environment from environment.txt on first use; `make env` does only that.
 SHELL := /bin/bash
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
