@@ -118,27 +118,13 @@ def prepare(notebook: Path | str, output: Path | str, parameters: dict[str, Any]
 def execute(notebook: Path | str, output: Path | str, parameters: dict[str, Any],
             cwd: Path | str | None = None, progress_bar: bool = True) -> None:
     """Execute the notebook with ``parameters`` into ``output`` (cells run in ``cwd``), its kernel
-    reached over IPC (see the module docstring) and shut down at the end, whatever happens."""
-    from jupyter_client.manager import KernelManager
+    reached over IPC (see the module docstring)."""
+    from traitlets.config import Config
 
     with tempfile.TemporaryDirectory(prefix="nbrun-") as sockets:
-        km = KernelManager(kernel_name=_kernel_name(notebook), transport="ipc", ip=str(Path(sockets) / "kernel"))
-        try:
-            _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent),
-                       progress_bar=progress_bar, km=km)
-        finally:
-            if km.has_kernel:
-                km.shutdown_kernel(now=True)
-
-
-def _kernel_name(notebook: Path | str) -> str:
-    """The kernel the notebook names in its metadata; ``python3`` if it names none or cannot be read
-    (:func:`validate_parameters` then reports the file)."""
-    try:
-        spec = json.loads(Path(notebook).read_text(encoding="utf-8"))["metadata"]["kernelspec"]
-        return str(spec["name"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return "python3"
+        ipc = Config({"KernelManager": {"transport": "ipc", "ip": str(Path(sockets) / "kernel")}})
+        _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent),
+                   progress_bar=progress_bar, config=ipc)
 
 
 def _parse_value(text: str) -> Any:
