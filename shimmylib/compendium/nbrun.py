@@ -8,6 +8,10 @@ and tuples, lists, dicts and sets of them); on the command line a value that is 
 taken as a string. They are injected as the same literals: papermill alone writes a tuple as its
 string and a dict's keys as strings.
 
+:func:`execute` talks to its kernel over IPC (Unix sockets in a private temporary folder), not TCP:
+no port is opened, and the kernel does not print its "running over TCP without encryption" warning
+into the progress bar.
+
 Command line (used by the Makefile)::
 
     python -m shimmylib.compendium.nbrun prepare IN.ipynb OUT.ipynb -p quality test
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -112,8 +117,14 @@ def prepare(notebook: Path | str, output: Path | str, parameters: dict[str, Any]
 
 def execute(notebook: Path | str, output: Path | str, parameters: dict[str, Any],
             cwd: Path | str | None = None, progress_bar: bool = True) -> None:
-    """Execute the notebook with ``parameters`` into ``output`` (cells run in ``cwd``)."""
-    _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent), progress_bar=progress_bar)
+    """Execute the notebook with ``parameters`` into ``output`` (cells run in ``cwd``), its kernel
+    reached over IPC (see the module docstring)."""
+    from traitlets.config import Config
+
+    with tempfile.TemporaryDirectory(prefix="nbrun-") as sockets:
+        ipc = Config({"KernelManager": {"transport": "ipc", "ip": str(Path(sockets) / "kernel")}})
+        _papermill(notebook, output, parameters, cwd=str(cwd or Path(notebook).parent),
+                   progress_bar=progress_bar, config=ipc)
 
 
 def parse_value(text: str) -> Any:
