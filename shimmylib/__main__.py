@@ -87,12 +87,12 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.command == "collect":
         try:
-            table, _ = collect(args.out)
+            points, table, _ = collect(args.out)
         except (FileNotFoundError, ValueError) as exc:
             return _error(str(exc), 2)
         except OSError as exc:
             return _error(f"cannot write the results of {args.out}: {exc}", 3)
-        print(f"{len(table)} rows -> {args.out}/results.csv and results.nc")
+        print(f"{len(points)} points, {len(table)} records -> {args.out}/results.csv, records.csv and results.nc")
         return 0
     axes = {}
     for name, *values in args.parameter:

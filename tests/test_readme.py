@@ -189,15 +189,14 @@ def test_shell_example_runs(runnable, promised, workdir):
 
 
 def _check_sweep(command: str, workdir: Path) -> None:
-    """The sweep's ``results.csv`` has, for every grid point, each value its notebook records at any
-    parameters (:data:`SWEEP_VALUES`), and these values are consistent."""
+    """The sweep's ``results.csv`` has one row per grid point with each value its notebook records at
+    any parameters (:data:`SWEEP_VALUES`), and these values are consistent."""
     words = shlex.split(command)
     notebook = Path(next(w for w in words if w.endswith(".ipynb"))).stem
     # -p NAME VALUE ...: the values run to the next option (-p or --name; a value may be negative)
     groups = " ".join(words).split(" -p ")[1:]
     n_points = math.prod(len(g.split(" --")[0].split()) - 1 for g in groups)
-    table = pd.read_csv(workdir / words[words.index("--out") + 1] / "results.csv")
-    values = table[table.kind == "value"].pivot(index="point", columns="name", values="value")
+    values = pd.read_csv(workdir / words[words.index("--out") + 1] / "results.csv").set_index("point")
     assert len(values) == n_points, values.index.tolist()
     missing = sorted(set(SWEEP_VALUES.get(notebook, [])) - set(values.columns))
     assert not missing and values[SWEEP_VALUES.get(notebook, [])].notna().all().all(), missing

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import nbformat
 import numpy as np
+import pandas as pd
 import pytest
 
 from shimmylib.compendium import sweep
@@ -154,12 +155,16 @@ def test_two_point_sweep_interrupted_resumes_and_collects(tmp_path, notebook):
     assert (first / "point.json").stat().st_mtime_ns == stamp  # skipped, not rerun
     assert json.loads((second / "point.json").read_text())["parameters"] == {"x": 2, "delay": 3.0}
 
-    table, ds = sweep.collect(out)
+    points, table, ds = sweep.collect(out)
     squares = table[(table.kind == "value") & (table.name == "x_squared")].set_index("x")["value"]
     assert squares.to_dict() == {1: 1, 2: 4}
     np.testing.assert_array_equal(ds["x_squared"].values, [1.0, 4.0])
     assert ds["done"].all() and float(ds["delay"]) == 3.0
-    assert (out / "results.csv").read_text().count("x_squared") == 2
+    assert (out / "records.csv").read_text().count("x_squared") == 2
+    # results.csv: one row per point, one column per recorded value
+    wide = pd.read_csv(out / "results.csv")
+    assert len(wide) == 2 and wide.set_index("x")["x_squared"].to_dict() == {1: 1, 2: 4}
+    assert points.set_index("x")["x_squared"].to_dict() == {1: 1, 2: 4}
 
 
 def test_same_sweep_on_a_local_cluster_reports_a_failure_and_goes_on(tmp_path, capsys, notebook):
@@ -272,7 +277,7 @@ def test_a_failed_forced_rerun_keeps_the_last_good_results_and_is_rerun(tmp_path
     assert "timed out" in rerun.failed[0].error and str(out / "points" / name) in rerun.failed[0].error
     assert (out / "points" / name / "notebook.ipynb").read_bytes() == good  # the last good run is kept
     assert _values(out, "x_squared") == {name: (9.0, "failed")}  # ... and marked failed in results.csv
-    _, ds = sweep.collect(out)
+    *_, ds = sweep.collect(out)
     assert bool(ds["failed"]) and not bool(ds["done"]) and float(ds["x_squared"]) == 9.0
     again = sweep.run_sweep(notebook, axes, out, jobs=1, progress=False)  # no --force: reruns the failed point
     assert [p.status for p in again.points] == ["done"]
@@ -391,7 +396,7 @@ def test_tuple_and_list_values_are_injected_and_collected(tmp_path, notebook, va
     result = _run_cli("sweep", str(notebook), "-p", "pair", *values, "--out", str(out), "--jobs", "1",
                       cwd=tmp_path)
     assert result.returncode == 0, result.stdout + result.stderr
-    table, ds = sweep.collect(out)
+    _, table, ds = sweep.collect(out)
     types = table[table.name == "pair_type"]["value"]
     assert list(types) == [kind, kind]
     expected = [ast.literal_eval(v) for v in values]

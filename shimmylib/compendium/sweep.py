@@ -725,6 +725,19 @@ def results_table(out: Path | str):
     return pd.DataFrame(rows, columns=columns)
 
 
+def points_table(out: Path | str):
+    """The sweep's results with one row per point: the sweep parameters, ``point``, ``state`` (as in
+    :func:`results_table`) and one column per recorded value, then one per claim (``claim: `` and its
+    quantity, our value); a quantity a point did not record is empty there."""
+    table = results_table(out)
+    keys = [*_axes(out), "point", "state"]
+    names = table["name"].where(table["kind"] == "value", "claim: " + table["name"])
+    order = list(dict.fromkeys(names[table["kind"] == "value"])) + list(dict.fromkeys(names[table["kind"] == "claim"]))
+    wide = (table.assign(name=names).groupby(keys + ["name"], dropna=False, sort=False)["value"].first()
+            .unstack("name"))
+    return wide.reindex(columns=order).reset_index()
+
+
 def _cell(x: Any) -> Any:
     return x if x is None or isinstance(x, (int, float, str, bool)) else json.dumps(x)
 
@@ -783,14 +796,18 @@ def results_dataset(out: Path | str):
 
 
 def collect(out: Path | str):
-    """Collect a sweep folder into ``OUT/results.csv`` and ``OUT/results.nc``; return both.
+    """Collect a sweep folder into ``OUT/results.csv`` (one row per point), ``OUT/records.csv`` (one
+    row per point and recorded quantity) and ``OUT/results.nc``; return the three.
 
-    Returns ``(table, dataset)`` from :func:`results_table` and :func:`results_dataset`; both files
-    are written atomically (the NetCDF-3 file through SciPy, so no extra dependency). A results
-    file that cannot be read is left out with a :class:`RuntimeWarning` naming it.
+    Returns ``(points, table, dataset)`` from :func:`points_table`, :func:`results_table` and
+    :func:`results_dataset`; the files are written atomically (the NetCDF-3 file through SciPy, so
+    no extra dependency). A results file that cannot be read is left out with a
+    :class:`RuntimeWarning` naming it.
     """
     out = Path(out)
     table, dataset = results_table(out), results_dataset(out)
-    atomic_write_text(out / "results.csv", table.to_csv(index=False))
+    points = points_table(out)
+    atomic_write_text(out / "results.csv", points.to_csv(index=False))
+    atomic_write_text(out / "records.csv", table.to_csv(index=False))
     atomic_write_bytes(out / "results.nc", dataset.to_netcdf(engine="scipy"))
-    return table, dataset
+    return points, table, dataset
