@@ -57,7 +57,7 @@ from .limit_cycles import merge_intervals, subtract_intervals, total_length
 from .quasi import NOT_APPLICABLE
 
 __all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_model", "abscissa",
-           "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
+           "unstable_ranges", "tuning_objectives", "Tuning", "tuned_absorber", "minimise_over_ratios", "optimise_tuning", "Criticality",
            "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
            "PRESETS", "MODELS", "model", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
            "CONCLUSIONS", "VERDICTS", "conclusions", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
@@ -297,7 +297,8 @@ class Tuning:
         return tuning_objectives(self.ranges)
 
 
-def _tuned(p: Params, gamma: float, zeta: float) -> Params:
+def tuned_absorber(p: Params, gamma: float, zeta: float) -> Params:
+    """``p`` with the absorber of frequency ratio ``gamma`` and damping ratio ``zeta`` (its ``I_a`` and ``k_nl`` kept)."""
     ab = p.absorber
     k_a = float(stiffness_for_ratio(gamma, ab.I_a, p.I_t, p.k_psi))
     return p.replace(k_a=k_a, c_a=float(damping_for_ratio(zeta, k_a, ab.I_a)))
@@ -315,13 +316,53 @@ def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: 
     return Tuning(objective, p.absorber.k_a, p.absorber.c_a, gamma, zeta, tuple(unstable_ranges(model, p, V_grid)))
 
 
+def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[float, float],
+                         zeta: tuple[float, float], n_grid: int, max_evaluations: int
+                         ) -> tuple[float, float, dict[str, np.ndarray]]:
+    """Minimise ``score(gamma, zeta_a)`` over a ratio box that may hold jumps: a grid, then Nelder-Mead.
+
+    Parameters
+    ----------
+    score : callable
+        ``score(gamma, zeta_a) -> float`` to minimise (``inf`` allowed); it is called with ratios
+        inside the box only (outside, the search scores ``inf`` itself).
+    gamma, zeta : (float, float)
+        The frequency-ratio range (linear grid) and damping-ratio range (log-spaced grid), both > 0.
+    n_grid : int
+        Cells per side of the grid.
+    max_evaluations : int
+        Budget of Nelder-Mead's objective evaluations from the best cell.
+
+    Returns
+    -------
+    gamma, zeta_a : float
+        The best point found (the grid's best cell unless Nelder-Mead improved on it).
+    grid : dict of arrays
+        ``gamma`` and ``zeta_a`` (shape ``(n_grid, n_grid)``, ``indexing="ij"``) and ``score`` there.
+    """
+    def inside(g: float, z: float) -> float:
+        return score(g, z) if gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1] else math.inf
+
+    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
+    S = np.array([[inside(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
+    i, j = np.unravel_index(np.argmin(S), S.shape)
+    x0 = np.array([G[i, j], math.log(Z[i, j])])
+    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
+    best = minimize(lambda u: inside(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
+                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
+                             "xatol": 1e-6, "fatol": 1e-8})
+    u = best.x if best.fun <= S[i, j] else x0
+    return float(u[0]), math.exp(u[1]), {"gamma": G, "zeta_a": Z, "score": S}
+
+
 def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayLike, *,
                     gamma: tuple[float, float] = (0.6, 2.0), zeta: tuple[float, float] = (0.01, 0.5),
                     n_grid: int = 12, max_evaluations: int = 80) -> Tuning:
     """The linear absorber (``k_nl`` unchanged) optimising ``objective`` for ``model``.
 
     A ``n_grid x n_grid`` map over the frequency ratio ``gamma`` and (log-spaced) damping ratio
-    ``zeta_a``, then Nelder-Mead from its best cell (``max_evaluations`` objective evaluations). The
+    ``zeta_a``, then Nelder-Mead from its best cell (``max_evaluations`` objective evaluations):
+    :func:`minimise_over_ratios`. The
     objectives jump where a thin unstable interval appears, so the result is the best point found,
     not a certified optimum; an unbounded range (unstable at the top of ``V_grid``) scores ``inf``.
     """
@@ -330,21 +371,11 @@ def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayL
     sense = _SENSE[objective]
 
     def score(g: float, z: float) -> float:
-        if not (gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1]):
-            return math.inf
-        v = tuning_objectives(unstable_ranges(model, _tuned(p, g, z), V_grid))[objective]
+        v = tuning_objectives(unstable_ranges(model, tuned_absorber(p, g, z), V_grid))[objective]
         return sense * v if math.isfinite(v) else math.inf
 
-    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
-    S = np.array([[score(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
-    i, j = np.unravel_index(np.argmin(S), S.shape)
-    x0 = np.array([G[i, j], math.log(Z[i, j])])
-    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
-    best = minimize(lambda u: score(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
-                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
-                             "xatol": 1e-6, "fatol": 1e-8})
-    u = best.x if best.fun <= S[i, j] else x0
-    return evaluate_tuning(model, _tuned(p, float(u[0]), math.exp(u[1])), V_grid, objective)
+    g, z, _ = minimise_over_ratios(score, gamma, zeta, n_grid, max_evaluations)
+    return evaluate_tuning(model, tuned_absorber(p, g, z), V_grid, objective)
 
 
 # --------------------------------------------------------------------------- Hopf criticality
