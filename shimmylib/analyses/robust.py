@@ -1,0 +1,345 @@
+"""Robust absorber design for an uncertain wheel: worst case over a box, nonlinear safety, integrity, inertia.
+
+:func:`solve` answers a :class:`~shimmylib.analyses.robust_problem.DesignProblem` on any
+:class:`~shimmylib.analyses.tyre_study.WheelModel`:
+
+1. the tuning ``(k_a, c_a)`` minimising the worst case over the box of ``v_max`` or of the unstable
+   measure in ``[0, V_max]`` (:func:`~shimmylib.analyses.robust_search.optimise_worst_case`), and
+   the worst case of the nominal absorber (the reference tuning) for comparison, each with a
+   :class:`~shimmylib.analyses.robust_search.Certificate` (a grid four times finer, an eigenvalue
+   re-evaluation, the largest violation);
+2. where ``problem.k_nl`` is given, the nonlinear study (:func:`nonlinear_study`): the range of
+   ``k_nl`` for which every Hopf point of ``x = 0`` over the box's sampled wheels is supercritical
+   (``l1`` is affine in ``k_nl``: :func:`~shimmylib.analyses.tyre_study.hopf_criticality`), and for
+   each candidate softening the bistable speed length at the worst-case wheels
+   (:func:`~shimmylib.analyses.tyre_study.cycle_branch`, :func:`~shimmylib.analyses.tyre_study.bistable_ranges`);
+3. where ``problem.lim`` is given, the integrity constraint (:func:`lim_check`, the LIM of
+   :func:`~shimmylib.analyses.tyre_study.lim` at the worst-case wheel and the box's vertices): the
+   robust tuning is the best of the outer grid's tunings, in order of their worst case, that
+   satisfies it (a budget of candidates);
+4. where ``problem.front`` is given, the front of the best worst case against the absorber inertia.
+
+Each part is cached (:func:`shimmylib.analyses.robust_store.cached`), so an interrupted run resumes
+where it stopped; every search is deterministic (fixed Sobol seed, fixed grids).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from ..models.parameters import Params
+from . import integrity
+from . import tyre_study as ts
+from .limit_cycles import total_length
+from .robust_problem import PRESETS, V_FLOOR, DesignProblem, Resolution, objective_value, speed_grid
+from .robust_search import Certificate, CertificateStatus, WorstCase, certify, optimise_worst_case, worst_case
+from .robust_store import cached
+
+__all__ = ["NonlinearStatus", "NonlinearStudy", "nonlinear_study", "LIMCheck", "lim_check", "Design",
+           "DesignStatus", "FrontPoint", "RobustDesign", "solve", "LIM_CANDIDATES"]
+
+#: Budget of outer-grid tunings tried in turn when the best one fails the LIM constraint.
+LIM_CANDIDATES = 4
+
+
+class NonlinearStatus(enum.Enum):
+    """How the nonlinear study ended."""
+
+    OK = "every cycle branch complete"
+    BRANCH_FAILED = "a cycle branch stopped early: a bistable range may be missing"
+    NO_HOPF = "no Hopf point within [0, V_max] on the sampled wheels"
+
+
+@dataclass(frozen=True)
+class NonlinearStudy:
+    """Hopf criticality over the box and bistability at the worst-case wheels for one tuning.
+
+    Attributes
+    ----------
+    k_nl_range : (float, float)
+        The softenings for which every Hopf point found is supercritical (``l1 < 0``): open interval,
+        ends may be infinite; ``(nan, nan)`` where no ``k_nl`` makes them all so.
+    n_hopf : int
+        Hopf points found over the ``n_wheels`` sampled wheels.
+    k_nl : tuple of float
+        The candidate softenings; per candidate ``supercritical`` (inside ``k_nl_range``),
+        ``bistable`` (largest total bistable length over the worst-case wheels, speed) and ``safe``
+        (both: supercritical and no bistable range).
+    status : NonlinearStatus
+    """
+
+    k_nl_range: tuple[float, float]
+    n_hopf: int
+    n_wheels: int
+    k_nl: tuple[float, ...]
+    supercritical: tuple[bool, ...]
+    bistable: tuple[float, ...]
+    safe: tuple[bool, ...]
+    status: NonlinearStatus
+
+
+def _hopf_speeds(problem: DesignProblem, p: Params, V: np.ndarray) -> tuple[list, list[float]]:
+    ranges = ts.unstable_ranges(problem.model, p, V)
+    return ranges, [v for iv in ranges for v in iv if math.isfinite(v) and V[0] < v < problem.V_max]
+
+
+def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.ndarray, cycle_wheels: np.ndarray,
+                    res: Resolution) -> NonlinearStudy:
+    """The ``k_nl`` range of supercritical Hopf points over ``wheels`` and bistability at ``cycle_wheels``.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        With ``k_nl`` candidates.
+    k_a, c_a : float
+        The tuning.
+    wheels, cycle_wheels : array (m, d)
+        Uncertain-parameter values: where the Hopf points are evaluated, and where the cycle branches
+        are continued (over ``[V_FLOOR, V_max]``, ``res.cycle_steps`` steps, ``res.ntst`` intervals).
+    res : Resolution
+    """
+    V = speed_grid(problem.V_max, res.n_V)
+    lo, hi, n = -math.inf, math.inf, 0
+    for theta in wheels:
+        p = problem.tuned(k_a, c_a, theta)
+        for v in _hopf_speeds(problem, p, V)[1]:
+            c = ts.hopf_criticality(problem.model, p, v)
+            n += 1
+            if c.dl1_dk_nl > 0:
+                hi = min(hi, c.k_nl_critical)
+            elif c.dl1_dk_nl < 0:
+                lo = max(lo, c.k_nl_critical)
+            elif c.l1 >= 0:
+                lo, hi = math.inf, -math.inf
+    rng = (lo, hi) if lo < hi else (math.nan, math.nan)
+    bistable, failed = [], False
+    for k in problem.k_nl:
+        worst = 0.0
+        for theta in cycle_wheels:
+            q = problem.tuned(k_a, c_a, theta).replace(k_nl=k)
+            ranges, speeds = _hopf_speeds(problem, q, V)
+            branches = [ts.cycle_branch(problem.model, q, v, (V_FLOOR, problem.V_max), ntst=res.ntst,
+                                        max_steps=res.cycle_steps, ds_max=0.5) for v in speeds]
+            failed |= any(b.status is ts.CycleStatus.FAILED for b in branches)
+            worst = max(worst, total_length(ts.bistable_ranges(ranges, branches)))
+        bistable.append(worst)
+    sup = tuple(bool(lo < k < hi) for k in problem.k_nl)
+    status = NonlinearStatus.NO_HOPF if n == 0 else NonlinearStatus.BRANCH_FAILED if failed else NonlinearStatus.OK
+    return NonlinearStudy(rng, n, len(wheels), problem.k_nl, sup, tuple(bistable),
+                          tuple(s and b == 0.0 for s, b in zip(sup, bistable)), status)
+
+
+@dataclass(frozen=True)
+class LIMCheck:
+    """The LIM constraint for one tuning: the LIM (weighted norm) per checked wheel and speed.
+
+    ``lim`` has shape ``(len(wheels), len(speeds))`` (0 where the straight run is unstable);
+    ``satisfied``: every entry at least ``minimum``.
+    """
+
+    speeds: tuple[float, ...]
+    wheels: tuple[tuple[float, ...], ...]
+    lim: tuple[tuple[float, ...], ...]
+    minimum: float
+    smallest: float
+    satisfied: bool
+
+
+def lim_check(problem: DesignProblem, k_a: float, c_a: float, wheels: np.ndarray, quality: str) -> LIMCheck:
+    """The LIM of ``x = 0`` at the constraint's speeds for the tuning at each of ``wheels`` (values of the
+    uncertain parameters), with chapter 6's DynIn estimator at ``quality`` (seed 0), ``k_nl`` the nominal's."""
+    est = integrity.QUALITY[quality].dynin()
+    rows = []
+    for theta in wheels:
+        p = problem.tuned(k_a, c_a, theta)
+        stable = ts.abscissa(problem.model, p, np.array(problem.lim.speeds)) < 0
+        rows.append(tuple(float(ts.lim(problem.model, p, v, est).radius) if s else 0.0
+                          for v, s in zip(problem.lim.speeds, stable)))
+    smallest = float(np.min(rows))
+    return LIMCheck(problem.lim.speeds, tuple(tuple(map(float, t)) for t in wheels), tuple(rows), problem.lim.minimum,
+                    smallest, smallest >= problem.lim.minimum)
+
+
+@dataclass(frozen=True)
+class Design:
+    """One tuning, evaluated: its worst case, its certificate, its value at the nominal wheel, and the
+    nonlinear and LIM studies (None where the problem asks for none)."""
+
+    k_a: float
+    c_a: float
+    worst: WorstCase
+    certificate: Certificate
+    nominal_value: float
+    nonlinear: NonlinearStudy | None
+    lim: LIMCheck | None
+
+
+class DesignStatus(enum.Enum):
+    """The verdict on a robust design."""
+
+    OK = "certified, and every constraint met"
+    NOT_CERTIFIED = "the certificate found a worse case or disagreeing eigenvalues"
+    LIM_UNMET = "no tuning within the candidate budget meets the LIM constraint"
+    NOT_BETTER = "the robust tuning's certified worst case is worse than the reference's"
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """A point of the front: the best worst case found at the absorber inertia ``I_a``, and its tuning.
+
+    ``violation`` and ``status`` are the certificate's (a grid four times finer).
+    """
+
+    I_a: float
+    k_a: float
+    c_a: float
+    worst: float
+    fine_worst: float
+    violation: float
+    status: CertificateStatus
+
+
+@dataclass(frozen=True)
+class RobustDesign:
+    """The answer to a design problem.
+
+    Attributes
+    ----------
+    robust, reference : Design
+        The robust tuning and the nominal absorber's (the reference tuning), both evaluated alike.
+    gamma, zeta_a : float
+        The robust tuning's ratios at the nominal wheel.
+    grid : dict of arrays
+        The outer search's grid (:class:`~shimmylib.analyses.robust_search.Optimum`): ``gamma``,
+        ``zeta_a``, ``k_a``, ``c_a`` and the worst case ``score``, shape ``(n, n)``.
+    front : tuple of FrontPoint
+    price : float
+        The robust tuning's objective at the nominal wheel minus the reference's there (what the
+        robustness costs at the nominal point; positive is worse).
+    margin : float
+        The reference's certified worst case minus the robust tuning's (what it gains).
+    status : DesignStatus
+    """
+
+    robust: Design
+    reference: Design
+    gamma: float
+    zeta_a: float
+    grid: dict
+    front: tuple[FrontPoint, ...]
+    price: float
+    margin: float
+    status: DesignStatus
+
+
+def _wheels(problem: DesignProblem, theta: tuple[float, ...], n_inner: int) -> tuple[np.ndarray, np.ndarray]:
+    """The wheels of the nonlinear and LIM checks (values of the uncertain parameters).
+
+    For the Hopf points: a grid of the box with the search's points per axis
+    (``ceil(n_inner ** (1/d)) + 1``), the vertices and ``theta``; for cycles and the LIM: ``theta``
+    first, then the other vertices.
+    """
+    d = len(problem.names)
+    if d == 0:
+        return np.zeros((1, 0)), np.zeros((1, 0))
+    vertices = np.array(list(itertools.product(*zip(problem.lower, problem.upper))))
+    axes = [np.linspace(a, b, math.ceil(n_inner ** (1.0 / d)) + 1) for a, b in zip(problem.lower, problem.upper)]
+    corners = np.concatenate([[theta], [v for v in vertices if not np.array_equal(v, theta)]])
+    return np.unique(np.concatenate([np.array(list(itertools.product(*axes))), corners]), axis=0), corners
+
+
+def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, quality: str, key: dict,
+              cycle_wheels: int) -> Design:
+    """A :class:`Design` for the tuning (each part cached under ``key`` and the tuning)."""
+    tag = key | {"k_a": k_a, "c_a": c_a}
+    w = cached("worst", tag, WorstCase, lambda: worst_case(problem, k_a, c_a, res.n_V, res.n_inner, res.n_local))
+    cert = cached("certificate", tag, Certificate,
+                  lambda: certify(problem, k_a, c_a, w, res.n_V, res.n_inner, res.refine))
+    V = speed_grid(problem.V_max, res.n_V)
+    nominal = problem.nominal.replace(I_a=problem.I_a, k_a=k_a, c_a=c_a)
+    value = objective_value(problem.objective, ts.unstable_ranges(problem.model, nominal, V), problem.V_max)
+    hopf_wheels, corners = _wheels(problem, w.theta, res.n_inner)
+    nl = None if problem.k_nl is None else cached(
+        "nonlinear", tag | {"cycle_wheels": cycle_wheels}, NonlinearStudy,
+        lambda: nonlinear_study(problem, k_a, c_a, hopf_wheels, corners[:cycle_wheels], res))
+    lim = None if problem.lim is None else cached(
+        "lim", tag | {"quality": quality}, LIMCheck, lambda: lim_check(problem, k_a, c_a, corners, quality))
+    return Design(k_a, c_a, w, cert, value, nl, lim)
+
+
+def _front(problem: DesignProblem, res: Resolution, key: dict, progress: bool) -> tuple[FrontPoint, ...]:
+    out = []
+    for I_a in tqdm(problem.front, desc="inertia front", disable=not progress):
+        sub = dataclasses.replace(problem, I_a=I_a, k_nl=None, lim=None, front=())
+
+        def compute(sub=sub, I_a=I_a) -> FrontPoint:
+            o = optimise_worst_case(sub, res.n_V, res.n_inner, res.n_local, res.front_grid, res.max_evaluations // 2)
+            c = certify(sub, o.k_a, o.c_a, o.worst, res.n_V, res.n_inner, res.refine)
+            return FrontPoint(I_a, o.k_a, o.c_a, o.worst.value, c.fine_worst, c.violation, c.status)
+
+        out.append(cached("front", key | {"I_a": I_a}, FrontPoint, compute))
+    return tuple(out)
+
+
+def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resolution | None = None,
+          cycle_wheels: int = 1, progress: bool = True) -> RobustDesign:
+    """The robust design of ``problem`` at the resolution of ``quality`` (:data:`PRESETS`).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+    quality : str
+        ``"test"``, ``"book"`` or ``"paper"``: the resolution (and the LIM estimator's budget).
+    resolution : Resolution or None
+        Overrides the preset.
+    cycle_wheels : int
+        How many of the worst-case wheels (the worst case first, then the box's vertices) the cycle
+        branches of the nonlinear study are continued at.
+    progress : bool
+        Show tqdm progress bars.
+
+    Returns
+    -------
+    RobustDesign
+        Its ``status`` says whether both certificates hold, the LIM constraint is met and the
+        robust worst case (fine grid) is at most the reference's.
+    """
+    if quality not in PRESETS:
+        raise ValueError(f"quality must be one of {sorted(PRESETS)}, got {quality!r}")
+    res = resolution or PRESETS[quality]
+    key = {"problem": problem.description(), "resolution": res}
+    total = res.n_grid ** 2 + res.max_evaluations + 3
+
+    def optimise() -> dict:
+        with tqdm(total=total, desc=f"robust design ({problem.model.name})", disable=not progress) as bar:
+            o = optimise_worst_case(problem, res.n_V, res.n_inner, res.n_local, res.n_grid, res.max_evaluations, bar)
+        return {"best": np.array([o.k_a, o.c_a, o.gamma, o.zeta_a]), **o.grid}
+
+    opt = cached("optimum", key, dict, optimise)
+    grid = {k: v for k, v in opt.items() if k != "best"}
+    k_a, c_a, gamma, zeta_a = map(float, opt["best"])
+    design = lambda k, c: _evaluate(problem, k, c, res, quality, key, cycle_wheels)
+    robust = design(k_a, c_a)
+    lim_met = robust.lim is None or robust.lim.satisfied
+    if not lim_met:  # the grid's tunings in order of their worst case, within the budget
+        for i in np.argsort(grid["score"], axis=None, kind="stable")[:LIM_CANDIDATES]:
+            trial = design(float(grid["k_a"].flat[i]), float(grid["c_a"].flat[i]))
+            if trial.lim.satisfied:
+                robust, gamma, zeta_a, lim_met = trial, float(grid["gamma"].flat[i]), float(grid["zeta_a"].flat[i]), True
+                break
+    ab = problem.nominal.absorber
+    reference = design(ab.k_a, ab.c_a)
+    front = _front(problem, res, key, progress)
+    margin = reference.certificate.fine_worst - robust.certificate.fine_worst
+    certified = all(d.certificate.status is CertificateStatus.CERTIFIED for d in (robust, reference))
+    status = DesignStatus.NOT_CERTIFIED if not certified else DesignStatus.LIM_UNMET if not lim_met else \
+        DesignStatus.NOT_BETTER if margin < -robust.certificate.tolerance else DesignStatus.OK
+    return RobustDesign(robust, reference, gamma, zeta_a, grid, front,
+                        robust.nominal_value - reference.nominal_value, margin, status)
