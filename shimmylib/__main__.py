@@ -1,5 +1,10 @@
 """Command line of shimmylib.
 
+Design an absorber for an uncertain wheel from a TOML file (format: :mod:`shimmylib.analyses.robust_file`;
+its own exit status: :mod:`shimmylib.compendium.design_report`)::
+
+    python -m shimmylib design examples/paper_wheel.toml
+
 Sweep a notebook over a grid of parameter values (see :mod:`shimmylib.compendium.sweep`)::
 
     python -m shimmylib sweep notebooks/02_hopf_analysis.ipynb -p quality test \\
@@ -22,6 +27,7 @@ import argparse
 import signal
 import sys
 
+from .compendium import design_report
 from .compendium.nbrun import _parse_value
 from .compendium.sweep import collect, run_sweep
 
@@ -60,7 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     sw.add_argument("--force", action="store_true", help="rerun points already done")
     co = sub.add_parser("collect", help="collect a sweep folder into results.csv")
     co.add_argument("out")
+    design_report.add_subcommand(sub)
     args = ap.parse_args(argv)  # exits with status 2 on a usage error
+
+    if args.command == "design":
+        return design_report.command(args)
 
     if args.command == "collect":
         try:

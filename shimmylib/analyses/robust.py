@@ -43,7 +43,8 @@ from .robust_search import Certificate, CertificateStatus, WorstCase, certify, o
 from .robust_store import cached
 
 __all__ = ["NonlinearStatus", "NonlinearStudy", "nonlinear_study", "LIMCheck", "lim_check", "Design",
-           "DesignStatus", "FrontPoint", "RobustDesign", "solve", "LIM_CANDIDATES"]
+           "DesignStatus", "FrontPoint", "RobustDesign", "solve", "worst_case_chart", "LIM_CANDIDATES", "PRESETS",
+           "Resolution", "DesignProblem"]
 
 #: Budget of outer-grid tunings tried in turn when the best one fails the LIM constraint.
 LIM_CANDIDATES = 4
@@ -343,3 +344,24 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
         DesignStatus.NOT_BETTER if margin < -robust.certificate.tolerance else DesignStatus.OK
     return RobustDesign(robust, reference, gamma, zeta_a, grid, front,
                         robust.nominal_value - reference.nominal_value, margin, status)
+
+
+def worst_case_chart(problem: DesignProblem, k_a: float, c_a: float, theta: tuple[float, ...], name: str,
+                     n_values: int, n_V: int) -> dict[str, np.ndarray]:
+    """The stability chart over ``(V, name)`` for the tuning, the other uncertain parameters at ``theta``.
+
+    Returns ``values`` (``n_values`` points over ``name``'s range, shape ``(n_values,)``), ``V``
+    (log-spaced over ``[V_FLOOR, V_max]``, shape ``(n_V,)``) and ``growth``, the largest real part of
+    the eigenvalues at ``x = 0`` (:func:`~shimmylib.analyses.tyre_study.abscissa`), shape ``(n_values, n_V)``.
+    """
+    if name not in problem.names:
+        raise ValueError(f"name must be one of the uncertain parameters {problem.names}, got {name!r}")
+    i = problem.names.index(name)
+    values = np.linspace(*problem.box[name], n_values)
+    V = speed_grid(problem.V_max, n_V)
+    rows = []
+    for v in values:
+        t = np.array(theta, dtype=float)
+        t[i] = v
+        rows.append(ts.abscissa(problem.model, problem.tuned(k_a, c_a, t), V))
+    return {"values": values, "V": V, "growth": np.array(rows)}
