@@ -38,13 +38,13 @@ from ..models.parameters import Params
 from . import integrity
 from . import tyre_study as ts
 from .limit_cycles import total_length
-from .robust_problem import PRESETS, V_FLOOR, DesignProblem, Resolution, objective_value, speed_grid
+from .robust_problem import OTHER_MODELS, PRESETS, V_FLOOR, DesignProblem, LIMConstraint, Resolution, objective_value, speed_grid
 from .robust_search import Certificate, CertificateStatus, WorstCase, certify, optimise_worst_case, worst_case
 from .robust_store import cached
 
 __all__ = ["NonlinearStatus", "NonlinearStudy", "nonlinear_study", "LIMCheck", "lim_check", "Design",
            "DesignStatus", "FrontPoint", "RobustDesign", "solve", "worst_case_chart", "LIM_CANDIDATES", "PRESETS",
-           "Resolution", "DesignProblem"]
+           "OTHER_MODELS", "Resolution", "DesignProblem", "LIMConstraint", "summary"]
 
 #: Budget of outer-grid tunings tried in turn when the best one fails the LIM constraint.
 LIM_CANDIDATES = 4
@@ -56,6 +56,7 @@ class NonlinearStatus(enum.Enum):
     OK = "every cycle branch complete"
     BRANCH_FAILED = "a cycle branch stopped early: a bistable range may be missing"
     NO_HOPF = "no Hopf point within [0, V_max] on the sampled wheels"
+    HOPF_ONLY = "cycle branches not continued (no wheel asked for): bistability not checked"
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,8 @@ class NonlinearStudy:
         Hopf points found over the ``n_wheels`` sampled wheels.
     k_nl : tuple of float
         The candidate softenings; per candidate ``supercritical`` (inside ``k_nl_range``),
-        ``bistable`` (largest total bistable length over the worst-case wheels, speed) and ``safe``
-        (both: supercritical and no bistable range).
+        ``bistable`` (largest total bistable length over the worst-case wheels, speed; NaN where
+        no branch was continued) and ``safe`` (both: supercritical and no bistable range).
     status : NonlinearStatus
     """
 
@@ -122,7 +123,7 @@ def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.n
     rng = (lo, hi) if lo < hi else (math.nan, math.nan)
     bistable, failed = [], False
     for k in problem.k_nl:
-        worst = 0.0
+        worst = 0.0 if len(cycle_wheels) else math.nan
         for theta in cycle_wheels:
             q = problem.tuned(k_a, c_a, theta).replace(k_nl=k)
             ranges, speeds = _hopf_speeds(problem, q, V)
@@ -132,7 +133,8 @@ def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.n
             worst = max(worst, total_length(ts.bistable_ranges(ranges, branches)))
         bistable.append(worst)
     sup = tuple(bool(lo < k < hi) for k in problem.k_nl)
-    status = NonlinearStatus.NO_HOPF if n == 0 else NonlinearStatus.BRANCH_FAILED if failed else NonlinearStatus.OK
+    status = NonlinearStatus.NO_HOPF if n == 0 else NonlinearStatus.HOPF_ONLY if not len(cycle_wheels) else \
+        NonlinearStatus.BRANCH_FAILED if failed else NonlinearStatus.OK
     return NonlinearStudy(rng, n, len(wheels), problem.k_nl, sup, tuple(bistable),
                           tuple(s and b == 0.0 for s, b in zip(sup, bistable)), status)
 
@@ -256,8 +258,7 @@ def _wheels(problem: DesignProblem, theta: tuple[float, ...], n_inner: int) -> t
     return np.unique(np.concatenate([np.array(list(itertools.product(*axes))), corners]), axis=0), corners
 
 
-def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, quality: str, key: dict,
-              cycle_wheels: int) -> Design:
+def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, quality: str, key: dict) -> Design:
     """A :class:`Design` for the tuning (each part cached under ``key`` and the tuning)."""
     tag = key | {"k_a": k_a, "c_a": c_a}
     w = cached("worst", tag, WorstCase, lambda: worst_case(problem, k_a, c_a, res.n_V, res.n_inner, res.n_local))
@@ -268,8 +269,8 @@ def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, q
     value = objective_value(problem.objective, ts.unstable_ranges(problem.model, nominal, V), problem.V_max)
     hopf_wheels, corners = _wheels(problem, w.theta, res.n_inner)
     nl = None if problem.k_nl is None else cached(
-        "nonlinear", tag | {"cycle_wheels": cycle_wheels}, NonlinearStudy,
-        lambda: nonlinear_study(problem, k_a, c_a, hopf_wheels, corners[:cycle_wheels], res))
+        "nonlinear", tag, NonlinearStudy,
+        lambda: nonlinear_study(problem, k_a, c_a, hopf_wheels, corners[:res.cycle_wheels], res))
     lim = None if problem.lim is None else cached(
         "lim", tag | {"quality": quality}, LIMCheck, lambda: lim_check(problem, k_a, c_a, corners, quality))
     return Design(k_a, c_a, w, cert, value, nl, lim)
@@ -290,7 +291,7 @@ def _front(problem: DesignProblem, res: Resolution, key: dict, progress: bool) -
 
 
 def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resolution | None = None,
-          cycle_wheels: int = 1, progress: bool = True) -> RobustDesign:
+          progress: bool = True) -> RobustDesign:
     """The robust design of ``problem`` at the resolution of ``quality`` (:data:`PRESETS`).
 
     Parameters
@@ -300,9 +301,6 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
         ``"test"``, ``"book"`` or ``"paper"``: the resolution (and the LIM estimator's budget).
     resolution : Resolution or None
         Overrides the preset.
-    cycle_wheels : int
-        How many of the worst-case wheels (the worst case first, then the box's vertices) the cycle
-        branches of the nonlinear study are continued at.
     progress : bool
         Show tqdm progress bars.
 
@@ -326,7 +324,7 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
     opt = cached("optimum", key, dict, optimise)
     grid = {k: v for k, v in opt.items() if k != "best"}
     k_a, c_a, gamma, zeta_a = map(float, opt["best"])
-    design = lambda k, c: _evaluate(problem, k, c, res, quality, key, cycle_wheels)
+    design = lambda k, c: _evaluate(problem, k, c, res, quality, key)
     robust = design(k_a, c_a)
     lim_met = robust.lim is None or robust.lim.satisfied
     if not lim_met:  # the grid's tunings in order of their worst case, within the budget
@@ -365,3 +363,16 @@ def worst_case_chart(problem: DesignProblem, k_a: float, c_a: float, theta: tupl
         t[i] = v
         rows.append(ts.abscissa(problem.model, problem.tuned(k_a, c_a, t), V))
     return {"values": values, "V": V, "growth": np.array(rows)}
+
+
+def summary(d: Design, names: tuple[str, ...]) -> dict[str, float | str]:
+    """One tuning's numbers as a flat row (a table's): the tuning, where and how bad its worst case is
+    (search, fine grid, eigenvalues, violation), its value at the nominal wheel, the supercritical
+    ``k_nl`` range and the smallest LIM (NaN where not studied), and the certificate's verdict."""
+    c = d.certificate
+    lo, hi = d.nonlinear.k_nl_range if d.nonlinear else (math.nan, math.nan)
+    return {"k_a": d.k_a, "c_a": d.c_a} | {f"worst {n}": t for n, t in zip(names, d.worst.theta)} | {
+        "worst case (search)": d.worst.value, "worst case (fine grid)": c.fine_worst,
+        "eigenvalues at worst": c.eigen_value, "violation": c.violation, "at nominal": d.nominal_value,
+        "k_nl from": lo, "k_nl to": hi, "smallest LIM": d.lim.smallest if d.lim else math.nan,
+        "certificate": c.status.name}

@@ -26,8 +26,8 @@ import numpy as np
 from ..models.parameters import ABSORBER_NAMES, WHEEL_NAMES, Params
 from . import tyre_study as ts
 
-__all__ = ["Objective", "LIMConstraint", "DesignProblem", "Resolution", "PRESETS", "speed_grid", "objective_value",
-           "clip_ranges"]
+__all__ = ["Objective", "LIMConstraint", "DesignProblem", "Resolution", "PRESETS", "OTHER_MODELS", "speed_grid",
+           "objective_value", "clip_ranges"]
 
 #: Lowest speed of the linear scans (the library's): the state there stands for ``[0, V_floor]``.
 V_FLOOR = 0.05
@@ -215,6 +215,11 @@ class Resolution:
         Continuation steps and mesh intervals of the cycle branches of the nonlinear study.
     front_grid : int
         Cells per side of the outer grid for each point of the inertia front.
+    n_chart : int
+        Values of the uncertain parameter in a worst-case stability chart.
+    cycle_wheels : int
+        How many of the worst-case wheels (the worst case first, then the box's vertices) the cycle
+        branches of the nonlinear study are continued at (0: Hopf criticality only).
     """
 
     n_V: int
@@ -226,16 +231,26 @@ class Resolution:
     cycle_steps: int = 60
     ntst: int = 20
     front_grid: int = 6
+    n_chart: int = 60
+    cycle_wheels: int = 1
 
 
 #: The notebooks' ``quality`` -> resolution.
 PRESETS: dict[str, Resolution] = {
-    "test": Resolution(n_V=120, n_inner=4, n_local=6, n_grid=5, max_evaluations=20, cycle_steps=30, ntst=16,
-                       front_grid=4),
+    "test": Resolution(n_V=120, n_inner=2, n_local=4, n_grid=4, max_evaluations=12, cycle_steps=30, ntst=16,
+                       front_grid=3, n_chart=30, cycle_wheels=0),
     "book": Resolution(n_V=200, n_inner=8, n_local=10, n_grid=10, max_evaluations=60, cycle_steps=80, ntst=20,
                        front_grid=7),
     "paper": Resolution(n_V=400, n_inner=16, n_local=16, n_grid=14, max_evaluations=120, cycle_steps=150, ntst=30,
-                        front_grid=10),
+                        front_grid=10, n_chart=120, cycle_wheels=2),
+}
+
+#: Cheaper resolutions for chapter 8's other models in chapter 9 (the string tyre's scan costs about
+#: five times the paper wheel's): per ``quality``, the outer grid and inner budget of the comparison.
+OTHER_MODELS: dict[str, Resolution] = {
+    "test": Resolution(n_V=100, n_inner=2, n_local=4, n_grid=4, max_evaluations=10, n_chart=20, cycle_wheels=0),
+    "book": Resolution(n_V=160, n_inner=4, n_local=6, n_grid=7, max_evaluations=30, n_chart=40),
+    "paper": Resolution(n_V=300, n_inner=8, n_local=10, n_grid=10, max_evaluations=60, n_chart=80),
 }
 
 
