@@ -10,4 +10,5 @@ chapters:
 - file: notebooks/06_integrity
 - file: notebooks/07_design_sweeps
 - file: notebooks/08_tyre_models
+- file: notebooks/09_robust_design
 - file: notebooks/reproduction

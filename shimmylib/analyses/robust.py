@@ -38,7 +38,8 @@ from ..models.parameters import Params
 from . import integrity
 from . import tyre_study as ts
 from .limit_cycles import total_length
-from .robust_problem import OTHER_MODELS, PRESETS, V_FLOOR, DesignProblem, LIMConstraint, Resolution, objective_value, speed_grid
+from .robust_problem import (OTHER_MODELS, PRESETS, V_FLOOR, DesignProblem, LIMConstraint, Resolution, objective_value,
+                             speed_grid)
 from .robust_search import Certificate, CertificateStatus, WorstCase, certify, optimise_worst_case, worst_case
 from .robust_store import cached
 
@@ -331,7 +332,8 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
         for i in np.argsort(grid["score"], axis=None, kind="stable")[:LIM_CANDIDATES]:
             trial = design(float(grid["k_a"].flat[i]), float(grid["c_a"].flat[i]))
             if trial.lim.satisfied:
-                robust, gamma, zeta_a, lim_met = trial, float(grid["gamma"].flat[i]), float(grid["zeta_a"].flat[i]), True
+                robust, gamma, zeta_a, lim_met = (trial, float(grid["gamma"].flat[i]),
+                                                  float(grid["zeta_a"].flat[i]), True)
                 break
     ab = problem.nominal.absorber
     reference = design(ab.k_a, ab.c_a)

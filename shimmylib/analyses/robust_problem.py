@@ -141,7 +141,8 @@ class DesignProblem:
         try:
             object.__setattr__(self, "objective", Objective(self.objective))
         except ValueError:
-            raise ValueError(f"objective must be one of {[o.value for o in Objective]}, got {self.objective!r}") from None
+            raise ValueError(
+                f"objective must be one of {[o.value for o in Objective]}, got {self.objective!r}") from None
         for name in ("gamma", "zeta_a"):
             lo, hi = getattr(self, name)
             if not (0 < lo < hi and math.isfinite(hi)):

@@ -61,7 +61,8 @@ def objective_map(grid: Mapping[str, np.ndarray], optima: Mapping[str, tuple[flo
     fig, ax = figure() if ax is None else (ax.figure, ax)
     score = np.asarray(grid["score"], dtype=float)
     positive = score[score > 0]
-    norm = mcolors.LogNorm(positive.min(), positive.max()) if positive.size and positive.max() > positive.min() else None
+    spread = positive.size and positive.max() > positive.min()
+    norm = mcolors.LogNorm(positive.min(), positive.max()) if spread else None
     mesh = ax.pcolormesh(grid["k_a"], grid["c_a"], np.where(score > 0, score, np.nan), norm=norm, shading="nearest")
     fig.colorbar(mesh, ax=ax, label=LABELS.get(objective, objective))
     for key, point in optima.items():
