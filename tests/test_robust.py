@@ -25,6 +25,7 @@ FAST = Resolution(n_V=120, n_inner=4, n_local=6, n_grid=8, max_evaluations=80)
 @pytest.fixture(autouse=True)
 def own_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "cache"))
+    monkeypatch.chdir(tmp_path)
 
 
 def test_degenerate_box_returns_chapter_3_optimum():
@@ -149,6 +150,11 @@ def test_command_on_a_user_sympy_model(tmp_path):
                     '[output]\nreport = "toy.toml.out.toml"\n')
     assert main(["design", str(path), "--no-progress"]) == 0
     text = (tmp_path / "toy.toml.out.toml").read_text()
+    cache = tmp_path / "cache"
+    assert list(cache.glob("robust_optimum/*.npz")) and list(cache.glob("robust_certificate/*.npz"))
+    # resumable: a second run reads every part back and writes the same report
+    assert main(["design", str(path), "--no-progress"]) == 0
+    assert (tmp_path / "toy.toml.out.toml").read_text() == text
     import tomllib
     report = tomllib.loads(text)
     # the absorber cannot change the toy's yaw mode: both tunings share the closed-form worst case

@@ -68,7 +68,7 @@ class DesignFile:
     problem: DesignProblem
     quality: str
     report: Path
-    figure: Path | None
+    figure: Path
 
 
 def model_from_spec(spec: str, N: int = 10, base: Path | None = None) -> ts.WheelModel:

@@ -215,7 +215,8 @@ class Resolution:
     cycle_steps, ntst : int
         Continuation steps and mesh intervals of the cycle branches of the nonlinear study.
     front_grid : int
-        Cells per side of the outer grid for each point of the inertia front.
+        Cells per side of the outer grid for each point of the inertia front (with half of
+        ``max_evaluations`` for its Nelder-Mead).
     n_chart : int
         Values of the uncertain parameter in a worst-case stability chart.
     cycle_wheels : int
@@ -240,7 +241,7 @@ class Resolution:
 PRESETS: dict[str, Resolution] = {
     "test": Resolution(n_V=120, n_inner=2, n_local=4, n_grid=4, max_evaluations=12, cycle_steps=30, ntst=16,
                        front_grid=3, n_chart=30, cycle_wheels=0),
-    "book": Resolution(n_V=200, n_inner=8, n_local=10, n_grid=10, max_evaluations=60, cycle_steps=80, ntst=20,
+    "book": Resolution(n_V=200, n_inner=8, n_local=10, n_grid=12, max_evaluations=60, cycle_steps=80, ntst=20,
                        front_grid=7),
     "paper": Resolution(n_V=400, n_inner=16, n_local=16, n_grid=14, max_evaluations=120, cycle_steps=150, ntst=30,
                         front_grid=10, n_chart=120, cycle_wheels=2),

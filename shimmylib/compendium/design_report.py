@@ -71,16 +71,15 @@ def run(path: str | Path, quality: str | None = None, progress: bool = True) -> 
     data = report(file, result, grid=not toml)
     file.report.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(file.report, to_toml(data) + "\n" if toml else json.dumps(data, indent=1))
-    if file.figure is not None:
-        matplotlib.use("Agg")
-        from .plotting import robust as plot  # after the backend is chosen
-        ab = file.problem.nominal.absorber
-        front = ([f.I_a for f in result.front], [f.fine_worst for f in result.front]) if result.front else None
-        fig, _ = plot.design_figure(result.grid, {"robust:robust tuning": (result.robust.k_a, result.robust.c_a),
-                                                  "reference:reference tuning": (ab.k_a, ab.c_a)},
-                                    file.problem.objective.value, front,
-                                    (file.problem.I_a, result.reference.certificate.fine_worst))
-        fig.savefig(file.figure)
+    matplotlib.use("Agg")
+    from .plotting import robust as plot  # after the backend is chosen
+    ab = file.problem.nominal.absorber
+    front = ([f.I_a for f in result.front], [f.fine_worst for f in result.front]) if result.front else None
+    fig, _ = plot.design_figure(result.grid, {"robust:robust tuning": (result.robust.k_a, result.robust.c_a),
+                                              "reference:reference tuning": (ab.k_a, ab.c_a)},
+                                file.problem.objective.value, front,
+                                (file.problem.I_a, result.reference.certificate.fine_worst))
+    fig.savefig(file.figure)
     return file, result
 
 

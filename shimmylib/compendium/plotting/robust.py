@@ -60,10 +60,13 @@ def objective_map(grid: Mapping[str, np.ndarray], optima: Mapping[str, tuple[flo
     """
     fig, ax = figure() if ax is None else (ax.figure, ax)
     score = np.asarray(grid["score"], dtype=float)
+    # the grid is regular in (gamma, zeta_a), curvilinear in (k_a, c_a): filled contours, log-spaced
+    # where the objective is positive and spread
     positive = score[score > 0]
-    spread = positive.size and positive.max() > positive.min()
-    norm = mcolors.LogNorm(positive.min(), positive.max()) if spread else None
-    mesh = ax.pcolormesh(grid["k_a"], grid["c_a"], np.where(score > 0, score, np.nan), norm=norm, shading="nearest")
+    spread = positive.size == score.size and positive.max() > positive.min()
+    levels = np.geomspace(positive.min(), positive.max(), 21) if spread else 20
+    mesh = ax.contourf(grid["k_a"], grid["c_a"], score, levels=levels,
+                       norm=mcolors.LogNorm(positive.min(), positive.max()) if spread else None)
     fig.colorbar(mesh, ax=ax, label=LABELS.get(objective, objective))
     for key, point in optima.items():
         kind, _, label = key.partition(":")
