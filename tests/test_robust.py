@@ -3,9 +3,9 @@
 import json
 import math
 import shutil
+import tomllib
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from shimmylib import Params
@@ -155,7 +155,6 @@ def test_command_on_a_user_sympy_model(tmp_path):
     # resumable: a second run reads every part back and writes the same report
     assert main(["design", str(path), "--no-progress"]) == 0
     assert (tmp_path / "toy.toml.out.toml").read_text() == text
-    import tomllib
     report = tomllib.loads(text)
     # the absorber cannot change the toy's yaw mode: both tunings share the closed-form worst case
     v_star = worst_v_max(TOY.c_psi, 1.2, (0.5, 1.2))[1]

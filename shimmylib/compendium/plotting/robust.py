@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import Mapping, Sequence
 
-import matplotlib.colors as mcolors
 import numpy as np
 
 from . import COLORS, figure, legend_below
@@ -60,14 +59,10 @@ def objective_map(grid: Mapping[str, np.ndarray], optima: Mapping[str, tuple[flo
     """
     fig, ax = figure() if ax is None else (ax.figure, ax)
     score = np.asarray(grid["score"], dtype=float)
-    # the grid is regular in (gamma, zeta_a), curvilinear in (k_a, c_a): filled contours, log-spaced
-    # where the objective is positive and spread
-    positive = score[score > 0]
-    spread = positive.size == score.size and positive.max() > positive.min()
-    levels = np.geomspace(positive.min(), positive.max(), 21) if spread else 20
-    mesh = ax.contourf(grid["k_a"], grid["c_a"], score, levels=levels,
-                       norm=mcolors.LogNorm(positive.min(), positive.max()) if spread else None)
-    fig.colorbar(mesh, ax=ax, label=LABELS.get(objective, objective))
+    # the grid is regular in (gamma, zeta_a), curvilinear in (k_a, c_a): filled contours
+    levels = np.linspace(score.min(), score.max(), 21) if score.max() > score.min() else 2
+    mesh = ax.contourf(grid["k_a"], grid["c_a"], score, levels=levels)
+    fig.colorbar(mesh, ax=ax, label=LABELS.get(objective, objective), format="%.3g")
     for key, point in optima.items():
         kind, _, label = key.partition(":")
         ax.plot(*point, **_MARK[kind], label=label or kind)
