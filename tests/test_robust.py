@@ -185,3 +185,22 @@ def test_bad_design_files_name_the_key(tmp_path, text, key):
     with pytest.raises((ValueError, TypeError), match=key):
         robust_file.load(path)
     assert main(["design", str(path), "--no-progress"]) == 2
+
+
+def test_outer_search_is_never_worse_than_its_start():
+    """A plateau the grid cannot see into: Nelder-Mead starts from the known point and improves on it."""
+    well = lambda g, z: min(1.0, 10 * (abs(g - 1.234) + abs(math.log(z / 0.0567))))
+    g, z, grid = ts.minimise_over_ratios(well, (0.6, 2.0), (0.01, 0.5), 4, 60, start=(1.25, 0.06))
+    assert grid["score"].min() == 1.0  # the grid is all plateau
+    assert well(g, z) < well(1.25, 0.06) < 1.0
+
+
+@pytest.mark.parametrize("name", ["string_tyre.toml", "rigid_wheel.toml"])
+def test_command_on_the_other_examples(tmp_path, name):
+    path = _example(tmp_path, name)
+    assert main(["design", str(path), "--quality", "test", "--no-progress"]) == 0
+    out = next(tmp_path.glob(f"{path.stem}_report.*[nl]"))  # .json or .toml
+    text = out.read_text()
+    report = json.loads(text) if out.suffix == ".json" else tomllib.loads(text)
+    assert report["status"] == "OK"
+    assert report["robust"]["certificate"]["fine_worst"] <= report["reference"]["certificate"]["fine_worst"]

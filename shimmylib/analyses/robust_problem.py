@@ -23,7 +23,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ..models.parameters import ABSORBER_NAMES, WHEEL_NAMES, Params
+from ..models.parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, damping_ratio, frequency_ratio
 from . import tyre_study as ts
 
 __all__ = ["Objective", "LIMConstraint", "DesignProblem", "Resolution", "PRESETS", "OTHER_MODELS", "speed_grid",
@@ -188,6 +188,11 @@ class DesignProblem:
         """``(k_a, c_a)`` of the frequency and damping ratios at the nominal wheel (inertia ``I_a``)."""
         q = ts.tuned_absorber(self.nominal.replace(I_a=self.I_a), gamma, zeta_a)
         return q.absorber.k_a, q.absorber.c_a
+
+    def tuning_to_ratios(self, k_a: float, c_a: float) -> tuple[float, float]:
+        """The frequency and damping ratios ``(gamma, zeta_a)`` of ``(k_a, c_a)`` at the nominal wheel."""
+        p = self.nominal
+        return (float(frequency_ratio(k_a, self.I_a, p.I_t, p.k_psi)), float(damping_ratio(c_a, k_a, self.I_a)))
 
     def description(self) -> dict:
         """Every input as JSON-serialisable data (the cache key; the model by name and System key)."""

@@ -26,7 +26,7 @@ from scipy.stats import qmc
 from . import tyre_study as ts
 from .robust_problem import DesignProblem, Objective, objective_value, speed_grid
 
-__all__ = ["SearchStatus", "WorstCase", "worst_case", "Optimum", "optimise_worst_case", "CertificateStatus",
+__all__ = ["SEED", "SearchStatus", "WorstCase", "start_points", "worst_case", "Optimum", "optimise_worst_case", "CertificateStatus",
            "Certificate", "certify", "eigen_objective"]
 
 #: Fixed seed of the Sobol points (deterministic searches).
@@ -142,15 +142,18 @@ def optimise_worst_case(problem: DesignProblem, n_V: int, n_inner: int, n_local:
     """Minimise :func:`worst_case` over the absorber's ratios (``problem.gamma`` x ``problem.zeta_a``).
 
     The outer search is :func:`~shimmylib.analyses.tyre_study.minimise_over_ratios` (a grid, then
-    Nelder-Mead from its best cell, which survives the objective's jumps); ``progress`` (a tqdm bar
-    or None) is advanced once per outer evaluation.
+    Nelder-Mead from its best cell, which survives the objective's jumps), with the nominal absorber
+    (the reference tuning) as a known start, so the result is never worse than it where it lies in
+    the box; ``progress`` (a tqdm bar or None) is advanced once per outer evaluation.
     """
     def score(g: float, z: float) -> float:
         if progress is not None:
             progress.update(1)
         return worst_case(problem, *problem.ratios_to_tuning(g, z), n_V, n_inner, n_local).value
 
-    g, z, grid = ts.minimise_over_ratios(score, problem.gamma, problem.zeta_a, n_grid, max_evaluations)
+    ab = problem.nominal.absorber
+    g, z, grid = ts.minimise_over_ratios(score, problem.gamma, problem.zeta_a, n_grid, max_evaluations,
+                                         start=problem.tuning_to_ratios(ab.k_a, ab.c_a))
     k_a, c_a = problem.ratios_to_tuning(g, z)
     tunings = np.array([[problem.ratios_to_tuning(a, b) for a, b in zip(ga, za)]
                         for ga, za in zip(grid["gamma"], grid["zeta_a"])])

@@ -317,8 +317,8 @@ def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: 
 
 
 def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[float, float],
-                         zeta: tuple[float, float], n_grid: int, max_evaluations: int
-                         ) -> tuple[float, float, dict[str, np.ndarray]]:
+                         zeta: tuple[float, float], n_grid: int, max_evaluations: int,
+                         start: tuple[float, float] | None = None) -> tuple[float, float, dict[str, np.ndarray]]:
     """Minimise ``score(gamma, zeta_a)`` over a ratio box that may hold jumps: a grid, then Nelder-Mead.
 
     Parameters
@@ -332,11 +332,14 @@ def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[fl
         Cells per side of the grid.
     max_evaluations : int
         Budget of Nelder-Mead's objective evaluations from the best cell.
+    start : (float, float) or None
+        A known point ``(gamma, zeta_a)`` (a reference tuning), scored too: Nelder-Mead starts from
+        it where it beats the grid's best cell, so the result is never worse than it.
 
     Returns
     -------
     gamma, zeta_a : float
-        The best point found (the grid's best cell unless Nelder-Mead improved on it).
+        The best point found (the start, the grid's best cell, or where Nelder-Mead improved on it).
     grid : dict of arrays
         ``gamma`` and ``zeta_a`` (shape ``(n_grid, n_grid)``, ``indexing="ij"``) and ``score`` there.
     """
@@ -346,12 +349,14 @@ def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[fl
     G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
     S = np.array([[inside(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
     i, j = np.unravel_index(np.argmin(S), S.shape)
-    x0 = np.array([G[i, j], math.log(Z[i, j])])
+    x0, f0 = np.array([G[i, j], math.log(Z[i, j])]), S[i, j]
+    if start is not None and (f := inside(*start)) < f0:
+        x0, f0 = np.array([start[0], math.log(start[1])]), f
     step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
     best = minimize(lambda u: inside(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
                     options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
                              "xatol": 1e-6, "fatol": 1e-8})
-    u = best.x if best.fun <= S[i, j] else x0
+    u = best.x if best.fun <= f0 else x0
     return float(u[0]), math.exp(u[1]), {"gamma": G, "zeta_a": Z, "score": S}
 
 
