@@ -195,7 +195,7 @@ def test_outer_search_is_never_worse_than_its_start():
     assert well(g, z) < well(1.25, 0.06) < 1.0
 
 
-@pytest.mark.parametrize("name", ["string_tyre.toml", "rigid_wheel.toml"])
+@pytest.mark.parametrize("name", ["string_tyre.toml", "rigid_wheel.toml", "my_wheel.toml"])
 def test_command_on_the_other_examples(tmp_path, name):
     path = _example(tmp_path, name)
     assert main(["design", str(path), "--quality", "test", "--no-progress"]) == 0
