@@ -198,7 +198,9 @@ class DesignStatus(enum.Enum):
 class FrontPoint:
     """A point of the front: the best worst case found at the absorber inertia ``I_a``, and its tuning.
 
-    ``violation`` and ``status`` are the certificate's (a grid four times finer).
+    ``violation`` and ``status`` are the certificate's (a grid four times finer). Each point is an
+    optimisation on the coarser ``front_grid``, but the problem's own inertia, which is the main
+    design's optimum (before the LIM constraint, which the front does not impose).
     """
 
     I_a: float
@@ -277,9 +279,14 @@ def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, q
     return Design(k_a, c_a, w, cert, value, nl, lim)
 
 
-def _front(problem: DesignProblem, res: Resolution, key: dict, progress: bool) -> tuple[FrontPoint, ...]:
+def _front(problem: DesignProblem, res: Resolution, key: dict, progress: bool, own: Design) -> tuple[FrontPoint, ...]:
+    """The front over ``problem.front``; at the problem's own inertia, its optimum ``own`` itself."""
     out = []
     for I_a in tqdm(problem.front, desc="inertia front", disable=not progress):
+        if I_a == problem.I_a:
+            c = own.certificate
+            out.append(FrontPoint(I_a, own.k_a, own.c_a, own.worst.value, c.fine_worst, c.violation, c.status))
+            continue
         sub = dataclasses.replace(problem, I_a=I_a, k_nl=None, lim=None, front=())
 
         def compute(sub=sub, I_a=I_a) -> FrontPoint:
@@ -326,7 +333,7 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
     grid = {k: v for k, v in opt.items() if k != "best"}
     k_a, c_a, gamma, zeta_a = map(float, opt["best"])
     design = lambda k, c: _evaluate(problem, k, c, res, quality, key)
-    robust = design(k_a, c_a)
+    robust = best = design(k_a, c_a)
     lim_met = robust.lim is None or robust.lim.satisfied
     if not lim_met:  # the grid's tunings in order of their worst case, within the budget
         for i in np.argsort(grid["score"], axis=None, kind="stable")[:LIM_CANDIDATES]:
@@ -337,7 +344,7 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
                 break
     ab = problem.nominal.absorber
     reference = design(ab.k_a, ab.c_a)
-    front = _front(problem, res, key, progress)
+    front = _front(problem, res, key, progress, best)
     margin = reference.certificate.fine_worst - robust.certificate.fine_worst
     certified = all(d.certificate.status is CertificateStatus.CERTIFIED for d in (robust, reference))
     status = DesignStatus.NOT_CERTIFIED if not certified else DesignStatus.LIM_UNMET if not lim_met else \
