@@ -18,6 +18,7 @@ sphinx:
   extra_extensions: [sphinx-mathjax-offline]   # the module name has hyphens
   local_extensions:
     toc_files_exist: book/_ext   # a chapter missing from book/ fails the build (relative to this file)
+    chapter_figures: book/_ext   # figures numbered per chapter (Fig. 3.2), never like the paper's
   config:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]

@@ -225,3 +225,55 @@ def test_every_difference_on_the_committed_page_has_a_known_cause():
     assert set(groups) <= set(as_shown), f"the committed page shows causes CAUSES lacks: {set(groups) - set(as_shown)}"
     assert sorted(unfiled) == sorted(claim_anchor(q) for q in KNOWINGLY_UNFILED), (
         f"differences on the committed page without a cause (anchors): {unfiled}")
+
+
+def test_chapter_box_counts_the_chapters_statements_and_links_each_cause(tmp_path):
+    rec = Recorder("03_nltva_tuning", directory=tmp_path)
+    rec.claim("4.1", "v_max", paper=5.478, ours=5.479, rel_tol=1e-3)
+    rec.claim("4.1", "v_min", paper=0.7467, ours=0.7466, rel_tol=1e-3)
+    rec.claim("4.1", "c_a", paper=0.01322, ours=0.01339, rel_tol=1e-3, cause="flat-c_a")
+    rec.claim("4.1", "zeta_a", paper=0.06882, ours=0.0696, rel_tol=1e-3, cause="flat-c_a")
+    rec.claim("4.1", "printed tuning", paper=5.478, ours=9.01, rel_tol=1e-2, cause="rounded-optimum")
+    rec.claim("4.1", "a check", paper=1.0, ours=2.0, rel_tol=1e-3, check=True, cause="flat-c_a")
+    rec.claim("8", "beyond", paper=None, ours=0.3, beyond_paper=True)
+    soup = BeautifulSoup(rp.chapter_box(rec.claims, paper_figures=("4", "5a", "5b")), "html.parser")
+    text = soup.get_text(" ", strip=True)
+    assert "Redraws paper Figs. 4, 5a, 5b." in text
+    assert "5 statements of the paper : 2 agree, 3 differ" in text  # the check and beyond not counted
+    hrefs = [a["href"] for a in soup.find_all("a")]
+    # each cause once, in order of first difference, then the page itself
+    assert hrefs == ["reproduction.html#cause-flat-c_a", "reproduction.html#cause-rounded-optimum",
+                     "reproduction.html"]
+
+
+def test_chapter_box_singular_words_and_no_statements():
+    from shimmylib.compendium.results import Claim
+    assert "Redraws no figure of the paper. No statement of the paper" in BeautifulSoup(
+        rp.chapter_box([]), "html.parser").get_text(" ", strip=True)
+    one = rp.chapter_box([Claim("3.1", "x", 1.0, 1.0, 0.1, 0.0, None, "", False, False, "")],
+                         paper_figures=["2a"])
+    assert "paper Fig. 2a." in one and "1 statement of the paper</strong>: 1 agrees" in one
+
+
+def test_chapter_box_refuses_a_string_and_an_unknown_cause():
+    from shimmylib.compendium.results import Claim
+    with pytest.raises(TypeError, match="paper_figures"):
+        rp.chapter_box([], paper_figures="2a")
+    bad = Claim("3.1", "x", 1.0, 2.0, 0.1, 0.0, None, "", False, False, "no-such-cause")
+    with pytest.raises(ValueError, match="no-such-cause"):
+        rp.chapter_box([bad])
+
+
+def test_the_cause_anchors_by_key_exist_on_the_page(page):
+    ids = {tag.get("id") for tag in BeautifulSoup(page.differences_html(), "html.parser").find_all(id=True)}
+    assert {"cause-flat-c_a", "cause-rounded-optimum", "cause-relaxation-length"} <= ids
+
+
+def test_landing_html_links_to_the_reproduction_page(page):
+    soup = BeautifulSoup(page.landing_html("notebooks/reproduction.html"), "html.parser")
+    assert soup.find("table", class_="tally") is not None
+    hrefs = [a["href"] for a in soup.find_all("a")]
+    assert hrefs and all(h.startswith("notebooks/reproduction.html") for h in hrefs)
+    assert any("#cause-" in h for h in hrefs)
+    # the reproduction page's own summary keeps in-page links
+    assert all(a["href"].startswith("#cause-") for a in BeautifulSoup(page.summary_html(), "html.parser").find_all("a"))

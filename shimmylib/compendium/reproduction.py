@@ -30,12 +30,13 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import pandas as pd
 
 from .results import load_claims, results_dir, tolerance_text
 
-__all__ = ["CHAPTER_PAGE", "Cause", "CAUSES", "SECTION_TITLES", "chapter_link", "claims_frame",
+__all__ = ["CHAPTER_PAGE", "Cause", "CAUSES", "SECTION_TITLES", "chapter_box", "chapter_link", "claims_frame",
            "merge_repeated", "relative_difference", "ReproductionPage"]
 
 #: Where a chapter page lives, relative to the reproduction page (the book serves the notebooks from
@@ -366,8 +367,9 @@ class ReproductionPage:
         for letter, cause, rows in self.causes:
             where = (f' <a class="muted" href="{chapter_link(cause.chapter)}">ch. {_chapter(cause.chapter)}</a>'
                      if cause.chapter else "")
-            blocks.append(f'<p class="cause" id="cause-{letter}"><strong>{letter}. {_symbols(cause.title)}</strong>'
-                          f' ({len(rows)})</p><p>{_symbols(cause.explanation)}{where}</p>'
+            key_anchor = f'<span id="cause-{cause.key}"></span>' if cause.key else ""
+            blocks.append(f'<p class="cause" id="cause-{letter}">{key_anchor}<strong>{letter}. {_symbols(cause.title)}'
+                          f'</strong> ({len(rows)})</p><p>{_symbols(cause.explanation)}{where}</p>'
                           + self._tables(rows, verdict=False))
         return f'<div class="repro">{"".join(blocks)}</div>'
 
@@ -398,13 +400,20 @@ class ReproductionPage:
         items = "".join(f'<li id="note-{n}">{_symbols(text)}</li>' for text, n in self.notes.items())
         return f'<div class="repro"><ol class="notes">{items}</ol></div>' if items else ""
 
-    def summary_html(self) -> str:
-        """The page's findings in a few sentences, with the counts."""
+    def landing_html(self, page: str = "notebooks/reproduction.html") -> str:
+        """The tally and the summary for another page (the book's landing page): every link points to
+        ``page``, the reproduction page's URL relative to that page."""
+        return (self.tally_html() + self.summary_html(page)
+                + f'<div class="repro"><p><a href="{html.escape(page)}">Every claim, with its evidence</a></p></div>')
+
+    def summary_html(self, page: str = "") -> str:
+        """The page's findings in a few sentences, with the counts; links to the causes go to
+        ``page`` (the reproduction page's URL, "" on the page itself)."""
         t = self.tally().loc["all"]
         n_paper = t["agree"] + t["differ"]
         filed = [(letter, c, rows) for letter, c, rows in self.causes if c.key]
         unfiled = sum(len(rows) for _, c, rows in self.causes if not c.key)
-        causes = "; ".join(f'<a href="#cause-{letter}">{letter}</a>: {_symbols(c.title)} ({len(rows)})'
+        causes = "; ".join(f'<a href="{html.escape(page)}#cause-{letter}">{letter}</a>: {_symbols(c.title)} ({len(rows)})'
                            for letter, c, rows in filed)
         repeated = sum(len(a) for a in self.frame.also)
         parts = [f"The chapters record <strong>{n_paper}</strong> distinct statements of the paper: "
@@ -477,3 +486,57 @@ def _chapter(notebook: str) -> str:
     """The chapter number of a notebook name ("02_hopf_analysis" -> "2"), or the name itself."""
     m = re.match(r"(\d+)_", notebook)
     return str(int(m[1])) if m else notebook
+
+
+_BOX_CSS = """<style>
+.chapter-box { border-left: 4px solid var(--pst-color-primary, #0a7d91); padding: 0.4em 0.8em;
+  margin: 0.6em 0 1em; background: var(--pst-color-surface, #f5f7f9); }
+.chapter-box .differ { color: var(--pst-color-danger, #b71c1c); font-weight: 600; }
+</style>"""
+
+
+def chapter_box(claims: Sequence, paper_figures: Sequence[str] = (), page: str = "reproduction.html") -> str:
+    """A chapter's verdict in one line of HTML: the paper figures it redraws, how many of the
+    paper's statements it checks agree and differ, and the cause of each difference.
+
+    Parameters
+    ----------
+    claims : the chapter's recorded claims (``Recorder.claims``: :class:`~.results.Claim` objects);
+        checks of our own and results beyond the paper are not counted.
+    paper_figures : the labels of the paper figures the chapter redraws ("2a", "8b"), in order.
+    page : URL of the reproduction page relative to the chapter; each cause links to its anchor
+        there (``#cause-<key>``), "cause not filed" to the page.
+
+    Returns
+    -------
+    str : a ``<div class="chapter-box">`` (with its style sheet) for :class:`IPython.display.HTML`.
+    """
+    if isinstance(paper_figures, str):
+        raise TypeError("paper_figures must be a sequence of figure labels, not one string")
+    known = {c.key: c for c in CAUSES}
+    statements = [c for c in claims if not c.check and not c.beyond_paper]
+    agree = sum(1 for c in statements if c.verdict())
+    differ = [c for c in statements if not c.verdict()]
+    unknown = sorted({c.cause for c in differ if c.cause and c.cause not in known})
+    if unknown:
+        raise ValueError(f"claims name causes that CAUSES lacks: {', '.join(unknown)}")
+    parts = []
+    if paper_figures:
+        word = "Fig." if len(paper_figures) == 1 else "Figs."
+        parts.append(f"<strong>Redraws</strong> paper {word} {html.escape(', '.join(paper_figures))}.")
+    else:
+        parts.append("<strong>Redraws</strong> no figure of the paper.")
+    if statements:
+        text = (f"<strong>{_count(len(statements), 'statement', 'statements')} of the paper</strong>: "
+                f"{_count(agree, 'agrees', 'agree')}")
+        if differ:
+            causes = dict.fromkeys(c.cause for c in differ)  # in order, each once
+            why = "; ".join(
+                f'<a href="{html.escape(page)}#cause-{key}">{_symbols(known[key].title)}</a>' if key
+                else f'<a href="{html.escape(page)}">cause not filed</a>' for key in causes)
+            text += f', <span class="differ">{_count(len(differ), "differs", "differ")}</span> ({why})'
+        parts.append(text + ".")
+    else:
+        parts.append("No statement of the paper is checked here.")
+    parts.append(f'<a href="{html.escape(page)}">Reproduction page</a>.')
+    return f'{_BOX_CSS}<div class="chapter-box">{" ".join(parts)}</div>'
