@@ -19,6 +19,7 @@ sphinx:
   local_extensions:
     toc_files_exist: book/_ext   # a chapter missing from book/ fails the build (relative to this file)
     chapter_figures: book/_ext   # figures numbered per chapter (Fig. 3.2), never like the paper's
+    landing_summary: book/_ext   # the landing page's tally, copied from the reproduction notebook's output
   config:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
