@@ -70,7 +70,7 @@ class Cause:
 
 #: The causes of the differences, in the order the page shows them (by section of the paper).
 CAUSES = (
-    Cause("fig3a-sign", "No subcritical stretch on the wheel's boundary (Fig. 3a)",
+    Cause("fig3a-sign", "No subcritical stretch on the wheel's boundary (paper Fig. 3a)",
           "Our rho is negative along the whole stability boundary of the wheel alone, so there is no "
           "Bautin point. The least negative point is confirmed supercritical by shooting for the stable "
           "cycle, and the variant with the relaxation length frozen (next cause) gives no positive "
@@ -104,7 +104,7 @@ CAUSES = (
           "speed by more than the bound fixed before the run (the note says where). Against the stable "
           "cycle next to the torus range the ratio is larger still.",
           "05_quasiperiodicity"),
-    Cause("global-stability", "Global stability at large softening (Fig. 10)",
+    Cause("global-stability", "Global stability at large softening (paper Fig. 10)",
           "The paper finds the straight run practically globally stable for a small softening, and a LIM "
           "that falls at large softening only because of static equilibria. In our maps the LIM does not "
           "reach the edge of the phase-space box at every speed for any softening computed, and at the "
