@@ -139,12 +139,16 @@ def test_conclusion_rules_on_synthetic_results():
     # the static equilibria inside the box bound the LIM: an estimate above their distance is estimator error
     far = {"x": {"k_nl": lims["x"]["k_nl"], "distance": np.array([np.inf, 0.5]), "box": np.array(0.46)}}
     near = {"x": far["x"] | {"distance": np.array([np.inf, 0.35])}}
-    assert ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], far)[4]["numbers"].endswith("within the grid")
+    r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], far)[4]
+    assert r["numbers"].endswith("within the grid")
+    # nothing inside the box to cap the LIM: that half passes vacuously, so it is not applicable
+    assert r["halves"][ts.LIM_HALVES[1]][0] == "n/a"
+    assert r["halves"][ts.LIM_HALVES[1]][1].startswith("not applicable (no static equilibrium inside the box")
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], near)[4]
     assert r["holds"] is None and "LIM / distance there 0.86-1.14" in r["numbers"] and "estimator error" in r["numbers"]
     # D2's quasiperiodicity verdict replaces rule (4) where given
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], quasi={"x": (False, "a torus over 3 < V < 5")})[3]
-    assert r["holds"] is False and r["cell"] == "does not hold: a torus over 3 < V < 5"
+    assert r["holds"] is False and r["cell"] == "does not hold" and r["numbers"] == "a torus over 3 < V < 5"
     cyc["x"]["bistable"] = np.array([[0.0, 5.5, 13.0], [-0.1, 6.0, 7.0]])
     cyc["x"]["ns"] = np.array([[0.0, 8.0]])
     v = {r["conclusion"]: r["holds"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
@@ -156,7 +160,7 @@ def test_conclusion_rules_on_synthetic_results():
     assert r["holds"] is False and "limit exceeded from V = 5.2" in r["numbers"]
     # nothing to remove at any softening, every branch complete: not applicable (a decided verdict)
     r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[ts.CONCLUSIONS[2]]
-    assert r["verdict"] == "n/a" and r["holds"] is None and r["cell"].startswith("not applicable: no bistable")
+    assert r["verdict"] == "n/a" and r["holds"] is None and r["cell"] == "not applicable (no bistable range)"
     cyc["x"]["stops"] = np.array([[0.0, 5.0, 0.0]])  # a numerical failure leaves it open
     r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
     assert r[ts.CONCLUSIONS[1]]["holds"] is None and r[ts.CONCLUSIONS[2]]["verdict"] is None
@@ -180,6 +184,15 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
 
     holds, text = rule(L)  # raised before the box, but far below the equilibria past it: a dynamic fall
     assert holds is False and text.startswith("raises: yes") and "capped by static equilibria: no" in text
+    # the table shows the two halves apart, each with its deciding number
+    r = ts.conclusions(own, tunes, cyc, {"x": L}, [0.0, -0.1], {"x": st})
+    halves = r[4]["halves"]
+    assert halves[ts.LIM_HALVES[0]] == (True, "holds (above LIM(0) at 2/2 speeds)")
+    assert halves[ts.LIM_HALVES[1]] == (False, "does not hold (LIM / distance at least 0.17)")
+    table = ts.conclusions_table(r)
+    assert list(table) == [*ts.CONCLUSIONS[:4], *ts.LIM_HALVES]
+    assert table[ts.LIM_HALVES[1]] == {"x": "does not hold (LIM / distance at least 0.17)"}
+    assert table[ts.CONCLUSIONS[0]]["x"] == "holds ($v_\\max$ 90 → 5)"
     assert "LIM / distance there 0.17-0.20" in text
     L["radius"][3] = [0.28, 0.29]  # capped by the equilibria past the box
     assert rule(L)[0] is True
@@ -210,8 +223,8 @@ def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown
     quasi = {"x": (None, "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0")}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0], quasi=quasi)
     assert rows[0]["holds"] is True and "onset 0.448 -> 4.75, x10.6" in rows[0]["numbers"]
-    assert rows[3]["verdict"] == "n/a" and rows[3]["cell"] == \
-        "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0"
+    assert rows[3]["verdict"] == "n/a" and rows[3]["cell"] == "not applicable" and rows[3]["numbers"] == \
+        "no Neimark-Sacker point on the branches computed at k_nl = 0"
     tunes["x"]["v_min"] = np.array([0.5, 0.8])  # the onset raised by less than a factor 2
     assert ts.conclusions(own, tunes, cyc, lims, [0.0])[0]["holds"] is False
     tunes["x"]["v_max"] = np.array([math.inf, 5.0])  # stabilised for good above 5 m/s
@@ -338,3 +351,16 @@ def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypa
     ours = ts.lim_study("paper", P, "test", workers=1)
     assert np.array_equal(ours["V"], V_all[Q.n_V:])
     assert np.array_equal(ours["radius"], ch6["radius"][:, Q.n_V:], equal_nan=True)
+
+
+def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
+    verdicts = [{"model": "a", "conclusion": ts.CONCLUSIONS[0], "cell": "holds (v 9 → 5)"},
+                {"model": "a", "conclusion": ts.CONCLUSIONS[3], "cell": "not applicable"},
+                {"model": "a", "conclusion": ts.CONCLUSIONS[4], "cell": "does not hold",
+                 "halves": {ts.LIM_HALVES[0]: (True, "holds (above LIM(0) at 9/9 speeds)"),
+                            ts.LIM_HALVES[1]: (False, "does not hold (LIM / distance at least 0.6)")}},
+                {"model": "b", "conclusion": ts.CONCLUSIONS[0], "cell": "undecided"}]
+    assert ts.answer_lines(verdicts, {"a": "A wheel"}) == [
+        f"**A wheel**: 2 of 4 conclusions hold; does not hold: *{ts.LIM_HALVES[1]}*; "
+        f"not applicable: *{ts.CONCLUSIONS[3]}*.",
+        f"**b**: 0 of 1 conclusions hold; undecided: *{ts.CONCLUSIONS[0]}*."]

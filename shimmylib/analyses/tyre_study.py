@@ -60,7 +60,7 @@ __all__ = ["WheelModel", "paper_model", "string_model", "brush_model", "rigid_mo
            "unstable_ranges", "tuning_objectives", "Tuning", "optimise_tuning", "Criticality",
            "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
            "PRESETS", "MODELS", "model", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "VERDICTS", "conclusions", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
+           "CONCLUSIONS", "LIM_HALVES", "VERDICTS", "conclusions", "conclusions_table", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
            "box_radius", "LIM_V"]
 
 
@@ -844,8 +844,15 @@ def bistable_length(bistable: np.ndarray, k_nl: float) -> float:
 VERDICTS = {True: "holds", False: "does not hold", None: "undecided", "n/a": "not applicable"}
 
 
-def _cell(holds: bool | None | str, numbers: str) -> str:
-    return f"{VERDICTS[holds]}: {numbers}"
+#: The two halves of conclusion (5) as chapter 6 states them, the rows :func:`conclusions_table` shows
+#: in its place.
+LIM_HALVES = ("softening raises the LIM",
+              "the LIM falls only where static equilibria enter the box")
+
+
+def _cell(holds: bool | None | str, short: str) -> str:
+    """A table cell: the verdict in words, and in brackets the one number that decides it."""
+    return f"{VERDICTS[holds]} ({short})" if short else VERDICTS[holds]
 
 
 #: Rule (5)'s bounds, fixed before any map was looked at. ``LIM_MARGIN``: a softening raises the LIM at
@@ -895,17 +902,23 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
-def _lim_verdict(L: dict, static: dict | None) -> tuple[bool | None, str]:
-    """Rule (5) of :func:`conclusions` on one model's LIM map ``L`` and static equilibria ``static``."""
+_Half = tuple[bool | None | str, str]  # (verdict, the deciding number in words)
+
+
+def _lim_verdict(L: dict, static: dict | None) -> tuple[bool | None, str, tuple[_Half, _Half]]:
+    """Rule (5) of :func:`conclusions` on one model's LIM map ``L`` and static equilibria ``static``:
+    ``(holds, numbers, (raises, capped))``, the last the verdicts of the two halves of
+    :data:`LIM_HALVES` with their deciding numbers."""
+    open_ = ((None, ""), (None, ""))
     rows = lim_rows(L, static)
     ks, R = rows["k_nl"], np.asarray(L["radius"], dtype=float)
     cols = np.asarray(L["stable"], bool).all(axis=0)
     i0 = int(np.argmin(np.abs(ks)))
     if abs(ks[i0]) > 1e-9:
-        return None, f"no k_nl = 0 on the LIM map's grid (nearest {ks[i0]:g}): no linear-absorber baseline"
+        return None, f"no k_nl = 0 on the LIM map's grid (nearest {ks[i0]:g}): no linear-absorber baseline", open_
     soft = ks < 0
     if not soft.any() or not cols.any():
-        return None, "no softer k_nl or no stable speed on the LIM map"
+        return None, "no softer k_nl or no stable speed on the LIM map", open_
     inside = soft & rows["inside_box"]
     before = soft & ~inside
     # the rows before the static loss of stability; if there is none, the mildest softening
@@ -918,6 +931,7 @@ def _lim_verdict(L: dict, static: dict | None) -> tuple[bool | None, str]:
             f" loss of stability above {1 + LIM_MARGIN:g} x LIM(0) at {up}/{n} speeds"
             f" (median {np.median(base):.3g} -> {np.median(med):.3g})")
     holds: bool | None = raises
+    raised: _Half = (raises, f"above LIM(0) at {up}/{n} speeds")
     if "n_undecided" in L:
         nu = np.asarray(L["n_undecided"])
         text += f"; runs undecided at t_final: {int(np.nansum(nu[i0]))} at k_nl = 0, " \
@@ -927,22 +941,26 @@ def _lim_verdict(L: dict, static: dict | None) -> tuple[bool | None, str]:
         text += f" ({100 * frac:.2g} % of their runs)"
         if frac > UNDECIDED_MAX:
             holds = None
+            raised = (None, f"{100 * frac:.2g} % of runs undecided")
             text += f", above {100 * UNDECIDED_MAX:g} %: too many to decide"
     if static is None:
-        return holds, text + "; static equilibria not computed"
+        return holds, text + "; static equilibria not computed", (raised, (None, "static equilibria not computed"))
     d, box = rows["distance"], float(static["box"])
-    if not inside.any():
+    if not inside.any():  # nothing to cap: vacuous, so not applicable
         return holds, text + (f"; capped by static equilibria: n/a, they stay outside the box (distance"
-                              f" >= {d[soft].min():.3g} > {box:.3g}): no static loss of stability within the grid")
+                              f" >= {d[soft].min():.3g} > {box:.3g}): no static loss of stability within the grid"), \
+            (raised, ("n/a", f"no static equilibrium inside the box; nearest at {d[soft].min():.3g}"))
     ratio = R[inside][:, cols] / d[inside, None]
     lo, hi = float(np.nanmin(ratio)), float(np.nanmax(ratio))
     capped = lo >= LIM_CAPPED
     text += (f"; capped by static equilibria: {_yes(capped)}, inside the box from k_nl = {ks[inside].max():g}"
              f" (distance {d[inside].max():.3g} -> {d[inside].min():.3g}), LIM / distance there"
              f" {lo:.2f}-{hi:.2f} (capped: at least {LIM_CAPPED:g})")
+    halves = (raised, (capped, f"LIM / distance at least {lo:.2f}"))
     if hi > LIM_ABOVE:
-        return None, text + f"; an estimate above {LIM_ABOVE:g} x the distance is an estimator error"
-    return (None if holds is None else holds and capped), text
+        return None, text + f"; an estimate above {LIM_ABOVE:g} x the distance is an estimator error", \
+            (raised, (None, f"LIM / distance up to {hi:.2f}: estimator error"))
+    return (None if holds is None else holds and capped), text, halves
 
 
 def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence[float], statics: dict | None = None,
@@ -1007,7 +1025,9 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
             enlarged = not math.isfinite(v_own) and on_opt >= 2 * on_own
         rows.append((enlarged, f"v_max {v_own:.4g} without, {v_opt:.4g} with the best absorber"
                      + (f" (onset {on_own:.3g} -> {on_opt:.3g}, x{on_opt / on_own:.3g}: stable only below it)"
-                        if not math.isfinite(v_opt) else "")))
+                        if not math.isfinite(v_opt) else ""),
+                     f"$v_\\max$ {v_own:.4g} → {v_opt:.4g}" if math.isfinite(v_opt)
+                     else f"onset {on_own:.3g} → {on_opt:.3g}"))
         L0 = bistable_length(c["bistable"], 0.0)
         done = c["stops"][c["stops"][:, 0] == 0.0]
         note = f"; {int(done[:, 2].sum())}/{len(done)} branches complete" if len(done) else ""
@@ -1019,7 +1039,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         large = L0 >= 0.25 * w if math.isfinite(w) else L0 > 0
         complete = bool(len(done)) and bool(done[:, 2].all())
         rows.append((large if large or complete else None,
-                     f"bistable length {L0:.3g} at k_nl = 0 (unstable width {w:.3g}){note}"))
+                     f"bistable length {L0:.3g} at k_nl = 0 (unstable width {w:.3g}){note}",
+                     f"bistable length {L0:.3g}"))
         removed = next((k for k in soft if bistable_length(c["bistable"], k) == 0.0), None)
         valid = c.get("valid", np.ones(c["stable"].shape, dtype=bool))
         amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"] & valid], initial=0.0))
@@ -1029,26 +1050,73 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
             rows.append(("n/a" if none_anywhere and every else None,
                          "no bistable range at k_nl = " + ", ".join(f"{k:g}" for k in [0.0, *soft])
                          + (f" (all {len(c['stops'])} branches complete)" if every else " (branches ended early)")
-                         + "; largest stable amplitude " + ", ".join(f"{amp(k):.3g}" for k in [0.0, *soft]) + " rad"))
+                         + "; largest stable amplitude " + ", ".join(f"{amp(k):.3g}" for k in [0.0, *soft]) + " rad",
+                         "no bistable range"))
         elif not soft:
-            rows.append((None, "no softening computed"))
+            rows.append((None, "no softening computed", ""))
         else:
             holds = removed is not None and amp(soft[-1]) < amp(0.0)
             rows.append((holds, (f"removed at k_nl = {removed:g}" if removed is not None else
                                  f"not removed down to k_nl = {soft[-1]:g}")
-                         + f"; largest amplitude {amp(0.0):.3g} -> {amp(soft[-1]):.3g} rad"))
+                         + f"; largest amplitude {amp(0.0):.3g} -> {amp(soft[-1]):.3g} rad",
+                         f"removed at $k_\\mathrm{{nl}}$ = {removed:g}" if removed is not None
+                         else f"not removed down to $k_\\mathrm{{nl}}$ = {soft[-1]:g}"))
         ns = c["ns"]
         if quasi is not None and m in quasi:
             q_holds, q_numbers = quasi[m]
             na = q_holds is None and q_numbers.startswith(NOT_APPLICABLE)
-            rows.append(("n/a", q_numbers[len(NOT_APPLICABLE):]) if na else (q_holds, q_numbers))
+            rows.append(("n/a", q_numbers[len(NOT_APPLICABLE):], "") if na else (q_holds, q_numbers, ""))
         else:
-            rows.append(("n/a", "no Neimark-Sacker point on the computed branches") if ns.size == 0 else
-                        (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
-                         + " (torus extent not computed)"))
-        rows.append(_lim_verdict(L, None if statics is None else statics.get(m)))
-        for conclusion, (verdict, numbers) in zip(CONCLUSIONS, rows):
-            verdict = verdict if verdict in ("n/a", None) else bool(verdict)
-            out.append({"model": m, "conclusion": conclusion, "holds": verdict if isinstance(verdict, bool) else None,
-                        "verdict": verdict, "numbers": numbers, "cell": _cell(verdict, numbers)})
+            rows.append(("n/a", "no Neimark-Sacker point on the computed branches", "no NS point") if ns.size == 0
+                        else (None, "NS points at V = " + ", ".join(f"{v:.3g}" for v in np.unique(ns[:, 1].round(3)))
+                              + " (torus extent not computed)", "torus extent not computed"))
+        holds5, numbers5, halves = _lim_verdict(L, None if statics is None else statics.get(m))
+        rows.append((holds5, numbers5, ""))
+        for conclusion, (verdict, numbers, short) in zip(CONCLUSIONS, rows):
+            verdict = _decided(verdict)
+            row = {"model": m, "conclusion": conclusion, "holds": verdict if isinstance(verdict, bool) else None,
+                   "verdict": verdict, "numbers": numbers, "cell": _cell(verdict, short)}
+            if conclusion == CONCLUSIONS[4]:
+                row["halves"] = {h: (_decided(v), _cell(_decided(v), s)) for h, (v, s) in zip(LIM_HALVES, halves)}
+            out.append(row)
     return out
+
+
+def _decided(verdict) -> bool | None | str:
+    """A verdict as a key of :data:`VERDICTS` (NumPy booleans become bool)."""
+    return verdict if verdict in ("n/a", None) else bool(verdict)
+
+
+def conclusions_table(verdicts: list[dict]) -> dict[str, dict[str, str]]:
+    """The conclusions of :func:`conclusions` as chapter 8 shows them: ``{conclusion: {model: cell}}``
+    in the table's order, each cell the verdict in words with its deciding number; conclusion (5)
+    as its two halves (:data:`LIM_HALVES`). The full numbers are each verdict's ``numbers``.
+    """
+    cells: dict[str, dict[str, str]] = {}
+    for r in verdicts:
+        if "halves" in r:
+            for half, (_, cell) in r["halves"].items():
+                cells.setdefault(half, {})[r["model"]] = cell
+        else:
+            cells.setdefault(r["conclusion"], {})[r["model"]] = r["cell"]
+    return {c: cells[c] for c in (*CONCLUSIONS[:4], *LIM_HALVES) if c in cells}
+
+
+def answer_lines(verdicts: list[dict], names: dict[str, str] | None = None) -> list[str]:
+    """One line per model for the top of chapter 8: how many of the conclusions (conclusion (5) as
+    its two halves, as in :func:`conclusions_table`) hold, and which do not hold or stay undecided.
+
+    ``names`` maps a model key to the name shown (default: the key).
+    """
+    table = conclusions_table(verdicts)
+    models = list(dict.fromkeys(r["model"] for r in verdicts))
+    lines = []
+    for m in models:
+        words = {c: cells[m].split(" (")[0] for c, cells in table.items() if m in cells}
+        count = {w: [c for c, v in words.items() if v == w] for w in VERDICTS.values()}
+        text = f"{len(count['holds'])} of {len(words)} conclusions hold"
+        for word in ("does not hold", "undecided", "not applicable"):
+            if count[word]:
+                text += f"; {word}: " + ", ".join(f"*{c}*" for c in count[word])
+        lines.append(f"**{(names or {}).get(m, m)}**: {text}.")
+    return lines
