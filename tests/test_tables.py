@@ -49,3 +49,11 @@ def test_bad_arguments_name_themselves():
         book_table([1, 2])
     with pytest.raises(ValueError, match="digits"):
         cell_text(1.0, digits=0)
+
+
+def test_the_index_keeps_its_digits_and_the_columns_round():
+    frame = pd.DataFrame({"LIM": [0.123456, 0.2]}, index=pd.MultiIndex.from_tuples(
+        [("paper", -0.05926), ("paper", -0.04421)], names=["model", "k_nl"]))
+    lines = book_table(frame, digits=3).data.splitlines()
+    assert lines[0] == r"| model | $k_\mathrm{nl}$ | LIM |"
+    assert lines[2:] == ["| paper | -0.05926 | 0.123 |", "| paper | -0.04421 | 0.2 |"]

@@ -19,7 +19,10 @@ import numpy as np
 import pandas as pd
 from IPython.display import Markdown
 
-__all__ = ["SYMBOLS", "notation", "cell_text", "book_table"]
+__all__ = ["SYMBOLS", "INDEX_DIGITS", "notation", "cell_text", "book_table"]
+
+#: Significant digits of an index value (it names a row, such as a k_nl of the grid): all it has.
+INDEX_DIGITS = 6
 
 #: The library's names of the paper's quantities and their symbols (MathJax).
 SYMBOLS = {
@@ -75,7 +78,8 @@ def book_table(frame: pd.DataFrame, digits: int = 4, index: bool = True) -> Mark
     ----------
     frame : the table; its index (several levels for a MultiIndex) becomes the first columns when
         ``index`` is true and it is named or not a plain range.
-    digits : significant digits of every number (4 tells c_a = 0.01393 from 0.01394).
+    digits : significant digits of every number in the columns (4 tells c_a = 0.01393 from 0.01394);
+        the index identifies rows (a k_nl of the grid, -0.05926) and keeps :data:`INDEX_DIGITS`.
     index : whether to show the index.
 
     Returns
@@ -84,12 +88,13 @@ def book_table(frame: pd.DataFrame, digits: int = 4, index: bool = True) -> Mark
     """
     if not isinstance(frame, pd.DataFrame):
         raise TypeError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
-    shown = frame
+    shown, n_index = frame, 0
     plain_index = isinstance(frame.index, pd.RangeIndex) and frame.index.name is None
     if index and not plain_index:
-        shown = frame.reset_index()
+        shown, n_index = frame.reset_index(), frame.index.nlevels
     header = [cell_text(str(c), digits) for c in shown.columns]
-    rows = [[cell_text(v, digits) for v in row] for row in shown.itertuples(index=False, name=None)]
+    rows = [[cell_text(v, INDEX_DIGITS if j < n_index else digits) for j, v in enumerate(row)]
+            for row in shown.itertuples(index=False, name=None)]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return Markdown("\n".join(lines))
