@@ -191,7 +191,8 @@ def test_a_sound_layout_has_no_problems(tmp_path, browser):
      "figure text too small: figure #fig-small"),
 ])
 def test_each_kind_of_layout_problem_is_reported(tmp_path, browser, body, expected):
-    problems = _layout(tmp_path, browser, SOUND_LAYOUT + body)
+    # a block wider than the window also widens the page (tested on its own below)
+    problems = [p for p in _layout(tmp_path, browser, SOUND_LAYOUT + body) if "page is wider" not in p]
     assert len(problems) == 1 and expected in problems[0], problems
     assert problems[0].startswith("[1000 px]")
 
@@ -242,3 +243,44 @@ def test_every_page_of_the_book_renders_cleanly(tmp_path_factory):
         f"  {page}: {p}" for page, problems in bad.items() for p in problems)
     for page in report:
         assert (shots / f"{Path(page).stem}.png").stat().st_size > 10_000  # a page, not a blank image
+
+
+# --------------------------------------------------------------------------- phone width
+PHONE_CSS = (bb.ROOT / "book" / "_static" / "phone.css").read_text()
+PHONE_LAYOUT = ('<pre style="overflow:auto">' + "x = 1  " * 30 + "</pre>"
+                '<div class="cell_output"><div class="output"><table><tr>' + "<td>column_value</td>" * 12
+                + "</tr></table></div></div>"
+                '<mjx-container display="true" style="display:block">' + '<span style="display:inline-block;'
+                'width:900px">a wide equation</span></mjx-container>'
+                '<figure id="fig-phone"><img src="f.png" style="width:100%"><figcaption>a caption that wraps'
+                ' inside the figure box at phone width</figcaption></figure>')
+
+
+def _phone(tmp_path, browser, body: str, css: str = PHONE_CSS) -> list[str]:
+    return _layout(tmp_path, browser, f"<style>{css}</style>{body}", width=400, article="")
+
+
+@needs_browser
+def test_at_phone_width_code_math_tables_and_figures_scroll_in_their_own_box(tmp_path, browser):
+    assert _phone(tmp_path, browser, PHONE_LAYOUT) == []
+    # without the book's phone style sheet the same page is cut and its figure illegible
+    bare = _phone(tmp_path, browser, PHONE_LAYOUT, css="")
+    assert any("figure text too small: figure #fig-phone" in p for p in bare), bare
+    assert all(p.startswith("[400 px]") for p in bare)
+
+
+@needs_browser
+@pytest.mark.parametrize("body, expected", [
+    ('<div id="wide" style="width:900px">a block wider than the window</div>', "the page is wider than the window"),
+    ('<div id="clip" style="overflow:hidden"><div style="width:900px">cut</div></div>',
+     "overflows its box (cut off or scrolls): div#clip"),  # not code, math, a table or a figure
+])
+def test_at_phone_width_the_page_itself_never_scrolls_sideways(tmp_path, browser, body, expected):
+    problems = _phone(tmp_path, browser, PHONE_LAYOUT + body)
+    assert any(expected in p for p in problems), problems
+
+
+@needs_browser
+def test_wider_than_the_window_is_a_problem_at_every_width(tmp_path, browser):
+    problems = _layout(tmp_path, browser, '<div style="width:1300px">wide</div>', width=1000, article="")
+    assert any("the page is wider than the window by" in p for p in problems), problems
