@@ -159,3 +159,34 @@ def test_lim_maps_share_a_given_colour_scale_and_refuse_a_bad_one():
     plt.close("all")
     with pytest.raises(ValueError, match="vmax must be positive"):
         plot.lim_maps([panel], vmax=0.0)
+
+
+def _sweep(V):
+    V = np.asarray(V, dtype=float)
+    return {"V": V, "kind": np.array(["quasiperiodic"] * V.size), "amplitude": 0.1 + 0.01 * V}
+
+
+@pytest.mark.parametrize("n, legend_in_slot", [(5, True), (4, False), (1, False)])
+def test_amplitude_sweeps_put_the_legend_in_the_free_slot(n, legend_in_slot):
+    from shimmylib.compendium.plotting.simulation import amplitude_sweeps
+    sweeps = {-0.01 * (i + 1): [_sweep([1.0, 2.0, 3.0])] for i in range(n)}
+    fig, axes = amplitude_sweeps(sweeps, unstable=[(0.7, 5.5)])
+    assert len(axes) == n
+    spare = [ax for ax in fig.axes if ax not in list(axes)]
+    assert len(spare) == (1 if legend_in_slot else 0)
+    if legend_in_slot:
+        assert not spare[0].axison and spare[0].get_legend() is not None and not fig.legends
+    else:
+        assert len(fig.legends) == 1
+    plt.close(fig)
+
+
+def test_the_section_portraits_3d_panel_is_the_wider_one():
+    from shimmylib.compendium.plotting.simulation import section_portrait
+    t = np.linspace(0, 20, 400)
+    x = np.vstack([np.sin(t), np.cos(t), 0 * t, 0 * t, np.sin(2 * t)])
+    fig, (ax3, ax2) = section_portrait(x, x[:, ::40])
+    fig.canvas.draw()
+    w3, w2 = ax3.get_position().width, ax2.get_position().width
+    assert w3 > w2 and ax3.xaxis.labelpad > 0 and ax3.yaxis.labelpad > 0
+    plt.close(fig)

@@ -319,9 +319,9 @@ def branches_3d_interactive(branches: Sequence, loci: Sequence = (),
                 legendgroup=kind, showlegend=i == 0, line=dict(color=_locus_color(kind), width=7),
                 hovertemplate=hover + f"<extra>{kind} locus</extra>"))
     fig.update_layout(
-        template="plotly_white", height=height, margin=dict(l=10, r=10, t=30, b=10),
+        # no title (the caption says what is drawn): a title sat under the toolbar, above an empty band
+        template="plotly_white", height=height, margin=dict(l=0, r=0, t=0, b=10),
         font=dict(size=14), legend=dict(itemsizing="constant", orientation="h", y=-0.02, yanchor="top"),
-        title=dict(text="solid: stable cycles, broken: unstable", font=dict(size=14)),
         scene=dict(xaxis_title="V", yaxis_title="k<sub>nl</sub>", zaxis_title="max |ψ| (rad)",
                    xaxis_range=None if V_max is None else [0, V_max],
                    camera=dict(eye=dict(x=1.3, y=-2.1, z=0.9))))

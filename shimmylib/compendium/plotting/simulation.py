@@ -76,17 +76,19 @@ def section_portrait(x: np.ndarray, section: np.ndarray):
         (a) the trajectory in ``(psi, psi_dot, phi_dot)`` with the section points in red; (b) the
         section points in the ``(psi_dot, phi_dot)`` plane.
     """
-    fig, axes = figure(2, 1, height=3.6)
+    # the 3-D panel takes the wider slot: its box shrinks inside the axes to make room for its labels
+    fig, axes = figure(2, 1, height=3.8, gridspec_kw={"width_ratios": (1.35, 1.0)})
+    ax3 = fig.add_subplot(axes[0].get_subplotspec(), projection="3d")
     axes[0].remove()
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     red = COLORS["ns"]
     ax3.plot(x[0], x[1], x[4], lw=0.3, color=COLORS["numeric"], alpha=0.4)
     ax3.scatter(section[0], section[1], section[4], s=4, color=red, depthshade=False)
-    ax3.set_xlabel(r"$\psi$", labelpad=-2)
-    ax3.set_ylabel(r"$\dot\psi$", labelpad=-2)
-    ax3.set_zlabel(r"$\dot\varphi$", labelpad=-3)
-    ax3.set_box_aspect(None, zoom=0.8)  # room for the z label beside panel (b)
-    ax3.tick_params(pad=-2)
+    # labels clear of the tick labels (a negative pad puts them on the ticks)
+    ax3.set_xlabel(r"$\psi$", labelpad=4)
+    ax3.set_ylabel(r"$\dot\psi$", labelpad=4)
+    ax3.set_zlabel(r"$\dot\varphi$", labelpad=2)
+    ax3.set_box_aspect(None, zoom=0.9)  # room for the z label beside panel (b)
+    ax3.tick_params(pad=0)
     ax3.locator_params(nbins=4)
     ax3.set_title("(a) phase space")
     axes[1].plot(section[1], section[4], ".", ms=3, color=red)
@@ -102,7 +104,7 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
     """Largest |psi| on the attractors found by continuation by simulation, one panel per k_nl.
 
     Panels go two to a row (:func:`~shimmylib.compendium.plotting.figure`), sharing the amplitude axis;
-    the legend sits below them.
+    the legend sits below them, or in the free slot of the last row when the number of panels is odd.
 
     Parameters
     ----------
@@ -125,8 +127,9 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
     (fig, axes)
     """
     n = len(sweeps)
-    fig, axes = figure(n, 1, height=3.0, sharey=True, squeeze=False)
-    axes = axes[0]
+    slots = n + n % 2 if n > 1 else n  # an odd count leaves a slot: the legend takes it
+    fig, axes = figure(slots, 1, height=3.0, sharey=True, squeeze=False)
+    axes, spare = axes[0][:n], axes[0][n:]
     for ax, (k_nl, runs) in zip(axes, sweeps.items()):
         for j, (lo, hi) in enumerate(unstable):
             ax.axvspan(lo, hi, color="0.92", lw=0, label="$x = 0$ unstable" if j == 0 else None)
@@ -154,5 +157,9 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             entries.setdefault(label, handle)
-    legend_below(fig, list(entries.values()), ncols=3)
+    if len(spare):
+        spare[0].set_axis_off()
+        spare[0].legend(handles=list(entries.values()), loc="center", ncols=1)
+    else:
+        legend_below(fig, list(entries.values()), ncols=3)
     return fig, axes
