@@ -284,3 +284,38 @@ def test_at_phone_width_the_page_itself_never_scrolls_sideways(tmp_path, browser
 def test_wider_than_the_window_is_a_problem_at_every_width(tmp_path, browser):
     problems = _layout(tmp_path, browser, '<div style="width:1300px">wide</div>', width=1000, article="")
     assert any("the page is wider than the window by" in p for p in problems), problems
+
+
+# --------------------------------------------------------------------------- the book's own extensions
+import chapter_figures  # noqa: E402  (book/_ext, on the path above)
+import landing_summary  # noqa: E402
+
+
+def test_figures_are_numbered_per_chapter_in_the_order_sphinx_found_them():
+    numbers = {"notebooks/03_nltva_tuning": {"figure": {"fig-03-b": (9,), "fig-03-a": (8,), "fig-03-c": (10,)}},
+               "notebooks/00_model": {"figure": {"fig-00-sketch": (1,)}},
+               "notebooks/reproduction": {"figure": {"x": (11,)}}, "intro": {}}
+    out = chapter_figures.per_chapter(numbers)
+    assert out["notebooks/03_nltva_tuning"]["figure"] == {"fig-03-a": (3, 1), "fig-03-b": (3, 2), "fig-03-c": (3, 3)}
+    assert out["notebooks/00_model"]["figure"] == {"fig-00-sketch": (0, 1)}
+    assert out["notebooks/reproduction"] == numbers["notebooks/reproduction"] and out["intro"] == {}
+    assert [chapter_figures.chapter_of(d) for d in ("notebooks/09_robust_design", "intro")] == [9, None]
+
+
+def test_the_landing_summary_is_the_reproduction_notebooks_tagged_output(tmp_path):
+    import nbformat
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("x"), nbformat.v4.new_code_cell("page.landing_html()")]
+    nb.cells[1].metadata["tags"] = ["remove-cell", landing_summary.TAG]
+    path = tmp_path / "reproduction.ipynb"
+    nbformat.write(nb, path)
+    assert landing_summary.summary_html(path) is None  # not executed yet
+    assert "make book" in landing_summary.block(None)
+    nb.cells[1].outputs = [nbformat.v4.new_output("execute_result", data={"text/html": "<table>tally</table>"})]
+    nbformat.write(nb, path)
+    assert landing_summary.summary_html(path) == "<table>tally</table>"
+    assert landing_summary.block("<table>tally</table>") == "```{raw} html\n<table>tally</table>\n```"
+    assert landing_summary.summary_html(tmp_path / "missing.ipynb") is None
+    # the committed reproduction notebook has the tagged cell the landing page reads
+    committed = nbformat.read(ROOT / landing_summary.NOTEBOOK, as_version=4)
+    assert any(landing_summary.TAG in c.metadata.get("tags", []) for c in committed.cells)
