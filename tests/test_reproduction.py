@@ -240,6 +240,7 @@ def test_chapter_box_counts_the_chapters_statements_and_links_each_cause(tmp_pat
     text = soup.get_text(" ", strip=True)
     assert "Redraws paper Figs. 4, 5a, 5b." in text
     assert "5 statements of the paper : 2 agree, 3 differ" in text  # the check and beyond not counted
+    assert "1 result goes beyond the paper." in text
     hrefs = [a["href"] for a in soup.find_all("a")]
     # each cause once, in order of first difference, then the page itself
     assert hrefs == ["reproduction.html#cause-flat-c_a", "reproduction.html#cause-rounded-optimum",

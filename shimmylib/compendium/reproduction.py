@@ -497,7 +497,8 @@ _BOX_CSS = """<style>
 
 def chapter_box(claims: Sequence, paper_figures: Sequence[str] = (), page: str = "reproduction.html") -> str:
     """A chapter's verdict in one line of HTML: the paper figures it redraws, how many of the
-    paper's statements it checks agree and differ, and the cause of each difference.
+    paper's statements it checks agree and differ, the cause of each difference, and how many of
+    its results go beyond the paper.
 
     Parameters
     ----------
@@ -538,5 +539,8 @@ def chapter_box(claims: Sequence, paper_figures: Sequence[str] = (), page: str =
         parts.append(text + ".")
     else:
         parts.append("No statement of the paper is checked here.")
+    beyond = sum(1 for c in claims if c.beyond_paper)
+    if beyond:
+        parts.append(f"{_count(beyond, 'result goes', 'results go')} beyond the paper.")
     parts.append(f'<a href="{html.escape(page)}">Reproduction page</a>.')
     return f'{_BOX_CSS}<div class="chapter-box">{" ".join(parts)}</div>'
