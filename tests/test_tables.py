@@ -57,3 +57,9 @@ def test_the_index_keeps_its_digits_and_the_columns_round():
     lines = book_table(frame, digits=3).data.splitlines()
     assert lines[0] == r"| model | $k_\mathrm{nl}$ | LIM |"
     assert lines[2:] == ["| paper | -0.05926 | 0.123 |", "| paper | -0.04421 | 0.2 |"]
+
+
+def test_the_plain_text_of_a_table_is_the_table():
+    table = book_table(pd.DataFrame({"x": [0.01393]}))
+    assert repr(table) == table.data == "| x |\n|---|\n| 0.01393 |"
+    assert table._repr_markdown_() == table.data

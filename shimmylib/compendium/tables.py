@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from IPython.display import Markdown
 
-__all__ = ["SYMBOLS", "INDEX_DIGITS", "notation", "cell_text", "book_table"]
+__all__ = ["SYMBOLS", "INDEX_DIGITS", "notation", "cell_text", "BookTable", "book_table"]
 
 #: Significant digits of an index value (it names a row, such as a k_nl of the grid): all it has.
 INDEX_DIGITS = 6
@@ -71,7 +71,15 @@ def cell_text(value, digits: int = 4) -> str:
     return text.replace("|", r"\|")
 
 
-def book_table(frame: pd.DataFrame, digits: int = 4, index: bool = True) -> Markdown:
+class BookTable(Markdown):
+    """A Markdown table whose plain-text form is the table itself (not an object repr), so that
+    nbval's ``nbval-check-output`` compares its cells."""
+
+    def __repr__(self) -> str:
+        return self.data
+
+
+def book_table(frame: pd.DataFrame, digits: int = 4, index: bool = True) -> BookTable:
     """``frame`` as a Markdown table for the book (see the module docstring).
 
     Parameters
@@ -84,7 +92,8 @@ def book_table(frame: pd.DataFrame, digits: int = 4, index: bool = True) -> Mark
 
     Returns
     -------
-    IPython.display.Markdown
+    BookTable
+        An :class:`IPython.display.Markdown` whose ``repr`` is the Markdown text.
     """
     if not isinstance(frame, pd.DataFrame):
         raise TypeError(f"frame must be a pandas DataFrame, got {type(frame).__name__}")
@@ -97,4 +106,4 @@ def book_table(frame: pd.DataFrame, digits: int = 4, index: bool = True) -> Mark
             for row in shown.itertuples(index=False, name=None)]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return Markdown("\n".join(lines))
+    return BookTable("\n".join(lines))
