@@ -12,6 +12,7 @@ from shimmylib.compendium.tables import book_table, cell_text, notation
 
 class Stop(enum.Enum):
     REACHED_EQUILIBRIUM = 1
+    BAUTIN = 2
 
 
 def test_significant_digits_tell_close_values_apart():
@@ -63,3 +64,7 @@ def test_the_plain_text_of_a_table_is_the_table():
     table = book_table(pd.DataFrame({"x": [0.01393]}))
     assert repr(table) == table.data == "| x |\n|---|\n| 0.01393 |"
     assert table._repr_markdown_() == table.data
+
+
+def test_enum_words_keep_the_capitals_of_names():
+    assert cell_text(Stop.BAUTIN) == "Bautin"

@@ -37,6 +37,10 @@ _NAME = re.compile(r"(?<![\w$\\])(" + "|".join(sorted(map(re.escape, SYMBOLS), k
                    + r")(\*?)(?![\w$])")
 
 
+#: Names that keep their capital when an enum member is written in words (BAUTIN -> "Bautin").
+_PROPER = {"bautin": "Bautin", "hopf": "Hopf", "neimark": "Neimark", "sacker": "Sacker"}
+
+
 def notation(text: str) -> str:
     """``text`` with each library name of a paper quantity written as its symbol in ``$...$``.
 
@@ -59,7 +63,7 @@ def cell_text(value, digits: int = 4) -> str:
     if isinstance(value, (bool, np.bool_)):
         text = "yes" if value else "no"
     elif isinstance(value, enum.Enum):
-        text = value.name.lower().replace("_", " ")
+        text = " ".join(_PROPER.get(w, w) for w in value.name.lower().split("_"))
     elif value is None or (isinstance(value, numbers.Real) and math.isnan(value)):
         text = "—"
     elif isinstance(value, numbers.Integral):
