@@ -19,6 +19,8 @@ sphinx:
   local_extensions:
     toc_files_exist: book/_ext   # a chapter missing from book/ fails the build (relative to this file)
     api_references: book/_ext    # unresolved names in the generated API pages stay text
+    chapter_figures: book/_ext   # figures numbered per chapter (Fig. 3.2), never like the paper's
+    landing_summary: book/_ext   # the landing page's tally, copied from the reproduction notebook's output
   config:
     html_show_copyright: false
     # the API reference, generated from the docstrings (numpydoc format, read by napoleon)
