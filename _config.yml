@@ -27,7 +27,7 @@ sphinx:
     autoapi_dirs: ["../shimmylib"]
     autoapi_root: api
     autoapi_add_toctree_entry: false
-    autoapi_keep_files: true
+    autoapi_keep_files: false
     autoapi_options: [members, show-inheritance, show-module-summary]
     autoapi_ignore: ["*/__main__.py"]
     napoleon_google_docstring: false
