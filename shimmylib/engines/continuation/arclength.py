@@ -42,7 +42,7 @@ import enum
 import math
 import numbers
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -56,6 +56,13 @@ from .events import UserEvent
 
 __all__ = ["Settings", "Branch", "ConvergenceWarning", "SolveFailure", "StopReason", "correct",
            "correct_with_factors", "correct_at", "tangent", "continuation"]
+
+
+#: The trial points that locate a special point are corrected to ``Settings.tol`` times this factor:
+#: their tangent and multipliers then come from a Jacobian within about ``Settings.tol`` of the
+#: converged point, as the last update is (at a fold of cycles the double multiplier 1 splits by
+#: about the square root of that Jacobian's error).
+LOCATE_TOL_FACTOR = 1e-3
 
 
 class ConvergenceWarning(RuntimeWarning):
@@ -112,7 +119,12 @@ class Settings:
     max_steps : int
         Number of continuation steps before the branch ends with :attr:`StopReason.MAX_STEPS`.
     tol : float
-        Newton tolerance on the update (relative to ``1 + |u|_inf``) and on the residual.
+        Newton tolerance: the estimated error of the accepted point, relative to ``1 + |u|_inf``.
+        After the first iteration the error left by an update ``du_k`` is estimated from the
+        contraction of the updates as ``|du_k|^2 / |du_{k-1}|`` (quadratic convergence; a slowly
+        converging corrector, e.g. next to a branch point, is held to about ``|du_k|``), so the
+        iteration that would only confirm convergence and a residual after it are not computed.
+        The factors kept for the tangent and the multipliers are those of the iterate before.
     max_iter : int
         Newton iterations per corrector; more means a failed step.
     bounds : (float, float)
@@ -287,6 +299,7 @@ def correct_with_factors(problem, u_pred: np.ndarray, direction: np.ndarray, set
 
 
 def _newton(problem, u, u_pred, row, settings):
+    previous = None  # the last update's size, relative to 1 + |u|_inf
     for it in range(1, settings.max_iter + 1):
         try:
             G = np.append(problem.residual(u), row @ (u - u_pred))
@@ -300,10 +313,10 @@ def _newton(problem, u, u_pred, row, settings):
         except (RuntimeError, SolveFailure) as err:  # exactly singular matrix, failed inner solve
             return None, it, f"Jacobian failed ({err})", None
         u = u + du
-        if np.max(np.abs(du)) <= settings.tol * (1 + np.max(np.abs(u))):
-            res = np.max(np.abs(problem.residual(u)))
-            if res <= max(settings.tol * 1e3, 1e-8):
-                return u, it, "", lu
+        step = float(np.max(np.abs(du))) / (1 + float(np.max(np.abs(u))))
+        if step <= settings.tol or (previous is not None and step * step <= settings.tol * previous):
+            return u, it, "", lu
+        previous = step
     return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations", None
 
 
@@ -367,6 +380,7 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
     obs = _events.observe(problem, u, t, lu, settings.events)
     _append(problem, branch, u, t, obs)
     ds = settings.ds
+    locating = replace(settings, tol=settings.tol * LOCATE_TOL_FACTOR)
     bar = tqdm(total=settings.max_steps, disable=not settings.progress, desc="continuation", leave=False)
     try:
         for step in range(1, settings.max_steps + 1):
@@ -385,7 +399,7 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
                                 f"step below ds_min at parameter {u[problem.mu_index]:.6g}: {why}")
                 ds /= 2
             obs_new = _events.observe(problem, u_new, t_new, lu, settings.events)
-            found = _events.locate(problem, u, t, obs, u_new, t_new, obs_new, ds, settings,
+            found = _events.locate(problem, u, t, obs, u_new, t_new, obs_new, ds, locating,
                                    index=len(branch.points) - 1)
             stop_at = _stop_event(found, settings)
             if stop_at is not None:
