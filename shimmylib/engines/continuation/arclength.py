@@ -24,8 +24,9 @@ A problem is any object with
 * ``observe(u, t) -> dict`` of per-point data (e.g. multipliers) and ``tests(obs, t) -> dict`` of
   test-function values, whose sign changes :mod:`.events` turns into special points;
 * optionally ``stop(u, obs) -> (StopReason, str) | None`` (a status and a message to end the branch
-  there), ``adapt(u, t) -> (u, t)`` (mesh adaptation), ``max_step(obs, t) -> float`` (a
-  problem-specific step limit) and ``classify(kind, u, t, obs) -> PointKind | None``;
+  there), ``adapt(u, t) -> (u, t)`` (mesh adaptation after a point is stored: the point and its
+  tangent moved onto the new mesh, from which the next step predicts), ``max_step(obs, t) -> float``
+  (a problem-specific step limit) and ``classify(kind, u, t, obs) -> PointKind | None``;
 * for the helpers of :mod:`.switching` and :mod:`.restart`: ``jacobian(u)`` (branch switching) and,
   for a discretised problem, ``mesh_state()`` and ``on_mesh(mesh)`` (the problem on a stored point's
   mesh: itself, or a copy, never re-meshed in place).
@@ -410,9 +411,9 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
             branch.special += found
             u, t, obs = u_new, t_new, obs_new
             problem.accept(u, t)
-            if settings.adapt_every and step % settings.adapt_every == 0 and hasattr(problem, "adapt"):
-                u, t = problem.adapt(u, t)
             _append(problem, branch, u, t, obs)
+            if settings.adapt_every and step % settings.adapt_every == 0 and hasattr(problem, "adapt"):
+                u, t = problem.adapt(u, t)  # the next step's predictor, on the new mesh
             bar.update(1)
             bar.set_postfix(par=f"{u[problem.mu_index]:.5g}")
             mu = u[problem.mu_index]
