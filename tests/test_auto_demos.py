@@ -148,11 +148,8 @@ def test_plp_cycles_join_the_two_hopf_points_through_two_folds(plp_runs):
     folds = [s for s in cycles.special if s.kind == PointKind.LPC]
     assert len(folds) == 2 and all(s.located for s in folds)
     assert close(folds[0].u[orbits.mu_index], "plp.r2_1.LP") and close(folds[1].u[orbits.mu_index], "plp.r2_2.LP")
-    # a fold of cycles: a second multiplier at 1, split by about the square root of the trivial
-    # multiplier's discretisation error at ntst 40 (1.0e-4 at the first fold on the mesh of the
-    # branch's step history, the same from a fresh factorisation at the located point)
-    for s in folds:
-        assert np.min(np.abs(nontrivial(s.observation["multipliers"]) - 1.0)) < 2e-4
+    for s in folds:  # a fold of cycles: a second multiplier at 1
+        assert np.min(np.abs(nontrivial(s.observation["multipliers"]) - 1.0)) < 1e-4
     _, u, why = point_at(orbits, cycles, REFERENCE["plp.r2_1.T4"].at, after=folds[0].index)
     assert u is not None, why
     assert close(u[coll.period_index], "plp.r2_1.T4", PERIOD_RTOL)

@@ -63,7 +63,7 @@ __all__ = ["Settings", "Branch", "ConvergenceWarning", "SolveFailure", "StopReas
 #: their tangent and multipliers then come from a Jacobian within about ``Settings.tol`` of the
 #: converged point, as the last update is (at a fold of cycles the double multiplier 1 splits by
 #: about the square root of that Jacobian's error).
-LOCATE_TOL_FACTOR = 1e-3
+LOCATE_TOL_FACTOR = 1e-4
 
 
 class ConvergenceWarning(RuntimeWarning):
@@ -284,7 +284,9 @@ def correct(problem, u_pred: np.ndarray, direction: np.ndarray, settings: Settin
             ) -> tuple[np.ndarray | None, int, str]:
     """Newton's method on ``G(u) = 0, <direction, u - u_pred>_w = 0``.
 
-    Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise.
+    Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise;
+    ``iterations`` counts the iterations to an update below the tolerance, the last one only
+    estimated when the contraction estimate of :attr:`Settings.tol` accepts the point.
     """
     return correct_with_factors(problem, u_pred, direction, settings)[:3]
 
@@ -315,8 +317,10 @@ def _newton(problem, u, u_pred, row, settings):
             return None, it, f"Jacobian failed ({err})", None
         u = u + du
         step = float(np.max(np.abs(du))) / (1 + float(np.max(np.abs(u))))
-        if step <= settings.tol or (previous is not None and step * step <= settings.tol * previous):
+        if step <= settings.tol:
             return u, it, "", lu
+        if previous is not None and step * step <= settings.tol * previous:  # the next update's estimate
+            return u, it + 1, "", lu  # counted, as the step control reads the iterations to convergence
         previous = step
     return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations", None
 
