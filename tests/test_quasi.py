@@ -149,6 +149,12 @@ def test_quasi_verdict_thresholds_steps_and_undecided_runs():
     assert quasi_verdict(none | {"k_nl_grid": np.array([0.0, -0.05])}) == (
         None, "not applicable: no Neimark-Sacker point on the branches computed at k_nl = 0, -0.05")
     assert quasi_verdict(none)[1] == "not applicable: no Neimark-Sacker point on the branches computed"
+    # NS points but no torus at all, every run decided: a pass would be vacuous
+    holds, text = quasi_verdict(base | {"k_stable": np.array([0.0]), "k_width": np.array([0.0])})
+    assert holds is None and text.startswith("not applicable: no attracting torus") and "k_nl = -0.1" in text
+    # ... while an undecided run keeps the test applicable
+    assert quasi_verdict(base | {"k_stable": np.array([0.0]), "k_width": np.array([0.0]),
+                                "k_undecided": np.array([0.1])})[1].startswith("k_nl = -0.1")
 
 
 def scripted_sweeps(monkeypatch, kind_at):

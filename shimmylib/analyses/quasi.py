@@ -504,9 +504,9 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
       undecided run there counted as a torus, stay below ``QUASI_THRESHOLD W - r``;
     * None otherwise: within the resolution of the bound, undecided runs decide, or a torus range is
       open (the width then reads "≥").
-    * No Neimark-Sacker point (within the study's bounds): None with ``numbers`` starting "not
-      applicable" (no torus is born where the branches were computed; the conclusion's test does not
-      apply).
+    * No Neimark-Sacker point (within the study's bounds), or no attracting torus found near them with
+      every run decided: None with ``numbers`` starting "not applicable" (nothing is there to be
+      marginal; the conclusion's test does not apply, and a pass would be vacuous).
 
     ``numbers`` gives, per softening, the total torus width and its part beside the stable straight
     run (with its resolution), each as a fraction of the unstable width.
@@ -521,6 +521,9 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[bool | None, str]:
         return None, f"{NOT_APPLICABLE}no Neimark-Sacker point on the branches computed{where}{at}"
     res, is_open = study["k_resolution"], study.get("k_open", np.zeros(ks.size)) > 0
     stable, doubt = study["k_stable"], study["k_stable"] + study["k_undecided_stable"]
+    if not np.any(study["k_width"] > 0) and not np.any(study["k_undecided"] > 0):
+        return None, (f"{NOT_APPLICABLE}no attracting torus near the Neimark-Sacker points at k_nl = "
+                      f"{', '.join(f'{k:g}' for k in ks)} (every run decided): nothing to be marginal")
     holds = (False if np.any(stable - res >= thr * W) else
              True if np.all(~is_open & (doubt + res < thr * W)) else None)
     parts = []
