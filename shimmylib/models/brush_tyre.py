@@ -89,16 +89,22 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..engines import checks
 from ..engines.delay import chebyshev, clenshaw_curtis
 from ..engines.system import System, from_source
 from . import SOURCES
-from .parameters import Params, _real
+from .parameters import Params, _real, check_params, check_velocities, check_velocity
 
 if TYPE_CHECKING:
     import sympy as sp
 
-__all__ = ["BrushTyre", "characteristic_function", "generator", "SCHEMES", "transport_stencil", "semidiscrete_matrix",
+__all__ = ["MAX_N", "BrushTyre", "check_tyre", "characteristic_function", "generator", "SCHEMES", "transport_stencil", "semidiscrete_matrix",
            "system", "parameters", "state_names", "pressure_average"]
+
+
+#: The largest cell count ``N`` and Chebyshev degree ``m`` accepted (dense matrices of this size
+#: take seconds; the symbolic model minutes); larger ones are refused before anything is built.
+MAX_N = 2000
 
 
 @dataclass(frozen=True)
@@ -133,11 +139,13 @@ class BrushTyre:
     @classmethod
     def from_magic_formula(cls, p: Params) -> "BrushTyre":
         """The stretched-string tyre with the paper's ``a``, ``sigma0``, ``C_fa = B C D`` and ``|D|``."""
+        check_params(p)
         return cls(a=p.a, sigma=p.sigma0, k=p.C_fa / (2 * (p.sigma0 + p.a) ** 2), mu_Fz=abs(p.D))
 
     @classmethod
     def brush(cls, p: Params) -> "BrushTyre":
         """The pure brush (``sigma = 0``) with the paper's ``a``, ``C_fa`` and ``|D|``."""
+        check_params(p)
         return cls(a=p.a, sigma=0.0, k=p.C_fa / (2 * p.a**2), mu_Fz=abs(p.D))
 
     @property
@@ -157,9 +165,27 @@ class BrushTyre:
         return a * (a**2 / 3 + a * s + s**2) / (s + a) ** 2
 
 
+def check_tyre(tyre: object, name: str = "tyre") -> BrushTyre:
+    """``tyre`` itself if it is a :class:`BrushTyre`; :class:`TypeError` naming ``name`` otherwise."""
+    if not isinstance(tyre, BrushTyre):
+        raise TypeError(f"{name} must be a BrushTyre, got {type(tyre).__name__}")
+    return tyre
+
+
+def _linear_inputs(V: float, p: Params, tyre: BrushTyre) -> float:
+    """The checked speed of a linear form: ``V`` finite and positive, ``p`` a Params, ``tyre`` a BrushTyre."""
+    check_params(p)
+    check_tyre(tyre)
+    return check_velocity(V)
+
+
 def parameters(p: Params, tyre: BrushTyre, V: ArrayLike) -> list:
     """The parameter sequence of :func:`system` for the wheel ``p`` (its ``a``, ``sigma0`` and Magic
-    Formula are not used) on ``tyre`` at speed ``V``."""
+    Formula are not used) on ``tyre`` at speed ``V`` (a speed or an array of them, each finite and
+    positive)."""
+    check_params(p)
+    check_tyre(tyre)
+    check_velocities(V)
     out = [V, p.I_z, p.m, p.c_psi, p.k_psi, p.e, tyre.a] + ([tyre.sigma] if tyre.leading_edge else [])
     out += [tyre.k, tyre.mu_Fz]
     if p.absorber is not None:
@@ -195,7 +221,11 @@ def characteristic_function(s: ArrayLike, V: float, p: Params, tyre: BrushTyre) 
 
     ``P = sigma s + V``, ``A = I_a s^2 + c_a s + k_a`` (``A = 1`` and no last term without absorber).
     """
-    s = np.asarray(s, dtype=complex)
+    V = _linear_inputs(V, p, tyre)
+    try:
+        s = np.asarray(s, dtype=complex)
+    except (TypeError, ValueError):
+        raise TypeError(f"s must be a complex number or an array of them, got {s!r}") from None
     a, sig, k, e, L = tyre.a, tyre.sigma, tyre.k, p.e, 2 * tyre.a
     P = sig * s + V
     g = V * (sig + a - e)  # P * G
@@ -256,8 +286,10 @@ def generator(m: int, V: float, p: Params, tyre: BrushTyre) -> np.ndarray:
     edge: its ODE for the string, dropped for the brush where ``q(0) = 0``) and ``xi_m = L``; the
     interior rows collocate ``q_t = -V q_xi + V psi + (e - a + xi) psi_dot`` with the Chebyshev
     derivative, the forces use Clenshaw-Curtis weights. Shape ``(n0 + m + 1, ...)`` (``n0`` = 2 or 4;
-    one row fewer for the brush).
+    one row fewer for the brush). ``m`` is an integer in ``[2, MAX_N]``.
     """
+    V = _linear_inputs(V, p, tyre)
+    m = checks.integer("m", m, 2, MAX_N)
     L = 2 * tyre.a
     nodes, D = chebyshev(m, (0.0, L))
     xi, D = nodes[::-1], D[::-1, ::-1]  # xi_0 = 0 (leading edge) ... xi_m = L
@@ -276,10 +308,9 @@ def transport_stencil(N: int, scheme: str = "upwind1") -> np.ndarray:
     ``upwind1``: ``q_j - q_{j-1}``; ``upwind2``: ``(3 q_j - 4 q_{j-1} + q_{j-2}) / 2`` for ``j >= 2``
     and ``(q_2 - q_0) / 2`` at ``j = 1`` (second order everywhere).
     """
-    if scheme not in SCHEMES:
+    if not isinstance(scheme, str) or scheme not in SCHEMES:
         raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
-    if not isinstance(N, (int, np.integer)) or N < 2:
-        raise ValueError(f"N must be an integer >= 2, got {N!r}")
+    N = checks.integer("N", N, 2, MAX_N)
     S = np.zeros((N, N + 1))
     j = np.arange(1, N + 1)
     if scheme == "upwind1":
@@ -294,10 +325,12 @@ def transport_stencil(N: int, scheme: str = "upwind1") -> np.ndarray:
 def semidiscrete_matrix(N: int, V: float, p: Params, tyre: BrushTyre, scheme: str = "upwind1") -> np.ndarray:
     """The Jacobian at ``x = 0`` of :func:`system` ``(N, scheme=scheme)``, assembled numerically
     (``N`` cells, the transport ``scheme``, trapezoidal forces)."""
+    V = _linear_inputs(V, p, tyre)
+    S = transport_stencil(N, scheme)  # checks N and scheme
     h = 2 * tyre.a / N
     w = np.full(N + 1, h)
     w[[0, -1]] = h / 2
-    return _linear_matrix(h * np.arange(N + 1), transport_stencil(N, scheme) / h, w, V, p, tyre)
+    return _linear_matrix(h * np.arange(N + 1), S / h, w, V, p, tyre)
 
 
 # --------------------------------------------------------------------------- semi-discretised nonlinear model
@@ -305,6 +338,7 @@ def pressure_average(N: int) -> list[sp.Rational]:
     """Cell averages (exact rationals) of ``1 - x**2 / a**2`` over the cells ``[xi_{j-1}, xi_j]``, ``j = 1..N``."""
     import sympy as sp
 
+    N = checks.integer("N", N, 1, MAX_N)
     out = []
     for j in range(1, N + 1):
         u1, u0 = 1 - sp.Rational(2 * (j - 1), N), 1 - sp.Rational(2 * j, N)
@@ -314,11 +348,11 @@ def pressure_average(N: int) -> list[sp.Rational]:
 
 def state_names(N: int, absorber: bool, leading_edge: bool) -> tuple[str, ...]:
     """State names of :func:`system`."""
+    N = checks.integer("N", N, 1, MAX_N)
     return (("psi", "psi_dot") + (("phi", "phi_dot") if absorber else ())
             + (("q_0",) if leading_edge else ()) + tuple(f"q_{j}" for j in range(1, N + 1)))
 
 
-@functools.cache
 def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: int = 15,
            scheme: str = "upwind1") -> System:
     """The semi-discretised nonlinear wheel on a finite-contact tyre as a :class:`System`.
@@ -343,9 +377,18 @@ def system(N: int, absorber: bool = True, leading_edge: bool = True, sharpness: 
         built only when needed (not when the generated code is on disk).
     """
     transport_stencil(N, scheme)  # checks N and scheme
-    if not isinstance(sharpness, (int, np.integer)) or sharpness < 3 or sharpness % 2 == 0:
+    if checks.integer("sharpness", sharpness, 3) % 2 == 0:
         raise ValueError(f"sharpness must be an odd integer >= 3, got {sharpness!r}")
-    args = (int(N), bool(absorber), bool(leading_edge), int(sharpness), scheme)
+    for name, flag in (("absorber", absorber), ("leading_edge", leading_edge)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise TypeError(f"{name} must be a bool, got {flag!r}")
+    return _system(int(N), bool(absorber), bool(leading_edge), int(sharpness), scheme)
+
+
+@functools.cache
+def _system(N: int, absorber: bool, leading_edge: bool, sharpness: int, scheme: str) -> System:
+    """:func:`system` of checked arguments, built once per process."""
+    args = (N, absorber, leading_edge, sharpness, scheme)
     kind = "string" if leading_edge else "brush"
     name = f"towed wheel, {kind} tyre, N={N}{'' if scheme == 'upwind1' else ', ' + scheme}{', NLTVA' if absorber else ''}"
     return from_source(state_names(N, absorber, leading_edge), _parameter_names(absorber, leading_edge),

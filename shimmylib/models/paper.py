@@ -29,6 +29,9 @@ def paper_params(k_nl: float = 0.0, tuning: tuple[float, float] = TUNING_V_MAX, 
     >>> paper_params(k_nl=-0.05).absorber
     Absorber(k_a=0.403, c_a=0.01393, I_a=0.025, k_nl=-0.05)
     """
-    k_a, c_a = tuning
+    try:
+        k_a, c_a = tuning
+    except (TypeError, ValueError):
+        raise TypeError(f"tuning must be a pair (k_a, c_a), got {tuning!r}") from None
     wheel_only = Params(**wheel)
     return wheel_only.replace(absorber=Absorber(k_a=k_a, c_a=c_a, I_a=wheel_only.I_z / 20, k_nl=k_nl))

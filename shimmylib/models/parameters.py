@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["DESCRIPTIONS", "Absorber", "Params", "WHEEL_NAMES", "ABSORBER_NAMES", "check_velocity", "check_velocities",
+           "check_params",
            "frequency_ratio", "stiffness_for_ratio", "damping_ratio", "damping_for_ratio"]
 
 #: What each parameter is (all non-dimensional, see the module docstring).
@@ -102,6 +103,23 @@ def check_velocities(V: ArrayLike) -> np.ndarray:
     if np.any(bad):
         raise ValueError(f"towing velocity V must be finite and positive, got {float(arr[bad].flat[0])!r}")
     return arr
+
+
+def check_params(p: object, name: str = "p", absorber: bool = False) -> "Params":
+    """``p`` itself if it is a :class:`Params` (with an absorber when ``absorber``).
+
+    Raises
+    ------
+    TypeError
+        If ``p`` is not a :class:`Params` (a dict, an :class:`Absorber`, None, ...), naming ``name``.
+    ValueError
+        If ``absorber`` is asked for and ``p`` has none.
+    """
+    if not isinstance(p, Params):
+        raise TypeError(f"{name} must be a Params, got {type(p).__name__}")
+    if absorber and p.absorber is None:
+        raise ValueError(f"{name} must have an absorber (Params.absorber is None)")
+    return p
 
 
 # --------------------------------------------------------------------------- the absorber's own terms

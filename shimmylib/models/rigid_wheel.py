@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 
 from ..engines.system import System, compile_array, from_source
 from . import SOURCES
-from .parameters import Params, _real
+from .parameters import Params, _real, check_params, check_velocities
 
 __all__ = ["RigidStrut", "system", "parameters", "contact_force", "friction_load", "critical_speeds",
            "characteristic_coefficients"]
@@ -89,11 +89,22 @@ class RigidStrut:
     @classmethod
     def from_magic_formula(cls, p: Params) -> "RigidStrut":
         """``k_y = C_fa / sigma0`` (the tyre's lateral stiffness), no strut damping or mass, ``mu F_z = |D|``."""
+        check_params(p)
         return cls(k_y=p.C_fa / p.sigma0, c_y=0.0, m_y=0.0, mu_Fz=abs(p.D))
 
 
+def _check(p: Params, strut: RigidStrut) -> None:
+    """:class:`TypeError` naming ``p`` or ``strut`` unless they are a Params and a RigidStrut."""
+    check_params(p)
+    if not isinstance(strut, RigidStrut):
+        raise TypeError(f"strut must be a RigidStrut, got {type(strut).__name__}")
+
+
 def parameters(p: Params, strut: RigidStrut, V: ArrayLike) -> list:
-    """The parameter sequence of :func:`system` (the tyre fields of ``p`` are not used)."""
+    """The parameter sequence of :func:`system` (the tyre fields of ``p`` are not used) at the speed
+    (or array of speeds) ``V``, each finite and positive."""
+    _check(p, strut)
+    check_velocities(V)
     out = [V, p.I_z, p.m, p.c_psi, p.k_psi, p.e, strut.k_y, strut.c_y, strut.m_y]
     if p.absorber is not None:
         ab = p.absorber
@@ -156,11 +167,18 @@ def _equations(absorber: bool):
     return x, par, rows, lam
 
 
-@functools.cache
 def system(absorber: bool = True) -> System:
     """The rigid wheel as a :class:`System` (states and parameters as in the module docstring); its
-    expressions are built only when needed (not when the generated code is on disk)."""
-    absorber = bool(absorber)
+    expressions are built only when needed (not when the generated code is on disk). ``absorber``
+    must be a bool."""
+    if not isinstance(absorber, (bool, np.bool_)):
+        raise TypeError(f"absorber must be a bool, got {absorber!r}")
+    return _system(bool(absorber))
+
+
+@functools.cache
+def _system(absorber: bool) -> System:
+    """:func:`system`, built once per process."""
     return from_source(*_names(absorber), functools.partial(_field, absorber), sources=SOURCES,
                        label=f"rigid_wheel.system({absorber})",
                        name=f"rigid towed wheel{' with NLTVA' if absorber else ''}")
@@ -183,10 +201,18 @@ def contact_force(x: ArrayLike, par: list) -> np.ndarray:
     ``x`` has shape ``(n, ...)`` with ``n`` = 3 or 5 (with the absorber), ``par`` as :func:`parameters`.
     Where ``|lambda| > mu F_z`` the no-slip assumption fails.
     """
-    x = np.asarray(x, dtype=float)
-    if x.shape[0] not in (3, 5):
+    try:
+        x = np.asarray(x, dtype=float)
+        par = [np.asarray(v, dtype=float) for v in par]
+    except (TypeError, ValueError):
+        raise TypeError(f"x and par must be real numbers (arrays), got x = {x!r}, par = {par!r}") from None
+    if x.ndim == 0 or x.shape[0] not in (3, 5):
         raise ValueError(f"x must have 3 or 5 rows, got shape {x.shape}")
-    return _force(x.shape[0] == 5)(*x, *[np.asarray(v, dtype=float) for v in par])[0]
+    k = len(_names(x.shape[0] == 5)[1])
+    if len(par) != k:
+        raise ValueError(f"par must hold {k} values (as parameters() gives them) for x of {x.shape[0]} rows, "
+                         f"got {len(par)}")
+    return _force(x.shape[0] == 5)(*x, *par)[0]
 
 
 def friction_load(x: ArrayLike, par: list, strut: RigidStrut) -> float:
@@ -195,12 +221,16 @@ def friction_load(x: ArrayLike, par: list, strut: RigidStrut) -> float:
     Above 1 the contact force that keeps the wheel rolling exceeds the friction limit somewhere on
     ``x``: the wheel would slide there, and this model does not describe it.
     """
+    if not isinstance(strut, RigidStrut):
+        raise TypeError(f"strut must be a RigidStrut, got {type(strut).__name__}")
     return float(np.max(np.abs(contact_force(x, par)))) / strut.mu_Fz
 
 
 def characteristic_coefficients(p: Params, strut: RigidStrut, V: ArrayLike) -> np.ndarray:
-    """Hand-derived cubic ``(a_0, a_1, a_2, a_3)`` of the wheel without absorber; shape ``(4, ...)``."""
-    e, V = p.e, np.asarray(V, dtype=float)
+    """Hand-derived cubic ``(a_0, a_1, a_2, a_3)`` of the wheel without absorber; shape ``(4, ...)``
+    (``V`` a finite positive speed or an array of them)."""
+    _check(p, strut)
+    e, V = p.e, check_velocities(V)
     one = np.ones_like(V)
     return np.array([e * strut.k_y * V, p.k_psi + e**2 * strut.k_y + e * strut.c_y * V,
                      p.c_psi + e**2 * strut.c_y + e * strut.m_y * V, (p.I_z + e**2 * strut.m_y) * one])
@@ -209,6 +239,7 @@ def characteristic_coefficients(p: Params, strut: RigidStrut, V: ArrayLike) -> n
 def critical_speeds(p: Params, strut: RigidStrut) -> np.ndarray:
     """Positive roots of the Hurwitz quadratic ``H(V)`` (no absorber), increasing; the wheel is stable
     where ``H > 0``. For ``m_y = c_y = 0``: ``[c_psi (k_psi + e**2 k_y) / (I_z e k_y)]``."""
+    _check(p, strut)
     e, ky, cy, my = p.e, strut.k_y, strut.c_y, strut.m_y
     c0, k0, J = p.c_psi + e**2 * cy, p.k_psi + e**2 * ky, p.I_z + e**2 * my
     # H(V) = h2 V^2 + h1 V + h0

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 from ..engines.system import System, from_source
 from . import SOURCES, tyre
-from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_velocity
+from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params, check_velocity
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -114,6 +114,8 @@ def symbolic_field(with_absorber: bool) -> SymbolicModel:
 
 def _check_n(n: int) -> None:
     """:class:`ValueError` naming ``n`` unless it is 3 (the wheel alone) or 5 (with the absorber)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"n must be the integer 3 or 5 (states of the model), got {n!r}")
     if n not in (3, 5):
         raise ValueError(f"n must be 3 or 5 (states of the model), got {n!r}")
 
@@ -152,7 +154,7 @@ def parameter_values(p: Params, grid: Mapping[str, ArrayLike] | None = None) -> 
     other and against the state; it is how charts and maps evaluate the model on parameter grids
     in one vectorised call.
     """
-    values: dict[str, Any] = p.values()
+    values: dict[str, Any] = check_params(p).values()
     for name, value in (grid or {}).items():
         if name not in values:
             raise ValueError(f"unknown parameter {name!r} for a {p.n_states}-state model")
@@ -164,6 +166,7 @@ def parameter_values(p: Params, grid: Mapping[str, ArrayLike] | None = None) -> 
 
 
 def _args(x: ArrayLike, V: ArrayLike, p: Params, grid: Mapping[str, ArrayLike] | None) -> tuple:
+    check_params(p)
     x = np.asarray(x, dtype=float)
     if x.shape[0] != p.n_states:
         raise ValueError(f"state has {x.shape[0]} components, the model has {p.n_states}")

@@ -9,6 +9,7 @@ implementation.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -65,7 +66,10 @@ def relaxation_length(alpha: Any, p: Params | dict, xp: Any = np) -> Any:
     return _get(p)("sigma0") * xp.exp(-alpha**2)
 
 
-def _get(p: Params | dict):
+def _get(p: Params | Mapping):
+    """``name -> value`` of ``p``; :class:`TypeError` naming ``p`` unless it is a Params or a mapping."""
     if isinstance(p, Params):
         return lambda name: getattr(p, name)
+    if not isinstance(p, Mapping):
+        raise TypeError(f"p must be a Params or a mapping of the Magic Formula's coefficients, got {type(p).__name__}")
     return lambda name: p[name]

@@ -1,0 +1,62 @@
+"""Argument checks shared by the engines and the layers above: counts, sizes and real settings.
+
+Each check returns the value in its plain Python type or raises an exception whose message names
+the argument: :class:`TypeError` for a value of the wrong kind (a string, None, a boolean where a
+number belongs, a float where a count belongs), :class:`ValueError` for one of the right kind out of
+range (NaN, infinite, not positive, a size beyond what can be allocated).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+__all__ = ["MAX_SIZE", "integer", "real", "positive"]
+
+#: The largest count or discretisation size any entry point accepts (a mesh of this many intervals
+#: already asks for gigabytes); larger ones are refused before anything is allocated.
+MAX_SIZE = 100_000
+
+
+def integer(name: str, value: object, minimum: int, maximum: int = MAX_SIZE) -> int:
+    """``value`` as an ``int`` in ``[minimum, maximum]``.
+
+    Raises
+    ------
+    TypeError
+        Unless ``value`` is an integer (booleans, floats such as ``2.5`` or ``4.0`` and strings are refused).
+    ValueError
+        If it lies outside ``[minimum, maximum]``.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+    if not minimum <= value <= maximum:
+        raise ValueError(f"{name} must be an integer in [{minimum}, {maximum}], got {value!r}")
+    return int(value)
+
+
+def real(name: str, value: object) -> float:
+    """``value`` as a finite ``float``.
+
+    Raises
+    ------
+    TypeError
+        Unless ``value`` is a real number (booleans, strings, complex numbers and None are refused).
+    ValueError
+        If it is NaN or infinite.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return number
+
+
+def positive(name: str, value: object, maximum: float = math.inf) -> float:
+    """``value`` as a finite ``float`` with ``0 < value <= maximum``; errors as :func:`real`."""
+    number = real(name, value)
+    if not 0 < number <= maximum:
+        bound = "" if maximum == math.inf else f" and at most {maximum:g}"
+        raise ValueError(f"{name} must be positive{bound}, got {value!r}")
+    return number
