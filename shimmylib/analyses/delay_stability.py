@@ -20,9 +20,10 @@ from numpy.typing import ArrayLike
 from scipy.linalg import eig
 from scipy.optimize import root
 
+from ..engines import checks
 from ..engines.delay import RootStatus, Roots, central_derivative, rightmost_roots
 from ..models import brush_tyre as bt
-from ..models.parameters import Params
+from ..models.parameters import Params, check_params, check_speed_grid, check_velocities, check_velocity
 
 __all__ = ["chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "hopf_points", "unstable_ranges",
            "stability_chart", "semidiscrete_hopf", "Convergence", "convergence"]
@@ -30,20 +31,36 @@ __all__ = ["chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "h
 
 def chebyshev_size(V: float, tyre: bt.BrushTyre, omega: float = 8.0, lo: int = 32, hi: int = 160) -> int:
     """Chebyshev degree resolving ``exp(-i omega xi / V)`` along the patch, ``lo + 2 omega L / V``
-    capped at ``hi`` (about 6 points per wavelength at the cap for ``V = 0.05``, Table 1)."""
+    capped at ``hi`` (about 6 points per wavelength at the cap for ``V = 0.05``, Table 1).
+
+    ``V`` and ``omega`` (rad/s) finite and positive; ``lo <= hi`` integers in ``[4, MAX_N]``
+    (:data:`shimmylib.models.brush_tyre.MAX_N`).
+    """
+    V = check_velocity(V)
+    bt.check_tyre(tyre)
+    omega = checks.positive("omega", omega)
+    lo = checks.integer("lo", lo, 4, bt.MAX_N)
+    hi = checks.integer("hi", hi, lo, bt.MAX_N)
     return int(min(hi, lo + math.ceil(2 * omega * 2 * tyre.a / V)))
 
 
 def characteristic_roots(p: Params, tyre: bt.BrushTyre, V: float, m: int | None = None, count: int = 4) -> Roots:
-    """The ``count`` rightmost characteristic roots (``Im >= 0``) of the linear wheel at speed ``V``."""
-    m = chebyshev_size(V, tyre) if m is None else m
+    """The ``count`` rightmost characteristic roots (``Im >= 0``) of the linear wheel at speed ``V``.
+
+    ``m``: the Chebyshev degree (an integer in ``[4, MAX_N]``; default :func:`chebyshev_size`);
+    ``count``: a positive integer.
+    """
+    check_params(p)
+    V = check_velocity(V)
+    m = chebyshev_size(V, tyre) if m is None else checks.integer("m", m, 4, bt.MAX_N)
+    count = checks.integer("count", count, 1)
     char = central_derivative(lambda s: bt.characteristic_function(s, V, p, tyre))
     return rightmost_roots(lambda size: bt.generator(size, V, p, tyre), char, m=m, count=count)
 
 
 def abscissa(p: Params, tyre: bt.BrushTyre, V: ArrayLike) -> np.ndarray:
     """Largest real part of the characteristic roots at each speed of ``V``; shape of ``V``."""
-    V = np.asarray(V, dtype=float)
+    V = check_velocities(V)
     return np.reshape([characteristic_roots(p, tyre, float(v)).abscissa for v in V.ravel()], V.shape)
 
 
@@ -82,9 +99,7 @@ def hopf_points(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[HopfPo
     The abscissa changes sign between grid speeds (a crossing the grid does not resolve, two
     crossings between neighbours, is missed: refine the grid); each bracket is then solved exactly.
     """
-    V = np.asarray(V_grid, dtype=float)
-    if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0) or V[0] <= 0:
-        raise ValueError("V_grid must be an increasing 1-D array of positive speeds")
+    V = check_speed_grid(V_grid)
     rts = [characteristic_roots(p, tyre, float(v)) for v in V]
     g = np.array([r.abscissa for r in rts])
     out = []
@@ -119,19 +134,26 @@ def _bracketed_hopf(p: Params, tyre: bt.BrushTyre, V: tuple[float, float], g: tu
 
 
 def unstable_ranges(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[tuple[float, float]]:
-    """Speed intervals (within the grid) where the straight running is unstable; an interval open at
-    an end of the grid ends at that grid speed."""
-    V = np.asarray(V_grid, dtype=float)
+    """Speed intervals where the straight running is unstable, as
+    :func:`shimmylib.analyses.tyre_study.unstable_ranges` gives them: an interval open at the bottom of
+    the grid starts at its first speed, one still open at the top ends at ``inf`` (unbounded as far as
+    the grid can tell)."""
+    V = check_speed_grid(V_grid)
     points = hopf_points(p, tyre, V)
     unstable_start = not points[0].gaining if points else bool(abscissa(p, tyre, V[:1])[0] > 0)
-    cuts = [V[0]] + [h.V for h in points] + [V[-1]]
+    cuts = [float(V[0])] + [h.V for h in points] + [math.inf]
     return [(cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1) if (i % 2 == 0) == unstable_start]
 
 
 def stability_chart(p: Params, tyre: bt.BrushTyre, e_values: ArrayLike, V_grid: ArrayLike
                     ) -> list[list[HopfPoint]]:
-    """Hopf speeds for each trail ``e`` of ``e_values`` (the boundary curves of the (V, e) chart)."""
-    return [hopf_points(p.replace(e=float(e)), tyre, V_grid) for e in np.asarray(e_values, dtype=float)]
+    """Hopf speeds for each trail ``e`` of ``e_values`` (1-D, finite; the boundary curves of the (V, e) chart)."""
+    check_params(p)
+    e_values = np.atleast_1d(np.asarray(e_values, dtype=object))
+    if e_values.ndim != 1:
+        raise ValueError(f"e_values must be a 1-D array of trails, got shape {e_values.shape}")
+    es = [checks.real("e_values", e) for e in e_values]
+    return [hopf_points(p.replace(e=e), tyre, V_grid) for e in es]
 
 
 # --------------------------------------------------------------------------- semi-discretisation
@@ -157,8 +179,17 @@ def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[t
         in ``Re lambda`` grows with the norm of ``A``, about ``V N / L`` for the upwind scheme) or
         ended farther than ``V0 / 2`` from its start (no crossing near the guess).
     """
+    if not callable(matrix):
+        raise TypeError(f"matrix must be a callable V -> A, got {type(matrix).__name__}")
+    tol = checks.positive("tol", tol)
+    max_steps = checks.integer("max_steps", max_steps, 1)
     out = []
-    for V0, omega in guesses:
+    for guess in guesses:
+        try:
+            V0, omega = guess
+        except (TypeError, ValueError):
+            raise TypeError(f"guesses must be pairs (V0, omega0), got {guess!r}") from None
+        V0, omega = check_velocity(V0), checks.real("guesses (omega0)", omega)
         V, lam = V0, 1j * omega
         for _ in range(max_steps):
             w, vl, vr = eig(matrix(V), left=True, right=True)
@@ -220,6 +251,12 @@ def convergence(p: Params, tyre: bt.BrushTyre, N: Sequence[int], V_grid: ArrayLi
     scheme : str
         Transport scheme of the default matrix (:data:`shimmylib.models.brush_tyre.SCHEMES`).
     """
+    if matrix is not None and not callable(matrix):
+        raise TypeError(f"matrix must be a callable (N, V) -> A or None, got {type(matrix).__name__}")
+    N = [checks.integer("N", n, 2, bt.MAX_N) for n in np.atleast_1d(np.asarray(N, dtype=object))]
+    if not N:
+        raise ValueError("N must hold at least one cell count")
+    bt.transport_stencil(N[0], scheme)  # checks scheme
     matrix = matrix or (lambda n, v: bt.semidiscrete_matrix(n, v, p, tyre, scheme))
     points = hopf_points(p, tyre, V_grid)
     exact = np.array([h.V for h in points])

@@ -39,6 +39,7 @@ from typing import Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..engines import checks
 from ..engines import normal_form as nf
 from ..engines.system import System, from_source
 from ..models import SOURCES
@@ -555,7 +556,8 @@ def bautin_points(p: Params, values: ArrayLike, name: str = "e", tol: float = 1e
     name : str
         The second parameter; default the mechanical trail ``e``.
     tol : float
-        Tolerance of the two-equation solve.
+        Tolerance of the two-equation solve, in ``(0, 1e-3]`` (:class:`TypeError` / :class:`ValueError`
+        naming ``tol`` otherwise: a negative one finds nothing, NaN or 0 cannot be met).
     frozen_sigma : bool
         As in :func:`hopf_points`.
 
@@ -566,6 +568,7 @@ def bautin_points(p: Params, values: ArrayLike, name: str = "e", tol: float = 1e
     """
     if np.any(np.diff(np.asarray(values, dtype=float)) <= 0):
         raise ValueError("values must be strictly increasing")
+    tol = checks.positive("tol", tol, maximum=1e-3)
     bd = hopf_boundary(p, values, name, frozen_sigma)
     scale = float(np.nanmax(np.abs(bd.l1), initial=0.0))
     system = _system(p, frozen_sigma)

@@ -34,7 +34,9 @@ from ..compendium import cache
 from ..engines.continuation import (Collocation, FoldCurveProblem, NSCurveProblem, PeriodicOrbitProblem,
                                     PointKind, Settings, StopReason, continuation, continue_orbits, correct,
                                     start_from_samples)
+from ..engines import checks
 from ..engines.continuation.arclength import Branch
+from ..engines.continuation.branches import check_mesh
 from ..engines.system import System
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_velocity
@@ -63,6 +65,8 @@ SWEEP_K_NL: dict[str, tuple[float, ...]] = {
 }
 
 _INTEGER_SETTINGS = {"ntst": 2, "ncol": 1, "max_steps": 1, "adapt_every": 0}  # name -> least value
+#: The largest ``amplitude0`` (max |psi| of the first cycle, rad): the normal form's small cycle.
+MAX_AMPLITUDE0 = 0.1
 
 
 def preset(quality: str) -> dict[str, Any]:
@@ -82,13 +86,16 @@ def _settings(quality: str, overrides: dict[str, Any]) -> dict[str, Any]:
         non-integer.
     ValueError
         For a value out of range (``ds``, ``ds_max`` and ``amplitude0`` must be finite and positive,
-        ``ds <= ds_max``; ``ntst >= 2``, ``ncol >= 1``, ``max_steps >= 1``, ``adapt_every >= 0``).
+        ``ds <= ds_max``, ``amplitude0 <= MAX_AMPLITUDE0``; ``ntst`` and ``ncol`` as
+        :func:`~shimmylib.engines.continuation.branches.check_mesh`, ``max_steps >= 1``,
+        ``adapt_every >= 0``).
     """
     cfg = preset(quality)
     unknown = sorted(set(overrides) - set(cfg))
     if unknown:
         raise TypeError(f"unknown setting(s) {unknown}; the settings are {sorted(cfg)}")
     cfg |= overrides
+    cfg["ntst"], cfg["ncol"] = check_mesh(cfg["ntst"], cfg["ncol"])
     for name, value in cfg.items():
         if name in _INTEGER_SETTINGS:
             if not isinstance(value, numbers.Integral) or isinstance(value, bool):
@@ -99,6 +106,9 @@ def _settings(quality: str, overrides: dict[str, Any]) -> dict[str, Any]:
             raise TypeError(f"{name} must be a real number, got {value!r}")
         elif not (math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be finite and positive, got {value!r}")
+    if cfg["amplitude0"] > MAX_AMPLITUDE0:
+        raise ValueError(f"amplitude0 must be at most {MAX_AMPLITUDE0} rad (the first cycle is a small one next to "
+                         f"the Hopf point, from its normal form), got {cfg['amplitude0']!r}")
     if cfg["ds"] > cfg["ds_max"]:
         raise ValueError(f"ds ({cfg['ds']}) must not exceed ds_max ({cfg['ds_max']})")
     return cfg
@@ -424,7 +434,10 @@ def unsafe_ranges(p: Params, branches: list[CycleBranch]) -> list[tuple[float, f
 
 def merge_intervals(iv: Sequence[tuple[float, float]], gap: float = 0.0) -> list[tuple[float, float]]:
     """The union of intervals ``iv`` as sorted, disjoint ``(low, high)`` pairs (touching ones joined,
-    and those at most ``gap`` apart: ``gap = 0`` gives the exact union)."""
+    and those at most ``gap`` apart: ``gap = 0`` gives the exact union). ``gap`` must be a finite
+    non-negative number (:class:`TypeError` / :class:`ValueError` naming it)."""
+    if checks.real("gap", gap) < 0:
+        raise ValueError(f"gap must be non-negative, got {gap!r}")
     out: list[tuple[float, float]] = []
     for a, b in sorted(iv):
         if out and a <= out[-1][1] + gap:

@@ -48,12 +48,13 @@ from tqdm import tqdm
 
 from ..compendium.cache import cached_arrays
 from ..compendium.executors import map_progress
+from ..engines import checks
 from ..engines.continuation.floquet import nontrivial
 from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, PeriodicOrbit, Section, Status,
                                 Trajectory, check_state, classify_attractor, integrate, section_crossings, shoot_periodic_orbit)
 from ..engines.system import System
 from ..models import towed_wheel as model
-from ..models.parameters import Params, check_velocity
+from ..models.parameters import Params, check_params, check_velocity
 
 __all__ = ["PSI_SECTION", "PRESETS", "ALGORITHM_VERSIONS", "MAX_SAMPLES", "SweepSettings", "shimmy_flow", "simulate",
            "poincare_section",
@@ -118,23 +119,20 @@ def shimmy_flow(p: Params, V: float) -> Flow:
     ``fun(t, x)`` returns ``(n,)`` and ``jac(t, x)`` ``(n, n)``, the values of
     :func:`shimmylib.models.towed_wheel.vector_field` and :func:`shimmylib.models.towed_wheel.jacobian` at ``(x, V, p)``.
     """
+    check_params(p)
     V = check_velocity(V)
     return Flow.from_system(model.system(p.n_states), [V, *model.parameter_values(p).values()])
 
 
 def _state(p: Params, x0: ArrayLike) -> np.ndarray:
+    check_params(p)
     return check_state(x0, p.n_states, model.STATE_NAMES[:p.n_states])
 
 
 def _positive(name: str, value: float) -> float:
-    """``value`` as a finite positive float; :class:`ValueError` naming ``name`` otherwise."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
-    if isinstance(value, bool) or not (math.isfinite(number) and number > 0):
-        raise ValueError(f"{name} must be a finite positive number (s), got {value!r}")
-    return number
+    """``value`` (s) as a finite positive float; :class:`TypeError` (a string, None, a bool) or
+    :class:`ValueError` (not finite, not positive) naming ``name`` otherwise."""
+    return checks.positive(name, value)
 
 
 def _end_time(t_end: float) -> float:
@@ -395,7 +393,12 @@ def periodic_orbit(p: Params, V: float, x_guess: ArrayLike, *, t_min: float = 0.
     Stable and unstable cycles alike; ``t_min`` / ``t_max`` (s) bracket the return time (the cycle
     period is about 1.8 s for the tuned absorber). See
     :func:`shimmylib.engines.dynamics.shoot_periodic_orbit`; ``amplitude`` is max |psi| (rad).
+    ``0 < t_min < t_max`` finite and ``tol`` in ``(0, 1e-3]`` (errors name them).
     """
+    t_min, t_max = _positive("t_min", t_min), _positive("t_max", t_max)
+    if not t_min < t_max:
+        raise ValueError(f"t_min ({t_min!r}) must be below t_max ({t_max!r})")
+    tol = checks.positive("tol", tol, maximum=1e-3)
     return shoot_periodic_orbit(shimmy_flow(p, V), _state(p, x_guess), PSI_SECTION, t_min=t_min, t_max=t_max,
                                 observable=0, tol=tol)
 

@@ -42,6 +42,7 @@ from scipy.ndimage import distance_transform_edt
 from scipy.optimize import minimize
 
 from . import stability
+from ..engines import checks
 from ..models.parameters import (Absorber, Params, damping_for_ratio, damping_ratio, frequency_ratio,
                                  stiffness_for_ratio)
 
@@ -132,9 +133,9 @@ def _check_objective(name: str) -> str:
 
 
 def _inertia(p: Params, I_a: float | None) -> float:
-    """``I_a``, else the inertia of ``p``'s absorber, else 0.025 (= I_z / 20 of Table 1)."""
+    """``I_a`` (finite and positive), else the inertia of ``p``'s absorber, else 0.025 (= I_z / 20 of Table 1)."""
     if I_a is not None:
-        return I_a
+        return checks.positive("I_a", I_a)
     return 0.025 if p.absorber is None else p.absorber.I_a
 
 

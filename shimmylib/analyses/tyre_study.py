@@ -37,12 +37,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq, linear_sum_assignment, minimize, minimize_scalar
 
-from ..engines import normal_form
+from ..engines import checks, normal_form
 from ..engines.basins import lim as basins
 from ..engines.basins.lim import DynIn, LIMResult, PhaseSpace, Problem
 from ..engines.continuation import (Collocation, ConvergenceWarning, PeriodicOrbitProblem, Settings, continue_orbits,
                                      hopf_guess, start_from_samples)
 from ..engines.continuation.arclength import correct_at
+from ..engines.continuation.branches import check_mesh
 from ..engines.continuation.equilibria import EquilibriumProblem
 from ..engines.continuation.events import PointKind
 from ..engines.system import System
@@ -50,8 +51,8 @@ from ..models import brush_tyre as bt
 from ..models import rigid_wheel as rw
 from ..models import towed_wheel
 from ..models.paper import FIG10_K_NL, FIG10_V
-from ..models.parameters import (Params, damping_for_ratio, damping_ratio, frequency_ratio,
-                                 stiffness_for_ratio)
+from ..models.parameters import (Params, check_params, check_speed_grid, check_velocities, check_velocity,
+                                 damping_for_ratio, damping_ratio, frequency_ratio, stiffness_for_ratio)
 from . import integrity, tuning
 from .limit_cycles import merge_intervals, subtract_intervals, total_length
 from .quasi import NOT_APPLICABLE
@@ -102,6 +103,34 @@ class WheelModel:
     def n(self) -> int:
         """Number of states."""
         return self.system.n
+
+
+def _check(model: WheelModel, p: Params, V: float | None = None) -> float | None:
+    """The checked speed ``V`` (None if not given); :class:`TypeError` naming ``model`` or ``p`` unless
+    they are a :class:`WheelModel` and a :class:`Params` with an absorber (every model has the NLTVA)."""
+    if not isinstance(model, WheelModel):
+        raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
+    check_params(p, absorber=True)
+    return None if V is None else check_velocity(V)
+
+
+def _range(name: str, bounds: object, positive: bool = False) -> tuple[float, float]:
+    """``bounds`` as an increasing pair of finite (positive) floats; errors name ``name``."""
+    try:
+        lo, hi = bounds  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a pair (lo, hi), got {bounds!r}") from None
+    lo, hi = (checks.positive if positive else checks.real)(name, lo), checks.real(name, hi)
+    if not lo < hi:
+        raise ValueError(f"{name} must be increasing, got {bounds!r}")
+    return lo, hi
+
+
+def _preset(quality: str) -> dict:
+    """``PRESETS[quality]``; :class:`ValueError` naming ``quality`` for an unknown key."""
+    if not isinstance(quality, str) or quality not in PRESETS:
+        raise ValueError(f"quality must be one of {sorted(PRESETS)}, got {quality!r}")
+    return PRESETS[quality]
 
 
 # the paper's DynIn weights and box on (psi, psi_dot) and (phi, phi_dot); its alpha' entry for the tyre
@@ -174,8 +203,9 @@ def _abscissa(jacobians: Callable[[np.ndarray], np.ndarray], V: ArrayLike) -> np
 
 
 def abscissa(model: WheelModel, p: Params, V: ArrayLike) -> np.ndarray:
-    """Largest real part of the eigenvalues of the Jacobian at ``x = 0``; shape of ``V``."""
-    return _abscissa(_jacobian_map(model, p), V)
+    """Largest real part of the eigenvalues of the Jacobian at ``x = 0``; shape of ``V`` (finite, positive)."""
+    _check(model, p)
+    return _abscissa(_jacobian_map(model, p), check_velocities(V))
 
 
 def track_modes(V: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -187,7 +217,9 @@ def track_modes(V: np.ndarray, lam: np.ndarray) -> np.ndarray:
     are assigned to the predictions by the matching of least total distance (Hungarian algorithm),
     so that modes whose real parts cross keep their identity as long as the grid resolves them.
     """
-    out = np.array(lam, dtype=complex)
+    V, out = check_speed_grid(V, "V"), np.array(lam, dtype=complex)
+    if out.ndim != 2 or out.shape[0] != V.size:
+        raise ValueError(f"lam must have shape (len(V), n) = ({V.size}, n), got {out.shape}")
     for k in range(1, len(V)):
         guess = out[k - 1] if k == 1 else \
             out[k - 1] + (out[k - 1] - out[k - 2]) * (V[k] - V[k - 1]) / (V[k - 1] - V[k - 2])
@@ -246,9 +278,8 @@ def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tup
     side of it. An interval whose mode has no local maximum on the grid is still missed: the grid
     must resolve the shape of each mode's real part.
     """
-    V = np.asarray(V_grid, dtype=float)
-    if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0) or V[0] <= 0:
-        raise ValueError("V_grid must be an increasing 1-D array of positive speeds")
+    _check(model, p)
+    V = check_speed_grid(V_grid)
     jacobians = _jacobian_map(model, p)
     f = lambda v: float(_abscissa(jacobians, v))
     lam = track_modes(V, np.linalg.eigvals(jacobians(V)))
@@ -311,6 +342,9 @@ def _ratios(p: Params) -> tuple[float, float]:
 
 def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: str = "given") -> Tuning:
     """The :class:`Tuning` of ``p``'s absorber (unstable ranges on ``V_grid``)."""
+    _check(model, p)
+    if not isinstance(objective, str):
+        raise TypeError(f"objective must be a str, got {objective!r}")
     gamma, zeta = _ratios(p)
     return Tuning(objective, p.absorber.k_a, p.absorber.c_a, gamma, zeta, tuple(unstable_ranges(model, p, V_grid)))
 
@@ -325,8 +359,13 @@ def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayL
     objectives jump where a thin unstable interval appears, so the result is the best point found,
     not a certified optimum; an unbounded range (unstable at the top of ``V_grid``) scores ``inf``.
     """
-    if objective not in _SENSE:
+    _check(model, p)
+    if not isinstance(objective, str) or objective not in _SENSE:
         raise ValueError(f"objective must be one of {sorted(_SENSE)}, got {objective!r}")
+    check_speed_grid(V_grid)
+    gamma, zeta = _range("gamma", gamma, positive=True), _range("zeta", zeta, positive=True)
+    n_grid = checks.integer("n_grid", n_grid, 2, 1000)
+    max_evaluations = checks.integer("max_evaluations", max_evaluations, 1)
     sense = _SENSE[objective]
 
     def score(g: float, z: float) -> float:
@@ -401,6 +440,7 @@ def _l1(model: WheelModel, par: list) -> normal_form.LyapunovData:
 
 def hopf_criticality(model: WheelModel, p: Params, V: float) -> Criticality:
     """Normal form of ``x = 0`` at the Hopf speed ``V`` (an end of :func:`unstable_ranges`)."""
+    V = _check(model, p, V)
     par0 = model.par(p.replace(k_nl=0.0), V)
     par1 = model.par(p.replace(k_nl=1.0), V)
     d0, d1 = _l1(model, par0), _l1(model, par1)
@@ -466,6 +506,14 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     complete as far as the model reaches (the engine's :class:`ConvergenceWarning` is then not
     passed on; it is for :attr:`CycleStatus.FAILED`).
     """
+    hopf_V = _check(model, p, hopf_V)
+    lo, hi = _range("bounds", bounds)
+    if not lo < hopf_V < hi:
+        raise ValueError(f"bounds {bounds!r} must contain hopf_V = {hopf_V!r}")
+    ntst, ncol = check_mesh(ntst, ncol)
+    ds_max = checks.positive("ds_max", ds_max)
+    max_steps = checks.integer("max_steps", max_steps, 1)
+    amplitude = checks.positive("amplitude", amplitude)
     S = model.system
     iV = S.param_index("V")
     par = np.asarray(model.par(p, hopf_V), dtype=float)
@@ -510,6 +558,10 @@ def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[
 # --------------------------------------------------------------------------- basins
 def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, seed: int = 0) -> LIMResult:
     """Local integrity measure of ``x = 0`` at speed ``V`` (basins engine; default ``DynIn()``)."""
+    V = _check(model, p, V)
+    if estimator is not None and not isinstance(estimator, DynIn):
+        raise TypeError(f"estimator must be a DynIn or None, got {type(estimator).__name__}")
+    seed = checks.integer("seed", seed, 0, 2**63 - 1)
     return (estimator or DynIn()).estimate(_problem(model, p, V), seed)
 
 
@@ -539,6 +591,8 @@ def box_radius(model: WheelModel) -> float:
     float
         The radius, in the weighted norm (dimensionless, as the LIM).
     """
+    if not isinstance(model, WheelModel):
+        raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
     return basins.box_radius(_space(model))
 
 
@@ -608,9 +662,8 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
     RuntimeError
         If Newton's method does not converge from a guess.
     """
+    V = _check(model, p, V)
     ab = p.absorber
-    if ab is None:
-        raise ValueError("p must have an absorber")
     if ab.k_nl >= 0:
         return np.empty((0, model.n)), np.empty(0)
     S, d = model.system, math.sqrt(-ab.k_a / ab.k_nl)
@@ -647,15 +700,16 @@ MODELS = ("paper", "string", "brush", "rigid")
 
 def model(name: str, N: int = 10) -> WheelModel:
     """The study's model ``name`` (one of :data:`MODELS`); ``N`` cells for the finite-contact tyres."""
-    if name not in MODELS:
+    if not isinstance(name, str) or name not in MODELS:
         raise ValueError(f"model name must be one of {MODELS}, got {name!r}")
     return {"paper": paper_model, "rigid": rigid_model}[name]() if name in ("paper", "rigid") else \
         (string_model if name == "string" else brush_model)(N)
 
 
 def speed_grid(n_V: int, V_range: tuple[float, float] = (0.05, 200.0)) -> np.ndarray:
-    """The log-spaced speeds of the linear scans."""
-    return np.geomspace(*V_range, n_V)
+    """``n_V`` (an integer >= 2) log-spaced speeds over ``V_range`` (finite, positive, increasing)."""
+    n_V = checks.integer("n_V", n_V, 2)
+    return np.geomspace(*_range("V_range", V_range, positive=True), n_V)
 
 
 def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str = "book",
@@ -666,7 +720,8 @@ def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str =
     Returns arrays over ``["given", *objectives]``: ``k_a, c_a, gamma, zeta_a, v_min, v_max, width``
     and ``ranges`` (padded with NaN, shape ``(len, 4, 2)``: at most four unstable intervals kept).
     """
-    res = PRESETS[quality]
+    res = _preset(quality)
+    check_params(p, absorber=True)
     m, V = model(name, res["N"]), speed_grid(res["n_V"])
     rows = [evaluate_tuning(m, p, V)] + [optimise_tuning(m, p, o, V, gamma=gamma, n_grid=res["n_grid"],
                                                           max_evaluations=res["max_evaluations"]) for o in objectives]
@@ -682,7 +737,8 @@ def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str =
 def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, np.ndarray]:
     """Every Hopf point of ``x = 0`` (finite ends of :func:`unstable_ranges`) of model ``name`` for ``p``:
     arrays ``V, omega, l1`` (at ``k_nl = 0``), ``dl1_dk_nl``, ``k_nl_critical``, ``residual``."""
-    res = PRESETS[quality]
+    res = _preset(quality)
+    check_params(p, absorber=True)
     m, V = model(name, res["N"]), speed_grid(res["n_V"])
     ends = [v for iv in unstable_ranges(m, p, V) for v in iv if math.isfinite(v) and v > V[0]]
     cs = [hopf_criticality(m, p, v) for v in ends]
@@ -703,7 +759,9 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit), the
     Neimark-Sacker points (``ns``: ``k_nl, V``).
     """
-    res = PRESETS[quality]
+    res = _preset(quality)
+    check_params(p, absorber=True)
+    bounds = _range("bounds", bounds, positive=True)
     m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
     cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable", "valid")}
     bistable, stops, limit, last, ns = [], [], [], [], []
@@ -764,7 +822,11 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
         ``radius``, ``lower_bound`` (weighted norm), ``limited_by_box``, ``n_undecided``,
         ``stable``; ``runs``, the runs per cell over all seeds.
     """
-    Q, res = integrity.QUALITY[quality], PRESETS[quality]
+    res = _preset(quality)
+    check_params(p, absorber=True)
+    if not isinstance(name, str) or name not in ("paper", *LIM_V):
+        raise ValueError(f"name must be 'paper' or one of {sorted(LIM_V)}, got {name!r}")
+    Q = integrity.QUALITY[quality]
     est, seeds = Q.dynin(), list(range(Q.n_seeds))
     if name == "paper":
         k_nl = np.linspace(*FIG10_K_NL, Q.n_k_nl)
@@ -773,8 +835,6 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
         right = slice(Q.n_V, None)
         return {"k_nl": k_nl, "V": V[right], "runs": np.array(est.n_runs * len(seeds))} | {
             key: g[key][:, right] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "stable")}
-    if name not in LIM_V:
-        raise ValueError(f"name must be 'paper' or one of {sorted(LIM_V)}, got {name!r}")
     return lim_map(name, p, np.linspace(*FIG10_K_NL, res["lim_k_nl"]).round(12), np.linspace(*LIM_V[name], res["lim_V"]),
                    est, seeds, N=res["N"], workers=workers)
 
@@ -808,10 +868,12 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
         ``k_nl`` and ``distance`` (shape ``(len(k_nl),)``, weighted norm), ``box`` and ``k_box``
         (0-d arrays).
     """
-    m = model(name, PRESETS[quality]["N"])
+    m = model(name, _preset(quality)["N"])
+    check_params(p, absorber=True)
+    V = check_velocity(V)
     box = box_radius(m)
     dist = lambda k: float(static_equilibria(m, p.replace(k_nl=float(k)), V)[1].min(initial=math.inf))
-    k_nl = np.asarray(k_nl, dtype=float)
+    k_nl = np.array([checks.real("k_nl", k) for k in np.atleast_1d(np.asarray(k_nl, dtype=object))])
     negative = k_nl[k_nl < 0]
     k_box = math.nan
     soft = (float(negative.min()), float(negative.max())) if negative.size else None

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 
 from .system import System
 
-__all__ = ["HOPF_RTOL", "LyapunovData", "first_lyapunov_coefficient", "multilinear_forms", "equilibrium_tensors",
+__all__ = ["HOPF_RTOL", "EQUILIBRIUM_RTOL", "LyapunovData", "first_lyapunov_coefficient", "multilinear_forms", "equilibrium_tensors",
            "lyapunov_coefficient", "eigenvalue_derivative", "BautinStatus", "BautinPoint", "locate_bautin"]
 
 Bilinear = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -47,6 +47,10 @@ Trilinear = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 #: Tolerance on ``|Re lambda| / |lambda|`` of the critical pair above which a matrix is reported as
 #: not being at a Hopf point.
 HOPF_RTOL = 1e-7
+#: Largest residual ``max |f(x)| / (1 + max |A| max |x|)`` at which :func:`lyapunov_coefficient`
+#: accepts ``x`` as an equilibrium (``A`` the Jacobian there); beyond it the normal form is not the
+#: point's, and the call is refused.
+EQUILIBRIUM_RTOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -247,6 +251,12 @@ def lyapunov_coefficient(system: System, x: ArrayLike, par: Sequence[ArrayLike],
     LyapunovData
         With the batch shape of ``x[0]`` and ``par`` broadcast together.
 
+    Raises
+    ------
+    ValueError
+        If ``x`` is not an equilibrium: its residual ``max |f(x)| / (1 + max |A| max |x|)`` exceeds
+        :data:`EQUILIBRIUM_RTOL` (the message names ``x`` and the residual).
+
     Examples
     --------
     The Hopf normal form ``z' = (mu + i) z - z |z|^2`` in Cartesian coordinates at ``mu = 0``:
@@ -259,6 +269,16 @@ def lyapunov_coefficient(system: System, x: ArrayLike, par: Sequence[ArrayLike],
     -2.0
     """
     A, D2, D3 = equilibrium_tensors(system, x, par)
+    x = np.asarray(x, dtype=float)
+    f = _batch_last_to_first(system.f(x, par), 1, A.shape[:-2])
+    size = np.max(np.abs(_batch_last_to_first(x, 1, A.shape[:-2])), axis=-1)
+    residual = np.max(np.abs(f), axis=-1) / (1.0 + np.max(np.abs(A), axis=(-2, -1)) * size)
+    if not np.all(residual <= EQUILIBRIUM_RTOL):
+        worst = np.unravel_index(np.argmax(np.where(np.isfinite(residual), residual, np.inf)), residual.shape)
+        raise ValueError(f"x is not an equilibrium: the residual max |f(x)| / (1 + max |A| max |x|) is "
+                         f"{float(residual[worst]):.3g} at batch index {tuple(map(int, worst))} (x = "
+                         f"{_batch_last_to_first(x, 1, A.shape[:-2])[worst]}), above EQUILIBRIUM_RTOL = "
+                         f"{EQUILIBRIUM_RTOL:g}")
     return first_lyapunov_coefficient(A, *multilinear_forms(D2, D3), omega=omega)
 
 

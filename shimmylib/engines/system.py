@@ -266,7 +266,23 @@ def _checked(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: Se
     free = set().union(*(e.free_symbols for e in exprs)) - set(states) - set(params)
     if free:
         raise ValueError(f"exprs use symbols that are neither states nor params: {sorted(map(str, free))}")
+    _smooth(exprs)
     return states, params, exprs
+
+
+def _smooth(exprs: Sequence[sp.Expr]) -> None:
+    """:class:`ValueError` naming the first term of ``exprs`` that is not smooth (``Abs``, ``sign``,
+    ``Heaviside``, ``Min``, ``floor``, ``Piecewise``, ...): the exact derivatives the engines need do
+    not exist there (SymPy would differentiate them into ``sign``, ``DiracDelta`` or nothing at all)."""
+    import sympy as sp
+
+    kinds = (sp.Abs, sp.sign, sp.Heaviside, sp.DiracDelta, sp.Min, sp.Max, sp.floor, sp.ceiling, sp.frac,
+             sp.Mod, sp.Piecewise, sp.re, sp.im, sp.arg, sp.conjugate)
+    for i, e in enumerate(exprs):
+        rough = sorted(e.atoms(*kinds), key=sp.default_sort_key)
+        if rough:
+            raise ValueError(f"exprs[{i}] has the non-smooth term {rough[0]} ({type(rough[0]).__name__}); write the "
+                             f"field without it (e.g. sqrt(x**2 + eps**2) for Abs(x))")
 
 
 def _distinct(names: Sequence[str]) -> None:
@@ -583,8 +599,9 @@ def from_sympy(states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], exprs: 
     Raises
     ------
     ValueError
-        If the lengths differ, a name repeats, or an expression uses a symbol that is neither a state
-        nor a parameter.
+        If the lengths differ, a name repeats, an expression uses a symbol that is neither a state
+        nor a parameter, or it has a non-smooth term (``Abs``, ``sign``, ``Heaviside``, ``Min``, ...)
+        whose exact derivatives do not exist.
     """
     model = _checked(states, params, exprs)
     return System(states=tuple(s.name for s in model[0]), params=tuple(s.name for s in model[1]), name=name,

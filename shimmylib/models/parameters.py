@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["DESCRIPTIONS", "Absorber", "Params", "WHEEL_NAMES", "ABSORBER_NAMES", "check_velocity", "check_velocities",
-           "check_params",
+           "check_params", "check_speed_grid",
            "frequency_ratio", "stiffness_for_ratio", "damping_ratio", "damping_for_ratio"]
 
 #: What each parameter is (all non-dimensional, see the module docstring).
@@ -120,6 +120,27 @@ def check_params(p: object, name: str = "p", absorber: bool = False) -> "Params"
     if absorber and p.absorber is None:
         raise ValueError(f"{name} must have an absorber (Params.absorber is None)")
     return p
+
+
+def check_speed_grid(V_grid: ArrayLike, name: str = "V_grid") -> np.ndarray:
+    """``V_grid`` as a float array: 1-D, at least two speeds, each finite and positive, increasing.
+
+    Raises
+    ------
+    TypeError
+        If the speeds are not real numbers (as :func:`check_velocities`), naming ``name``.
+    ValueError
+        If a speed is not finite and positive, or the grid is not an increasing 1-D array of two or
+        more speeds, naming ``name``.
+    """
+    try:
+        V = check_velocities(V_grid)
+    except (TypeError, ValueError) as err:
+        raise type(err)(f"{name}: {err}") from None
+    if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0):
+        raise ValueError(f"{name} must be an increasing 1-D array of two or more positive speeds, got shape "
+                         f"{V.shape}")
+    return V
 
 
 # --------------------------------------------------------------------------- the absorber's own terms

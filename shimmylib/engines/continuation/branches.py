@@ -13,6 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import checks
 from .arclength import Branch, Settings, continuation
 from .collocation import Collocation
 from .equilibria import EquilibriumProblem
@@ -20,7 +21,27 @@ from .events import SpecialPoint
 from .field import Field
 from .periodic import PeriodicOrbitProblem, continue_orbits, hopf_guess, start_from_samples
 
-__all__ = ["equilibrium_branch", "cycles_from_hopf"]
+__all__ = ["MAX_NCOL", "MAX_NTST", "check_mesh", "equilibrium_branch", "cycles_from_hopf"]
+
+#: The supported collocation degrees: the Lagrange basis on equally spaced nodes loses accuracy
+#: beyond this (the branch of a textbook Hopf normal form fails at its first mesh adaptation from
+#: ``ncol = 15``); AUTO's own range is 2 to 7.
+MAX_NCOL = 8
+#: The largest mesh accepted (memory grows linearly with it; the paper's quality uses 100).
+MAX_NTST = 10_000
+
+
+def check_mesh(ntst: int, ncol: int) -> tuple[int, int]:
+    """``(ntst, ncol)`` as ints, ``2 <= ntst <= MAX_NTST`` and ``1 <= ncol <= MAX_NCOL``.
+
+    Raises
+    ------
+    TypeError
+        If either is not an integer (``ncol="4"``, ``ntst=2.5``, booleans), naming it.
+    ValueError
+        If either is out of its range (refused before anything is allocated), naming it.
+    """
+    return checks.integer("ntst", ntst, 2, MAX_NTST), checks.integer("ncol", ncol, 1, MAX_NCOL)
 
 
 def equilibrium_branch(system: Field, x0: Sequence[float], par: Sequence[float], free: int,
@@ -68,8 +89,18 @@ def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPo
     it ends at another Hopf point (:attr:`~.arclength.StopReason.REACHED_EQUILIBRIUM`), at the bounds or
     on its step budget. Points carry Floquet multipliers; LPC, PD, NS and BP points are located.
     ``ntst`` mesh intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every``
-    steps.
+    steps. ``ntst`` and ``ncol`` as :func:`check_mesh`; ``ds <= ds_max`` and ``amplitude`` finite and
+    positive; ``max_steps >= 1`` and ``adapt_every >= 0`` integers (:class:`TypeError` /
+    :class:`ValueError` naming the argument otherwise).
     """
+    ntst, ncol = check_mesh(ntst, ncol)
+    ds, ds_max, amplitude = (checks.positive(k, v) for k, v in (("ds", ds), ("ds_max", ds_max),
+                                                                 ("amplitude", amplitude)))
+    if ds > ds_max:
+        raise ValueError(f"ds ({ds!r}) must not exceed ds_max ({ds_max!r})")
+    max_steps, adapt_every = checks.integer("max_steps", max_steps, 1), checks.integer("adapt_every", adapt_every, 0)
+    if not isinstance(hopf, SpecialPoint):
+        raise TypeError(f"hopf must be a SpecialPoint of an equilibrium branch, got {type(hopf).__name__}")
     x, par = problem.split(hopf.u)
     coll = Collocation(system, par, [problem.free], ntst=ntst, ncol=ncol)
     orbits = PeriodicOrbitProblem(coll, min_amplitude=amplitude / 2)

@@ -49,8 +49,10 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import integrate as _ivp
+from scipy.integrate._ivp.rk import RungeKutta
 from scipy.optimize import brentq
 
+from .. import checks
 from ..system import System
 from .kernels import KernelDOP853
 
@@ -63,6 +65,7 @@ SOLVERS: dict[str, type] = {"DOP853": _ivp.DOP853, "RK45": _ivp.RK45, "RK23": _i
 _STABILITY_EDGE = {"DOP853": 6.0, "RK45": 3.3, "RK23": 2.5}
 _STIFF_CHECK_EVERY = 8   # steps between two stiffness checks
 _STIFF_CHECKS = 3        # consecutive positive checks before switching
+_REJECT_FACTOR = 0.2     # step shrink after a trial stage with a non-finite field (SciPy's MIN_FACTOR)
 
 
 class _NotFinite(ArithmeticError):
@@ -371,7 +374,8 @@ def integrate(flow: Flow, x0: ArrayLike, t_span: tuple[float, float], *, t_eval:
     method : str
         A key of :data:`SOLVERS`.
     rtol, atol, max_step :
-        Solver settings.
+        Solver settings: ``0 < rtol <= 1`` and ``atol > 0`` finite (a bad setting is an error naming it,
+        never a status).
     dense_output : bool
         Keep the continuous solution in ``sol``.
     stiff_method : str or None
@@ -404,8 +408,7 @@ def integrate(flow: Flow, x0: ArrayLike, t_span: tuple[float, float], *, t_eval:
     for name, value in (("method", method), ("stiff_method", stiff_method)):
         if value is not None and value not in SOLVERS:
             raise ValueError(f"{name} must be one of {sorted(SOLVERS)}, got {value!r}")
-    if not (rtol > 0 and atol > 0):
-        raise ValueError(f"rtol and atol must be positive, got {rtol!r}, {atol!r}")
+    rtol, atol = checks.positive("rtol", rtol, maximum=1.0), checks.positive("atol", atol)
     t_eval = _check_t_eval(t_eval, t0, t1)
     budget = budget or Budget()
     run = _Run(flow, list(events) + [_escape(bound, flow.n if bounded is None else bounded)],
@@ -414,7 +417,7 @@ def integrate(flow: Flow, x0: ArrayLike, t_span: tuple[float, float], *, t_eval:
     if not bound > float(np.max(np.abs(x0[:bounded]))):
         return run.result(Status.DIVERGED, f"x0 lies outside the escape box |x|_inf <= {bound:g}")
     try:
-        solver = _solver(flow, method, t0, x0, t1, rtol, atol, max_step)
+        solver = _first_solver(flow, method, t0, x0, t1, rtol, atol, max_step)
     except _NotFinite as err:
         return run.result(Status.DIVERGED, f"at x0: {err}")
     edge = _STABILITY_EDGE.get(method) if stiff_method is not None and flow.jac is not None else None
@@ -430,7 +433,13 @@ def integrate(flow: Flow, x0: ArrayLike, t_span: tuple[float, float], *, t_eval:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a non-finite field is a status
                 failure = solver.step()
         except _NotFinite as err:
-            return run.result(Status.DIVERGED, f"after t = {t_old:.6g}: {err}", t_stiff)
+            if not _trial_left_the_domain(flow, solver):
+                return run.result(Status.DIVERGED, f"after t = {t_old:.6g}: {err}", t_stiff)
+            solver.h_abs *= _REJECT_FACTOR  # a rejected step: the next try is shorter
+            if solver.h_abs < 10 * np.spacing(max(abs(solver.t), 1.0)):
+                return run.result(Status.SOLVER_FAILURE, f"step size too small at t = {t_old:.6g}: every trial "
+                                  f"stage leaves the region where the field is finite ({err})", t_stiff)
+            continue
         if solver.status == "failed":
             return run.result(Status.SOLVER_FAILURE, f"{failure} at t = {t_old:.6g}", t_stiff)
         if not np.all(np.isfinite(solver.y)):
@@ -451,14 +460,45 @@ def integrate(flow: Flow, x0: ArrayLike, t_span: tuple[float, float], *, t_eval:
                     return run.result(Status.DIVERGED, f"at t = {t_stiff:.6g}: {err}", t_stiff)
 
 
+def _trial_left_the_domain(flow: Flow, solver) -> bool:
+    """Whether a non-finite field inside an explicit Runge-Kutta step came from a trial stage only.
+
+    The accepted state and its field are finite there: the step was too long for a field that is
+    not finite everywhere (the tyre's relaxation length vanishes at large slip), which calls for a
+    shorter step, not a verdict of divergence.
+    """
+    if not isinstance(solver, RungeKutta) or not np.all(np.isfinite(solver.y)):
+        return False
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return bool(np.all(np.isfinite(flow.fun(solver.t, solver.y))))
+
+
+def _first_solver(flow: Flow, method: str, t0: float, x0: np.ndarray, t1: float, rtol: float, atol: float,
+                  max_step: float):
+    """:func:`_solver` at ``x0``; where the solver's own choice of the first step evaluates the field
+    at a non-finite point while the field at ``x0`` is finite, the first step is instead the longest
+    (of ``t1 - t0`` times powers of 1/10) whose explicit Euler point has a finite field, over 10."""
+    try:
+        return _solver(flow, method, t0, x0, t1, rtol, atol, max_step)
+    except _NotFinite:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            f0 = flow.fun(t0, x0)
+            if not np.all(np.isfinite(f0)):
+                raise
+            h = min(t1 - t0, max_step)
+            while h > 10 * np.spacing(max(abs(t0), 1.0)) and not np.all(np.isfinite(flow.fun(t0 + h, x0 + h * f0))):
+                h *= 0.1
+        return _solver(flow, method, t0, x0, t1, rtol, atol, max_step, first_step=0.1 * h)
+
+
 def _solver(flow: Flow, method: str, t0: float, x0: np.ndarray, t1: float, rtol: float, atol: float,
-            max_step: float):
+            max_step: float, **first):
     cls = SOLVERS[method]
     implicit = cls in (_ivp.Radau, _ivp.BDF, _ivp.LSODA) and flow.jac is not None
     kwargs = {"jac": _finite(flow.jac, "Jacobian")} if implicit else {}
     if cls is _ivp.DOP853 and flow.kernel is not None:
         cls, kwargs = KernelDOP853, {"kernel": flow.kernel, "on_not_finite": _NotFinite}
-    return cls(_finite(flow.fun, "field"), t0, x0, t1, rtol=rtol, atol=atol, max_step=max_step, **kwargs)
+    return cls(_finite(flow.fun, "field"), t0, x0, t1, rtol=rtol, atol=atol, max_step=max_step, **kwargs, **first)
 
 
 def _locate(g: Callable, interp: Callable, t_old: float, t_new: float) -> float:
