@@ -338,7 +338,7 @@ def pressure_average(N: int) -> list[sp.Rational]:
     """Cell averages (exact rationals) of ``1 - x**2 / a**2`` over the cells ``[xi_{j-1}, xi_j]``, ``j = 1..N``."""
     import sympy as sp
 
-    N = checks.integer("N", N, 1, MAX_N)
+    N = checks.integer("N", N, 2, MAX_N)
     out = []
     for j in range(1, N + 1):
         u1, u0 = 1 - sp.Rational(2 * (j - 1), N), 1 - sp.Rational(2 * j, N)
@@ -348,7 +348,7 @@ def pressure_average(N: int) -> list[sp.Rational]:
 
 def state_names(N: int, absorber: bool, leading_edge: bool) -> tuple[str, ...]:
     """State names of :func:`system`."""
-    N = checks.integer("N", N, 1, MAX_N)
+    N = checks.integer("N", N, 2, MAX_N)
     return (("psi", "psi_dot") + (("phi", "phi_dot") if absorber else ())
             + (("q_0",) if leading_edge else ()) + tuple(f"q_{j}" for j in range(1, N + 1)))
 
