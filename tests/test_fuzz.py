@@ -316,3 +316,437 @@ def test_cycles_from_hopf_refuses_a_hopf_point_of_another_parameter_set():
     other = hopf.hopf_points(paper_params(k_nl=-0.05, e=0.5))[0]
     with pytest.raises(ValueError, match="hopf_point"):
         limit_cycles.cycles_from_hopf(PAPER, other, (0.01, 10.0), "test", max_steps=3)
+
+
+# =========================================================================== issue 22: the tyre models and analyses
+# Every public entry point of ``shimmylib.models``, ``analyses.delay_stability`` and ``analyses.tyre_study``:
+# valid input gives a finite result (or the documented status / NaN / inf), checked against a closed
+# form or an independent computation where one is cheap; invalid input raises TypeError / ValueError
+# whose message names the argument (a word of the message, not a substring); any other exception, and
+# any refusal of a valid input, fails.
+import re  # noqa: E402
+
+from shimmylib.analyses import delay_stability as ds  # noqa: E402
+from shimmylib.analyses import tyre_study as ts  # noqa: E402
+from shimmylib.engines.delay import RootStatus, central_derivative  # noqa: E402
+from shimmylib.models import brush_tyre as bt  # noqa: E402
+from shimmylib.models import parameters as prm  # noqa: E402
+from shimmylib.models import rigid_wheel as rw  # noqa: E402
+from shimmylib.models import towed_wheel as tw  # noqa: E402
+from shimmylib.models import tyre as mf  # noqa: E402
+from shimmylib.engines.basins.lim import DynIn  # noqa: E402
+
+tyres = st.builds(bt.BrushTyre, a=positive(0.05, 1.0), sigma=nonneg(0.05, 3.0), k=positive(0.5, 50.0),
+                  mu_Fz=positive(0.1, 5.0))
+struts = st.builds(rw.RigidStrut, k_y=positive(0.1, 100.0), c_y=nonneg(1e-3, 10.0), m_y=nonneg(1e-3, 1.0),
+                   mu_Fz=positive(0.1, 5.0))
+speeds = positive(1e-2, 1e3)
+damped = st.builds(Absorber, k_a=positive(1e-2, 10.0), c_a=positive(1e-3, 1.0), I_a=positive(1e-2, 1.0),
+                   k_nl=st.floats(-1.0, 1.0))
+#: wheels with an absorber (every model of the tyre study carries the NLTVA), near Table 1's scales
+tuned_wheels = st.builds(Params, c_psi=positive(1e-3, 1.0), k_psi=positive(1.0, 100.0), e=positive(0.3, 2.0),
+                         absorber=damped)
+
+
+def names_the_argument(err: BaseException, name: str) -> bool:
+    return re.search(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])", str(err)) is not None
+
+
+def assert_finite(value) -> None:
+    """Every number in ``value`` (arrays, sequences, dicts, dataclasses) is finite."""
+    if isinstance(value, dict):
+        for v in value.values():
+            assert_finite(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            assert_finite(v)
+    elif hasattr(value, "__dataclass_fields__"):
+        for k in value.__dataclass_fields__:
+            assert_finite(getattr(value, k))
+    elif isinstance(value, (np.ndarray, float, int, complex, np.number)) and not isinstance(value, bool):
+        arr = np.asarray(value)
+        if arr.dtype.kind in "fc":
+            assert np.all(np.isfinite(arr)), value
+
+
+def n_linear(p: Params, tyre: bt.BrushTyre, size: int) -> int:
+    """Size of the linear PDE-ODE matrices: wheel (and absorber) states plus the nodes, less q(0) of the brush."""
+    return (2 if p.absorber is None else 4) + size + 1 - (0 if tyre.leading_edge else 1)
+
+
+# --------------------------------------------------------------------------- models: valid input
+@examples(cost=2, quick=25)
+@given(p=wheels, tyre=tyres, V=speeds, N=st.integers(2, 40), m=st.integers(4, 48),
+       scheme=st.sampled_from(bt.SCHEMES), z=st.tuples(st.floats(-1, 1), st.floats(0, 1)))
+def test_the_finite_contact_tyre_gives_finite_exact_forms(p, tyre, V, N, m, scheme, z):
+    note(f"{p!r}, {tyre!r}, V={V!r}, N={N}, m={m}, {scheme}")
+    L = 2 * tyre.a
+    s = complex(*z) * min(50.0, 100.0 * V / L)  # |s| L / V <= 100: exp(-s L / V) is representable
+    D = bt.characteristic_function(np.array([s, s.conjugate()]), V, p, tyre)
+    assert np.all(np.isfinite(D)) and D[1] == pytest.approx(D[0].conjugate(), rel=1e-12, abs=1e-300)  # real coefficients
+    G = bt.generator(m, V, p, tyre)
+    assert G.shape == (n_linear(p, tyre, m),) * 2 and np.all(np.isfinite(G))
+    A = [bt.semidiscrete_matrix(N, v, p, tyre, scheme) for v in (1.0, 2.0, V)]
+    assert A[0].shape == (n_linear(p, tyre, N),) * 2 and all(np.all(np.isfinite(a)) for a in A)
+    assert np.allclose(A[2], A[0] + (V - 1.0) * (A[1] - A[0]), rtol=1e-9, atol=1e-9 * np.abs(A[1]).max())  # affine in V
+    S, j = bt.transport_stencil(N, scheme), np.arange(N + 1.0)
+    assert np.allclose(S @ j, 1.0, atol=1e-12) and (scheme == "upwind1" or np.allclose(S @ j**2, 2 * j[1:], atol=1e-9))
+    assert sum(bt.pressure_average(N)) * 2 / N == sp_rational(4, 3)  # the cell averages integrate 1 - u^2 exactly
+    names = bt.state_names(N, p.absorber is not None, tyre.leading_edge)
+    assert len(names) == n_linear(p, tyre, N) and len(set(names)) == len(names)
+    par = bt.parameters(p, tyre, V)
+    assert len(par) == 9 + tyre.leading_edge + (4 if p.absorber is not None else 0) and par[0] == V
+    for make in (bt.BrushTyre.from_magic_formula, bt.BrushTyre.brush):
+        if p.a == 0:  # a Params without a contact patch: refused naming p.a
+            with pytest.raises(ValueError, match=r"p\.a must be positive"):
+                make(p)
+        else:
+            assert make(p).cornering_stiffness == pytest.approx(p.C_fa, rel=1e-12) and make(p).a == p.a
+    assert bt.check_tyre(tyre) is tyre
+
+
+def sp_rational(a: int, b: int):
+    import sympy
+
+    return sympy.Rational(a, b)
+
+
+@examples(cost=2, quick=25)
+@given(p=wheels, strut=struts, V=speeds)
+def test_the_rigid_wheel_gives_its_hurwitz_speeds_and_no_force_when_straight(p, strut, V):
+    note(f"{p!r}, {strut!r}, V={V!r}")
+    a0, a1, a2, a3 = rw.characteristic_coefficients(p, strut, V)
+    assert np.all(np.isfinite([a0, a1, a2, a3]))
+    for Vc in rw.critical_speeds(p, strut):  # H(V) = a2 a1 - a3 a0 vanishes there, from the hand-derived cubic
+        b0, b1, b2, b3 = rw.characteristic_coefficients(p, strut, Vc)
+        assert Vc > 0 and abs(b2 * b1 - b3 * b0) <= 1e-8 * (abs(b2 * b1) + abs(b3 * b0))
+    par = rw.parameters(p, strut, V)
+    assert len(par) == 9 + (4 if p.absorber is not None else 0) and par[0] == V
+    x = np.zeros((p.n_states, 2))
+    assert np.all(rw.contact_force(x, par) == 0.0) and rw.friction_load(x, par, strut) == 0.0
+    assert rw.RigidStrut.from_magic_formula(p).k_y == pytest.approx(p.C_fa / p.sigma0, rel=1e-15)
+    assert rw.system(p.absorber is not None).n == p.n_states
+
+
+@examples(cost=2, quick=25)
+@given(p=wheels, V=speeds, x=st.lists(st.floats(-0.5, 0.5), min_size=5, max_size=5))
+def test_the_towed_wheel_field_is_zero_straight_and_its_jacobian_its_derivative(p, V, x):
+    n = p.n_states
+    x = np.array(x[:n])
+    note(f"{p!r}, V={V!r}, x={x!r}")
+    zero = np.zeros(n)
+    assert np.all(tw.vector_field(zero, V, p) == 0.0) and np.all(tw.dfdparam(zero, V, p, "V") == 0.0)
+    J = tw.jacobian(x, V, p)
+    h = 1e-6
+    fd = np.array([(tw.vector_field(x + h * e, V, p) - tw.vector_field(x - h * e, V, p)) / (2 * h) for e in np.eye(n)]).T
+    assert np.allclose(J, fd, rtol=1e-4, atol=1e-5 * (1.0 + np.abs(J).max()))
+    assert tw.second_derivative(x, V, p).shape == (n,) * 3 and tw.third_derivative(x, V, p).shape == (n,) * 4
+    assert list(tw.parameter_values(p)) == list(p.values())
+    assert tw.system(n).n == n and len(tw.symbolic_model(n).x) == n and callable(tw.numba_field(n))
+
+
+@examples(cost=1, quick=40)
+@given(p=wheels, alpha=st.floats(-1.5, 1.5), gamma=positive(0.1, 10.0), zeta=positive(1e-3, 1.0), V=speeds)
+def test_the_magic_formula_and_the_absorber_ratios_are_their_closed_forms(p, alpha, gamma, zeta, V):
+    h = 1e-6
+    slope = (mf.lateral_force(h, p) - mf.lateral_force(-h, p)) / (2 * h)
+    assert slope == pytest.approx(p.C_fa, rel=1e-6) and mf.pneumatic_trail(0.0, p) == pytest.approx(p.Dt, rel=1e-15)
+    assert mf.aligning_moment(alpha, p) == pytest.approx(-mf.pneumatic_trail(alpha, p) * mf.lateral_force(alpha, p))
+    assert mf.relaxation_length(alpha, p.values()) == pytest.approx(p.sigma0 * math.exp(-alpha**2), rel=1e-15)
+    assert prm.check_velocity(V) == V and prm.check_params(p) is p
+    assert prm.check_speed_grid([V, 2 * V]).tolist() == [V, 2 * V]
+    assume(p.k_psi > 0)  # without a yaw spring the frequency ratio is infinite
+    k_a = prm.stiffness_for_ratio(gamma, 0.025, p.I_t, p.k_psi)
+    assert prm.frequency_ratio(k_a, 0.025, p.I_t, p.k_psi) == pytest.approx(gamma, rel=1e-12)
+    assert prm.damping_ratio(prm.damping_for_ratio(zeta, k_a, 0.025), k_a, 0.025) == pytest.approx(zeta, rel=1e-12)
+    q = paper_params(k_nl=alpha, e=p.e)
+    assert q.absorber.k_nl == alpha and q.e == p.e and q.gamma == pytest.approx(
+        float(prm.frequency_ratio(q.absorber.k_a, q.absorber.I_a, q.I_t, q.k_psi)))
+
+
+# --------------------------------------------------------------------------- models, delay and tyre analyses: bad input
+P_AB = paper_params(k_nl=-0.05)
+TYRE = bt.BrushTyre.from_magic_formula(P_AB)
+STRUT = rw.RigidStrut.from_magic_formula(P_AB)
+X3 = np.zeros(3)
+PAPER_MODEL = ts.paper_model()
+
+BAD = {
+    "speed": [0.0, -1.0, math.nan, math.inf, -math.inf, None, "1.0", True, 1j],
+    "count": [True, False, 0, -1, 2.5, 4.0, None, "4", 10**12],
+    "real": [math.nan, math.inf, None, "1.0", True, 1j],
+    "positive": [0.0, -1.0, math.nan, math.inf, None, "1.0", True],
+    "params": [{}, None, Absorber(0.4, 0.01), "Params()", 1.0],
+    "tyre": [{}, None, Params(), "string", STRUT],
+    "strut": [{}, None, Params(), TYRE],
+    "model": [None, "paper", Params(), TYRE],
+    "flag": ["yes", None, 1, 0.0],
+    "grid": [[1.0], [2.0, 1.0], [0.0, 1.0], [1.0, math.nan], "abc", None, [[1.0, 2.0]], [1.0, "2"]],
+    "pair": [(1.0,), (2.0, 1.0), (1.0, math.nan), None, "ab", 1.0],
+    "not a pair": [(1.0,), None, "abc", 1.0],
+    "quality": ["fast", None, 1, ["test"]],
+}
+
+#: name -> (callable, valid keyword arguments, {argument: kind of bad values}); each call with one
+#: argument replaced by a bad value must raise naming that argument (``V`` for the speeds).
+CALLS = {
+    # models
+    "Absorber": (Absorber, dict(k_a=0.4, c_a=0.01), {"k_a": "positive", "I_a": "positive", "k_nl": "real"}),
+    "BrushTyre": (bt.BrushTyre, dict(a=0.4, sigma=1.2, k=3.0, mu_Fz=1.0), {"a": "positive", "k": "positive",
+                                                                          "mu_Fz": "positive", "sigma": "real"}),
+    "BrushTyre.from_magic_formula": (bt.BrushTyre.from_magic_formula, dict(p=P_AB), {"p": "params"}),
+    "BrushTyre.brush": (bt.BrushTyre.brush, dict(p=P_AB), {"p": "params"}),
+    "brush_tyre.check_tyre": (bt.check_tyre, dict(tyre=TYRE), {"tyre": "tyre"}),
+    "brush_tyre.characteristic_function": (bt.characteristic_function, dict(s=1j, V=1.0, p=P_AB, tyre=TYRE),
+                                           {"V": "speed", "p": "params", "tyre": "tyre"}),
+    "brush_tyre.generator": (bt.generator, dict(m=8, V=1.0, p=P_AB, tyre=TYRE),
+                             {"m": "count", "V": "speed", "p": "params", "tyre": "tyre"}),
+    "brush_tyre.transport_stencil": (bt.transport_stencil, dict(N=4, scheme="upwind2"), {"N": "count"}),
+    "brush_tyre.semidiscrete_matrix": (bt.semidiscrete_matrix, dict(N=4, V=1.0, p=P_AB, tyre=TYRE),
+                                       {"N": "count", "V": "speed", "p": "params", "tyre": "tyre"}),
+    "brush_tyre.system": (bt.system, dict(N=4), {"N": "count", "sharpness": "count", "absorber": "flag",
+                                                 "leading_edge": "flag"}),
+    "brush_tyre.parameters": (bt.parameters, dict(p=P_AB, tyre=TYRE, V=1.0), {"p": "params", "tyre": "tyre", "V": "speed"}),
+    "brush_tyre.state_names": (bt.state_names, dict(N=4, absorber=True, leading_edge=True), {"N": "count"}),
+    "brush_tyre.pressure_average": (bt.pressure_average, dict(N=4), {"N": "count"}),
+    "RigidStrut": (rw.RigidStrut, dict(k_y=1.0), {"k_y": "positive", "mu_Fz": "positive", "c_y": "real", "m_y": "real"}),
+    "RigidStrut.from_magic_formula": (rw.RigidStrut.from_magic_formula, dict(p=P_AB), {"p": "params"}),
+    "rigid_wheel.system": (rw.system, dict(absorber=True), {"absorber": "flag"}),
+    "rigid_wheel.parameters": (rw.parameters, dict(p=P_AB, strut=STRUT, V=1.0), {"p": "params", "strut": "strut", "V": "speed"}),
+    "rigid_wheel.characteristic_coefficients": (rw.characteristic_coefficients, dict(p=P_AB, strut=STRUT, V=1.0),
+                                                {"p": "params", "strut": "strut", "V": "speed"}),
+    "rigid_wheel.critical_speeds": (rw.critical_speeds, dict(p=P_AB, strut=STRUT), {"p": "params", "strut": "strut"}),
+    "rigid_wheel.friction_load": (rw.friction_load, dict(x=np.zeros((5, 1)), par=rw.parameters(P_AB, STRUT, 1.0),
+                                                         strut=STRUT), {"strut": "strut"}),
+    "towed_wheel.system": (tw.system, dict(n=5), {"n": "count"}),
+    "towed_wheel.symbolic_model": (tw.symbolic_model, dict(n=5), {"n": "count"}),
+    "towed_wheel.vector_field": (tw.vector_field, dict(x=np.zeros(5), V=1.0, p=P_AB), {"V": "speed", "p": "params"}),
+    "towed_wheel.jacobian": (tw.jacobian, dict(x=np.zeros(5), V=1.0, p=P_AB), {"V": "speed", "p": "params"}),
+    "towed_wheel.dfdparam": (tw.dfdparam, dict(x=np.zeros(5), V=1.0, p=P_AB), {"V": "speed", "p": "params"}),
+    "towed_wheel.second_derivative": (tw.second_derivative, dict(x=np.zeros(5), V=1.0, p=P_AB), {"V": "speed", "p": "params"}),
+    "towed_wheel.third_derivative": (tw.third_derivative, dict(x=np.zeros(5), V=1.0, p=P_AB), {"V": "speed", "p": "params"}),
+    "towed_wheel.parameter_values": (tw.parameter_values, dict(p=P_AB), {"p": "params"}),
+    "towed_wheel.numba_field": (tw.numba_field, dict(n=5), {"n": "count"}),
+    "tyre.lateral_force": (mf.lateral_force, dict(alpha=0.1, p=P_AB), {"p": "params"}),
+    "paper.paper_params": (paper_params, dict(k_nl=-0.05), {"k_nl": "real", "tuning": "not a pair"}),
+    "parameters.check_velocity": (prm.check_velocity, dict(V=1.0), {"V": "speed"}),
+    "parameters.check_velocities": (prm.check_velocities, dict(V=[1.0, 2.0]), {"V": "speed"}),
+    "parameters.check_params": (prm.check_params, dict(p=P_AB), {"p": "params"}),
+    "parameters.check_speed_grid": (prm.check_speed_grid, dict(V_grid=[1.0, 2.0]), {"V_grid": "grid"}),
+    # delay analyses
+    "delay_stability.chebyshev_size": (ds.chebyshev_size, dict(V=1.0, tyre=TYRE),
+                                       {"V": "speed", "tyre": "tyre", "omega": "positive", "lo": "count", "hi": "count"}),
+    "delay_stability.characteristic_roots": (ds.characteristic_roots, dict(p=P_AB, tyre=TYRE, V=1.0),
+                                             {"p": "params", "tyre": "tyre", "V": "speed", "m": "count", "count": "count"}),
+    "delay_stability.abscissa": (ds.abscissa, dict(p=P_AB, tyre=TYRE, V=[1.0]), {"p": "params", "tyre": "tyre", "V": "speed"}),
+    "delay_stability.hopf_points": (ds.hopf_points, dict(p=P_AB, tyre=TYRE, V_grid=[1.0, 2.0]),
+                                    {"p": "params", "tyre": "tyre", "V_grid": "grid"}),
+    "delay_stability.unstable_ranges": (ds.unstable_ranges, dict(p=P_AB, tyre=TYRE, V_grid=[1.0, 2.0]),
+                                        {"p": "params", "tyre": "tyre", "V_grid": "grid"}),
+    "delay_stability.stability_chart": (ds.stability_chart, dict(p=P_AB, tyre=TYRE, e_values=[1.0], V_grid=[1.0, 2.0]),
+                                        {"p": "params", "tyre": "tyre", "e_values": "real", "V_grid": "grid"}),
+    "delay_stability.semidiscrete_hopf": (ds.semidiscrete_hopf, dict(matrix=lambda V: -np.eye(2), guesses=[(1.0, 1.0)]),
+                                          {"tol": "positive", "max_steps": "count", "matrix": "tyre"}),
+    "delay_stability.convergence": (ds.convergence, dict(p=P_AB, tyre=TYRE, N=[4], V_grid=[1.0, 2.0]),
+                                    {"p": "params", "tyre": "tyre", "N": "count", "V_grid": "grid"}),
+    # tyre study
+    "tyre_study.model": (ts.model, dict(name="string"), {"N": "count", "name": "quality"}),
+    "tyre_study.string_model": (ts.string_model, dict(N=4), {"N": "count"}),
+    "tyre_study.brush_model": (ts.brush_model, dict(N=4), {"N": "count"}),
+    "tyre_study.speed_grid": (ts.speed_grid, dict(n_V=10), {"n_V": "count", "V_range": "pair"}),
+    "tyre_study.abscissa": (ts.abscissa, dict(model=PAPER_MODEL, p=P_AB, V=1.0), {"model": "model", "p": "params", "V": "speed"}),
+    "tyre_study.unstable_ranges": (ts.unstable_ranges, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
+                                   {"model": "model", "p": "params", "V_grid": "grid"}),
+    "tyre_study.evaluate_tuning": (ts.evaluate_tuning, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
+                                   {"model": "model", "p": "params", "V_grid": "grid"}),
+    "tyre_study.optimise_tuning": (ts.optimise_tuning, dict(model=PAPER_MODEL, p=P_AB, objective="v_max", V_grid=[1.0, 2.0]),
+                                   {"model": "model", "p": "params", "V_grid": "grid", "objective": "quality",
+                                    "gamma": "pair", "zeta": "pair", "n_grid": "count", "max_evaluations": "count"}),
+    "tyre_study.hopf_criticality": (ts.hopf_criticality, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
+                                    {"model": "model", "p": "params", "V": "speed"}),
+    "tyre_study.cycle_branch": (ts.cycle_branch, dict(model=PAPER_MODEL, p=P_AB, hopf_V=1.0, bounds=(0.5, 2.0)),
+                                {"model": "model", "p": "params", "hopf_V": "speed", "bounds": "pair", "ntst": "count",
+                                 "ncol": "count", "ds_max": "positive", "max_steps": "count", "amplitude": "positive"}),
+    "tyre_study.lim": (ts.lim, dict(model=PAPER_MODEL, p=P_AB, V=3.0), {"model": "model", "p": "params", "V": "speed",
+                                                                       "estimator": "tyre", "seed": "count"}),
+    "tyre_study.static_equilibria": (ts.static_equilibria, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
+                                     {"model": "model", "p": "params", "V": "speed"}),
+    "tyre_study.box_radius": (ts.box_radius, dict(model=PAPER_MODEL), {"model": "model"}),
+    "tyre_study.track_modes": (ts.track_modes, dict(V=[1.0, 2.0], lam=np.zeros((2, 3))), {"V": "grid"}),
+    "tyre_study.tuning_study": (ts.tuning_study, dict(name="paper", p=P_AB, objectives=["v_max"]),
+                                {"name": "quality", "p": "params", "quality": "quality"}),
+    "tyre_study.criticality_study": (ts.criticality_study, dict(name="paper", p=P_AB), {"name": "quality", "p": "params",
+                                                                                         "quality": "quality"}),
+    "tyre_study.cycle_study": (ts.cycle_study, dict(name="paper", p=P_AB, bounds=(0.5, 2.0)),
+                               {"name": "quality", "p": "params", "quality": "quality", "bounds": "pair"}),
+    "tyre_study.lim_study": (ts.lim_study, dict(name="paper", p=P_AB), {"name": "quality", "p": "params", "quality": "quality"}),
+    "tyre_study.static_study": (ts.static_study, dict(name="paper", p=P_AB, k_nl=[-0.1], V=1.0),
+                                {"name": "quality", "p": "params", "quality": "quality", "V": "speed", "k_nl": "real"}),
+    "tyre_study.lim_map": (ts.lim_map, dict(name="paper", p=P_AB, k_nl=[-0.1], V=[3.0], estimator=DynIn()),
+                           {"workers": "count", "chunk": "count", "estimator": "tyre"}),
+}
+#: bad values that are valid for a particular argument (a count of 0 seeds, a sigma of 0, ...)
+VALID_EXCEPTIONS = {("tyre_study.lim", "seed", "0"), ("delay_stability.characteristic_roots", "m", "None"), ("tyre_study.lim", "seed", "1000000000000"),
+                    ("tyre_study.lim", "estimator", "None")}
+
+
+@examples(cost=1, quick=120)
+@given(st.data())
+def test_bad_input_to_the_tyre_models_and_analyses_is_refused_naming_it(data):
+    name = data.draw(st.sampled_from(sorted(CALLS)))
+    fn, kwargs, checked = CALLS[name]
+    arg = data.draw(st.sampled_from(sorted(checked)))
+    bad = data.draw(st.sampled_from(BAD[checked[arg]]))
+    assume((name, arg, repr(bad)) not in VALID_EXCEPTIONS)
+    note(f"{name}(**{kwargs | {arg: bad}!r})")
+    with pytest.raises((TypeError, ValueError)) as err:
+        fn(**(kwargs | {arg: bad}))
+    assert names_the_argument(err.value, arg) or (arg == "hopf_V" and names_the_argument(err.value, "V")), err.value
+
+
+# --------------------------------------------------------------------------- delay analyses: valid input
+@examples(cost=20, quick=6)
+@given(p=wheels, tyre=tyres, V0=positive(0.05, 50.0), ratio=positive(1.5, 20.0))
+def test_delay_analyses_give_roots_of_the_exact_equation_and_converged_hopf_points(p, tyre, V0, ratio):
+    grid = np.geomspace(V0, V0 * ratio, 8)
+    note(f"{p!r}, {tyre!r}, grid {V0!r} .. {V0 * ratio!r}")
+    roots = ds.characteristic_roots(p, tyre, V0, count=3)
+    char = central_derivative(lambda s: bt.characteristic_function(s, V0, p, tyre))
+    for r, status in zip(roots.roots, roots.status):
+        assert isinstance(status, RootStatus) and np.isfinite(r) and r.imag >= -1e-9 * (1 + abs(r))
+        if status is RootStatus.CONVERGED:
+            D, dD = char(np.array([r]))
+            assert abs(D[0] / dD[0]) <= 1e-8 * (1.0 + abs(r))  # a root of the closed-form quasi-polynomial
+    assert ds.abscissa(p, tyre, [V0]).tolist() == [roots.abscissa]
+    assert ds.chebyshev_size(V0, tyre) <= 160
+    points = ds.hopf_points(p, tyre, grid)
+    for h in points:
+        assert isinstance(h.status, RootStatus) and math.isfinite(h.V) and math.isfinite(h.omega)
+        if h.status is RootStatus.CONVERGED:
+            assert grid[0] <= h.V <= grid[-1] and h.residual < 1e-9
+    ranges = ds.unstable_ranges(p, tyre, grid)
+    ends = [x for iv in ranges for x in iv]
+    assert ends == sorted(ends) and all(lo < hi for lo, hi in ranges) and all(math.isfinite(lo) for lo, _ in ranges)
+    assert all(e == grid[0] or e == math.inf or any(e == h.V for h in points) for e in ends)
+    chart = ds.stability_chart(p, tyre, [p.e], grid)
+    assert [h.V for h in chart[0]] == [h.V for h in points]
+
+
+@examples(cost=40, quick=3)
+@given(p=wheels, tyre=tyres, N=st.lists(st.integers(4, 24), min_size=1, max_size=3, unique=True))
+def test_semidiscrete_hopf_speeds_are_finite_or_nan_as_documented(p, tyre, N):
+    grid = np.geomspace(0.5, 40.0, 10)
+    note(f"{p!r}, {tyre!r}, N={N}")
+    c = ds.convergence(p, tyre, sorted(N), grid)
+    assert c.semidiscrete.shape == (len(N), c.exact.size) and np.all(np.isfinite(c.exact))
+    finite = np.isfinite(c.semidiscrete)
+    assert np.all(c.semidiscrete[finite] > 0)
+    assert np.array_equal(np.isfinite(c.error), finite)
+    for V in c.semidiscrete[finite][:2]:  # a crossing: an eigenvalue of the N-cell matrix on the axis there
+        n = int(np.asarray(sorted(N))[np.argwhere(c.semidiscrete == V)[0][0]])
+        lam = np.linalg.eigvals(bt.semidiscrete_matrix(n, float(V), p, tyre))
+        assert np.min(np.abs(lam.real)) <= 1e-6 * np.abs(lam).max()
+
+
+# --------------------------------------------------------------------------- tyre study: valid input
+@examples(cost=10, quick=8)
+@given(p=tuned_wheels, V0=positive(0.05, 5.0), ratio=positive(3.0, 100.0))
+def test_tyre_study_ranges_lie_in_the_hurwitz_intervals_and_their_ends_have_finite_normal_forms(p, V0, ratio):
+    grid = np.geomspace(V0, V0 * ratio, 60)
+    note(f"{p!r}, grid {V0!r} .. {V0 * ratio!r}")
+    ranges = ts.unstable_ranges(PAPER_MODEL, p, grid)
+    U = stability.unstable_intervals(p)
+    assume(U.status != stability.Certificate.FAILED)
+    for lo, hi in ranges:  # no false instability: each found interval lies inside a certified one
+        assert grid[0] <= lo < hi and any(a <= lo * (1 + 1e-6) and hi <= b * (1 + 1e-6) for a, b in U), (ranges, list(U))
+    g = ts.abscissa(PAPER_MODEL, p, grid)
+    assert g.shape == grid.shape and np.all(np.isfinite(g))
+    t = ts.evaluate_tuning(PAPER_MODEL, p, grid)
+    assert t.ranges == tuple(ranges) and t.gamma == pytest.approx(p.gamma, rel=1e-12)
+    assert t.values == ts.tuning_objectives(ranges)
+    for V in [x for iv in ranges[:1] for x in iv if math.isfinite(x) and x > grid[0]]:
+        c = ts.hopf_criticality(PAPER_MODEL, p, V)
+        assert math.isfinite(c.l1) and math.isfinite(c.dl1_dk_nl) and c.omega > 0
+        assert c.l1_at(c.k_nl_critical) == pytest.approx(0.0, abs=1e-9 * (abs(c.l1) + 1))
+
+
+@examples(cost=5, quick=10)
+@given(p=tuned_wheels, V=positive(0.1, 20.0))
+def test_static_equilibria_solve_the_field_and_the_box_radius_is_its_closed_form(p, V):
+    note(f"{p!r}, V={V!r}")
+    for m in (PAPER_MODEL, ts.rigid_model()):
+        assert ts.box_radius(m) == pytest.approx(min(math.sqrt(w) * b for w, b in zip(m.weights, m.box)), rel=1e-15)
+        try:
+            x, d = ts.static_equilibria(m, p, V)
+        except RuntimeError as exc:  # documented: Newton did not converge from the guess
+            assert "no static equilibrium" in str(exc)
+            continue
+        assert x.shape == (0 if p.absorber.k_nl >= 0 else 2, m.n) and np.all(np.isfinite(d))
+        for xi in x:
+            assert np.max(np.abs(m.system.f(xi, m.par(p, V)))) < 1e-8 * (1.0 + np.max(np.abs(xi)))
+
+
+@examples(cost=1, quick=30)
+@given(a=st.lists(st.integers(-5, 5), min_size=2, max_size=6, unique=True), seed=st.integers(0, 2**32 - 1),
+       n_V=st.integers(3, 30))
+def test_track_modes_follows_straight_modes_through_any_shuffle(a, seed, n_V):
+    """Modes lam_j(V) = 10 a_j + b_j V + i c_j (well apart, linear in V): the tracker recovers each column."""
+    rng = np.random.default_rng(seed)
+    V = np.sort(rng.uniform(0.0, 1.0, n_V)) + np.arange(n_V) * 1e-3
+    b, c = rng.uniform(-1, 1, len(a)), rng.uniform(-1, 1, len(a))
+    lam = 10.0 * np.array(a)[None, :] + b[None, :] * V[:, None] + 1j * c[None, :]
+    shuffled = np.array([row[rng.permutation(len(a))] for row in lam])
+    tracked = ts.track_modes(V, shuffled)
+    order = [int(np.argmin(np.abs(lam[0] - t))) for t in tracked[0]]
+    assert np.allclose(tracked, lam[:, order])
+
+
+@examples(cost=1, quick=30)
+@given(rows=st.lists(st.tuples(st.sampled_from([0.0, -0.05, -0.1]), st.floats(0, 10), st.floats(0, 5)), max_size=8),
+       k_nl=st.sampled_from([0.0, -0.05, -0.1]))
+def test_bistable_length_is_the_summed_length_of_its_rows(rows, k_nl):
+    arr = np.array([(k, lo, lo + w) for k, lo, w in rows]).reshape(-1, 3)
+    assert ts.bistable_length(arr, k_nl) == pytest.approx(sum(w for k, _, w in rows if k == k_nl), abs=1e-12)
+
+
+@examples(cost=1, quick=30)
+@given(V=st.lists(st.floats(0.1, 50.0), min_size=2, max_size=12, unique=True),
+       stable=st.lists(st.booleans(), min_size=12, max_size=12),
+       unstable=st.lists(st.tuples(st.floats(0.1, 50.0), st.floats(0.0, 10.0)), max_size=3))
+def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(V, stable, unstable):
+    V = np.sort(V)
+    st_ = np.array(stable[:V.size])
+    b = ts.Cycles(1.0, V, np.ones(V.size), np.ones(V.size), st_, (), (), "BOUNDS", ts.CycleStatus.OK)
+    U = limit_cycles.merge_intervals([(lo, lo + w) for lo, w in unstable])
+    out = ts.bistable_ranges(U, [b])
+    ends = [x for iv in out for x in iv]
+    assert ends == sorted(ends)
+    for lo, hi in out:
+        mid = 0.5 * (lo + hi)
+        assert not any(a < mid < c for a, c in U)  # not where the straight run is unstable
+        i = np.searchsorted(V, mid) - 1  # inside a segment between two stable points
+        assert 0 <= i < V.size - 1 and st_[i] and st_[i + 1]
+
+
+@examples(cost=200, quick=1)
+@given(k_nl=st.floats(-0.2, 0.1), which=st.sampled_from(["paper", "rigid"]))
+def test_a_tyre_study_cycle_branch_is_finite_with_a_documented_status(k_nl, which):
+    p = paper_params(k_nl=k_nl)
+    m = PAPER_MODEL if which == "paper" else ts.rigid_model()
+    ends = [x for iv in ts.unstable_ranges(m, p, ts.speed_grid(80)) for x in iv if math.isfinite(x) and x > 0.05]
+    assume(ends)
+    note(f"cycle_branch({which}, k_nl={k_nl!r}, hopf_V={ends[0]!r})")
+    b = ts.cycle_branch(m, p, ends[0], (0.5 * ends[0], 2.0 * ends[0]), ntst=12, max_steps=4)
+    assert isinstance(b.status, ts.CycleStatus) and b.hopf_V == ends[0]
+    assert np.all(np.isfinite(b.V)) and np.all(np.isfinite(b.amplitude)) and np.all(np.isfinite(b.period))
+    assert np.all((b.V >= 0.5 * ends[0]) & (b.V <= 2.0 * ends[0]))
+
+
+@examples(cost=200, quick=1)
+@given(objective=st.sampled_from(["v_max", "v_min", "width"]))
+def test_an_optimised_tyre_study_tuning_reproduces_its_objective(objective):
+    grid = np.geomspace(0.2, 40.0, 40)
+    t = ts.optimise_tuning(PAPER_MODEL, P_AB, objective, grid, n_grid=2, max_evaluations=4)
+    again = ts.evaluate_tuning(PAPER_MODEL, P_AB.replace(k_a=t.k_a, c_a=t.c_a), grid)
+    assert again.values[objective] == pytest.approx(t.values[objective], rel=1e-9)
+    assert 0.6 <= t.gamma * (1 - 1e-9) and t.gamma <= 2.0 * (1 + 1e-9)

@@ -105,13 +105,12 @@ class WheelModel:
         return self.system.n
 
 
-def _check(model: WheelModel, p: Params, V: float | None = None) -> float | None:
-    """The checked speed ``V`` (None if not given); :class:`TypeError` naming ``model`` or ``p`` unless
-    they are a :class:`WheelModel` and a :class:`Params` with an absorber (every model has the NLTVA)."""
+def _check(model: WheelModel, p: Params) -> None:
+    """:class:`TypeError` naming ``model`` or ``p`` unless they are a :class:`WheelModel` and a
+    :class:`Params` with an absorber (every model has the NLTVA)."""
     if not isinstance(model, WheelModel):
         raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
     check_params(p, absorber=True)
-    return None if V is None else check_velocity(V)
 
 
 def _range(name: str, bounds: object, positive: bool = False) -> tuple[float, float]:
@@ -440,7 +439,8 @@ def _l1(model: WheelModel, par: list) -> normal_form.LyapunovData:
 
 def hopf_criticality(model: WheelModel, p: Params, V: float) -> Criticality:
     """Normal form of ``x = 0`` at the Hopf speed ``V`` (an end of :func:`unstable_ranges`)."""
-    V = _check(model, p, V)
+    _check(model, p)
+    V = check_velocity(V)
     par0 = model.par(p.replace(k_nl=0.0), V)
     par1 = model.par(p.replace(k_nl=1.0), V)
     d0, d1 = _l1(model, par0), _l1(model, par1)
@@ -506,7 +506,8 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     complete as far as the model reaches (the engine's :class:`ConvergenceWarning` is then not
     passed on; it is for :attr:`CycleStatus.FAILED`).
     """
-    hopf_V = _check(model, p, hopf_V)
+    _check(model, p)
+    hopf_V = check_velocity(hopf_V)
     lo, hi = _range("bounds", bounds)
     if not lo < hopf_V < hi:
         raise ValueError(f"bounds {bounds!r} must contain hopf_V = {hopf_V!r}")
@@ -558,7 +559,8 @@ def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[
 # --------------------------------------------------------------------------- basins
 def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, seed: int = 0) -> LIMResult:
     """Local integrity measure of ``x = 0`` at speed ``V`` (basins engine; default ``DynIn()``)."""
-    V = _check(model, p, V)
+    _check(model, p)
+    V = check_velocity(V)
     if estimator is not None and not isinstance(estimator, DynIn):
         raise TypeError(f"estimator must be a DynIn or None, got {type(estimator).__name__}")
     seed = checks.integer("seed", seed, 0, 2**63 - 1)
@@ -606,6 +608,10 @@ def _lim_task(task: tuple) -> list[tuple[float, ...]]:
     return [(r.radius, r.lower_bound, r.limited_by_box, r.n_undecided) for r in res]
 
 
+#: The most worker processes a map starts.
+MAX_WORKERS = 256
+
+
 def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn, seeds: Sequence[int] = (0,),
             N: int = 10, workers: int = 2, chunk: int = 4) -> dict[str, np.ndarray]:
     """LIM of ``x = 0`` of model ``name`` (``N`` cells for a patch tyre) over the grid ``k_nl x V``.
@@ -630,6 +636,9 @@ def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynI
     ValueError
         As :func:`shimmylib.analyses.integrity.grid_arguments` (bad grids, seeds, workers or chunk).
     """
+    if not isinstance(estimator, DynIn):
+        raise TypeError(f"estimator must be a DynIn, got {type(estimator).__name__}")
+    workers, chunk = checks.integer("workers", workers, 1, MAX_WORKERS), checks.integer("chunk", chunk, 1)
     k_nl, V, seeds = integrity.grid_arguments(k_nl, V, seeds, workers, chunk)
     m = model(name, N)
     stable = np.broadcast_to(abscissa(m, p, V) < 0, (k_nl.size, V.size))
@@ -662,7 +671,8 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
     RuntimeError
         If Newton's method does not converge from a guess.
     """
-    V = _check(model, p, V)
+    _check(model, p)
+    V = check_velocity(V)
     ab = p.absorber
     if ab.k_nl >= 0:
         return np.empty((0, model.n)), np.empty(0)

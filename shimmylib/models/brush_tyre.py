@@ -93,7 +93,7 @@ from ..engines import checks
 from ..engines.delay import chebyshev, clenshaw_curtis
 from ..engines.system import System, from_source
 from . import SOURCES
-from .parameters import Params, _real, check_params, check_velocities, check_velocity
+from .parameters import Params, _real, check_params, check_tyre_forces, check_velocities, check_velocity
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -138,14 +138,17 @@ class BrushTyre:
 
     @classmethod
     def from_magic_formula(cls, p: Params) -> "BrushTyre":
-        """The stretched-string tyre with the paper's ``a``, ``sigma0``, ``C_fa = B C D`` and ``|D|``."""
-        check_params(p)
+        """The stretched-string tyre with the paper's ``a``, ``sigma0``, ``C_fa = B C D`` and ``|D|``
+        (:class:`ValueError` naming ``p.a`` or the coefficient where ``p`` has no contact patch or no
+        positive cornering stiffness)."""
+        _check_patch(p)
         return cls(a=p.a, sigma=p.sigma0, k=p.C_fa / (2 * (p.sigma0 + p.a) ** 2), mu_Fz=abs(p.D))
 
     @classmethod
     def brush(cls, p: Params) -> "BrushTyre":
-        """The pure brush (``sigma = 0``) with the paper's ``a``, ``C_fa`` and ``|D|``."""
-        check_params(p)
+        """The pure brush (``sigma = 0``) with the paper's ``a``, ``C_fa`` and ``|D|`` (errors as
+        :meth:`from_magic_formula`)."""
+        _check_patch(p)
         return cls(a=p.a, sigma=0.0, k=p.C_fa / (2 * p.a**2), mu_Fz=abs(p.D))
 
     @property
@@ -163,6 +166,13 @@ class BrushTyre:
         """Steady pneumatic trail at zero slip, ``a (a**2/3 + a sigma + sigma**2) / (sigma + a)**2``."""
         a, s = self.a, self.sigma
         return a * (a**2 / 3 + a * s + s**2) / (s + a) ** 2
+
+
+def _check_patch(p: Params) -> None:
+    """What a tyre tied to ``p`` needs: a contact patch (``p.a > 0``) and the Magic Formula's forces."""
+    check_tyre_forces(p)
+    if not p.a > 0:
+        raise ValueError(f"p.a must be positive for a finite-contact tyre (the half contact length), got {p.a!r}")
 
 
 def check_tyre(tyre: object, name: str = "tyre") -> BrushTyre:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["DESCRIPTIONS", "Absorber", "Params", "WHEEL_NAMES", "ABSORBER_NAMES", "check_velocity", "check_velocities",
-           "check_params", "check_speed_grid",
+           "check_params", "check_tyre_forces", "check_speed_grid",
            "frequency_ratio", "stiffness_for_ratio", "damping_ratio", "damping_for_ratio"]
 
 #: What each parameter is (all non-dimensional, see the module docstring).
@@ -119,6 +119,25 @@ def check_params(p: object, name: str = "p", absorber: bool = False) -> "Params"
         raise TypeError(f"{name} must be a Params, got {type(p).__name__}")
     if absorber and p.absorber is None:
         raise ValueError(f"{name} must have an absorber (Params.absorber is None)")
+    return p
+
+
+def check_tyre_forces(p: object, name: str = "p") -> "Params":
+    """``p`` (a :class:`Params`) whose Magic Formula has a positive cornering stiffness ``C_fa = B C D``
+    and a non-zero peak ``D``: what a tyre model tied to it (its stiffness and friction limit) needs.
+
+    Raises
+    ------
+    TypeError
+        As :func:`check_params`.
+    ValueError
+        Naming ``name`` and the coefficient otherwise.
+    """
+    p = check_params(p, name)
+    if not p.C_fa > 0:
+        raise ValueError(f"{name}.C_fa = B C D must be positive for a tyre tied to the Magic Formula, got {p.C_fa!r}")
+    if p.D == 0:
+        raise ValueError(f"{name}.D must be non-zero (the friction limit |D|) for a tyre tied to the Magic Formula")
     return p
 
 

@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 
 from ..engines.system import System, compile_array, from_source
 from . import SOURCES
-from .parameters import Params, _real, check_params, check_velocities
+from .parameters import Params, _real, check_params, check_tyre_forces, check_velocities
 
 __all__ = ["RigidStrut", "system", "parameters", "contact_force", "friction_load", "critical_speeds",
            "characteristic_coefficients"]
@@ -88,8 +88,9 @@ class RigidStrut:
 
     @classmethod
     def from_magic_formula(cls, p: Params) -> "RigidStrut":
-        """``k_y = C_fa / sigma0`` (the tyre's lateral stiffness), no strut damping or mass, ``mu F_z = |D|``."""
-        check_params(p)
+        """``k_y = C_fa / sigma0`` (the tyre's lateral stiffness), no strut damping or mass, ``mu F_z = |D|``
+        (errors of :func:`~shimmylib.models.parameters.check_tyre_forces` for ``p``)."""
+        check_tyre_forces(p)
         return cls(k_y=p.C_fa / p.sigma0, c_y=0.0, m_y=0.0, mu_Fz=abs(p.D))
 
 

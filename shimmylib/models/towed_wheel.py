@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 from ..engines.system import System, from_source
 from . import SOURCES, tyre
-from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params, check_velocity
+from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params, check_velocities
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -170,9 +170,7 @@ def _args(x: ArrayLike, V: ArrayLike, p: Params, grid: Mapping[str, ArrayLike] |
     x = np.asarray(x, dtype=float)
     if x.shape[0] != p.n_states:
         raise ValueError(f"state has {x.shape[0]} components, the model has {p.n_states}")
-    V = np.asarray(V, dtype=float)
-    if not np.all(np.isfinite(V)) or np.any(V <= 0):
-        check_velocity(float(V.flat[np.argmax(~np.isfinite(V) | (V <= 0))]))
+    V = check_velocities(V)
     return system(p.n_states), x, [V, *parameter_values(p, grid).values()]
 
 

@@ -72,4 +72,10 @@ def _get(p: Params | Mapping):
         return lambda name: getattr(p, name)
     if not isinstance(p, Mapping):
         raise TypeError(f"p must be a Params or a mapping of the Magic Formula's coefficients, got {type(p).__name__}")
-    return lambda name: p[name]
+
+    def get(name: str) -> Any:
+        if name not in p:
+            raise ValueError(f"p has no Magic Formula coefficient {name!r}")
+        return p[name]
+
+    return get
