@@ -657,8 +657,10 @@ def test_tyre_study_ranges_lie_in_the_hurwitz_intervals_and_their_ends_have_fini
     ranges = ts.unstable_ranges(PAPER_MODEL, p, grid)
     U = stability.unstable_intervals(p)
     assume(U.status != stability.Certificate.FAILED)
-    for lo, hi in ranges:  # no false instability: each found interval lies inside a certified one
-        assert grid[0] <= lo < hi and any(a <= lo * (1 + 1e-6) and hi <= b * (1 + 1e-6) for a, b in U), (ranges, list(U))
+    for lo, hi in ranges:  # no false instability: each found interval (within the grid) lies inside a certified one
+        top = min(hi, grid[-1])
+        assert grid[0] <= lo < hi and any(a <= lo * (1 + 1e-6) and top <= b * (1 + 1e-6) for a, b in U), (ranges, list(U))
+        assert hi == math.inf or hi < grid[-1]  # open at the top of the grid: inf
     g = ts.abscissa(PAPER_MODEL, p, grid)
     assert g.shape == grid.shape and np.all(np.isfinite(g))
     t = ts.evaluate_tuning(PAPER_MODEL, p, grid)
@@ -749,4 +751,4 @@ def test_an_optimised_tyre_study_tuning_reproduces_its_objective(objective):
     t = ts.optimise_tuning(PAPER_MODEL, P_AB, objective, grid, n_grid=2, max_evaluations=4)
     again = ts.evaluate_tuning(PAPER_MODEL, P_AB.replace(k_a=t.k_a, c_a=t.c_a), grid)
     assert again.values[objective] == pytest.approx(t.values[objective], rel=1e-9)
-    assert 0.6 <= t.gamma * (1 - 1e-9) and t.gamma <= 2.0 * (1 + 1e-9)
+    assert 0.6 * (1 - 1e-9) <= t.gamma <= 2.0 * (1 + 1e-9) and 0.01 * (1 - 1e-9) <= t.zeta_a <= 0.5 * (1 + 1e-9)

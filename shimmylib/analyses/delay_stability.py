@@ -177,7 +177,7 @@ def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[t
     ndarray, shape (len(guesses),)
         The crossing speeds; NaN where Newton did not reach a step below ``tol max(V, 1)`` (rounding
         in ``Re lambda`` grows with the norm of ``A``, about ``V N / L`` for the upwind scheme) or
-        ended farther than ``V0 / 2`` from its start (no crossing near the guess).
+        ended farther than ``V0 / 2`` from its start or at a speed ``V <= 0`` (no crossing near the guess).
     """
     if not callable(matrix):
         raise TypeError(f"matrix must be a callable V -> A, got {type(matrix).__name__}")
@@ -200,6 +200,9 @@ def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[t
             dlam = (vl[:, i].conj() @ A_V @ vr[:, i]) / (vl[:, i].conj() @ vr[:, i])
             step = lam.real / dlam.real
             V -= step
+            if not V > 0:  # Newton left the speeds (the matrix is defined for V > 0 only): no crossing near
+                V = np.nan
+                break
             if abs(step) <= tol * max(abs(V), 1.0):
                 break
         else:
