@@ -726,7 +726,7 @@ def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(
     for lo, hi in out:
         mid = 0.5 * (lo + hi)
         assert not any(a < mid < c for a, c in U)  # not where the straight run is unstable
-        i = np.searchsorted(V, mid) - 1  # inside a segment between two stable points
+        i = min(int(np.searchsorted(V, mid, side="right")) - 1, V.size - 2)  # in a segment between two stable points
         assert 0 <= i < V.size - 1 and st_[i] and st_[i + 1]
 
 
