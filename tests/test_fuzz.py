@@ -605,7 +605,7 @@ def test_bad_input_to_the_tyre_models_and_analyses_is_refused_naming_it(data):
 
 
 # --------------------------------------------------------------------------- delay analyses: valid input
-@examples(cost=20, quick=6)
+@examples(cost=50, quick=6)
 @given(p=wheels, tyre=tyres, V0=positive(0.05, 50.0), ratio=positive(1.5, 20.0))
 def test_delay_analyses_give_roots_of_the_exact_equation_and_converged_hopf_points(p, tyre, V0, ratio):
     grid = np.geomspace(V0, V0 * ratio, 8)
@@ -632,7 +632,7 @@ def test_delay_analyses_give_roots_of_the_exact_equation_and_converged_hopf_poin
     assert [h.V for h in chart[0]] == [h.V for h in points]
 
 
-@examples(cost=40, quick=3)
+@examples(cost=80, quick=3)
 @given(p=wheels, tyre=tyres, N=st.lists(st.integers(4, 24), min_size=1, max_size=3, unique=True))
 def test_semidiscrete_hopf_speeds_are_finite_or_nan_as_documented(p, tyre, N):
     grid = np.geomspace(0.5, 40.0, 10)

@@ -25,7 +25,7 @@ from ..engines.delay import RootStatus, Roots, central_derivative, rightmost_roo
 from ..models import brush_tyre as bt
 from ..models.parameters import Params, check_params, check_speed_grid, check_velocities, check_velocity
 
-__all__ = ["chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "hopf_points", "unstable_ranges",
+__all__ = ["ABSCISSA_RTOL", "chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "hopf_points", "unstable_ranges",
            "stability_chart", "semidiscrete_hopf", "Convergence", "convergence"]
 
 
@@ -93,18 +93,30 @@ def _exact_hopf(p: Params, tyre: bt.BrushTyre, V0: float, omega0: float) -> tupl
     return omega, V, residual, bool(sol.success) and V > 0 and residual < 1e-9
 
 
+#: An abscissa within this of zero, relative to ``1 + |s|`` of the rightmost root, is rounding: its
+#: sign is not a verdict (a root at ``s = 0``, as for a wheel without a yaw spring, is neutral).
+ABSCISSA_RTOL = 1e-10
+
+
+def _sign(r: Roots) -> float:
+    """The sign of the abscissa of ``r``, 0 where it is within rounding of zero (:data:`ABSCISSA_RTOL`)."""
+    return 0.0 if abs(r.abscissa) <= ABSCISSA_RTOL * (1.0 + abs(r.roots[0])) else float(np.sign(r.abscissa))
+
+
 def hopf_points(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[HopfPoint]:
     """The Hopf speeds of the wheel on ``tyre`` inside the range of ``V_grid`` (increasing speeds).
 
     The abscissa changes sign between grid speeds (a crossing the grid does not resolve, two
-    crossings between neighbours, is missed: refine the grid); each bracket is then solved exactly.
+    crossings between neighbours, is missed: refine the grid; speeds where the abscissa is zero to
+    rounding, :data:`ABSCISSA_RTOL`, take no side); each bracket is then solved exactly.
     """
     V = check_speed_grid(V_grid)
     rts = [characteristic_roots(p, tyre, float(v)) for v in V]
-    g = np.array([r.abscissa for r in rts])
+    sided = [i for i, r in enumerate(rts) if _sign(r) != 0]
     out = []
-    for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:])):
-        out.append(_bracketed_hopf(p, tyre, (V[i], V[i + 1]), (g[i], g[i + 1]), (rts[i], rts[i + 1])))
+    for i, j in zip(sided[:-1], sided[1:]):
+        if _sign(rts[i]) != _sign(rts[j]):
+            out.append(_bracketed_hopf(p, tyre, (V[i], V[j]), (rts[i].abscissa, rts[j].abscissa), (rts[i], rts[j])))
     return out
 
 
@@ -140,7 +152,7 @@ def unstable_ranges(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[tu
     the grid can tell)."""
     V = check_speed_grid(V_grid)
     points = hopf_points(p, tyre, V)
-    unstable_start = not points[0].gaining if points else bool(abscissa(p, tyre, V[:1])[0] > 0)
+    unstable_start = not points[0].gaining if points else _sign(characteristic_roots(p, tyre, float(V[0]))) > 0
     cuts = [float(V[0])] + [h.V for h in points] + [math.inf]
     return [(cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1) if (i % 2 == 0) == unstable_start]
 
