@@ -84,6 +84,8 @@ def _exact_hopf(p: Params, tyre: bt.BrushTyre, V0: float, omega0: float) -> tupl
     scale = abs(central_derivative(lambda s: bt.characteristic_function(s, V0, p, tyre))(1j * omega0)[1])
 
     def F(z: np.ndarray) -> list[float]:
+        if not z[1] > 0:  # a trial step to a speed V <= 0, where D is not defined: a large residual sends it back
+            return [1e10, 1e10]
         D = bt.characteristic_function(1j * z[0], z[1], p, tyre) / scale
         return [float(D.real), float(D.imag)]
 
@@ -207,7 +209,7 @@ def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[t
             w, vl, vr = eig(matrix(V), left=True, right=True)
             i = int(np.argmin(np.abs(w - lam)))
             lam = w[i]
-            dV = 1e-6 * max(abs(V), 1.0)
+            dV = min(1e-6 * max(V, 1.0), 0.5 * V)  # V - dV stays a speed
             A_V = (matrix(V + dV) - matrix(V - dV)) / (2 * dV)
             dlam = (vl[:, i].conj() @ A_V @ vr[:, i]) / (vl[:, i].conj() @ vr[:, i])
             step = lam.real / dlam.real
