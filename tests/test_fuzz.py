@@ -730,7 +730,7 @@ def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(
         assert 0 <= i < V.size - 1 and st_[i] and st_[i + 1]
 
 
-@examples(cost=200, quick=1)
+@examples(cost=500, quick=1)
 @given(k_nl=st.floats(-0.2, 0.1), which=st.sampled_from(["paper", "rigid"]))
 def test_a_tyre_study_cycle_branch_is_finite_with_a_documented_status(k_nl, which):
     p = paper_params(k_nl=k_nl)

@@ -669,7 +669,8 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
     ValueError
         If ``p`` has no absorber.
     RuntimeError
-        If Newton's method does not converge from a guess.
+        If Newton's method does not converge from a guess (or the guess overflows, for a ``k_nl`` of
+        about ``-1e-308``).
     """
     _check(model, p)
     V = check_velocity(V)
@@ -677,6 +678,9 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
     if ab.k_nl >= 0:
         return np.empty((0, model.n)), np.empty(0)
     S, d = model.system, math.sqrt(-ab.k_a / ab.k_nl)
+    if not math.isfinite(d):
+        raise RuntimeError(f"{model.name}: no static equilibrium found: k_nl = {ab.k_nl!r} puts it at phi = +-{d}, "
+                           f"beyond double precision")
     problem = EquilibriumProblem(S, model.par(p, float(V)), S.param_index("V"))
     xs = []
     for sign in (1.0, -1.0):
