@@ -230,8 +230,8 @@ def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="V_grid"):
         ts.unstable_ranges(ts.paper_model(), P, [1.0, 0.5])
     from shimmylib.engines.basins.lim import DynIn
-    for bad in ({"workers": 0}, {"chunk": 1.5}):
-        with pytest.raises(ValueError, match=next(iter(bad))):
+    for bad, error in (({"workers": 0}, ValueError), ({"chunk": 1.5}, TypeError), ({"workers": 10**6}, ValueError)):
+        with pytest.raises(error, match=next(iter(bad))):
             ts.lim_map("rigid", P, [0.0], [2.0], DynIn(n_runs=1), **bad)
 
 
