@@ -36,7 +36,6 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
 from __future__ import annotations
 
 import functools
-import math
 import os
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
