@@ -13,6 +13,11 @@ budget (checked on the step count and on the verdict a time budget gives, never 
 * ``simulate.simulate`` with small budgets, valid and invalid times, steps and initial states.
 * ``tuning.optimise_absorber`` on a small grid: the result reproduces its own objective.
 * ``limit_cycles.cycles_from_hopf`` from a Hopf point with tiny settings, and its misuse.
+* Issue 22: every public entry point of ``shimmylib.models``, ``analyses.delay_stability`` and
+  ``analyses.tyre_study`` -- valid input against closed forms or an independent computation (the
+  characteristic function's conjugate symmetry, exact stencils, Hurwitz speeds, a finite-difference
+  Jacobian, the Hurwitz intervals, the field at the static equilibria), and each bad value of each
+  checked argument (the table ``CALLS``) refused with an error whose message names the argument.
 
 Example budgets: the profile ``quick`` (default; what ``make test`` runs, derandomized, the whole
 module in well under a minute) and ``fuzz`` (``HYPOTHESIS_PROFILE=fuzz``, ``make fuzz``): 10,000
