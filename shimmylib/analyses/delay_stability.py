@@ -20,30 +20,47 @@ from numpy.typing import ArrayLike
 from scipy.linalg import eig
 from scipy.optimize import root
 
+from ..engines import checks
 from ..engines.delay import RootStatus, Roots, central_derivative, rightmost_roots
 from ..models import brush_tyre as bt
-from ..models.parameters import Params
+from ..models.parameters import Params, check_params, check_speed_grid, check_velocities, check_velocity
 
-__all__ = ["chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "hopf_points", "unstable_ranges",
+__all__ = ["ABSCISSA_RTOL", "chebyshev_size", "characteristic_roots", "abscissa", "HopfPoint", "hopf_points", "unstable_ranges",
            "stability_chart", "semidiscrete_hopf", "Convergence", "convergence"]
 
 
 def chebyshev_size(V: float, tyre: bt.BrushTyre, omega: float = 8.0, lo: int = 32, hi: int = 160) -> int:
     """Chebyshev degree resolving ``exp(-i omega xi / V)`` along the patch, ``lo + 2 omega L / V``
-    capped at ``hi`` (about 6 points per wavelength at the cap for ``V = 0.05``, Table 1)."""
+    capped at ``hi`` (about 6 points per wavelength at the cap for ``V = 0.05``, Table 1).
+
+    ``V`` and ``omega`` (rad/s) finite and positive; ``lo <= hi`` integers in ``[4, MAX_N]``
+    (:data:`shimmylib.models.brush_tyre.MAX_N`).
+    """
+    V = check_velocity(V)
+    bt.check_tyre(tyre)
+    omega = checks.positive("omega", omega)
+    lo = checks.integer("lo", lo, 4, bt.MAX_N)
+    hi = checks.integer("hi", hi, lo, bt.MAX_N)
     return int(min(hi, lo + math.ceil(2 * omega * 2 * tyre.a / V)))
 
 
 def characteristic_roots(p: Params, tyre: bt.BrushTyre, V: float, m: int | None = None, count: int = 4) -> Roots:
-    """The ``count`` rightmost characteristic roots (``Im >= 0``) of the linear wheel at speed ``V``."""
-    m = chebyshev_size(V, tyre) if m is None else m
+    """The ``count`` rightmost characteristic roots (``Im >= 0``) of the linear wheel at speed ``V``.
+
+    ``m``: the Chebyshev degree (an integer in ``[4, MAX_N]``; default :func:`chebyshev_size`);
+    ``count``: a positive integer.
+    """
+    check_params(p)
+    V = check_velocity(V)
+    m = chebyshev_size(V, tyre) if m is None else checks.integer("m", m, 4, bt.MAX_N)
+    count = checks.integer("count", count, 1)
     char = central_derivative(lambda s: bt.characteristic_function(s, V, p, tyre))
     return rightmost_roots(lambda size: bt.generator(size, V, p, tyre), char, m=m, count=count)
 
 
 def abscissa(p: Params, tyre: bt.BrushTyre, V: ArrayLike) -> np.ndarray:
     """Largest real part of the characteristic roots at each speed of ``V``; shape of ``V``."""
-    V = np.asarray(V, dtype=float)
+    V = check_velocities(V)
     return np.reshape([characteristic_roots(p, tyre, float(v)).abscissa for v in V.ravel()], V.shape)
 
 
@@ -67,6 +84,8 @@ def _exact_hopf(p: Params, tyre: bt.BrushTyre, V0: float, omega0: float) -> tupl
     scale = abs(central_derivative(lambda s: bt.characteristic_function(s, V0, p, tyre))(1j * omega0)[1])
 
     def F(z: np.ndarray) -> list[float]:
+        if not z[1] > 0:  # a trial step to a speed V <= 0, where D is not defined: a large residual sends it back
+            return [1e10, 1e10]
         D = bt.characteristic_function(1j * z[0], z[1], p, tyre) / scale
         return [float(D.real), float(D.imag)]
 
@@ -76,20 +95,30 @@ def _exact_hopf(p: Params, tyre: bt.BrushTyre, V0: float, omega0: float) -> tupl
     return omega, V, residual, bool(sol.success) and V > 0 and residual < 1e-9
 
 
+#: An abscissa within this of zero, relative to ``1 + |s|`` of the rightmost root, is rounding: its
+#: sign is not a verdict (a root at ``s = 0``, as for a wheel without a yaw spring, is neutral).
+ABSCISSA_RTOL = 1e-10
+
+
+def _sign(r: Roots) -> float:
+    """The sign of the abscissa of ``r``, 0 where it is within rounding of zero (:data:`ABSCISSA_RTOL`)."""
+    return 0.0 if abs(r.abscissa) <= ABSCISSA_RTOL * (1.0 + abs(r.roots[0])) else float(np.sign(r.abscissa))
+
+
 def hopf_points(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[HopfPoint]:
     """The Hopf speeds of the wheel on ``tyre`` inside the range of ``V_grid`` (increasing speeds).
 
     The abscissa changes sign between grid speeds (a crossing the grid does not resolve, two
-    crossings between neighbours, is missed: refine the grid); each bracket is then solved exactly.
+    crossings between neighbours, is missed: refine the grid; speeds where the abscissa is zero to
+    rounding, :data:`ABSCISSA_RTOL`, take no side); each bracket is then solved exactly.
     """
-    V = np.asarray(V_grid, dtype=float)
-    if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0) or V[0] <= 0:
-        raise ValueError("V_grid must be an increasing 1-D array of positive speeds")
+    V = check_speed_grid(V_grid)
     rts = [characteristic_roots(p, tyre, float(v)) for v in V]
-    g = np.array([r.abscissa for r in rts])
+    sided = [i for i, r in enumerate(rts) if _sign(r) != 0]
     out = []
-    for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:])):
-        out.append(_bracketed_hopf(p, tyre, (V[i], V[i + 1]), (g[i], g[i + 1]), (rts[i], rts[i + 1])))
+    for i, j in zip(sided[:-1], sided[1:]):
+        if _sign(rts[i]) != _sign(rts[j]):
+            out.append(_bracketed_hopf(p, tyre, (V[i], V[j]), (rts[i].abscissa, rts[j].abscissa), (rts[i], rts[j])))
     return out
 
 
@@ -119,19 +148,26 @@ def _bracketed_hopf(p: Params, tyre: bt.BrushTyre, V: tuple[float, float], g: tu
 
 
 def unstable_ranges(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[tuple[float, float]]:
-    """Speed intervals (within the grid) where the straight running is unstable; an interval open at
-    an end of the grid ends at that grid speed."""
-    V = np.asarray(V_grid, dtype=float)
+    """Speed intervals where the straight running is unstable, as
+    :func:`shimmylib.analyses.tyre_study.unstable_ranges` gives them: an interval open at the bottom of
+    the grid starts at its first speed, one still open at the top ends at ``inf`` (unbounded as far as
+    the grid can tell)."""
+    V = check_speed_grid(V_grid)
     points = hopf_points(p, tyre, V)
-    unstable_start = not points[0].gaining if points else bool(abscissa(p, tyre, V[:1])[0] > 0)
-    cuts = [V[0]] + [h.V for h in points] + [V[-1]]
+    unstable_start = not points[0].gaining if points else _sign(characteristic_roots(p, tyre, float(V[0]))) > 0
+    cuts = [float(V[0])] + [h.V for h in points] + [math.inf]
     return [(cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1) if (i % 2 == 0) == unstable_start]
 
 
 def stability_chart(p: Params, tyre: bt.BrushTyre, e_values: ArrayLike, V_grid: ArrayLike
                     ) -> list[list[HopfPoint]]:
-    """Hopf speeds for each trail ``e`` of ``e_values`` (the boundary curves of the (V, e) chart)."""
-    return [hopf_points(p.replace(e=float(e)), tyre, V_grid) for e in np.asarray(e_values, dtype=float)]
+    """Hopf speeds for each trail ``e`` of ``e_values`` (1-D, finite; the boundary curves of the (V, e) chart)."""
+    check_params(p)
+    e_values = np.atleast_1d(np.asarray(e_values, dtype=object))
+    if e_values.ndim != 1:
+        raise ValueError(f"e_values must be a 1-D array of trails, got shape {e_values.shape}")
+    es = [checks.real("e_values", e) for e in e_values]
+    return [hopf_points(p.replace(e=e), tyre, V_grid) for e in es]
 
 
 # --------------------------------------------------------------------------- semi-discretisation
@@ -155,20 +191,32 @@ def semidiscrete_hopf(matrix: Callable[[float], np.ndarray], guesses: Sequence[t
     ndarray, shape (len(guesses),)
         The crossing speeds; NaN where Newton did not reach a step below ``tol max(V, 1)`` (rounding
         in ``Re lambda`` grows with the norm of ``A``, about ``V N / L`` for the upwind scheme) or
-        ended farther than ``V0 / 2`` from its start (no crossing near the guess).
+        ended farther than ``V0 / 2`` from its start or at a speed ``V <= 0`` (no crossing near the guess).
     """
+    if not callable(matrix):
+        raise TypeError(f"matrix must be a callable V -> A, got {type(matrix).__name__}")
+    tol = checks.positive("tol", tol)
+    max_steps = checks.integer("max_steps", max_steps, 1)
     out = []
-    for V0, omega in guesses:
+    for guess in guesses:
+        try:
+            V0, omega = guess
+        except (TypeError, ValueError):
+            raise TypeError(f"guesses must be pairs (V0, omega0), got {guess!r}") from None
+        V0, omega = check_velocity(V0), checks.real("guesses (omega0)", omega)
         V, lam = V0, 1j * omega
         for _ in range(max_steps):
             w, vl, vr = eig(matrix(V), left=True, right=True)
             i = int(np.argmin(np.abs(w - lam)))
             lam = w[i]
-            dV = 1e-6 * max(abs(V), 1.0)
+            dV = min(1e-6 * max(V, 1.0), 0.5 * V)  # V - dV stays a speed
             A_V = (matrix(V + dV) - matrix(V - dV)) / (2 * dV)
             dlam = (vl[:, i].conj() @ A_V @ vr[:, i]) / (vl[:, i].conj() @ vr[:, i])
             step = lam.real / dlam.real
             V -= step
+            if not V > 0:  # Newton left the speeds (the matrix is defined for V > 0 only): no crossing near
+                V = np.nan
+                break
             if abs(step) <= tol * max(abs(V), 1.0):
                 break
         else:
@@ -220,6 +268,12 @@ def convergence(p: Params, tyre: bt.BrushTyre, N: Sequence[int], V_grid: ArrayLi
     scheme : str
         Transport scheme of the default matrix (:data:`shimmylib.models.brush_tyre.SCHEMES`).
     """
+    if matrix is not None and not callable(matrix):
+        raise TypeError(f"matrix must be a callable (N, V) -> A or None, got {type(matrix).__name__}")
+    N = [checks.integer("N", n, 2, bt.MAX_N) for n in np.atleast_1d(np.asarray(N, dtype=object))]
+    if not N:
+        raise ValueError("N must hold at least one cell count")
+    bt.transport_stencil(N[0], scheme)  # checks scheme
     matrix = matrix or (lambda n, v: bt.semidiscrete_matrix(n, v, p, tyre, scheme))
     points = hopf_points(p, tyre, V_grid)
     exact = np.array([h.V for h in points])

@@ -97,7 +97,6 @@ def worst_case(problem: DesignProblem, k_a: float, c_a: float, n_V: int, n_inner
     values = np.array([_evaluate(problem, k_a, c_a, t, V) for t in starts])
     i = int(np.argmax(values))
     d = starts.shape[1]
-    n_vertices = 2 ** d if d else 0
     if d == 0:
         return WorstCase((), float(values[0]), 1, SearchStatus.POINT, False)
     lo, hi = problem.lower, problem.upper

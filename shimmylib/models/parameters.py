@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["DESCRIPTIONS", "Absorber", "Params", "WHEEL_NAMES", "ABSORBER_NAMES", "check_real", "check_velocity", "check_velocities",
+           "check_params", "check_tyre_forces", "check_speed_grid",
            "frequency_ratio", "stiffness_for_ratio", "damping_ratio", "damping_for_ratio"]
 
 #: What each parameter is (all non-dimensional, see the module docstring).
@@ -102,6 +103,63 @@ def check_velocities(V: ArrayLike) -> np.ndarray:
     if np.any(bad):
         raise ValueError(f"towing velocity V must be finite and positive, got {float(arr[bad].flat[0])!r}")
     return arr
+
+
+def check_params(p: object, name: str = "p", absorber: bool = False) -> "Params":
+    """``p`` itself if it is a :class:`Params` (with an absorber when ``absorber``).
+
+    Raises
+    ------
+    TypeError
+        If ``p`` is not a :class:`Params` (a dict, an :class:`Absorber`, None, ...), naming ``name``.
+    ValueError
+        If ``absorber`` is asked for and ``p`` has none.
+    """
+    if not isinstance(p, Params):
+        raise TypeError(f"{name} must be a Params, got {type(p).__name__}")
+    if absorber and p.absorber is None:
+        raise ValueError(f"{name} must have an absorber (Params.absorber is None)")
+    return p
+
+
+def check_tyre_forces(p: object, name: str = "p") -> "Params":
+    """``p`` (a :class:`Params`) whose Magic Formula has a positive cornering stiffness ``C_fa = B C D``
+    and a non-zero peak ``D``: what a tyre model tied to it (its stiffness and friction limit) needs.
+
+    Raises
+    ------
+    TypeError
+        As :func:`check_params`.
+    ValueError
+        Naming ``name`` and the coefficient otherwise.
+    """
+    p = check_params(p, name)
+    if not p.C_fa > 0:
+        raise ValueError(f"{name}.C_fa = B C D must be positive for a tyre tied to the Magic Formula, got {p.C_fa!r}")
+    if p.D == 0:
+        raise ValueError(f"{name}.D must be non-zero (the friction limit |D|) for a tyre tied to the Magic Formula")
+    return p
+
+
+def check_speed_grid(V_grid: ArrayLike, name: str = "V_grid") -> np.ndarray:
+    """``V_grid`` as a float array: 1-D, at least two speeds, each finite and positive, increasing.
+
+    Raises
+    ------
+    TypeError
+        If the speeds are not real numbers (as :func:`check_velocities`), naming ``name``.
+    ValueError
+        If a speed is not finite and positive, or the grid is not an increasing 1-D array of two or
+        more speeds, naming ``name``.
+    """
+    try:
+        V = check_velocities(V_grid)
+    except (TypeError, ValueError) as err:
+        raise type(err)(f"{name}: {err}") from None
+    if V.ndim != 1 or V.size < 2 or np.any(np.diff(V) <= 0):
+        raise ValueError(f"{name} must be an increasing 1-D array of two or more positive speeds, got shape "
+                         f"{V.shape}")
+    return V
 
 
 # --------------------------------------------------------------------------- the absorber's own terms

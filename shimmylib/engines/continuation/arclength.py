@@ -50,7 +50,7 @@ import numpy as np
 from tqdm import tqdm
 
 from . import events as _events
-from .corrector import SolveFailure, bordered_factors, correct, correct_with_factors, tangent
+from .corrector import SolveFailure, correct, correct_with_factors, tangent
 from .events import UserEvent
 
 __all__ = ["Settings", "Branch", "ConvergenceWarning", "StopReason", "correct_at", "continuation"]
