@@ -178,7 +178,7 @@ def test_same_sweep_on_a_local_cluster_reports_a_failure_and_goes_on(tmp_path, c
     assert "ValueError: x must be non-negative, got -1.0" in bad.error
     assert Path(bad.notebook).is_file() and "failed.ipynb" in bad.notebook
     assert "x must be non-negative" in capsys.readouterr().err
-    _, ds = sweep.collect(tmp_path / "s")
+    *_, ds = sweep.collect(tmp_path / "s")
     np.testing.assert_array_equal(ds["x_squared"].values, [4.0, np.nan, 9.0])
     np.testing.assert_array_equal(ds["done"].values, [True, False, True])
     assert str(ds["label"].values) == "dask"

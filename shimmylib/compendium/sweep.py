@@ -727,11 +727,15 @@ def results_table(out: Path | str):
 
 def points_table(out: Path | str):
     """The sweep's results with one row per point: the sweep parameters, ``point``, ``state`` (as in
-    :func:`results_table`) and one column per recorded value, then one per claim (``claim: `` and its
-    quantity, our value); a quantity a point did not record is empty there."""
+    :func:`results_table`) and one column per recorded value (`` (recorded)`` appended to a name equal
+    to one of those columns), then one per claim (``claim: `` and its quantity, our value); a quantity
+    a point did not record is empty there."""
     table = results_table(out)
     keys = [*_axes(out), "point", "state"]
     names = table["name"].where(table["kind"] == "value", "claim: " + table["name"])
+    names = names.where(~names.isin(keys), names + " (recorded)")  # a value named like an axis
+    for key in keys:  # a tuple or list parameter value is labelled by its repr, as in the dataset
+        table[key] = [v if isinstance(v, (str, int, float, bool)) or v is None else repr(v) for v in table[key]]
     order = list(dict.fromkeys(names[table["kind"] == "value"])) + list(dict.fromkeys(names[table["kind"] == "claim"]))
     wide = (table.assign(name=names).groupby(keys + ["name"], dropna=False, sort=False)["value"].first()
             .unstack("name"))
