@@ -83,10 +83,7 @@ def test_period_doubling_curve_is_the_parabola_of_the_closed_form():
         assert locus.status is StopReason.BOUNDS
         b_ = _check_parabola(curve, locus, curve.coll)
         reached.append(b_[-1])
-        # the observed multipliers come from the factors of the corrector's last iterate (as AUTO's do),
-        # so they carry an error of the size of its last update: 1.6e-8 here, where the points are on
-        # the parabola to 1e-9
-        assert all(np.min(np.abs(o["multipliers"] + 1)) < 1e-7 for o in locus.observations)
+        assert all(np.min(np.abs(o["multipliers"] + 1)) < 1e-8 for o in locus.observations)
         assert locus.special == []  # no turn in b, no spurious branch point
     assert reached[0] > 0.4 and reached[1] < -0.3
 
