@@ -24,9 +24,8 @@ A problem is any object with
 * ``observe(u, t) -> dict`` of per-point data (e.g. multipliers) and ``tests(obs, t) -> dict`` of
   test-function values, whose sign changes :mod:`.events` turns into special points;
 * optionally ``stop(u, obs) -> (StopReason, str) | None`` (a status and a message to end the branch
-  there), ``adapt(u, t) -> (u, t)`` (mesh adaptation after a point is stored: the point and its
-  tangent moved onto the new mesh, from which the next step predicts), ``max_step(obs, t) -> float``
-  (a problem-specific step limit) and ``classify(kind, u, t, obs) -> PointKind | None``;
+  there), ``adapt(u, t) -> (u, t)`` (mesh adaptation), ``max_step(obs, t) -> float`` (a
+  problem-specific step limit) and ``classify(kind, u, t, obs) -> PointKind | None``;
 * for the helpers of :mod:`.switching` and :mod:`.restart`: ``jacobian(u)`` (branch switching) and,
   for a discretised problem, ``mesh_state()`` and ``on_mesh(mesh)`` (the problem on a stored point's
   mesh: itself, or a copy, never re-meshed in place).
@@ -43,7 +42,7 @@ import enum
 import math
 import numbers
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -54,13 +53,6 @@ from .corrector import SolveFailure, correct, correct_with_factors, tangent
 from .events import UserEvent
 
 __all__ = ["Settings", "Branch", "ConvergenceWarning", "StopReason", "correct_at", "continuation"]
-
-
-#: The trial points that locate a special point are corrected to ``Settings.tol`` times this factor:
-#: their tangent and multipliers then come from a Jacobian within about ``Settings.tol`` of the
-#: converged point, as the last update is (at a fold of cycles the double multiplier 1 splits by
-#: about the square root of that Jacobian's error).
-LOCATE_TOL_FACTOR = 1e-4
 
 
 class ConvergenceWarning(RuntimeWarning):
@@ -111,12 +103,7 @@ class Settings:
     max_steps : int
         Number of continuation steps before the branch ends with :attr:`StopReason.MAX_STEPS`.
     tol : float
-        Newton tolerance: the estimated error of the accepted point, relative to ``1 + |u|_inf``.
-        After the first iteration the error left by an update ``du_k`` is estimated from the
-        contraction of the updates as ``|du_k|^2 / |du_{k-1}|`` (quadratic convergence; a slowly
-        converging corrector, e.g. next to a branch point, is held to about ``|du_k|``), so the
-        iteration that would only confirm convergence and a residual after it are not computed.
-        The factors kept for the tangent and the multipliers are those of the iterate before.
+        Newton tolerance on the update (relative to ``1 + |u|_inf``) and on the residual.
     max_iter : int
         Newton iterations per corrector; more means a failed step.
     bounds : (float, float)
@@ -254,7 +241,6 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
     obs = _events.observe(problem, u, t, lu, settings.events)
     _append(problem, branch, u, t, obs)
     ds = settings.ds
-    locating = replace(settings, tol=settings.tol * LOCATE_TOL_FACTOR)
     bar = tqdm(total=settings.max_steps, disable=not settings.progress, desc="continuation", leave=False)
     try:
         for step in range(1, settings.max_steps + 1):
@@ -273,7 +259,7 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
                                 f"step below ds_min at parameter {u[problem.mu_index]:.6g}: {why}")
                 ds /= 2
             obs_new = _events.observe(problem, u_new, t_new, lu, settings.events)
-            found = _events.locate(problem, u, t, obs, u_new, t_new, obs_new, ds, locating,
+            found = _events.locate(problem, u, t, obs, u_new, t_new, obs_new, ds, settings,
                                    index=len(branch.points) - 1)
             stop_at = _stop_event(found, settings)
             if stop_at is not None:
@@ -284,9 +270,9 @@ def continuation(problem, u0: np.ndarray, t0: np.ndarray, settings: Settings = S
             branch.special += found
             u, t, obs = u_new, t_new, obs_new
             problem.accept(u, t)
-            _append(problem, branch, u, t, obs)
             if settings.adapt_every and step % settings.adapt_every == 0 and hasattr(problem, "adapt"):
-                u, t = problem.adapt(u, t)  # the next step's predictor, on the new mesh
+                u, t = problem.adapt(u, t)
+            _append(problem, branch, u, t, obs)
             bar.update(1)
             bar.set_postfix(par=f"{u[problem.mu_index]:.5g}")
             mu = u[problem.mu_index]

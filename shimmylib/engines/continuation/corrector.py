@@ -25,8 +25,7 @@ __all__ = ["NewtonSettings", "SolveFailure", "bordered_factors", "correct", "cor
 class NewtonSettings(Protocol):
     """What the corrector reads of its settings (:class:`.arclength.Settings` has both)."""
 
-    #: Newton tolerance: the estimated error of the accepted point, relative to ``1 + |u|_inf``
-    #: (see :attr:`.arclength.Settings.tol`).
+    #: Newton tolerance on the update (relative to ``1 + |u|_inf``) and on the residual.
     tol: float
     #: Newton iterations before the corrector gives up.
     max_iter: int
@@ -108,9 +107,7 @@ def correct(problem, u_pred: np.ndarray, direction: np.ndarray, settings: Newton
             ) -> tuple[np.ndarray | None, int, str]:
     """Newton's method on ``G(u) = 0, <direction, u - u_pred>_w = 0``.
 
-    Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise;
-    ``iterations`` counts the iterations to an update below the tolerance, the last one only
-    estimated when the contraction of the updates accepts the point (:attr:`.arclength.Settings.tol`).
+    Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise.
     """
     return correct_with_factors(problem, u_pred, direction, settings)[:3]
 
@@ -126,7 +123,6 @@ def correct_with_factors(problem, u_pred: np.ndarray, direction: np.ndarray, set
 
 
 def _newton(problem, u, u_pred, row, settings):
-    previous = None  # the last update's size, relative to 1 + |u|_inf
     for it in range(1, settings.max_iter + 1):
         try:
             G = np.append(problem.residual(u), row @ (u - u_pred))
@@ -140,12 +136,10 @@ def _newton(problem, u, u_pred, row, settings):
         except (RuntimeError, SolveFailure) as err:  # exactly singular matrix, failed inner solve
             return None, it, f"Jacobian failed ({err})", None
         u = u + du
-        step = float(np.max(np.abs(du))) / (1 + float(np.max(np.abs(u))))
-        if step <= settings.tol:
-            return u, it, "", lu
-        if previous is not None and step * step <= settings.tol * previous:  # the next update's estimate
-            return u, it + 1, "", lu  # counted, as the step control reads the iterations to convergence
-        previous = step
+        if np.max(np.abs(du)) <= settings.tol * (1 + np.max(np.abs(u))):
+            res = np.max(np.abs(problem.residual(u)))
+            if res <= max(settings.tol * 1e3, 1e-8):
+                return u, it, "", lu
     return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations", None
 
 

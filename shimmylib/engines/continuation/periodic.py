@@ -198,9 +198,8 @@ class PeriodicOrbitProblem:
     def adapt(self, u, t):
         """Move the point and its tangent onto a mesh that equidistributes the error estimate.
 
-        Both are interpolated from their piecewise polynomials on the old mesh, as AUTO-07p does:
-        nothing is solved here (the point is stored on the old mesh first), the next step's corrector
-        solves the equations on the new mesh. The phase reference moves to the interpolated orbit.
+        The moved point is corrected on the new mesh (phase reference: the moved point itself) and
+        the tangent recomputed there; if the correction fails the old mesh is kept.
         """
         coll = self.coll
         old = coll.mesh.copy()
@@ -208,7 +207,14 @@ class PeriodicOrbitProblem:
         u_new = coll.remesh(u, coll.adapted_mesh(u))
         t_new = np.concatenate([coll.interpolate(t[:k].reshape(coll.n_nodes, coll.n), old).ravel(), t[k:]])
         coll.set_reference(u_new)  # the phase reference on the new mesh's collocation points
-        return u_new, t_new / math.sqrt(coll.weights @ t_new**2)
+        u_fix, _, _, lu = correct_with_factors(self, u_new, t_new, Settings())
+        if u_fix is None:
+            coll.set_mesh(old)
+            coll.set_reference(u)
+            return u, t
+        t_fix = tangent(self, u_fix, t_new, lu)[0]  # the corrector's last factors, as on the branch
+        coll.set_reference(u_fix)
+        return u_fix, t_fix
 
 
 def _component(field: Field, component) -> int | Callable[[np.ndarray], float]:
