@@ -143,6 +143,10 @@ class Collocation:
         self.rotation = _rotation_vector(field, rotations)  # x(1) - x(0), (n,)
         self._phase_offset = 0.0  # int <x_ref, x_ref'>, nonzero only for a rotation
         self.gauss, self.gw, self.L, self.D = lagrange_matrices(self.ncol)
+        self._LD = np.vstack([self.L, self.D])  # values and derivatives at the Gauss points
+        #: the nodes of every interval, (ntst, ncol + 1), and node by interval, (ncol + 1, ntst)
+        self._node_index = np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)
+        self._nodes_by_position = np.ascontiguousarray(self._node_index.T)
         self.set_mesh(np.linspace(0.0, 1.0, ntst + 1) if mesh is None else mesh)
         self.reference: Array | None = None  # x_ref' at the collocation points, (ntst, ncol, n)
 
@@ -177,6 +181,7 @@ class Collocation:
         self._last_factor: tuple[Array, Array, CondensedLU] | None = None  # (u, par, factors)
         self._last_f: tuple[bytes, Array] | None = None  # (key, f at the Gauss points)
         self._last_linearisation: tuple[bytes, tuple[Array, float, Array, Array]] | None = None
+        self._last_phase_row: tuple[Array, Array, Array] | None = None  # (reference, mesh, row)
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
         """``(X of shape (n_nodes, n), T, full parameter vector)`` from an unknown vector."""
@@ -191,13 +196,18 @@ class Collocation:
 
     def _interval_nodes(self, X: Array) -> Array:
         """Node values grouped by interval: ``(ntst, ncol + 1, n)``."""
-        idx = np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)
-        return X[idx]
+        return X[self._node_index]
+
+    def _on_intervals(self, M: Array, X: Array) -> Array:
+        """``M`` (shape ``(k, ncol + 1)``) applied to the nodes of every interval, as one matrix
+        product over all intervals: ``(ntst, k, n)`` (a transposed view)."""
+        Y = M @ X[self._nodes_by_position].reshape(self.ncol + 1, -1)
+        return Y.reshape(M.shape[0], self.ntst, self.n).transpose(1, 0, 2)
 
     def at_gauss(self, X: Array) -> tuple[Array, Array]:
         """Values and tau-derivatives at the collocation points, each ``(ntst, ncol, n)``."""
-        Xi = self._interval_nodes(X)
-        return self.L @ Xi, (self.D @ Xi) / self.h[:, None, None]
+        Y = self._on_intervals(self._LD, X)
+        return Y[:, : self.ncol], Y[:, self.ncol:] / self.h[:, None, None]
 
     # ------------------------------------------------------------------ equations
     @property
@@ -320,7 +330,16 @@ class Collocation:
 
     def _phase_row(self) -> Array:
         """Derivative of the phase condition with respect to the node values, ``(n * n_nodes,)``:
-        ``d/dX`` of ``sum_i h_i sum_c w_c <x(tau_ic), ref_ic>``."""
+        ``d/dX`` of ``sum_i h_i sum_c w_c <x(tau_ic), ref_ic>``; kept for the reference and mesh it
+        was made for (every Newton matrix of a step shares it)."""
+        ref, mesh = self._ref(), self.mesh
+        last = self._last_phase_row
+        if last is None or last[0] is not ref or last[1] is not mesh:
+            self._last_phase_row = (ref, mesh, self._make_phase_row())
+        return self._last_phase_row[2]
+
+    def _make_phase_row(self) -> Array:
+        """:meth:`_phase_row`, computed."""
         coef = self.h[:, None, None] * (self.L.T @ (self.gw[:, None] * self._ref()))  # (ntst, ncol + 1, n)
         m, n = self.ncol, self.n
         row = np.zeros((self.n_nodes, n))
@@ -461,7 +480,7 @@ class Collocation:
         s = np.arange(per_interval) / per_interval
         tau = np.append((self.mesh[:-1, None] + self.h[:, None] * s).ravel(), 1.0)
         X = self.split(u)[0]
-        x = (_basis(self.ncol, s, 0) @ self._interval_nodes(X)).reshape(-1, self.n)  # the same s in every interval
+        x = self._on_intervals(_basis(self.ncol, s, 0), X).reshape(-1, self.n)  # the same s in every interval
         return tau, np.concatenate([x, X[-1:]]).T
 
     def maximum(self, u: Array, component: int = 0, absolute: bool = True) -> float:
