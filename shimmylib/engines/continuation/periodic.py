@@ -24,7 +24,7 @@ import numpy as np
 
 from . import floquet
 from .arclength import Branch, Settings, StopReason, continuation
-from .corrector import correct
+from .corrector import correct, correct_with_factors, tangent
 from .collocation import Collocation
 from .events import signed_smallest_factor
 from .events import PointKind, SpecialPoint
