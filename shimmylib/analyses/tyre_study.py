@@ -1096,6 +1096,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         the conclusion does not apply), ``verdict`` (a key of :data:`VERDICTS`), ``numbers`` (str)
         and ``cell`` (the table's text).
 
+    Notes
+    -----
     Rules: (1) the set of stable speeds grows greatly: where the best absorber leaves the wheel stable
     above a finite ``v_max``, that ``v_max`` is at most half the wheel's own; where the wheel is
     unstable for good above its onset with and without the absorber (``v_max`` inf), the absorber at

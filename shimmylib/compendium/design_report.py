@@ -17,7 +17,7 @@ import matplotlib
 from ..analyses import robust
 from ..analyses.robust_file import DesignFile, load, to_toml
 from ..analyses.robust_store import encode
-from .cache import atomic_write_text
+from ..engines.storage import atomic_write_text
 
 __all__ = ["report", "run", "add_subcommand", "command"]
 

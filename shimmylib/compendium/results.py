@@ -42,22 +42,31 @@ def results_dir() -> Path:
 class Claim:
     """One statement of the paper (or of ours), checked.
 
-    Fields
-    ------
-    section : the paper's section the claim belongs to (``"4.1"``), or any label for claims beyond it.
-    quantity : what is compared, unique within a notebook (recording the same quantity again replaces it).
-    paper, ours : the paper's value and ours; numbers, or text for a qualitative claim.
-    rel_tol, abs_tol : agreement as in :func:`math.isclose` when both values are numbers.
-    agrees : an explicit verdict (from a computed test); required when a value is not a number.
-    note : what we found and where the evidence is; the reproduction page shows it as a footnote.
-    beyond_paper : a result the paper does not state (another tyre model, a wider range). ``paper`` is
+    Attributes
+    ----------
+    section
+        The paper's section the claim belongs to (``"4.1"``), or any label for claims beyond it.
+    quantity
+        What is compared, unique within a notebook (recording the same quantity again replaces it).
+    paper, ours
+        The paper's value and ours; numbers, or text for a qualitative claim.
+    rel_tol, abs_tol
+        Agreement as in :func:`math.isclose` when both values are numbers.
+    agrees
+        An explicit verdict (from a computed test); required when a value is not a number.
+    note
+        What we found and where the evidence is; the reproduction page shows it as a footnote.
+    beyond_paper
+        A result the paper does not state (another tyre model, a wider range). ``paper`` is
         then None, or a number of the paper given for comparison. Such claims are tallied on their
         own, never as agreements or differences with the paper; ``agrees``, if given, is the verdict
         of our own test, and with ``paper`` None and no ``agrees`` there is no verdict (None).
-    check : a diagnostic of ours, not a statement of the paper: the explanation of a difference (a
+    check
+        A diagnostic of ours, not a statement of the paper: the explanation of a difference (a
         model variant that reproduces the paper's number) or a cross-check between two methods. Shown
         apart as a check and never counted as an agreement.
-    cause : the key of the cause (in :data:`shimmylib.compendium.reproduction.CAUSES`) this claim is
+    cause
+        The key of the cause (in :data:`shimmylib.compendium.reproduction.CAUSES`) this claim is
         filed under on the reproduction page when it differs, or, for a ``check``, the cause it
         explains; empty for none (a difference is then shown as "cause not filed"). The recording call
         is the only place that files a claim; the page refuses a key that ``CAUSES`` lacks.
