@@ -474,7 +474,7 @@ class LocusCurve:
     kind : str
         'LPC' (folds of cycles) or 'NS' (Neimark-Sacker points).
     V, k_nl, amplitude, period : ndarray (K,)
-        Along the curve; amplitude is max |psi| of the cycle (rad), period in s.
+        Along the curve; amplitude is max ``|psi|`` of the cycle (rad), period in s.
     turns : list of (float, float)
         The located points ``(V, k_nl)`` where the curve turns back in k_nl.
     status : StopReason

@@ -354,7 +354,7 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
     dict of ndarray
         Per grid speed (flattened over the softenings): ``k_nl``, ``V``, ``lo``, ``hi`` (its cell;
         empty for a probe), ``up``, ``down`` (kinds; ``""`` for a direction not run), ``amplitude``
-        (largest max |psi| of a torus there, NaN if none).
+        (largest max ``|psi|`` of a torus there, NaN if none).
         Per softening (``k``-prefixed, one entry each): ``k_k_nl``, ``k_width`` (total width of the
         quasiperiodic cells), ``k_stable`` (their part where ``x = 0`` is linearly stable),
         ``k_undecided`` (cells with no torus but an undecided run), ``k_undecided_stable``,

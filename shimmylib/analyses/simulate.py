@@ -245,7 +245,7 @@ def classify(p: Params, V: float, x0: ArrayLike, settings: str | ClassifySetting
     -------
     Attractor
         ``kind`` in ``('equilibrium', 'periodic', 'quasiperiodic', 'chaotic', 'divergent',
-        'undecided')``; ``amplitude`` = max |psi| (rad) on the attractor; ``period`` (s) if periodic;
+        'undecided')``; ``amplitude`` = max ``|psi|`` (rad) on the attractor; ``period`` (s) if periodic;
         ``frequencies`` (Hz); ``reason``; evidence. The section is :data:`PSI_SECTION`.
     """
     return classify_attractor(shimmy_flow(p, V), _state(p, x0), PSI_SECTION, _settings(settings), observable=0)
@@ -311,7 +311,7 @@ def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | Class
     dict of ndarray, each shape ``(len(V),)``
         ``V``; ``kind`` (str); ``status`` (str, the integration verdict: ``"completed"`` unless a run
         diverged, ran out of budget or failed; see :class:`~shimmylib.engines.dynamics.Status`);
-        ``amplitude`` (max |psi|, rad); ``period`` (s, NaN unless periodic); ``f_1``, ``f_2`` (Hz; NaN
+        ``amplitude`` (max ``|psi|``, rad); ``period`` (s, NaN unless periodic); ``f_1``, ``f_2`` (Hz; NaN
         where not defined); ``lyapunov`` (1/s, NaN where not computed); ``x_end`` has shape
         ``(len(V), n)``.
     """
@@ -388,7 +388,7 @@ def periodic_orbit(p: Params, V: float, x_guess: ArrayLike, *, t_min: float = 0.
 
     Stable and unstable cycles alike; ``t_min`` / ``t_max`` (s) bracket the return time (the cycle
     period is about 1.8 s for the tuned absorber). See
-    :func:`shimmylib.engines.dynamics.shoot_periodic_orbit`; ``amplitude`` is max |psi| (rad).
+    :func:`shimmylib.engines.dynamics.shoot_periodic_orbit`; ``amplitude`` is max ``|psi|`` (rad).
     ``0 < t_min < t_max`` finite and ``tol`` in ``(0, 1e-3]`` (errors name them).
     """
     t_min, t_max = _positive("t_min", t_min), _positive("t_max", t_max)
@@ -427,7 +427,7 @@ def cycle_branch(p: Params, V: ArrayLike, x_start: ArrayLike, progress: bool = T
     Returns
     -------
     dict of ndarray, each shape ``(len(V),)``
-        ``V``; ``converged`` (bool); ``amplitude`` (max |psi|, rad); ``period`` (s); ``mu_max``
+        ``V``; ``converged`` (bool); ``amplitude`` (max ``|psi|``, rad); ``period`` (s); ``mu_max``
         (largest modulus of the non-trivial Floquet multipliers); ``mu_complex`` (bool: that
         multiplier is one of a complex pair, as at a Neimark-Sacker bifurcation); ``stable``
         (bool: ``mu_max < 1``); ``x`` shape ``(len(V), n)``, the cycle's section point.
@@ -562,7 +562,7 @@ def unstable_cycle_amplitude(branch, V: float) -> float:
     """Amplitude of a continuation branch at ``V``, on its rising part from the Hopf point.
 
     ``branch`` has arrays ``V`` and ``amplitude`` (a :mod:`~shimmylib.analyses.limit_cycles` branch:
-    max |psi|, rad) starting at the Hopf point; the part used runs up to its first turn in ``V``
+    max ``|psi|``, rad) starting at the Hopf point; the part used runs up to its first turn in ``V``
     (a fold), where the cycle the tori surround lives. Linear interpolation there; NaN for a ``V``
     off that part.
     """

@@ -1079,15 +1079,21 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
                 quasi: dict | None = None) -> list[dict]:
     """Verdict and numbers of each of :data:`CONCLUSIONS` for each model, from the study's results.
 
-    Parameters (dicts by model name)
-    --------------------------------
-    own : unstable ranges without the absorber.
-    tunes : :func:`tuning_study` results (row 1 is the design tuning used below).
-    cycles : :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
-    lims : :func:`lim_study` results.
-    statics : :func:`static_study` results on each LIM map's ``k_nl`` (None: not computed).
-    quasi : ``(holds, numbers)`` of conclusion (4) by model (:func:`shimmylib.analyses.quasi.quasi_verdict`),
-        replacing the rule below where given.
+    Parameters
+    ----------
+    own : dict
+        By model name: the unstable ranges without the absorber.
+    tunes : dict
+        By model name: :func:`tuning_study` results (row 1 is the design tuning used below).
+    cycles : dict
+        By model name: :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
+    lims : dict
+        By model name: :func:`lim_study` results.
+    statics : dict or None
+        By model name: :func:`static_study` results on each LIM map's ``k_nl`` (None: not computed).
+    quasi : dict or None
+        By model name: ``(holds, numbers)`` of conclusion (4)
+        (:func:`shimmylib.analyses.quasi.quasi_verdict`), replacing the rule below where given.
 
     Returns
     -------

@@ -130,7 +130,7 @@ def _is_number(x) -> bool:
 
 
 def relative_difference(paper, ours) -> float:
-    """(ours - paper) / |paper| for two numbers; NaN if either is not a number or paper is 0."""
+    """``(ours - paper) / |paper|`` for two numbers; NaN if either is not a number or paper is 0."""
     if not (_is_number(paper) and _is_number(ours)) or paper == 0:
         return math.nan
     return (ours - paper) / abs(paper)

@@ -220,7 +220,7 @@ def hopf_neighbourhood_figure(branches: Mapping[float, object],
 
 def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, str] | None = None,
                 V_max: float | None = None, elev: float = 25, azim: float = -60):
-    """Fig. 8a: branches in (V, k_nl, max |psi|), with their folds and NS points and the loci.
+    """Fig. 8a: branches in (V, k_nl, max ``|psi|``), with their folds and NS points and the loci.
 
     Parameters
     ----------

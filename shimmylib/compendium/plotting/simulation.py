@@ -101,7 +101,7 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
                      unstable: Sequence[tuple[float, float]],
                      cycles: Mapping[float, Mapping[str, np.ndarray]] | None = None, V_max: float | None = None,
                      cycle_label: str = "cycle branch"):
-    """Largest |psi| on the attractors found by continuation by simulation, one panel per k_nl.
+    """Largest ``|psi|`` on the attractors found by continuation by simulation, one panel per k_nl.
 
     Panels go two to a row (:func:`~shimmylib.compendium.plotting.figure`), sharing the amplitude axis;
     the legend sits below them, or in the free slot of the last row when the number of panels is odd.
