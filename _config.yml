@@ -23,6 +23,7 @@ sphinx:
     landing_summary: book/_ext   # the landing page's tally, copied from the reproduction notebook's output
   config:
     html_show_copyright: false
+    html_domain_indices: false   # no Python module index page: the API reference is the index
     # the API reference, generated from the docstrings (numpydoc format, read by napoleon)
     autoapi_dirs: ["../shimmylib"]
     autoapi_root: api
