@@ -13,6 +13,3 @@ chapters:
 - file: notebooks/09_robust_design
 - file: notebooks/10_engines_auto_demos
 - file: notebooks/reproduction
-- file: api/shimmylib/index
-  sections:
-  - glob: api/shimmylib/**/index
