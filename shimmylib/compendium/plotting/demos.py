@@ -39,13 +39,13 @@ def demo_diagrams(runs: list) -> tuple:
 
 def comparison_table(rows: list) -> pd.DataFrame:
     """Our values beside the references: one row per value, significant digits that show the
-    difference, the reference's source and whether the two agree within the stated tolerance."""
+    difference, the reference with its source (exact, scipy or auto), the relative difference with
+    its tolerance, and whether the two agree within it."""
     def text(v) -> str:
-        return f"{v.real:.10g}{v.imag:+.10g}i" if isinstance(v, complex) else f"{float(v):.10g}"
+        return f"{v.real:.9g}{v.imag:+.9g}i" if isinstance(v, complex) else f"{float(v):.10g}"
 
     return pd.DataFrame({
-        "demo": [r.demo for r in rows], "quantity": [r.quantity for r in rows],
-        "ours": [text(r.ours) for r in rows], "reference": [text(r.reference.value) for r in rows],
-        "source": [r.reference.kind for r in rows],
-        "relative difference": [f"{r.relative_difference:.1e}" for r in rows],
-        "tolerance": [f"{r.rtol:.0e}" for r in rows], "agrees": ["yes" if r.agrees else "no" for r in rows]})
+        "quantity": [f"{r.demo}: {r.quantity}" for r in rows], "ours": [text(r.ours) for r in rows],
+        "reference": [f"{text(r.reference.value)} ({r.reference.kind})" for r in rows],
+        "difference (tolerance)": [f"{r.relative_difference:.0e} ({r.rtol:.0e})" for r in rows],
+        "agrees": ["yes" if r.agrees else "no" for r in rows]})
