@@ -47,5 +47,5 @@ def comparison_table(rows: list) -> pd.DataFrame:
     return pd.DataFrame({
         "quantity": [f"{r.demo}: {r.quantity}" for r in rows], "ours": [text(r.ours) for r in rows],
         "reference": [f"{text(r.reference.value)} ({r.reference.kind})" for r in rows],
-        "difference (tolerance)": [f"{r.relative_difference:.0e} ({r.rtol:.0e})" for r in rows],
-        "agrees": ["yes" if r.agrees else "no" for r in rows]})
+        "rel. diff. (tol.)": [f"{r.relative_difference:.0e} ({r.rtol:.0e})" for r in rows],
+        "agree": ["yes" if r.agrees else "no" for r in rows]})
