@@ -621,7 +621,8 @@ def build_small_book(dest: Path, execute: list[str] | None = None, repo: Path = 
     """Build a copy of the book into ``dest``, a few chapters freshly executed; return its HTML root.
 
     Every chapter of ``book/_toc.yml`` is included: the chapters named in ``execute`` (stems; default:
-    the model page, the first chapter and ``reproduction``) are executed with papermill at ``quality = "test"`` (the
+    the model page and the first chapter; the committed reproduction page, whose cause anchors the
+    chapters' boxes link to, is kept) are executed with papermill at ``quality = "test"`` (the
     reproduction page last, so it shows their claims), the others enter as committed, with their
     stored outputs (what ``jupyter-book build book/`` publishes). The build runs
     ``jupyter-book build -W -n --keep-going`` as ``make book`` does.
@@ -633,7 +634,7 @@ def build_small_book(dest: Path, execute: list[str] | None = None, repo: Path = 
     (dest / "book" / "notebooks").mkdir()
     chapters = _toc_chapters(dest / "book" / "_toc.yml")
     if execute is None:
-        execute = chapters[:2] + [c for c in chapters if c == "reproduction"]
+        execute = chapters[:2]  # the committed reproduction page: it files every chapter's causes
     unknown = sorted(set(execute) - set(chapters))
     if unknown:
         raise ValueError(f"not chapters of the book: {unknown}; the toc lists {chapters}")
