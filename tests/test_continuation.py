@@ -39,7 +39,7 @@ def normal_form(c: float = 0.0) -> VectorField:
         return np.array([[g + X * X * gp - c * Y, X * Y * gp - w],
                          [X * Y * gp + w + c * X, g + Y * Y * gp]])
 
-    return VectorField(2, f, jac, lambda x, par, k: np.stack([x[0], x[1]]), params=("mu",), states=("x", "y"))
+    return VectorField(2, f, jac, lambda x, par, name: np.stack([x[0], x[1]]), params=("mu",), states=("x", "y"))
 
 
 def exact_radii(mu: float) -> list[float]:
@@ -155,7 +155,7 @@ def test_mesh_adaptation_reduces_the_error_of_a_nonuniform_orbit():
 
 def test_equilibrium_fold_and_branch_point_are_located():
     """x' = mu - x^2 folds at mu = 0; x' = mu x - x^2 has a branch point at mu = 0."""
-    fold = VectorField(1, lambda x, p: p[0] - x**2, lambda x, p: -2 * x[None], lambda x, p, k: np.ones_like(x),
+    fold = VectorField(1, lambda x, p: p[0] - x**2, lambda x, p: -2 * x[None], lambda x, p, name: np.ones_like(x),
                        params=("mu",))
     problem = EquilibriumProblem(fold, [1.0], "mu")
     br = continuation(problem, np.array([1.0, 1.0]), np.array([-1.0, -1.0]),
@@ -163,7 +163,7 @@ def test_equilibrium_fold_and_branch_point_are_located():
     lp = [s for s in br.special if s.kind == "LP"]
     assert len(lp) == 1 and abs(lp[0]["mu"]) < 1e-10 and abs(lp[0].u[0]) < 1e-5
     trans = VectorField(1, lambda x, p: p[0] * x - x**2, lambda x, p: (p[0] - 2 * x)[None],
-                        lambda x, p, k: x.copy(), params=("mu",))
+                        lambda x, p, name: x.copy(), params=("mu",))
     problem = EquilibriumProblem(trans, [-1.0], "mu")
     br = continuation(problem, np.array([0.0, -1.0]), np.array([0.0, 1.0]),
                       Settings(ds=0.13, ds_max=0.2, bounds=(-1.5, 1.0), max_steps=100))
@@ -294,7 +294,7 @@ def test_hopf_curve_ends_at_the_bogdanov_takens_point():
 
 def test_branch_switching_at_a_transcritical_point():
     """x' = mu x - x^2: from the branch x = 0 onto the branch x = mu at the branch point."""
-    field = VectorField(1, lambda x, p: p[0] * x - x**2, lambda x, p: (p[0] - 2 * x)[None], lambda x, p, k: x.copy(),
+    field = VectorField(1, lambda x, p: p[0] * x - x**2, lambda x, p: (p[0] - 2 * x)[None], lambda x, p, name: x.copy(),
                         params=("mu",))
     problem = EquilibriumProblem(field, [-1.0], "mu")
     br = continuation(problem, np.array([0.0, -1.0]), np.array([0.0, 1.0]),
@@ -329,7 +329,7 @@ def torus_system(beta: float = 0.3) -> VectorField:
                          [z, z, mu - w2 - 2 * p * p, -beta - 2 * p * q],
                          [z, z, beta - 2 * p * q, mu - w2 - 2 * q * q]])
 
-    return VectorField(4, f, jac, lambda s, par, k: np.stack([np.zeros_like(s[0]), np.zeros_like(s[0]), s[2], s[3]]),
+    return VectorField(4, f, jac, lambda s, par, name: np.stack([np.zeros_like(s[0]), np.zeros_like(s[0]), s[2], s[3]]),
                        params=("mu",))
 
 
@@ -377,7 +377,7 @@ def flip_system() -> VectorField:
                          [b * p, b * q, a + b * x, -0.5 + b * y],
                          [-b * q, b * p, 0.5 + b * y, a - b * x]])
 
-    def dpar(s, par, k):
+    def dpar(s, par, name):
         x, y, p, q = s
         return np.stack([0 * x, 0 * x, (p + x * p + y * q) / 2, (q + y * p - x * q) / 2])
 
@@ -404,8 +404,10 @@ def with_a_slaved_state(field: VectorField) -> VectorField:
         J[2] = [x[1], x[0], -np.ones_like(x[0])]
         return J
 
-    return VectorField(3, f, jac, lambda x, par, k: np.concatenate([field.dpar(x[:2], par, k), [np.zeros_like(x[0])]]),
-                       params=field.params)
+    def dpar(x, par, name):
+        return np.concatenate([field.dpar(x[:2], par, name), [np.zeros_like(x[0])]])
+
+    return VectorField(3, f, jac, dpar, params=field.params)
 
 
 @pytest.mark.parametrize("parameters, n_columns, n, ntst", [(True, 0, 2, 12), (False, 0, 2, 12), (False, 1, 2, 12),

@@ -125,7 +125,8 @@ def test_cycles_report_the_amplitude_of_a_named_state_and_refuse_a_position():
 
 
 def test_a_hand_written_field_names_its_parameters_and_states():
-    field = VectorField(1, lambda x_, p: p[0] - x_**2, lambda x_, p: -2 * x_[None], lambda x_, p, k: np.ones_like(x_),
+    field = VectorField(1, lambda x_, p: p[0] - x_**2, lambda x_, p: -2 * x_[None],
+                        lambda x_, p, name: np.ones_like(x_),
                         params=("a",), states=("x",))
     assert EquilibriumProblem(field, [1.0], "a").coordinates == {"a": 1}
     with pytest.raises(ValueError, match="params"):

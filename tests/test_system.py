@@ -26,8 +26,9 @@ def test_field_and_derivatives_of_the_hopf_normal_form_are_exact():
     jac = [[mu - r2 - 2 * x * x, -w - 2 * x * y], [w - 2 * x * y, mu - r2 - 2 * y * y]]
     assert np.allclose(HOPF.jac([x, y], [mu, w]), jac, rtol=1e-15)
     assert np.allclose(HOPF.dpar([x, y], [mu, w], "mu"), [x, y])
-    assert np.allclose(HOPF.dpar([x, y], [mu, w], 1), [-y, x])
+    assert np.allclose(HOPF.dpar([x, y], [mu, w], "omega"), [-y, x])
     assert np.allclose(HOPF.jac_dpar([x, y], [mu, w], "omega"), [[0, -1], [1, 0]])
+    assert np.allclose(HOPF.compiled("dpar_omega")(x, y, mu, w), [-y, x])  # a tensor of a parameter by name
     # f_0 = -x^3 - x y^2 + ...: d2 f_0/dx2 = -6x, d2 f_0/dxdy = -2y, d2 f_0/dy2 = -2x; d3 f_0/dx3 = -6
     h = HOPF.hess([x, y], [mu, w])
     assert np.allclose(h[0], [[-6 * x, -2 * y], [-2 * y, -2 * x]])
@@ -65,8 +66,11 @@ def test_the_wheel_system_matches_finite_differences_of_its_own_field():
     (lambda: from_sympy([], [MU], []), "at least one"),
     (lambda: HOPF.f([1.0, 2.0, 3.0], [0.1, 1.0]), "x must have shape"),
     (lambda: HOPF.f([1.0, 2.0], [0.1]), "par must hold 2 values"),
-    (lambda: HOPF.dpar([1.0, 2.0], [0.1, 1.0], "nu"), "unknown parameter 'nu'"),
-    (lambda: HOPF.dpar([1.0, 2.0], [0.1, 1.0], 2), "parameter index"),
+    (lambda: HOPF.dpar([1.0, 2.0], [0.1, 1.0], "nu"), "name: 'nu' is not a parameter"),
+    (lambda: HOPF.jac_dpar([1.0, 2.0], [0.1, 1.0], "nu"), "name: 'nu' is not a parameter"),
+    (lambda: HOPF.compiled("dpar_nu"), "what: 'nu' is not a parameter"),
+    (lambda: HOPF.compiled("dpar_0"), "what: '0' is not a parameter"),
+    (lambda: HOPF.compiled("gradient"), "what must be"),
     (lambda: HOPF.par({"mu": 1.0}), "missing parameter values"),
 ])
 def test_bad_input_is_refused_with_a_message_naming_it(call, message):

@@ -304,7 +304,7 @@ def eigenvalue_derivative(system: System, x: ArrayLike, par: Sequence[ArrayLike]
     -------
     ndarray, complex, shape (...)
     """
-    k = checks.named("k", k, system.params, "parameter")
+    checks.named("k", k, system.params, "parameter")
     x = np.asarray(x, dtype=float)
     shape = _batch_shape(system, x, par)
     A = _batch_last_to_first(system.jac(x, par), 2, shape)

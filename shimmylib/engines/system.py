@@ -77,6 +77,7 @@ from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import checks
 from .codegen import GENERATOR_VERSION, array_module_source, cached_field, flat_entries, generated, load_generated
 from .storage import atomic_write_text, cache_dir
 
@@ -228,17 +229,17 @@ class System:
         """Number of parameters."""
         return len(self.params)
 
-    def param_index(self, k: int | str) -> int:
-        """Position in ``par`` of parameter ``k``, given by name or by position (``0 <= k < self.k``);
-        :class:`ValueError` naming it if unknown or out of range."""
-        if isinstance(k, str):
-            try:
-                return self.params.index(k)
-            except ValueError:
-                raise ValueError(f"unknown parameter {k!r} of {self.name}; it has {list(self.params)}") from None
-        if not (isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 0 <= k < self.k):
-            raise ValueError(f"parameter index must be in 0..{self.k - 1} for {self.name}, got {k!r}")
-        return int(k)
+    def param_index(self, name: str) -> int:
+        """Position in ``par`` of the parameter called ``name`` (one of :attr:`params`).
+
+        Raises
+        ------
+        TypeError
+            If ``name`` is not a string (a position is not accepted), naming the argument.
+        ValueError
+            If the system has no parameter of that name, listing its parameters.
+        """
+        return checks.named("name", name, self.params, "parameter")
 
     def par(self, values: Mapping[str, ArrayLike]) -> list:
         """The parameter sequence from a mapping by name; every parameter must be given."""
@@ -383,11 +384,18 @@ class System:
         """The generated NumPy function of one tensor, for a caller that keeps it (a flow); a stale
         entry found later raises :class:`StaleModelError` instead of silently dropping it.
 
-        ``what`` names the tensor: ``"f"``, ``"jac"``, ``"hess"``, ``"d3"``, ``"dpar_<k>"`` or
-        ``"jacdpar_<k>"`` (``k`` a parameter's position). The function takes the ``n`` states and the
-        ``k`` parameters as separate arguments, ``g(*x, *par)``, and returns the tensor with the
-        broadcast shape as trailing axes (as :meth:`f`, :meth:`jac`, ... do).
+        ``what`` names the tensor: ``"f"``, ``"jac"``, ``"hess"``, ``"d3"``, ``"dpar_<name>"`` or
+        ``"jacdpar_<name>"`` (``name`` one of :attr:`params`, as :meth:`dpar` takes it). The function
+        takes the ``n`` states and the ``k`` parameters as separate arguments, ``g(*x, *par)``, and
+        returns the tensor with the broadcast shape as trailing axes (as :meth:`f`, :meth:`jac`, ...
+        do). :class:`ValueError` naming ``what`` for another tensor or an unknown parameter.
         """
+        kind, _, name = what.partition("_")
+        if kind in ("dpar", "jacdpar"):
+            what = f"{kind}_{checks.named('what', name, self.params, 'parameter')}"
+        elif what not in ("f", "jac", "hess", "d3"):
+            raise ValueError(f"what must be 'f', 'jac', 'hess', 'd3', 'dpar_<name>' or 'jacdpar_<name>', "
+                             f"got {what!r}")
         code = self._function(what)
         self._handed.add(what)
         return code
@@ -419,13 +427,18 @@ class System:
         """The Jacobian ``df_i/dx_j``; shape ``(n, n, ...)``."""
         return self._eval("jac", x, par)
 
-    def dpar(self, x: ArrayLike, par: Sequence[ArrayLike], k: int | str) -> np.ndarray:
-        """``df_i/dpar_k`` (``k`` an index or a parameter name); shape ``(n, ...)``."""
-        return self._eval(f"dpar_{self.param_index(k)}", x, par)
+    def dpar(self, x: ArrayLike, par: Sequence[ArrayLike], name: str) -> np.ndarray:
+        """``df_i/dpar_k`` for the parameter ``par_k`` called ``name``; shape ``(n, ...)``.
 
-    def jac_dpar(self, x: ArrayLike, par: Sequence[ArrayLike], k: int | str) -> np.ndarray:
-        """``d2 f_i / dx_j dpar_k``; shape ``(n, n, ...)``."""
-        return self._eval(f"jacdpar_{self.param_index(k)}", x, par)
+        A position is refused (:class:`TypeError`), an unknown name too (:class:`ValueError`), each
+        naming the argument ``name``.
+        """
+        return self._eval(f"dpar_{self.param_index(name)}", x, par)
+
+    def jac_dpar(self, x: ArrayLike, par: Sequence[ArrayLike], name: str) -> np.ndarray:
+        """``d2 f_i / dx_j dpar_k`` for the parameter ``par_k`` called ``name``; shape ``(n, n, ...)``;
+        errors as :meth:`dpar`."""
+        return self._eval(f"jacdpar_{self.param_index(name)}", x, par)
 
     def hess(self, x: ArrayLike, par: Sequence[ArrayLike]) -> np.ndarray:
         """Second derivatives ``d2 f_i / dx_j dx_k``; shape ``(n, n, n, ...)``."""

@@ -111,9 +111,9 @@ def pairing_gradient(coll: Collocation, hess: Callable, jac_dpar: Callable, z: n
     np.add.at(gX, nodes, node_grad)
     grad[: n * M] = gX.ravel()
     grad[coll.period_index] = -np.sum(wc * np.einsum("abK,bK->aK", J, vc))
-    for k, index in enumerate(coll.free_positions):
-        Jp = jac_dpar(flat, par, index)
-        fp = field.dpar(flat, par, index)
+    for k, name in enumerate(coll.free):
+        Jp = jac_dpar(flat, par, name)
+        fp = field.dpar(flat, par, name)
         grad[coll.period_index + 1 + k] = np.sum(-T * wc * np.einsum("abK,bK->aK", Jp, vc) - vT * wc * fp)
     return grad
 

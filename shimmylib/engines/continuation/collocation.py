@@ -134,7 +134,8 @@ class Collocation:
         if isinstance(free, str) or not isinstance(free, Sequence) or len(set(free)) != len(free):
             raise ValueError(f"free must be a sequence of distinct parameter names, got {free!r}")
         self.free = tuple(free)
-        #: the positions of the free parameters in ``par``, in the order of ``free``
+        #: the positions of the free parameters in ``par``, in the order of ``free`` (resolved once, to
+        #: read and write ``par``; the field is asked for derivatives by name)
         self.free_positions = [parameter_position(field, k) for k in self.free]
         self.n, self.ntst, self.ncol = field.n, int(ntst), int(ncol)
         self.rotation = _rotation_vector(field, rotations)  # x(1) - x(0), (n,)
@@ -271,7 +272,7 @@ class Collocation:
         flat = xc.reshape(-1, self.n).T
         J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
         dT = -self._f_at(xc, par)
-        dp = np.stack([-T * self.field.dpar(flat, par, k).T.reshape(xc.shape) for k in self.free_positions[:n_par]]) \
+        dp = np.stack([-T * self.field.dpar(flat, par, k).T.reshape(xc.shape) for k in self.free[:n_par]]) \
             if n_par else np.zeros((0,) + xc.shape)
         self._last_linearisation = (key, (J, T, dT, dp))
         return J, T, dT, dp

@@ -124,7 +124,7 @@ class EquilibriumProblem:
     def jacobian(self, u):
         x, par = self.split(u)
         return np.column_stack([self.field.jac(x[:, None], par)[:, :, 0],
-                                self.field.dpar(x[:, None], par, self._free)[:, 0]])
+                                self.field.dpar(x[:, None], par, self.free)[:, 0]])
 
     def accept(self, u, t):
         return None
@@ -174,8 +174,8 @@ class _TwoParameterCurve:
         xc = x[:, None]
         J = self.field.jac(xc, par)[:, :, 0]
         H = self.hess(xc, par)[..., 0]
-        fp = np.column_stack([self.field.dpar(xc, par, k)[:, 0] for k in self._free])
-        Jp = [self.jac_dpar(xc, par, k)[:, :, 0] for k in self._free]
+        fp = np.column_stack([self.field.dpar(xc, par, k)[:, 0] for k in self.free])
+        Jp = [self.jac_dpar(xc, par, k)[:, :, 0] for k in self.free]
         return J, H, fp, Jp
 
     def accept(self, z, t) -> None:

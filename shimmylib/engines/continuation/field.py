@@ -6,8 +6,11 @@ protocol for small test systems whose derivatives are typed directly.
 
 Conventions: ``x`` has shape ``(n, K)`` (``K`` points evaluated at once), ``par`` is the full parameter
 vector (1-D array, in the order of the field's ``params``). Every engine call names parameters and
-states (``free="mu"``, ``component="x"``); :func:`parameter_position` and :func:`state_position`
-turn a name into its position, or raise naming the argument.
+states (``free="mu"``, ``component="x"``), and so does the protocol: a derivative is asked for by the
+parameter's name (``dpar(x, par, "mu")``). Positions are the engines' own business: a problem
+resolves each name it is given to its position once, when it is built (:func:`parameter_position`,
+:func:`state_position`, which raise naming the argument), to read and write ``par`` and ``x``, and
+never hands a position to the field.
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ class Field(Protocol):
     Required: ``n``, ``states`` and ``params`` (the names, in the order of ``x`` and ``par``), ``f``,
     ``jac``, ``dpar``. The two-parameter problems (curves of folds and Hopf
     points of equilibria, folds of cycles) also need ``hess(x, par) -> (n, n, n, K)`` and
-    ``jac_dpar(x, par, k) -> (n, n, K)``; :func:`second_derivatives` returns them or says which is
-    missing.
+    ``jac_dpar(x, par, name) -> (n, n, K)``; :func:`second_derivatives` returns them or says which is
+    missing. Parameters are always given to the field by name (one of ``params``), never by position.
     """
 
     @property
@@ -53,8 +56,8 @@ class Field(Protocol):
     def jac(self, x: Array, par: Array) -> Array:
         """``df_i/dx_j``, shape ``(n, n, K)``."""
 
-    def dpar(self, x: Array, par: Array, k: int) -> Array:
-        """``df_i/dpar_k``, shape ``(n, K)``."""
+    def dpar(self, x: Array, par: Array, name: str) -> Array:
+        """``df_i/dpar_k`` for the parameter ``par_k`` called ``name``, shape ``(n, K)``."""
 
 
 @dataclass(frozen=True)
@@ -66,10 +69,11 @@ class VectorField:
     n : int
         Number of states.
     f, jac, dpar : callable
-        ``f(x, par) -> (n, K)``, ``jac(x, par) -> (n, n, K)``, ``dpar(x, par, k) -> (n, K)``.
+        ``f(x, par) -> (n, K)``, ``jac(x, par) -> (n, n, K)``, ``dpar(x, par, name) -> (n, K)``
+        (``name`` one of ``params``: the engines ask for a derivative by the parameter's name).
     hess, jac_dpar : callable, optional
-        ``hess(x, par) -> (n, n, n, K)`` (``d2 f_i / dx_j dx_k``) and ``jac_dpar(x, par, k) -> (n, n, K)``;
-        needed by the two-parameter problems only.
+        ``hess(x, par) -> (n, n, n, K)`` (``d2 f_i / dx_j dx_k``) and
+        ``jac_dpar(x, par, name) -> (n, n, K)``; needed by the two-parameter problems only.
     params : tuple of str
         Parameter names, in the order of ``par`` (engine calls choose parameters by these names).
     states : tuple of str
@@ -79,9 +83,9 @@ class VectorField:
     n: int
     f: Callable[[Array, Array], Array]
     jac: Callable[[Array, Array], Array]
-    dpar: Callable[[Array, Array, int], Array]
+    dpar: Callable[[Array, Array, str], Array]
     hess: Callable[[Array, Array], Array] | None = None
-    jac_dpar: Callable[[Array, Array, int], Array] | None = None
+    jac_dpar: Callable[[Array, Array, str], Array] | None = None
     params: tuple[str, ...] = ()
     states: tuple[str, ...] = ()
 
