@@ -1,6 +1,7 @@
 """Chapter 4's experiment (analyses.continuation_study) and texts (compendium.continuation_report), on
 constructed branches and loci and on the wheel without absorber."""
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from shimmylib import Params
 from shimmylib.analyses import continuation_study as study
 from shimmylib.analyses import hopf
+from shimmylib.analyses import limit_cycles as lc
 from shimmylib.compendium import continuation_report as report
 from shimmylib.compendium.results import Recorder
 from shimmylib.models import paper
@@ -87,8 +89,9 @@ def test_report_texts():
     table = report.unsafe_table({-0.1: [], 0.0: [(0.679, 0.7467), (5.4833, 8.8828)]}).data.splitlines()
     assert table[2:] == ["| -0.1 | none |", "| 0 | [0.679, 0.747], [5.483, 8.883] |"]
     assert "(this run)" in report.presets_table("book").data.splitlines()[3]
-    md = report.resolution_md({"ntst": 60, "ncol": 4, "ds_max": 0.3}, {"ntst": 100, "ncol": 5, "ds_max": 0.2},
-                              14, (-0.075, 0.0, 0.03)).data
+    book = lc.CyclePreset(ntst=60, ncol=4, ds=0.02, ds_max=0.3, max_steps=600, amplitude0=1e-3, adapt_every=5)
+    paper_preset = dataclasses.replace(book, ntst=100, ncol=5, ds_max=0.2)
+    md = report.resolution_md(book, paper_preset, 14, (-0.075, 0.0, 0.03)).data
     assert "60 mesh intervals with 4 points" in md and "3 values from $-0.075$ to $0.03$" in md
 
 

@@ -126,8 +126,10 @@ def test_preset_names_a_bad_quality():
     assert hopf.preset("book").n_samples > hopf.preset("test").n_samples
     with pytest.raises(ValueError, match="quality"):
         hopf.preset("fast")
-    with pytest.raises(ValueError, match="n_samples"):
+    with pytest.raises(TypeError, match="n_samples"):
         hopf.HopfPreset(n_samples=2.5)
+    with pytest.raises(ValueError, match="n_samples"):
+        hopf.HopfPreset(n_samples=1)
 
 
 def test_predicted_cycle_lies_on_the_side_given_by_the_normal_form():

@@ -17,7 +17,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..engines.checks import integer, positive
+from ..engines.presets import INTERVAL, POSITIVE, Checked, each, integer, setting
 from ..models.parameters import Params, check_params
 from . import hopf
 from . import limit_cycles as lc
@@ -27,7 +27,7 @@ __all__ = ["Criteria", "CRITERIA", "hopf_curves", "fig7_normal_forms", "WheelAlo
 
 
 @dataclass(frozen=True)
-class Criteria:
+class Criteria(Checked):
     """Settings of chapter 4's experiment that do not change with the quality.
 
     Raises
@@ -59,28 +59,17 @@ class Criteria:
         Largest max ``|psi|`` (rad) of the thin interval's branch.
     """
 
-    wheel_V_range: tuple[float, float] = (0.05, 120.0)
-    wheel_ds_max: float = 2.0
-    wheel_low_end: float = 1.5
-    wheel_high_start: float = 40.0
-    low_V: float = 5.0
-    high_V: float = 50.0
-    low_over_high: float = 3.0
-    fig7_windows: tuple[tuple[float, float], tuple[float, float]] = ((0.6, 0.95), (4.0, 7.5))
-    n_curve: int = 300
-    arrival_tolerance: float = 1e-3
-    thin_amplitude: float = 5e-3
-
-    def __post_init__(self) -> None:
-        """Refuse a setting out of range, naming it (ValueError; TypeError for a non-number)."""
-        integer("Criteria.n_curve", self.n_curve, 2)
-        for name in ("wheel_ds_max", "wheel_low_end", "wheel_high_start", "low_V", "high_V", "low_over_high",
-                     "arrival_tolerance", "thin_amplitude"):
-            positive(f"Criteria.{name}", getattr(self, name))
-        for name, spans in (("wheel_V_range", [self.wheel_V_range]), ("fig7_windows", self.fig7_windows)):
-            for lo, hi in spans:
-                if not positive(f"Criteria.{name}", lo) < positive(f"Criteria.{name}", hi):
-                    raise ValueError(f"Criteria.{name} must be intervals (lo, hi) with 0 < lo < hi, got {spans!r}")
+    wheel_V_range: tuple[float, float] = setting(INTERVAL, (0.05, 120.0))
+    wheel_ds_max: float = setting(POSITIVE, 2.0)
+    wheel_low_end: float = setting(POSITIVE, 1.5)
+    wheel_high_start: float = setting(POSITIVE, 40.0)
+    low_V: float = setting(POSITIVE, 5.0)
+    high_V: float = setting(POSITIVE, 50.0)
+    low_over_high: float = setting(POSITIVE, 3.0)
+    fig7_windows: tuple[tuple[float, float], tuple[float, float]] = setting(each(INTERVAL), ((0.6, 0.95), (4.0, 7.5)))
+    n_curve: int = setting(integer(2), 300)
+    arrival_tolerance: float = setting(POSITIVE, 1e-3)
+    thin_amplitude: float = setting(POSITIVE, 5e-3)
 
 
 #: The chapter's settings.

@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..engines.checks import choose
+from ..engines.presets import Checked, integer, setting
 from ..engines import checks
 from ..engines import normal_form as nf
 from ..engines.system import System, from_source
@@ -82,7 +83,7 @@ FROZEN_SIGMA_NOTE = ("Holding the relaxation length at sigma0 in the cubic terms
 
 
 @dataclass(frozen=True)
-class HopfPreset:
+class HopfPreset(Checked):
     """Resolution of the Hopf charts for one notebook quality.
 
     Attributes
@@ -91,11 +92,7 @@ class HopfPreset:
         Samples of the parameter (the trail e) along the stability boundary, at least 2.
     """
 
-    n_samples: int
-
-    def __post_init__(self) -> None:
-        if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, int) or self.n_samples < 2:
-            raise ValueError(f"n_samples must be an integer of at least 2, got {self.n_samples!r}")
+    n_samples: int = setting(integer(2))
 
 
 #: Resolution of the charts per notebook quality.

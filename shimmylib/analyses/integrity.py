@@ -28,21 +28,24 @@ from scipy import optimize
 from ..runtime.cache import cached_arrays
 from ..runtime.fanout import fan_out
 from ..engines.basins.lim import DynIn, LIMResult, Problem, RayBisection
+from ..engines.checks import choose
+from ..engines.presets import POSITIVE, Checked, integer, setting
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_params, check_velocity
 from ..models.wheel_model import named_parameters
 from ..models.wheels import SHIMMY_SPACE, SHIMMY_WEIGHTS
 from .stability import is_stable
 
-__all__ = ["Quality", "QUALITY",
+__all__ = ["Quality", "QUALITY", "preset",
            "parameter_vector", "shimmy_problem", "local_integrity_measure", "lim_grid", "grid_seed",
            "grid_arguments", "seed_grid", "static_equilibria"]
 
 
 
 @dataclass(frozen=True)
-class Quality:
-    """What a notebook's ``quality`` means for Fig. 10: grid size and estimator budget.
+class Quality(Checked):
+    """What a notebook's ``quality`` means for Fig. 10: grid size and estimator budget (every count at
+    least 1, ``t_final`` positive).
 
     Attributes
     ----------
@@ -56,13 +59,13 @@ class Quality:
         Ray estimator: directions and bisection steps.
     """
 
-    n_k_nl: int
-    n_V: int
-    n_runs: int
-    t_final: float
-    n_seeds: int
-    n_directions: int
-    n_bisect: int
+    n_k_nl: int = setting(integer(1))
+    n_V: int = setting(integer(1))
+    n_runs: int = setting(integer(1))
+    t_final: float = setting(POSITIVE)
+    n_seeds: int = setting(integer(1))
+    n_directions: int = setting(integer(1))
+    n_bisect: int = setting(integer(1))
 
     def dynin(self, **changes) -> DynIn:
         """The DynIn-compatible estimator at this budget (other settings as in the paper's DynIn set-up)."""
@@ -83,6 +86,16 @@ QUALITY: dict[str, Quality] = {
     "book": Quality(n_k_nl=21, n_V=15, n_runs=80, t_final=2000.0, n_seeds=1, n_directions=128, n_bisect=8),
     "paper": Quality(n_k_nl=21, n_V=15, n_runs=80, t_final=2000.0, n_seeds=3, n_directions=512, n_bisect=10),
 }
+
+
+def preset(quality: str) -> Quality:
+    """The :class:`Quality` of notebook ``quality`` (``"test"``, ``"book"`` or ``"paper"``); a
+    :class:`ValueError` naming a bad one.
+
+    >>> preset("book").n_runs
+    80
+    """
+    return choose(QUALITY, quality)
 
 
 def parameter_vector(p: Params, V: float) -> np.ndarray:

@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from ..engines.basins import batched
-from ..engines.checks import positive
+from ..engines.presets import FRACTION, POSITIVE, Checked, each, setting
 from ..engines.basins.lim import DynIn, LIMResult, RayBisection
 from ..models.parameters import Params, check_params
 from ..models.paper import FIG10_K_NL, FIG10_V
@@ -36,7 +36,7 @@ __all__ = ["Criteria", "CRITERIA", "Fig10Maps", "fig10_axes", "fig10_maps", "fin
 
 
 @dataclass(frozen=True)
-class Criteria:
+class Criteria(Checked):
     """The allowances with which the paper's statements are tested on the LIM maps.
 
     Raises
@@ -74,29 +74,17 @@ class Criteria:
         ``|k_nl|`` below which a value of the axis counts as the linear absorber.
     """
 
-    allowance: float = 0.05
-    fall_share: float = 0.5
-    t_final_fractions: tuple[float, ...] = (0.25, 0.5, 1.0)
-    far: float = 0.1
-    undecided_factor: float = 10.0
-    away_factor: float = 5.0
-    transient_fraction: float = 0.8
-    dt: float = 0.01
-    portrait_window: float = 20.0
-    periodic_span: float = 1e-3
-    zero_k_nl: float = 1e-12
-
-    def __post_init__(self) -> None:
-        """Refuse a setting out of range, naming it (ValueError; TypeError for a non-number)."""
-        for name in ("allowance", "fall_share", "transient_fraction"):
-            positive(f"Criteria.{name}", getattr(self, name), maximum=1.0)
-        for name in ("far", "undecided_factor", "away_factor", "dt", "portrait_window", "periodic_span",
-                     "zero_k_nl"):
-            positive(f"Criteria.{name}", getattr(self, name))
-        if not self.t_final_fractions:
-            raise ValueError("Criteria.t_final_fractions must not be empty")
-        for f in self.t_final_fractions:
-            positive("Criteria.t_final_fractions", f, maximum=1.0)
+    allowance: float = setting(FRACTION, 0.05)
+    fall_share: float = setting(FRACTION, 0.5)
+    t_final_fractions: tuple[float, ...] = setting(each(FRACTION), (0.25, 0.5, 1.0))
+    far: float = setting(POSITIVE, 0.1)
+    undecided_factor: float = setting(POSITIVE, 10.0)
+    away_factor: float = setting(POSITIVE, 5.0)
+    transient_fraction: float = setting(FRACTION, 0.8)
+    dt: float = setting(POSITIVE, 0.01)
+    portrait_window: float = setting(POSITIVE, 20.0)
+    periodic_span: float = setting(POSITIVE, 1e-3)
+    zero_k_nl: float = setting(POSITIVE, 1e-12)
 
 
 #: The chapter's allowances.

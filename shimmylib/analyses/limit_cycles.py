@@ -23,6 +23,7 @@ quality are in :data:`PRESETS`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -37,26 +38,74 @@ from ..engines.continuation import (Collocation, FoldCurveProblem, NSCurveProble
                                     start_from_samples)
 from ..engines import checks
 from ..engines.continuation.arclength import Branch
-from ..engines.continuation.branches import check_mesh
+from ..engines.continuation.branches import MAX_NCOL, MAX_NTST
+from ..engines.presets import POSITIVE, Checked, integer, positive, setting
 from ..engines.system import System
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_params, check_velocity
 from ..models.wheel_model import named_parameters
 from . import hopf, stability
 
-__all__ = ["PRESETS", "SWEEP_K_NL", "preset", "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
+__all__ = ["CyclePreset", "PRESETS", "MAX_AMPLITUDE0", "SWEEP_K_NL", "preset",
+           "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
            "LOCUS_KINDS", "LocusCurve", "Crossing", "cycles_from_hopf", "fold_curve", "ns_curve", "unsafe_ranges", "stable_spans", "SPAN_ENDS", "crossings",
            "crossing", "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus", "merge_intervals",
            "subtract_intervals", "total_length", "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
            "paper_fold_loci", "paper_ns_locus"]
 
-#: Discretisation and step control for each notebook quality. ``ntst``/``ncol``: mesh intervals and
-#: collocation points; ``ds``/``ds_max``: arclength steps; ``amplitude0``: max |psi| (rad) of the first
-#: cycle next to the Hopf point; ``adapt_every``: steps between mesh adaptations (0: never).
-PRESETS: dict[str, dict[str, Any]] = {
-    "test": dict(ntst=30, ncol=4, ds=0.02, ds_max=0.4, max_steps=300, amplitude0=2e-3, adapt_every=5),
-    "book": dict(ntst=60, ncol=4, ds=0.02, ds_max=0.3, max_steps=600, amplitude0=1e-3, adapt_every=5),
-    "paper": dict(ntst=100, ncol=5, ds=0.01, ds_max=0.2, max_steps=1500, amplitude0=5e-4, adapt_every=5),
+#: The largest ``amplitude0`` (max |psi| of the first cycle, rad): the normal form's small cycle.
+MAX_AMPLITUDE0 = 0.1
+
+
+@dataclass(frozen=True)
+class CyclePreset(Checked):
+    """Discretisation and step control of the cycle continuations for one notebook quality.
+
+    Raises
+    ------
+    TypeError
+        For a count that is not an integer, or a step that is not a real number, named.
+    ValueError
+        For a setting out of range, named: ``ntst`` and ``ncol`` as
+        :func:`~shimmylib.engines.continuation.branches.check_mesh`, ``max_steps >= 1``,
+        ``adapt_every >= 0``, ``ds``, ``ds_max`` and ``amplitude0`` finite and positive,
+        ``ds <= ds_max``, ``amplitude0 <= MAX_AMPLITUDE0``.
+
+    Attributes
+    ----------
+    ntst, ncol : int
+        Mesh intervals and collocation points per interval.
+    ds, ds_max : float
+        First and largest arclength step.
+    max_steps : int
+        Steps of a branch at the most.
+    amplitude0 : float
+        Max ``|psi|`` (rad) of the first cycle next to the Hopf point (a small one, from its normal
+        form).
+    adapt_every : int
+        Steps between mesh adaptations (0: never).
+    """
+
+    ntst: int = setting(integer(2, MAX_NTST))
+    ncol: int = setting(integer(1, MAX_NCOL))
+    ds: float = setting(POSITIVE)
+    ds_max: float = setting(POSITIVE)
+    max_steps: int = setting(integer(1, math.inf))
+    amplitude0: float = setting(positive(maximum=MAX_AMPLITUDE0))
+    adapt_every: int = setting(integer(0, math.inf))
+
+    def __post_init__(self) -> None:
+        """Each field's rule (naming it), then ``ds <= ds_max``."""
+        super().__post_init__()
+        if self.ds > self.ds_max:
+            raise ValueError(f"ds ({self.ds}) must not exceed ds_max ({self.ds_max})")
+
+
+#: The cycle continuations' settings per notebook quality.
+PRESETS: dict[str, CyclePreset] = {
+    "test": CyclePreset(ntst=30, ncol=4, ds=0.02, ds_max=0.4, max_steps=300, amplitude0=2e-3, adapt_every=5),
+    "book": CyclePreset(ntst=60, ncol=4, ds=0.02, ds_max=0.3, max_steps=600, amplitude0=1e-3, adapt_every=5),
+    "paper": CyclePreset(ntst=100, ncol=5, ds=0.01, ds_max=0.2, max_steps=1500, amplitude0=5e-4, adapt_every=5),
 }
 
 #: Extra k_nl values of the unsafe-range sweep per notebook quality (beyond the Fig. 8 values).
@@ -66,52 +115,25 @@ SWEEP_K_NL: dict[str, tuple[float, ...]] = {
     "paper": tuple(np.round(np.arange(-0.075, 0.0301, 0.0025), 5)),
 }
 
-_INTEGER_SETTINGS = {"ntst": 2, "ncol": 1, "max_steps": 1, "adapt_every": 0}  # name -> least value
-#: The largest ``amplitude0`` (max |psi| of the first cycle, rad): the normal form's small cycle.
-MAX_AMPLITUDE0 = 0.1
+def preset(quality: str) -> CyclePreset:
+    """The :class:`CyclePreset` of notebook ``quality`` (a key of :data:`PRESETS`); a
+    :class:`ValueError` naming a bad one.
 
-
-def preset(quality: str) -> dict[str, Any]:
-    """The settings of :data:`PRESETS` for ``quality`` (a copy), with a clear error for a bad name."""
-    return dict(choose(PRESETS, quality))
-
-
-def _settings(quality: str, overrides: dict[str, Any]) -> dict[str, Any]:
-    """:func:`preset` with ``overrides`` applied and every value checked.
-
-    Raises
-    ------
-    TypeError
-        For an override that is not a setting (a misspelt name, say) or an integer setting given a
-        non-integer.
-    ValueError
-        For a value out of range (``ds``, ``ds_max`` and ``amplitude0`` must be finite and positive,
-        ``ds <= ds_max``, ``amplitude0 <= MAX_AMPLITUDE0``; ``ntst`` and ``ncol`` as
-        :func:`~shimmylib.engines.continuation.branches.check_mesh`, ``max_steps >= 1``,
-        ``adapt_every >= 0``).
+    >>> preset("book").ntst
+    60
     """
+    return choose(PRESETS, quality)
+
+
+def _settings(quality: str, overrides: dict[str, Any]) -> CyclePreset:
+    """:func:`preset` with ``overrides`` replacing single settings, checked as :class:`CyclePreset`
+    checks them; a :class:`TypeError` names an override that is not a setting (a misspelt name)."""
     cfg = preset(quality)
-    unknown = sorted(set(overrides) - set(cfg))
+    names = [f.name for f in dataclasses.fields(cfg)]
+    unknown = sorted(set(overrides) - set(names))
     if unknown:
-        raise TypeError(f"unknown setting(s) {unknown}; the settings are {sorted(cfg)}")
-    cfg |= overrides
-    cfg["ntst"], cfg["ncol"] = check_mesh(cfg["ntst"], cfg["ncol"])
-    for name, value in cfg.items():
-        if name in _INTEGER_SETTINGS:
-            if not isinstance(value, numbers.Integral) or isinstance(value, bool):
-                raise TypeError(f"{name} must be an integer, got {value!r}")
-            if value < _INTEGER_SETTINGS[name]:
-                raise ValueError(f"{name} must be at least {_INTEGER_SETTINGS[name]}, got {value}")
-        elif not isinstance(value, numbers.Real) or isinstance(value, bool):
-            raise TypeError(f"{name} must be a real number, got {value!r}")
-        elif not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be finite and positive, got {value!r}")
-    if cfg["amplitude0"] > MAX_AMPLITUDE0:
-        raise ValueError(f"amplitude0 must be at most {MAX_AMPLITUDE0} rad (the first cycle is a small one next to "
-                         f"the Hopf point, from its normal form), got {cfg['amplitude0']!r}")
-    if cfg["ds"] > cfg["ds_max"]:
-        raise ValueError(f"ds ({cfg['ds']}) must not exceed ds_max ({cfg['ds_max']})")
-    return cfg
+        raise TypeError(f"unknown setting(s) {unknown}; the settings are {sorted(names)}")
+    return dataclasses.replace(cfg, **overrides)
 
 
 def engine_parameters(p: Params, V: float) -> tuple[System, np.ndarray]:
@@ -356,13 +378,13 @@ def cycles_from_hopf(p: Params, hopf_point: hopf.HopfPoint, V_range: tuple[float
     if not 0 < lo < hopf_point.V < hi:
         raise ValueError(f"V_range {V_range} must be positive and contain the Hopf point V = {hopf_point.V:.6g}")
     system, par = engine_parameters(p, hopf_point.V)
-    coll = Collocation(system, par, free=["V"], ntst=cfg["ntst"], ncol=cfg["ncol"])
+    coll = Collocation(system, par, free=["V"], ntst=cfg.ntst, ncol=cfg.ncol)
     gap = min([abs(h.V - hopf_point.V) for h in points if h.V != hopf_point.V] + [hopf_point.V])
     dV_max = min(0.02 * gap, 0.5 * (hopf_point.V - lo), 0.5 * (hi - hopf_point.V))
-    tau, x, T, V0, amp0 = _start_samples(p, hopf_point, cfg["amplitude0"], dV_max)
+    tau, x, T, V0, amp0 = _start_samples(p, hopf_point, cfg.amplitude0, dV_max)
     problem = PeriodicOrbitProblem(coll, component="psi", min_amplitude=0.5 * amp0)
-    settings = Settings(ds=cfg["ds"], ds_max=cfg["ds_max"], max_steps=cfg["max_steps"], bounds=(lo, hi),
-                        adapt_every=cfg["adapt_every"], progress=progress)
+    settings = Settings(ds=cfg.ds, ds_max=cfg.ds_max, max_steps=cfg.max_steps, bounds=(lo, hi),
+                        adapt_every=cfg.adapt_every, progress=progress)
     par[system.param_index("V")] = V0
     u0, direction = start_from_samples(problem, tau, x, T, par, np.zeros(p.n_states), settings)
     br = continue_orbits(problem, u0, direction, settings)
@@ -619,10 +641,10 @@ def fold_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], di
     cfg = _settings(quality, overrides)
     bounds = _check_range("k_nl_range", k_nl_range)
     coll = seed.collocation(p, free=("V", "k_nl"))
-    problem = FoldCurveProblem(coll, component="psi", min_amplitude=cfg["amplitude0"] * 5)
+    problem = FoldCurveProblem(coll, component="psi", min_amplitude=cfg.amplitude0 * 5)
     z0 = np.append(seed.u, p.absorber.k_nl)
     problem.initialise(z0)
-    settings = Settings(ds=cfg["ds"] / 4, ds_max=cfg["ds_max"] / 2, max_steps=cfg["max_steps"],
+    settings = Settings(ds=cfg.ds / 4, ds_max=cfg.ds_max / 2, max_steps=cfg.max_steps,
                         bounds=bounds, progress=progress)
     axis = np.zeros_like(z0)
     axis[coll.coordinates["k_nl"]] = float(_direction(direction))
@@ -645,7 +667,7 @@ def ns_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], dire
     bounds = _check_range("k_nl_range", k_nl_range)
     coll = seed.collocation(p)
     problem = _NSCurve(coll, seed.u, nu="k_nl", scale=(1.0, 0.01))
-    settings = Settings(ds=cfg["ds"], ds_max=cfg["ds_max"], max_steps=cfg["max_steps"], bounds=bounds,
+    settings = Settings(ds=cfg.ds, ds_max=cfg.ds_max, max_steps=cfg.max_steps, bounds=bounds,
                         progress=progress)
     br = continuation(problem, np.array([point.V, p.absorber.k_nl]),
                       np.array([0.0, float(_direction(direction))]), settings)

@@ -173,7 +173,7 @@ class LIMCheck:
 def lim_check(problem: DesignProblem, k_a: float, c_a: float, wheels: np.ndarray, quality: str) -> LIMCheck:
     """The LIM of ``x = 0`` at the constraint's speeds for the tuning at each of ``wheels`` (values of the
     uncertain parameters), with chapter 6's DynIn estimator at ``quality`` (seed 0), ``k_nl`` the nominal's."""
-    est = integrity.QUALITY[quality].dynin()
+    est = integrity.preset(quality).dynin()
     rows = []
     for theta in wheels:
         p = problem.tuned(k_a, c_a, theta)

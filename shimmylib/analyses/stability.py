@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..engines.checks import choose
+from ..engines.presets import Checked, integer, setting
 from ..engines.codegen import compile_array
 from ..models.towed_wheel import jacobian, parameter_values, symbolic_model, system
 from ..models.parameters import Params, check_params, check_velocities
@@ -629,8 +630,9 @@ def closed_form_deviation(p: Params, e: ArrayLike, lower: ArrayLike, upper: Arra
 
 
 @dataclass(frozen=True)
-class ChartResolution:
-    """Grid of the stability charts of the wheel (chapter 1) for one notebook quality.
+class ChartResolution(Checked):
+    """Grid of the stability charts of the wheel (chapter 1) for one notebook quality (every size at
+    least 2).
 
     Attributes
     ----------
@@ -642,14 +644,9 @@ class ChartResolution:
         Values of the parameter at which the exact boundaries are computed.
     """
 
-    n_param: int
-    n_V: int
-    n_boundary: int
-
-    def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            if isinstance(value, bool) or not isinstance(value, int) or value < 2:
-                raise ValueError(f"{name} must be an integer of at least 2, got {value!r}")
+    n_param: int = setting(integer(2))
+    n_V: int = setting(integer(2))
+    n_boundary: int = setting(integer(2))
 
 
 #: Grids of the stability charts for each notebook quality.

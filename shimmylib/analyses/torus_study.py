@@ -23,7 +23,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..engines.checks import integer, positive
+from ..engines.presets import POSITIVE, Checked, integer, setting
 from ..engines.dynamics import Attractor
 from ..models.parameters import Params, check_params
 from ..runtime.fanout import fan_out
@@ -37,7 +37,7 @@ __all__ = ["Criteria", "CRITERIA", "speed_sweeps", "first_stable_cycles", "shoot
 
 
 @dataclass(frozen=True)
-class Criteria:
+class Criteria(Checked):
     """Settings of chapter 5's checks that do not change with the quality.
 
     Raises
@@ -75,25 +75,18 @@ class Criteria:
         Classifier transients the probe spends at each velocity before its windows (-).
     """
 
-    ns_tolerance: float = 0.25
-    V_end_slack: float = 1e-9
-    fig9_digits: int = 1
-    n_beats: float = 4.0
-    n_section_beats: float = 10.0
-    dt_fig9: float = 0.02
-    n_zoom_returns: float = 8.0
-    section_tolerance: float = 1e-8
-    probe_inside: float = 2.0
-    probe_beyond: float = 0.25
-    probe_enlarge: float = 1.02
-    probe_transients: float = 3.0
-
-    def __post_init__(self) -> None:
-        """Refuse a setting out of range, naming it (ValueError; TypeError for a non-number)."""
-        integer("Criteria.fig9_digits", self.fig9_digits, 0, 15)
-        for name in ("ns_tolerance", "V_end_slack", "n_beats", "n_section_beats", "dt_fig9", "n_zoom_returns",
-                     "section_tolerance", "probe_inside", "probe_beyond", "probe_enlarge", "probe_transients"):
-            positive(f"Criteria.{name}", getattr(self, name))
+    ns_tolerance: float = setting(POSITIVE, 0.25)
+    V_end_slack: float = setting(POSITIVE, 1e-9)
+    fig9_digits: int = setting(integer(0, 15), 1)
+    n_beats: float = setting(POSITIVE, 4.0)
+    n_section_beats: float = setting(POSITIVE, 10.0)
+    dt_fig9: float = setting(POSITIVE, 0.02)
+    n_zoom_returns: float = setting(POSITIVE, 8.0)
+    section_tolerance: float = setting(POSITIVE, 1e-8)
+    probe_inside: float = setting(POSITIVE, 2.0)
+    probe_beyond: float = setting(POSITIVE, 0.25)
+    probe_enlarge: float = setting(POSITIVE, 1.02)
+    probe_transients: float = setting(POSITIVE, 3.0)
 
 
 #: The chapter's settings.

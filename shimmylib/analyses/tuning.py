@@ -44,6 +44,7 @@ from scipy.optimize import minimize
 
 from . import stability
 from ..engines.checks import choose
+from ..engines.presets import Checked, integer, setting
 from ..engines import checks
 from ..models.parameters import (Absorber, Params, check_params, damping_for_ratio, damping_ratio, frequency_ratio,
                                  stiffness_for_ratio)
@@ -57,8 +58,8 @@ __all__ = ["OBJECTIVES", "TuningPreset", "PRESETS", "preset", "ZOOM_SPAN", "MAP_
 OBJECTIVES: dict[str, int] = {"v_max": 1, "v_min": -1, "width": 1, "measure": 1}
 
 @dataclass(frozen=True)
-class TuningPreset:
-    """Resolution of the tuning chapter for one notebook quality.
+class TuningPreset(Checked):
+    """Resolution of the tuning chapter for one notebook quality (every size at least 2).
 
     Attributes
     ----------
@@ -72,16 +73,11 @@ class TuningPreset:
         Values of the second parameter of the stability charts (their boundaries are exact roots).
     """
 
-    n_k: int
-    n_c: int
-    n_zoom: int
-    n_V: int
-    n_chart: int
-
-    def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            if isinstance(value, bool) or not isinstance(value, int) or value < 2:
-                raise ValueError(f"{name} must be an integer of at least 2, got {value!r}")
+    n_k: int = setting(integer(2))
+    n_c: int = setting(integer(2))
+    n_zoom: int = setting(integer(2))
+    n_V: int = setting(integer(2))
+    n_chart: int = setting(integer(2))
 
 
 #: Resolutions for the notebook's ``quality`` parameter.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
 from typing import Mapping, Sequence
 
@@ -25,7 +26,7 @@ REASON_COLUMN = 72
 
 def presets_table(quality: str) -> BookTable:
     """The continuation presets (:data:`shimmylib.analyses.limit_cycles.PRESETS`), this run's marked."""
-    frame = pd.DataFrame.from_dict({q: lc.preset(q) for q in lc.PRESETS}, orient="index")
+    frame = pd.DataFrame.from_dict({q: dataclasses.asdict(lc.preset(q)) for q in lc.PRESETS}, orient="index")
     frame.index = pd.Index([f"{q} (this run)" if q == quality else q for q in frame.index], name="quality")
     return book_table(frame)
 
@@ -165,14 +166,14 @@ def summary_glue(wheel: WheelAlone, tuning: tuple[float, float], hopf_points: Se
     }
 
 
-def resolution_md(book: Mapping[str, float], paper_preset: Mapping[str, float], n_book_k: int,
+def resolution_md(book: lc.CyclePreset, paper_preset: lc.CyclePreset, n_book_k: int,
                   paper_k: Sequence[float]) -> Markdown:
     """The resolution note's description of the book and paper presets (``lc.preset``) and the
     unsafe-range sweeps (``n_book_k`` values at book quality, ``paper_k`` at paper quality)."""
     return Markdown(
-        f"At book quality the orbits are computed by collocation on {book['ntst']} mesh intervals with "
-        f"{book['ncol']} points each, with arclength steps up to {book['ds_max']:g} (paper quality: "
-        f"{paper_preset['ntst']} intervals of {paper_preset['ncol']} points, steps up to "
-        f"{paper_preset['ds_max']:g}); the unsafe ranges are drawn from branches for {n_book_k} values of "
+        f"At book quality the orbits are computed by collocation on {book.ntst} mesh intervals with "
+        f"{book.ncol} points each, with arclength steps up to {book.ds_max:g} (paper quality: "
+        f"{paper_preset.ntst} intervals of {paper_preset.ncol} points, steps up to "
+        f"{paper_preset.ds_max:g}); the unsafe ranges are drawn from branches for {n_book_k} values of "
         f"$k_\\mathrm{{nl}}$ (paper quality: {len(paper_k)} values from ${min(paper_k):g}$ to "
         f"${max(paper_k):g}$, finer branches).")

@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike
 from scipy.signal import find_peaks
 from scipy.spatial import cKDTree
 
+from ..presets import POSITIVE, Checked, integer, positive, setting
 from .flows import Budget, Flow, Status, Trajectory, integrate
 from .lyapunov import largest_lyapunov
 from .sections import Section, observed
@@ -131,7 +132,7 @@ def curve_test(points: np.ndarray, neighbours: int = 4) -> dict[str, float]:
 
 # --------------------------------------------------------------------------- classification
 @dataclass(frozen=True)
-class ClassifySettings:
+class ClassifySettings(Checked):
     """Numerical settings of :func:`classify_attractor` (times in the system's time unit).
 
     Attributes
@@ -154,7 +155,7 @@ class ClassifySettings:
     max_steps : int
         Step budget of each integration.
     bound : float
-        Escape box ``|x|_inf <= bound``; leaving it means divergence.
+        Escape box ``|x|_inf <= bound`` (may be infinite); leaving it means divergence.
     eq_tol : float
         Equilibrium: recorded states within ``eq_tol * max(1, |x_end|_inf)`` of the end state.
     periodic_tol : float
@@ -162,7 +163,8 @@ class ClassifySettings:
     max_returns : int
         Longest period tried, in section returns.
     min_points : int
-        Fewest section points needed for a quasiperiodic or chaotic verdict.
+        Fewest section points needed for a quasiperiodic or chaotic verdict (at least 16: the curve
+        test needs them).
     contraction : float
         A record whose last quarter spans less than ``contraction`` times its first quarter still
         contracts.
@@ -178,43 +180,35 @@ class ClassifySettings:
         Seed of the tangent vector.
     """
 
-    t_transient: float = 200.0
-    t_record: float = 200.0
-    t_lyap: float = 200.0
-    t_renorm: float = 1.0
+    t_transient: float = setting(POSITIVE, 200.0)
+    t_record: float = setting(POSITIVE, 200.0)
+    t_lyap: float = setting(POSITIVE, 200.0)
+    t_renorm: float = setting(POSITIVE, 1.0)
     lyap_rtol: float = 1e-6
     lyap_atol: float = 1e-8
-    dt_sample: float = 0.02
-    max_extensions: int = 3
+    dt_sample: float = setting(POSITIVE, 0.02)
+    max_extensions: int = setting(integer(0, math.inf), 3)
     method: str = "DOP853"
     rtol: float = 1e-8
     atol: float = 1e-10
-    bound: float = 1e3
+    bound: float = setting(positive(finite=False), 1e3)
     eq_tol: float = 1e-6
     periodic_tol: float = 1e-5
-    max_returns: int = 8
-    min_points: int = 32
+    max_returns: int = setting(integer(1, math.inf), 8)
+    min_points: int = setting(integer(16), 32)
     contraction: float = 0.95
     lyap_tol: float = 0.02
     curve_tol: float = 0.25
     min_turns: float = 2.0
     seed: int = 0
-    max_seconds: float = 600.0
-    max_steps: int = 1_000_000
+    max_seconds: float = setting(POSITIVE, 600.0)
+    max_steps: int = setting(integer(1, math.inf), 1_000_000)
 
     def __post_init__(self) -> None:
-        for name in ("t_transient", "t_record", "t_lyap", "t_renorm", "dt_sample", "max_seconds", "bound"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and value > 0 and (math.isfinite(value) or name == "bound")):
-                raise ValueError(f"ClassifySettings.{name} must be finite and positive, got {value!r}")
-        for name, least in (("max_extensions", 0), ("max_returns", 1), ("max_steps", 1)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= least):
-                raise ValueError(f"ClassifySettings.{name} must be an integer >= {least}, got {value!r}")
+        """Each field's rule (naming it), then: ``t_record`` holds at least 16 samples of ``dt_sample``."""
+        super().__post_init__()
         if self.dt_sample * 16 > self.t_record:
             raise ValueError("t_record must hold at least 16 samples of dt_sample")
-        if self.min_points < 16:
-            raise ValueError("min_points must be at least 16 (the curve test needs them)")
 
     def replace(self, **changes) -> "ClassifySettings":
         return dataclasses.replace(self, **changes)
