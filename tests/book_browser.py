@@ -595,6 +595,20 @@ def summary(report: dict[str, list[str]]) -> str:
 
 
 # --------------------------------------------------------------------------- a small book for `make test`
+def landing_contents(page: Path) -> dict[str, list[str]]:
+    """The table of contents printed on a built page (the landing page): ``{part caption: [hrefs]}``.
+
+    Read from the page's ``toctree-wrapper`` blocks, in order; a block without a caption is keyed ``""``.
+    """
+    html = Path(page).read_text(encoding="utf-8")
+    parts: dict[str, list[str]] = {}
+    for block in re.split(r'<div class="toctree-wrapper[^"]*">', html)[1:]:
+        block = block.split("</ul>", 1)[0]
+        caption = re.search(r'<span class="caption-text">(.*?)</span>', block)
+        parts[caption.group(1) if caption else ""] = re.findall(r'<a class="reference internal" href="([^"]+)"', block)
+    return parts
+
+
 def _toc_chapters(toc: Path) -> list[str]:
     """The ``notebooks/<stem>`` entries of a Jupyter Book ``_toc.yml``, in order."""
     import yaml

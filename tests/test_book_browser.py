@@ -245,6 +245,12 @@ def test_every_page_of_the_book_renders_cleanly(tmp_path_factory):
         f"  {page}: {p}" for page, problems in bad.items() for p in problems)
     for page in report:
         assert (shots / f"{Path(page).stem}.png").stat().st_size > 10_000  # a page, not a blank image
+    # the landing page lists the chapters by part, and the API reference as one entry, not its pages
+    parts = bb.landing_contents(html / "intro.html")
+    links = [href for hrefs in parts.values() for href in hrefs]
+    chapters = [f"notebooks/{stem}.html" for stem in bb._toc_chapters(ROOT / "book" / "_toc.yml")]
+    assert len(parts) >= 2 and set(chapters) <= set(links), parts
+    assert [href for href in links if href.startswith("api/")] == ["api/shimmylib/index.html"], parts
 
 
 # --------------------------------------------------------------------------- phone width
