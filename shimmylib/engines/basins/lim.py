@@ -186,6 +186,18 @@ class Problem:
             return self.system.jac(self.x_e, list(self.par))
         return self.system.jac(np.asarray(X, dtype=float), list(self.par))
 
+    @property
+    def linearly_stable(self) -> bool:
+        """Whether ``x_e`` is linearly asymptotically stable (every eigenvalue of the Jacobian there has a
+        negative real part): what the estimators require of a problem.
+
+        Raises
+        ------
+        ValueError
+            If the Jacobian at ``x_e`` is not finite.
+        """
+        return bool(np.max(np.linalg.eigvals(_linearisation(self)).real) < 0)
+
 
 def box_radius(space: PhaseSpace, x_e: ArrayLike | None = None) -> float:
     """Weighted distance from ``x_e`` (default: the origin) to the nearest face of the box.
@@ -243,7 +255,7 @@ def lyapunov_matrix(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
         If the Jacobian is not finite or the equilibrium is not linearly asymptotically stable.
     """
     A = _linearisation(problem)
-    if np.max(np.linalg.eigvals(A).real) >= 0:
+    if not problem.linearly_stable:
         raise ValueError("the equilibrium is not linearly asymptotically stable: its LIM is zero")
     P = linalg.solve_continuous_lyapunov(A.T, -np.diag(problem.space.weights))
     return A, 0.5 * (P + P.T)
