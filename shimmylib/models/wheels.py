@@ -16,6 +16,9 @@ import functools
 import math
 from typing import Callable
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from ..engines.basins.lim import PhaseSpace
 from . import brush_tyre as bt
 from . import rigid_wheel as rw
@@ -52,6 +55,20 @@ def paper_model() -> WheelModel:
                       limits=SHIMMY_LIMITS, jacobian_affine_in_V=True, l1_affine_in_k_nl=True)
 
 
+# The maps of the built-in models are module-level functions (or partials of them), so that a model
+# pickles (for a worker process of a LIM grid).
+def _patch_parameters(tyre_of: Callable[[Params], bt.BrushTyre], p: Params, V: ArrayLike) -> list:
+    return bt.parameters(p, tyre_of(p), V)
+
+
+def _rigid_parameters(p: Params, V: ArrayLike) -> list:
+    return rw.parameters(p, rw.RigidStrut.from_magic_formula(p), V)
+
+
+def _rigid_load(p: Params, x: np.ndarray, V: float) -> float:
+    return rw.friction_load(x, _rigid_parameters(p, V), rw.RigidStrut.from_magic_formula(p))
+
+
 def _patch_model(name: str, N: int, tyre_of: Callable[[Params], bt.BrushTyre], leading_edge: bool,
                  scheme: str) -> WheelModel:
     S = bt.system(N, absorber=True, leading_edge=leading_edge, scheme=scheme)
@@ -59,7 +76,7 @@ def _patch_model(name: str, N: int, tyre_of: Callable[[Params], bt.BrushTyre], l
     # deflections q (tyre radii) weighted like the paper's alpha' times a relaxation length
     w = _WHEEL[0] + _ABS[0] + (1.0,) * nq
     b = _WHEEL[1] + _ABS[1] + (1.0,) * nq
-    return WheelModel(name, S, lambda p, V: bt.parameters(p, tyre_of(p), V), w, b, exact_d3=False)
+    return WheelModel(name, S, functools.partial(_patch_parameters, tyre_of), w, b, exact_d3=False)
 
 
 def string_model(N: int, scheme: str = "upwind2") -> WheelModel:
@@ -74,12 +91,9 @@ def brush_model(N: int, scheme: str = "upwind2") -> WheelModel:
 
 def rigid_model() -> WheelModel:
     """The rigid wheel on a lateral strut ``k_y = C_fa / sigma0`` (5 states ``y, psi, psi_dot, phi, phi_dot``)."""
-    S = rw.system(True)
     w = (1.0,) + _WHEEL[0] + _ABS[0]
     b = (1.0,) + _WHEEL[1] + _ABS[1]
-    strut = rw.RigidStrut.from_magic_formula
-    par = lambda p, V: rw.parameters(p, strut(p), V)
-    return WheelModel("rigid", S, par, w, b, load=lambda p, x, V: rw.friction_load(x, par(p, V), strut(p)))
+    return WheelModel("rigid", rw.system(True), _rigid_parameters, w, b, load=_rigid_load)
 
 
 def model(name: str, N: int = 10) -> WheelModel:
