@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 
+from shimmylib.analyses import integrity
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models.paper import paper_params
@@ -53,7 +54,7 @@ def costs(m: WheelModel) -> dict[str, float]:
     lo, hi = ts.unstable_ranges(m, P, V_GRID)[0]
     hopf_V, V_lim = (hi, 1.05 * hi) if hi < float("inf") else (lo, 0.9 * lo)
     est = DynIn(n_runs=8, t_final=200.0)
-    warm = timed(lambda: ts.lim(m, P, V_lim, DynIn(n_runs=1, t_final=1.0)))
+    warm = timed(lambda: integrity.local_integrity_measure(P, V_lim, DynIn(n_runs=1, t_final=1.0), model=m))
     warm_nf = timed(lambda: ts.hopf_criticality(m, P, hopf_V))
     J = ts._jacobian_map(m, P)
     eig = lambda: np.linalg.eigvals(J(V_GRID))
@@ -65,7 +66,7 @@ def costs(m: WheelModel) -> dict[str, float]:
             "cycle branch": timed(lambda: ts.cycle_branch(m, P, hopf_V, (0.3, 40.0), ntst=20, max_steps=40,
                                                           ds_max=0.5)),
             "criticality (x10)": timed(lambda: [ts.hopf_criticality(m, P, hopf_V) for _ in range(10)]),
-            "LIM batch": timed(lambda: ts.lim(m, P, V_lim, est))}
+            "LIM batch": timed(lambda: integrity.local_integrity_measure(P, V_lim, est, model=m))}
 
 
 def main(Ns: list[int]) -> None:

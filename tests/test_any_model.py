@@ -1,5 +1,6 @@
 """Every paper question asked of a model defined only in SymPy here, and of the string tyre, through
-the same calls of :mod:`shimmylib.analyses.tyre_study` (issue 21: one interface, every analysis once).
+the same calls of :mod:`shimmylib.analyses.tyre_study` and :mod:`shimmylib.analyses.integrity` (issue 21: one
+interface, every analysis once).
 
 The SymPy model is a caster with the NLTVA on its yaw axis (``my wheel`` below): the tyre adds the
 speed-dependent negative damping ``-e V exp(-V / sigma0)`` and a Rayleigh damping
@@ -18,6 +19,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from shimmylib.analyses import integrity
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models import wheels
@@ -153,8 +155,8 @@ def test_the_cycle_branch_turns_at_a_fold_that_simulation_sees(ranges, branch):
 def test_lim_in_the_bistable_band_is_bounded_by_runs_that_simulation_confirms(branch):
     """The nearest start the LIM saw end on the stable cycle goes there in a direct simulation too,
     and the point at half the LIM on its ray returns."""
-    res = ts.lim(MY_WHEEL, P, 4.5, DynIn(n_runs=16, t_final=200.0), seed=1)
-    assert 0 < res.radius == res.upper_bound < ts.box_radius(MY_WHEEL) and not res.limited_by_box
+    res = integrity.local_integrity_measure(P, 4.5, DynIn(n_runs=16, t_final=200.0), seed=1, model=MY_WHEEL)
+    assert 0 < res.radius == res.upper_bound < integrity.box_radius(MY_WHEEL) and not res.limited_by_box
     w = np.asarray(MY_WHEEL.weights)
     d0 = np.sqrt(np.sum(w * res.x0**2, axis=1))
     cycling = ~res.returned & (res.d_end > 0.05)  # runs that end on the stable cycle
@@ -197,5 +199,5 @@ def test_string_tyre_criticality_cycles_and_lim(string_ranges):
     b = ts.cycle_branch(STRING, P, V_h, (V_h - 1.5, V_h + 0.5), ntst=10, max_steps=30)
     assert (c.l1 > 0) == (not b.stable[1]) and len(b.folds) == 1 and b.folds[0] < V_h
     assert ts.bistable_ranges(string_ranges, [b]) == [pytest.approx((b.folds[0], V_h), rel=1e-9)]
-    res = ts.lim(STRING, P, 5.0, DynIn(n_runs=4, t_final=50.0))
-    assert 0 < res.radius < ts.box_radius(STRING) and res.lower_bound <= res.radius
+    res = integrity.local_integrity_measure(P, 5.0, DynIn(n_runs=4, t_final=50.0), model=STRING)
+    assert 0 < res.radius < integrity.box_radius(STRING) and res.lower_bound <= res.radius

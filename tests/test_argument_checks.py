@@ -16,7 +16,7 @@ import sympy as sp
 import shimmylib
 from shimmylib import Absorber, Params
 from shimmylib.analyses import delay_stability as ds
-from shimmylib.analyses import hopf, limit_cycles, simulate, tuning, tyre_study as ts
+from shimmylib.analyses import hopf, integrity, limit_cycles, simulate, tuning, tyre_study as ts
 from shimmylib.engines import checks
 from shimmylib.engines.continuation import branches
 from shimmylib.engines.continuation.events import PointKind
@@ -123,7 +123,7 @@ def test_the_tyre_study_refuses_negative_and_string_speeds():
     with pytest.raises(ValueError, match="hopf_V"):
         ts.cycle_branch(RM, P, 3.0, (0.5, 2.0), max_steps=2)
     with pytest.raises(ValueError, match="V"):
-        ts.static_equilibria(RM, P, math.nan)
+        integrity.static_equilibria(P, math.nan, RM)
     with pytest.raises(TypeError, match="model"):
         ts.abscissa("rigid", P, 1.0)
     with pytest.raises(ValueError, match="p must have an absorber"):
@@ -147,8 +147,9 @@ def test_the_tyre_study_cycle_settings_are_checked(kwargs, name):
     (lambda: ts.static_study("paper", P, [-0.1, "x"], 1.0, "test"), "k_nl"),
     (lambda: ts.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], n_grid=1), "n_grid"),
     (lambda: ts.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], gamma=(2.0, 1.0)), "gamma"),
-    (lambda: ts.lim(wheels.paper_model(), P, 1.0, seed=-1), "seed"),
-    (lambda: ts.lim(wheels.paper_model(), P, 1.0, estimator="DynIn"), "estimator"),
+    (lambda: integrity.local_integrity_measure(P, 1.0, seed=-1, model=wheels.paper_model()), "seed"),
+    (lambda: integrity.local_integrity_measure(P, 1.0, estimator="DynIn"), "estimator"),
+    (lambda: integrity.static_equilibria(P, 1.0, model="rigid"), "model"),
     (lambda: ts.track_modes([1.0, 2.0], np.zeros((3, 2))), "lam"),
 ])
 def test_the_tyre_study_entry_points_name_their_bad_argument(call, name):

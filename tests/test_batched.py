@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from shimmylib.analyses.integrity import parameter_vector
 from shimmylib.engines.basins.batched import (CERTIFIED, CONVERGED, ESCAPED, PREDICTED, STATUS_NAMES, UNDECIDED,
                                               LinearRegime, Outcome, StopRules, integrate)
 from shimmylib.engines.codegen import compile_field
 from shimmylib.models import towed_wheel as model
+from shimmylib.models import wheels
 from shimmylib.models.paper import paper_params
 
 X = sp.symbols("x0:3")
@@ -31,7 +31,7 @@ def test_generated_shimmy_field_equals_model_vector_field():
     for k_nl, V in ((0.0, 0.5), (-0.07, 6.0), (0.03, 12.0)):
         p = paper_params(k_nl=k_nl)
         for x in rng.normal(scale=0.4, size=(5, 5)):
-            model.numba_field(5)(x, parameter_vector(p, V), out)
+            model.numba_field(5)(x, np.array(wheels.paper_model().par(p, V), dtype=float), out)
             np.testing.assert_allclose(out, model.vector_field(x, V, p), rtol=1e-13, atol=1e-13)
 
 

@@ -64,18 +64,21 @@ def test_with_warnings_returns_the_distinct_warnings_in_order():
     assert got == [(1, ["UserWarning: first", "RuntimeWarning: second"])]
 
 
-def test_a_lim_grid_on_two_processes_is_the_serial_grid_bit_for_bit(tmp_path, monkeypatch):
-    """integrity.seed_grid through fan_out: the chunks on two worker processes give the arrays of the
-    in-process run exactly (each cell's seed is fixed by its place in the grid)."""
+@pytest.mark.parametrize("name", ["paper", "rigid"])
+def test_a_lim_grid_on_two_processes_is_the_serial_grid_bit_for_bit(tmp_path, monkeypatch, name):
+    """integrity.lim_grid's chunks through fan_out: on two worker processes (the model pickled to them)
+    they give the arrays of the in-process run exactly (each cell's seed is fixed by its place in the grid)."""
     from shimmylib.analyses import integrity
     from shimmylib.engines.basins.lim import DynIn
+    from shimmylib.models import wheels
     from shimmylib.models.paper import paper_params
 
     args = (paper_params(), [-0.05, 0.0], [0.5, 1.0], DynIn(n_runs=3, t_final=10.0))
     grids = {}
     for workers in (1, 2):  # each in an empty cache, so that both are computed
         monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / str(workers)))
-        grids[workers] = integrity.lim_grid(*args, seeds=(0,), workers=workers, chunk=1, progress=False)
+        grids[workers] = integrity.lim_grid(*args, seeds=(0,), workers=workers, chunk=1, progress=False,
+                                            model=wheels.model(name))
     serial, parallel = grids[1], grids[2]
     assert np.isfinite(serial["radius"]).any()
     for key in serial:

@@ -17,8 +17,8 @@ budget (checked on the step count and on the verdict a time budget gives, never 
 * ``simulate.simulate`` with small budgets, valid and invalid times, steps and initial states.
 * ``tuning.optimise_absorber`` on a small grid: the result reproduces its own objective.
 * ``limit_cycles.cycles_from_hopf`` from a Hopf point with tiny settings, and its misuse.
-* Issue 22: every public entry point of ``shimmylib.models``, ``analyses.delay_stability`` and
-  ``analyses.tyre_study`` -- valid input against closed forms or an independent computation (the
+* Issue 22: every public entry point of ``shimmylib.models``, ``analyses.delay_stability``,
+  ``analyses.tyre_study`` and ``analyses.integrity`` -- valid input against closed forms or an independent computation (the
   characteristic function's conjugate symmetry, exact stencils, Hurwitz speeds, a finite-difference
   Jacobian, the Hurwitz intervals, the field at the static equilibria), and each bad value of each
   checked argument (the table ``CALLS``) refused with an error whose message names the argument;
@@ -387,6 +387,7 @@ def test_cycles_from_hopf_refuses_a_hopf_point_of_another_parameter_set():
 import re  # noqa: E402
 
 from shimmylib.analyses import delay_stability as ds  # noqa: E402
+from shimmylib.analyses import integrity  # noqa: E402
 from shimmylib.analyses import tyre_study as ts  # noqa: E402
 from shimmylib.engines.delay import RootStatus, central_derivative  # noqa: E402
 from shimmylib.models import brush_tyre as bt  # noqa: E402
@@ -642,11 +643,18 @@ CALLS = {
     "tyre_study.cycle_branch": (ts.cycle_branch, dict(model=PAPER_MODEL, p=P_AB, hopf_V=1.0, bounds=(0.5, 2.0)),
                                 {"model": "model", "p": "params", "hopf_V": "speed", "bounds": "pair", "ntst": "count",
                                  "ncol": "count", "ds_max": "positive", "max_steps": "count", "amplitude": "positive"}),
-    "tyre_study.lim": (ts.lim, dict(model=PAPER_MODEL, p=P_AB, V=3.0), {"model": "model", "p": "params", "V": "speed",
-                                                                       "estimator": "tyre", "seed": "count"}),
-    "tyre_study.static_equilibria": (ts.static_equilibria, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
-                                     {"model": "model", "p": "params", "V": "speed"}),
-    "tyre_study.box_radius": (ts.box_radius, dict(model=PAPER_MODEL), {"model": "model"}),
+    "integrity.shimmy_problem": (integrity.shimmy_problem, dict(p=P_AB, V=3.0, model=PAPER_MODEL),
+                                 {"model": "model", "p": "params", "V": "speed"}),
+    "integrity.local_integrity_measure": (integrity.local_integrity_measure, dict(p=P_AB, V=3.0, model=PAPER_MODEL),
+                                          {"model": "model", "p": "params", "V": "speed", "estimator": "tyre",
+                                           "seed": "count"}),
+    "integrity.static_equilibria": (integrity.static_equilibria, dict(p=P_AB, V=1.0, model=PAPER_MODEL),
+                                    {"model": "model", "p": "params", "V": "speed"}),
+    "integrity.box_radius": (integrity.box_radius, dict(model=PAPER_MODEL), {"model": "model"}),
+    "integrity.lim_estimator": (integrity.lim_estimator, dict(quality="test"), {"quality": "quality"}),
+    "integrity.lim_grid": (integrity.lim_grid, dict(p=P_AB, k_nl=[-0.1], V=[3.0], estimator=DynIn(), model=PAPER_MODEL),
+                           {"p": "params", "model": "model", "workers": "count", "chunk": "count", "estimator": "tyre",
+                            "seeds": "grid"}),
     "tyre_study.track_modes": (ts.track_modes, dict(V=[1.0, 2.0], lam=np.zeros((2, 3))), {"V": "grid"}),
     "tyre_study.tuning_study": (ts.tuning_study, dict(name="paper", p=P_AB, objectives=["v_max"]),
                                 {"name": "quality", "p": "params", "quality": "quality"}),
@@ -657,12 +665,14 @@ CALLS = {
     "tyre_study.lim_study": (ts.lim_study, dict(name="paper", p=P_AB), {"name": "quality", "p": "params", "quality": "quality"}),
     "tyre_study.static_study": (ts.static_study, dict(name="paper", p=P_AB, k_nl=[-0.1], V=1.0),
                                 {"name": "quality", "p": "params", "quality": "quality", "V": "speed", "k_nl": "real"}),
-    "tyre_study.lim_map": (ts.lim_map, dict(name="paper", p=P_AB, k_nl=[-0.1], V=[3.0], estimator=DynIn()),
-                           {"workers": "count", "chunk": "count", "estimator": "tyre"}),
 }
 #: bad values that are valid for a particular argument (a count of 0 seeds, a sigma of 0, ...)
-VALID_EXCEPTIONS = {("tyre_study.lim", "seed", "0"), ("delay_stability.characteristic_roots", "m", "None"), ("tyre_study.lim", "seed", "1000000000000"),
-                    ("tyre_study.lim", "estimator", "None"), ("tyre_study.minimise_over_ratios", "start", "None")}
+VALID_EXCEPTIONS = {("delay_stability.characteristic_roots", "m", "None"), ("tyre_study.minimise_over_ratios", "start", "None"),
+                    ("integrity.local_integrity_measure", "seed", "0"),
+                    ("integrity.local_integrity_measure", "seed", "1000000000000"),
+                    *((f"integrity.{name}", "model", "None") for name in ("shimmy_problem", "local_integrity_measure",
+                                                                           "static_equilibria", "box_radius", "lim_grid")),
+                    *((f"integrity.{name}", "estimator", "None") for name in ("local_integrity_measure", "lim_grid"))}
 
 
 @examples(cost=1, quick=120)
@@ -705,11 +715,13 @@ NOT_FUZZED = {
     "tyre_study.tuning_distance": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "tyre_study.escaping_undecided": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "paper.printed_unit": "the resolution of a number the paper prints (its doctest and tests/test_continuation_study.py)",
-    "tyre_study.lim_estimator": "chapter 6's estimator by quality (test_the_study_estimator_is_chapter_6s_for_its_lim_statements)",
+    "integrity.grid_seed": "a cell's seed in a LIM grid (test_integrity.py: a grid's cell is the estimate with it)",
+    "integrity.Quality.dynin": "a preset's estimator; its settings are checked by DynIn itself (test_integrity.py)",
+    "integrity.Quality.rays": "a preset's estimator; its settings are checked by RayBisection itself (test_integrity.py)",
 }
 #: result records and enumerations the library builds (no input of a user's to check), and the model
 #: record the tyre study's functions take (built by ``wheels.model`` and its kin; ``model`` in CALLS)
-RECORDS = {"wheel_model.WheelModel", "delay_stability.HopfPoint", "delay_stability.Convergence", "tyre_study.Tuning", "tyre_study.Criticality",
+RECORDS = {"wheel_model.WheelModel", "integrity.Quality", "delay_stability.HopfPoint", "delay_stability.Convergence", "tyre_study.Tuning", "tyre_study.Criticality",
            "tyre_study.Cycles", "tyre_study.CycleStatus", "towed_wheel.SymbolicModel",
            "tyre_study.ModelSetup"}
 
@@ -725,7 +737,7 @@ def _entry_points() -> list[str]:
 
     modules = [importlib.import_module(f"shimmylib.models.{m.name}") for m in pkgutil.iter_modules(shimmylib.models.__path__)]
     names = []
-    for module in [*modules, ds, ts]:
+    for module in [*modules, ds, ts, integrity]:
         short = module.__name__.rsplit(".", 1)[-1]
         for name in module.__all__:
             obj = getattr(module, name)
@@ -833,9 +845,10 @@ def test_tyre_study_ranges_lie_in_the_hurwitz_intervals_and_their_ends_have_fini
 def test_static_equilibria_solve_the_field_and_the_box_radius_is_its_closed_form(p, V):
     note(f"{p!r}, V={V!r}")
     for m in (wheel_models.paper_model(), wheel_models.rigid_model()):
-        assert ts.box_radius(m) == pytest.approx(min(math.sqrt(w) * b for w, b in zip(m.weights, m.box)), rel=1e-15)
+        assert integrity.box_radius(m) == pytest.approx(min(math.sqrt(w) * b for w, b in zip(m.weights, m.box)),
+                                                        rel=1e-15)
         try:
-            x, d = ts.static_equilibria(m, p, V)
+            x, d = integrity.static_equilibria(p, V, m)
         except RuntimeError as exc:  # documented: Newton did not converge from the guess
             assert "no static equilibrium" in str(exc)
             continue

@@ -12,7 +12,7 @@ from shimmylib.engines.basins import batched
 from shimmylib.engines.basins.lim import (DynIn, PhaseSpace, Problem, RayBisection, box_radius, lyapunov_certificate,
                                          min_over_seeds, stop_rules)
 from shimmylib.engines.system import from_sympy
-from shimmylib.models import wheels
+from shimmylib.models import towed_wheel, wheels
 from shimmylib.models.paper import TUNING_V_MAX, paper_params
 
 X = sp.symbols("x0:3")
@@ -140,21 +140,31 @@ P = paper_params()
 
 def test_the_wheel_problem_is_the_model_system_at_the_paper_parameters():
     problem = integrity.shimmy_problem(P.replace(k_nl=-0.05), 7.0)
-    assert problem.system is integrity.model.system(5)
+    assert problem.system is towed_wheel.system(5) and problem.space == wheels.SHIMMY_SPACE
     assert problem.par[0] == 7.0 and tuple(problem.par[-4:]) == (*TUNING_V_MAX, P.absorber.I_a, -0.05)
-    assert box_radius(wheels.SHIMMY_SPACE) == pytest.approx(10 / np.sqrt(466), rel=1e-12)
+    assert integrity.box_radius() == box_radius(wheels.SHIMMY_SPACE) == pytest.approx(10 / np.sqrt(466), rel=1e-12)
+    # every model's box radius is its nearest face in the weighted norm
+    for m in (wheels.rigid_model(), wheels.string_model(4)):
+        assert integrity.box_radius(m) == pytest.approx(min(math.sqrt(w) * b for w, b in zip(m.weights, m.box)),
+                                                        rel=1e-15)
 
 
 def test_unstable_velocity_bad_seed_and_huge_velocity_are_refused_consistently():
-    with pytest.raises(ValueError, match="unstable"):
+    """The wheel's stability is the estimators' own test (the Jacobian's eigenvalues), and it agrees
+    with the Routh-Hurwitz verdict at a stable and an unstable speed; errors name V."""
+    assert not bool(is_stable(P, 3.0)) and bool(is_stable(P, 0.5))
+    assert not integrity.shimmy_problem(P, 3.0).linearly_stable and integrity.shimmy_problem(P, 0.5).linearly_stable
+    with pytest.raises(ValueError, match="V = 3: the equilibrium is not linearly asymptotically stable"):
         integrity.local_integrity_measure(P, 3.0)
     with pytest.raises(TypeError, match="seed"):
         integrity.local_integrity_measure(P, 0.5, seed="abc")
+    with pytest.raises(TypeError, match="model"):
+        integrity.local_integrity_measure(P, 0.5, model="paper")
     # is_stable calls V = 1e300 stable; the LIM must not call it unstable but refuse it as too stiff
     assert bool(is_stable(P, 1e300))
     with pytest.raises(ValueError, match="too stiff") as info:
         integrity.local_integrity_measure(P, 1e300)
-    assert "unstable" not in str(info.value) and "1e+300" in str(info.value)
+    assert "not linearly" not in str(info.value) and "1e+300" in str(info.value)
 
 
 def test_static_equilibria_sit_where_the_absorber_torque_vanishes():
@@ -165,6 +175,21 @@ def test_static_equilibria_sit_where_the_absorber_torque_vanishes():
     np.testing.assert_allclose(x[:, [0, 1, 2, 4]], 0.0, atol=1e-10)
     np.testing.assert_allclose(dist, d / math.sqrt(26), rtol=1e-10)
     assert integrity.static_equilibria(P, 6.0)[0].shape == (0, 5)
+
+
+def test_static_equilibria_of_every_model_solve_its_field_with_the_wheel_at_rest():
+    """For the rigid wheel and the string tyre too: f(x) = 0 there, the absorber at
+    phi = +-sqrt(-k_a / k_nl) and the wheel's steer angle at zero; none without softening."""
+    q = P.replace(k_nl=-0.1)
+    for m in (wheels.rigid_model(), wheels.string_model(4)):
+        x, d = integrity.static_equilibria(q, 3.0, m)
+        phi, psi = (x[:, m.system.states.index(name)] for name in ("phi", "psi"))
+        np.testing.assert_allclose(np.sort(phi), [-math.sqrt(10 * TUNING_V_MAX[0]), math.sqrt(10 * TUNING_V_MAX[0])],
+                                   rtol=1e-10)
+        np.testing.assert_allclose(psi, 0.0, atol=1e-10)
+        np.testing.assert_allclose(m.system.f(x.T, m.par(q, 3.0)), 0.0, atol=1e-10)
+        np.testing.assert_allclose(d, np.sqrt(np.sum(np.asarray(m.weights) * x**2, axis=1)), rtol=1e-14)
+    assert integrity.static_equilibria(P, 3.0, wheels.rigid_model())[1].size == 0
 
 
 def test_shimmy_grid_takes_the_smallest_seed_is_cached_and_masks_unstable_points(tmp_path, monkeypatch):
@@ -182,12 +207,25 @@ def test_shimmy_grid_takes_the_smallest_seed_is_cached_and_masks_unstable_points
     assert first["radius_seeds"][0, 0, 1] == one.radius
     np.testing.assert_array_equal(first["radius"], again["radius"])
     assert len(list((tmp_path / "lim_grid").glob("*.npz"))) == 1
-    for bad in (0, True, 1.5):
-        with pytest.raises(ValueError, match="workers"):
-            integrity.lim_grid(*args, workers=bad, progress=False)
+    for bad in ({"workers": 0}, {"workers": True}, {"workers": 1.5}, {"workers": 10**6}, {"chunk": 1.5}):
+        with pytest.raises((TypeError, ValueError), match=next(iter(bad))):
+            integrity.lim_grid(*args, progress=False, **bad)
     for bad in ([], [-1], [1.5], [True]):  # a fractional seed is refused, not truncated
-        with pytest.raises(ValueError, match="seeds"):
-            integrity.grid_arguments([0.0], [0.5], bad, 1, 1)
+        with pytest.raises((TypeError, ValueError), match="seeds"):
+            integrity.lim_grid(P, [0.0], [0.5], seeds=bad, workers=1, progress=False)
+
+
+def test_a_grid_of_another_model_is_its_single_estimates_and_skips_unstable_speeds(tmp_path, monkeypatch):
+    """The rigid wheel's map: each cell is the estimator's on the cell's problem with the grid seed;
+    above its onset (about 4.75 at this tuning) the straight run is unstable and the cell NaN."""
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
+    m, q = wheels.rigid_model(), P.replace(k_a=1.1109118836887812, c_a=0.03582273461382491)
+    est = DynIn(n_runs=3, t_final=50.0)
+    g = integrity.lim_grid(q, [-0.1, 0.0], [2.0, 6.0], est, workers=1, progress=False, model=m)
+    assert np.isnan(g["radius"][:, 1]).all() and not g["stable"][:, 1].any() and g["stable"][:, 0].all()
+    one = integrity.local_integrity_measure(q.replace(k_nl=0.0), 2.0, est, seed=integrity.grid_seed(0, 1, 0, 2),
+                                            model=m)
+    assert g["radius"][1, 0] == one.radius and g["runs"] == est.n_runs and not g["slow_returning"]
 
 
 def test_stop_rules_put_the_convergence_cube_on_three_dynin_cells():
@@ -211,10 +249,29 @@ def test_the_slow_transient_grid_reuses_exactly_the_series_without_slow_runs(tmp
     # every (cell, seed) of the reusing grid equals the slow estimator run on it directly
     cells = [(i, j, s) for i in range(2) for j in range(2) for s in range(2) if plain["stable"][i, j]]
     seeded = [(args[1][i], args[2][j], integrity.grid_seed((0, 1)[s], i, j, 2)) for i, j, s in cells]
-    full = integrity._grid_task((P, seeded, slow_est, 0))
+    full = integrity._grid_task((wheels.paper_model(), P, seeded, slow_est, 0))
     for (i, j, s), values in zip(cells, full):
         np.testing.assert_array_equal(direct["per_seed"][:, i, j, s], values)
     np.testing.assert_array_equal(alone["per_seed"], direct["per_seed"])  # same with a cold cache
+
+
+def test_where_the_two_rules_for_slow_transients_differ_the_runs_still_decaying_return():
+    """The LIM the book states counts runs still decaying at t_final as returning
+    (:func:`integrity.lim_estimator`); DynIn counts them as escapes. Above the unstable range at
+    k_nl = -0.13 (V = 10.4) DynIn's rule puts the LIM at a fiftieth of the book's. The run that sets
+    DynIn's estimate, integrated ten times longer by another integrator (DOP853), returns to the
+    straight run: DynIn's rule is wrong there."""
+    from shimmylib.analyses import integrity_study, simulate
+    p, V = P.replace(k_nl=-0.13), 10.4
+    est = DynIn(n_runs=16, t_final=300.0)
+    dynin = integrity.local_integrity_measure(p, V, est)
+    book = integrity.local_integrity_measure(p, V, est.replace(slow_as_converging=True))
+    assert dynin.n_slow > 0 and book.radius > 10 * dynin.radius
+    failed = np.flatnonzero(~dynin.returned)
+    closest = failed[np.argmin(dynin.d_min[failed])]
+    assert dynin.status[closest] == batched.UNDECIDED and dynin.d_min[closest] == dynin.upper_bound
+    run = simulate.simulate(p, V, dynin.x0[closest], 10 * est.t_final)
+    assert run.success and integrity_study.weighted_distance(run.x[:, -1]) < 0.01 * dynin.upper_bound
 
 
 def test_the_linear_regime_stop_leaves_every_wheel_series_unchanged():

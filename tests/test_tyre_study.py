@@ -13,7 +13,7 @@ from shimmylib.analyses.verdict import Verdict
 from shimmylib.engines.continuation import ConvergenceWarning
 from shimmylib.models import brush_tyre as bt
 from shimmylib.models import wheels
-from shimmylib.models.paper import FIG10_K_NL, FIG10_V, paper_params
+from shimmylib.models.paper import paper_params
 
 P = paper_params()
 V_GRID = ts.speed_grid(300)
@@ -246,10 +246,6 @@ def test_bad_arguments_are_named():
         wheels.model("elastic")
     with pytest.raises(ValueError, match="V_grid"):
         ts.unstable_ranges(wheels.paper_model(), P, [1.0, 0.5])
-    from shimmylib.engines.basins.lim import DynIn
-    for bad, error in (({"workers": 0}, ValueError), ({"chunk": 1.5}, TypeError), ({"workers": 10**6}, ValueError)):
-        with pytest.raises(error, match=next(iter(bad))):
-            ts.lim_map("rigid", P, [0.0], [2.0], DynIn(n_runs=1), **bad)
 
 
 def test_a_thin_interval_between_two_grid_speeds_is_found_at_its_abscissa_peak():
@@ -289,95 +285,36 @@ def test_a_thin_interval_on_a_rising_flank_of_the_abscissa_is_found():
     assert np.allclose([ours[0][0], ours[0][1], ours[1][0]], crossings, atol=2e-5)
 
 
-def test_static_equilibria_match_the_towed_wheel_analysis_and_are_the_absorber_zeros():
-    """Engine Newton on the System against integrity.static_equilibria (SciPy's hybr on the wheel
-    code); for every model the absorber torque vanishes there with the wheel at rest."""
-    from shimmylib.analyses import integrity
-    q = P.replace(k_nl=-0.1)
-    x, d = ts.static_equilibria(wheels.paper_model(), q, 8.0)
-    x_ref, d_ref = integrity.static_equilibria(q, 8.0)
-    assert np.allclose(x, x_ref, atol=1e-10) and np.allclose(d, d_ref, rtol=1e-10)
-    for m in (wheels.rigid_model(), wheels.string_model(4)):
-        x, d = ts.static_equilibria(m, q, 3.0)
-        phi = x[:, m.system.states.index("phi")]
-        assert np.allclose(np.abs(phi), math.sqrt(-q.absorber.k_a / q.absorber.k_nl), rtol=1e-10)
-        assert np.allclose(m.system.f(x.T, m.par(q, 3.0)), 0.0, atol=1e-10)
-    assert ts.static_equilibria(wheels.rigid_model(), P, 3.0)[1].size == 0
-
-
-def test_lim_map_cells_agree_with_single_estimates_and_skip_unstable_speeds():
-    """The map's cells are the estimator's on the cell's problem with the grid seed; an unstable
-    speed (the rigid wheel above its onset) is NaN."""
-    from shimmylib.analyses import integrity
-    from shimmylib.engines.basins.lim import DynIn
-    q = P.replace(k_a=1.1109118836887812, c_a=0.03582273461382491)
-    est = DynIn(n_runs=3, t_final=50.0)
-    g = ts.lim_map("rigid", q, [-0.1, 0.0], [2.0, 6.0], est, workers=1)
-    assert np.isnan(g["radius"][:, 1]).all() and not g["stable"][:, 1].any()
-    one = ts.lim(wheels.rigid_model(), q.replace(k_nl=0.0), 2.0, est, seed=integrity.grid_seed(0, 1, 0, 2))
-    assert g["radius"][1, 0] == one.radius
-
-
-def test_the_paper_models_lim_problem_is_chapter_6s():
-    """One problem for the paper's wheel: the study's model poses chapter 6's (same system, parameter
-    vector and phase space, escape limits included), so one estimate with one seed is one number."""
-    from shimmylib.analyses import integrity
-    from shimmylib.engines.basins.lim import DynIn
-    q = P.replace(k_nl=-0.1)
-    ours, ref = ts._problem(wheels.paper_model(), q, 6.0), integrity.shimmy_problem(q, 6.0)
-    assert ours.space == ref.space == wheels.SHIMMY_SPACE and ours.system is ref.system
-    np.testing.assert_array_equal(ours.par, ref.par)
-    est = DynIn(n_runs=4, t_final=50.0, slow_as_converging=True)
-    assert ts.lim(wheels.paper_model(), q, 6.0, est, seed=3).radius == \
-        integrity.local_integrity_measure(q, 6.0, est, seed=3).radius
-    assert ts.box_radius(wheels.paper_model()) == pytest.approx(10 / math.sqrt(466), rel=1e-12)  # the phi_dot face
-
-
-def test_lim_map_of_the_paper_model_is_chapter_6s_grid(tmp_path, monkeypatch):
-    """lim_map (any model) and integrity.lim_grid (chapter 6) give the paper's wheel the same map cell
-    by cell, at the same settings and seeds, with chapter 6's rule for slow transients (the study's
-    estimator); an unstable speed (3.0) and a second seed included."""
-    from shimmylib.analyses import integrity
-    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
-    est = ts.lim_estimator("test").replace(n_runs=4, t_final=50.0)
-    assert est.slow_as_converging
-    args = ([-0.05, 0.0], [6.0, 3.0], est)
-    ours = ts.lim_map("paper", P, *args, seeds=(0, 1), workers=1, chunk=3)
-    ref = integrity.lim_grid(P, *args, seeds=(0, 1), workers=1, chunk=3, progress=False)
-    assert ours["stable"][:, 0].all() and not ours["stable"][:, 1].any()
-    for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "stable"):
-        np.testing.assert_array_equal(ours[key], ref[key], err_msg=key)
-    assert not np.array_equal(ref["radius_seeds"][..., 0], ref["radius_seeds"][..., 1], equal_nan=True)
-
-
-def test_the_study_estimator_is_chapter_6s_for_its_lim_statements():
-    """Chapter 6 decides its LIM statements on the DynIn estimator with slow transients returning."""
-    from shimmylib.analyses import integrity
-    for q in integrity.QUALITY:
-        assert ts.lim_estimator(q) == integrity.QUALITY[q].dynin().replace(slow_as_converging=True)
-    with pytest.raises(ValueError, match="quality"):
-        ts.lim_estimator("fast")
-
-
-def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypatch):
-    """Chapter 6's call (its notebook's grid with slow transients returning, at quality test) fills the
-    cache; the study's map of the paper's wheel at the paper's tuning then reads that entry
-    (computing is made to fail) and is its right panel."""
-    from shimmylib.analyses import integrity
-    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
-    Q = integrity.QUALITY["test"]
-    k_nl = np.linspace(*FIG10_K_NL, Q.n_k_nl)
-    V_all = np.concatenate([np.linspace(*FIG10_V[0], Q.n_V), np.linspace(*FIG10_V[1], Q.n_V)])
-    ch6 = integrity.lim_grid(P, k_nl, V_all, Q.dynin().replace(slow_as_converging=True),
-                             seeds=list(range(Q.n_seeds)), workers=1, progress=False)
+def test_the_paper_wheels_lim_is_one_number_through_chapter_6s_call_and_chapter_8s(tmp_path, monkeypatch):
+    """Chapter 6's maps (integrity_study.fig10_maps; its statements use the one with slow transients
+    returning) and chapter 8's (tyre_study.lim_study) of the paper's wheel, each computed in its own
+    empty cache at equal settings (a tiny quality "test": 2 x 2 cells per panel, 8 runs of at most
+    t = 100), give every cell of the right panel the same LIM, (k_nl, V) = (-0.15, 14) among them.
+    DynIn's own rule gives another number there, so the test sees which rule chapter 8 uses. In
+    chapter 6's cache, chapter 8 then reads chapter 6's grid without computing it."""
+    from shimmylib.analyses import integrity, integrity_study
+    tiny = integrity.Quality(n_k_nl=2, n_V=2, n_runs=8, t_final=100.0, n_seeds=1, n_directions=8, n_bisect=2)
+    monkeypatch.setitem(integrity.QUALITY, "test", tiny)
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "ch6"))
+    maps = integrity_study.fig10_maps(P, tiny.n_k_nl, tiny.n_V, tiny.dynin(), list(range(tiny.n_seeds)), workers=1)
+    right = maps.sides["(b) above"]
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "ch8"))
+    ours = ts.lim_study("paper", P, "test", workers=1)
+    np.testing.assert_array_equal(ours["k_nl"], maps.k_nl)
+    np.testing.assert_array_equal(ours["V"], maps.V[right])
+    assert (ours["k_nl"][0], ours["V"][-1]) == (-0.15, 14.0)
+    chapter_6 = maps.grid_slow["radius"][:, right]
+    np.testing.assert_array_equal(ours["radius"], chapter_6)
+    assert maps.grid["radius"][:, right][0, -1] < 0.5 * chapter_6[0, -1]  # DynIn's rule: another number
+    for key in ("lower_bound", "limited_by_box", "n_undecided", "n_slow", "stable"):
+        np.testing.assert_array_equal(ours[key], maps.grid_slow[key][:, right], err_msg=key)
 
     def no_compute(*args, **kwargs):
         raise AssertionError("the grid was computed again")
 
+    monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "ch6"))
     monkeypatch.setattr(integrity, "fan_out", no_compute)
-    ours = ts.lim_study("paper", P, "test", workers=1)
-    assert np.array_equal(ours["V"], V_all[Q.n_V:])
-    assert np.array_equal(ours["radius"], ch6["radius"][:, Q.n_V:], equal_nan=True)
+    np.testing.assert_array_equal(ts.lim_study("paper", P, "test", workers=1)["radius"], chapter_6)
 
 
 @pytest.mark.parametrize("k_nl", [0.0, -0.05])

@@ -1,16 +1,20 @@
-"""Dynamical integrity of the towed wheel's straight run: the LIM study of Sect. 4.3 (Fig. 10).
+"""Dynamical integrity of a wheel's straight run, for any wheel model: the LIM study of Sect. 4.3 (Fig. 10).
 
-The estimators are generic (:mod:`shimmylib.engines.basins.lim`); this module poses the wheel's
-problem and asks the paper's questions of it:
+The estimators are generic (:mod:`shimmylib.engines.basins.lim`); this module poses a wheel model's
+problem and asks the paper's questions of it. Every function takes a
+:class:`~shimmylib.models.wheel_model.WheelModel` as ``model`` (default: the paper's wheel,
+:func:`shimmylib.models.wheels.paper_model`, in :data:`~shimmylib.models.wheels.SHIMMY_SPACE`, the public
+DynIn example's weights, box and large-angle stop), whose phase space and weights pose the problem:
 
-* :func:`shimmy_problem`, the trivial equilibrium of :func:`shimmylib.models.towed_wheel.system` ``(5)``
-  at one towing velocity, in :data:`shimmylib.models.wheels.SHIMMY_SPACE` (the public DynIn
-  example's weights, box and large-angle stop);
+* :func:`shimmy_problem`, the model's straight run at one towing speed in its phase space;
 * :func:`local_integrity_measure`, one estimate (DynIn-compatible by default, as in the paper);
-* :func:`lim_grid`, the (k_nl, V) maps of Fig. 10: every cell estimated by several independent
-  series (seeds), the smallest kept and the spread reported, in parallel over cells, by
-  :func:`seed_grid` (which any model's map uses: :func:`shimmylib.analyses.tyre_study.lim_map`);
-* :func:`static_equilibria`, the equilibria a softening absorber adds (they bound the LIM);
+* :func:`lim_grid`, the (k_nl, V) maps of Fig. 10 (and chapter 8's maps of the other models): every
+  cell estimated by several independent series (seeds), the smallest kept and the spread reported,
+  in parallel over cells, cached on disk;
+* :func:`lim_estimator`, the estimator of the LIM the book states (chapters 6, 8 and 9): DynIn's
+  sampling with runs still decaying at ``t_final`` counted as returning;
+* :func:`static_equilibria`, the equilibria a softening absorber adds (they bound the LIM), and
+  :func:`box_radius`, the largest LIM the model's box can show;
 * :data:`QUALITY`, what the notebooks' ``quality`` means: grid size and estimator budget, nothing else.
 """
 
@@ -18,26 +22,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import optimize
 
+from ..engines import checks
+from ..engines.basins import lim
+from ..engines.basins.lim import DynIn, LIMResult, Problem, RayBisection
+from ..engines.continuation.arclength import correct_at
+from ..engines.continuation.equilibria import EquilibriumProblem
+from ..models.parameters import Params, check_params, check_velocity
+from ..models.wheel_model import WheelModel
+from ..models.wheels import paper_model
 from ..runtime.cache import cached_arrays
 from ..runtime.fanout import fan_out
-from ..engines.basins.lim import DynIn, LIMResult, Problem, RayBisection
-from ..models import towed_wheel as model
-from ..models.parameters import Params, check_params, check_velocity
-from ..models.wheel_model import named_parameters
-from ..models.wheels import SHIMMY_SPACE, SHIMMY_WEIGHTS
-from .stability import is_stable
 
-__all__ = ["Quality", "QUALITY",
-           "parameter_vector", "shimmy_problem", "local_integrity_measure", "lim_grid", "grid_seed",
-           "grid_arguments", "seed_grid", "static_equilibria"]
+__all__ = ["Quality", "QUALITY", "lim_estimator", "shimmy_problem", "local_integrity_measure", "box_radius",
+           "lim_grid", "grid_seed", "static_equilibria"]
 
+#: The most worker processes a grid starts.
+MAX_WORKERS = 256
 
 
 @dataclass(frozen=True)
@@ -85,55 +91,107 @@ QUALITY: dict[str, Quality] = {
 }
 
 
-def parameter_vector(p: Params, V: float) -> np.ndarray:
-    """``par = (V, *parameters)`` of :func:`shimmylib.models.towed_wheel.system` for ``p`` at ``V``."""
-    check_params(p)
-    return np.array(named_parameters(model.system(p.n_states), p, check_velocity(V)), dtype=float)
+def lim_estimator(quality: str) -> DynIn:
+    """The estimator of the LIM the book states at ``quality``: DynIn's sampling at the budget of
+    :data:`QUALITY` with runs still decaying at ``t_final`` (their Lyapunov function still falling,
+    :attr:`~shimmylib.engines.basins.batched.BatchResult.late_ratio`) counted as returning
+    (``slow_as_converging``).
 
-
-def shimmy_problem(p: Params, V: float) -> Problem:
-    """The trivial equilibrium x = 0 of the towed wheel with absorber at towing velocity ``V``, in :data:`~shimmylib.models.wheels.SHIMMY_SPACE`.
+    DynIn itself counts such runs as escapes. They are slow transients, not another attractor: run
+    ten times longer, they return (``tests/test_integrity.py`` checks one with another integrator).
+    Near the Hopf points and for strong softening they are common, and counted as escapes they put
+    the estimate at the distance a slowly decaying run happened to reach: for the paper's wheel above
+    the unstable range at ``k_nl`` -0.12 to -0.14, a median LIM several times below this one's
+    (chapter 6 draws both maps). Chapter 6 states its findings with this estimator, chapter 8 maps
+    every model with it and chapter 9 checks its LIM constraint with it.
 
     Raises
     ------
     ValueError
-        If ``p`` has no absorber (the phase space has five states).
+        Naming ``quality`` if it is not a key of :data:`QUALITY`.
     """
-    check_params(p)
-    if p.n_states != 5:
-        raise ValueError("the LIM of Fig. 10 is defined for the wheel with absorber (5 states)")
-    return Problem(system=model.system(5), par=parameter_vector(p, V), x_e=np.zeros(5), space=SHIMMY_SPACE)
+    return checks.choose(QUALITY, quality).dynin(slow_as_converging=True)
 
 
-def local_integrity_measure(p: Params, V: float, estimator: DynIn | RayBisection | None = None,
-                            seed: int = 0) -> LIMResult:
-    """LIM of the trivial equilibrium of the towed wheel with NLTVA at towing velocity ``V``.
+def _model(model: WheelModel | None) -> WheelModel:
+    """``model``, or the paper's wheel for None; :class:`TypeError` naming ``model`` for anything else."""
+    if model is None:
+        return paper_model()
+    if not isinstance(model, WheelModel):
+        raise TypeError(f"model must be a WheelModel or None (the paper's wheel), got {type(model).__name__}")
+    return model
 
-    ``estimator`` defaults to ``DynIn()``, the DynIn set-up of the paper (80 runs, ``t_final = 2000``,
-    tolerance 1e-6, 1001 cells per axis, a 3-cell convergence hypercube).
+
+def _estimator(estimator: DynIn | RayBisection | None) -> DynIn | RayBisection:
+    """``estimator``, or ``DynIn()`` for None; :class:`TypeError` naming ``estimator`` for anything else."""
+    if estimator is None:
+        return DynIn()
+    if not isinstance(estimator, (DynIn, RayBisection)):
+        raise TypeError(f"estimator must be a DynIn, a RayBisection or None, got {type(estimator).__name__}")
+    return estimator
+
+
+def shimmy_problem(p: Params, V: float, model: WheelModel | None = None) -> Problem:
+    """The straight run of ``model`` (default: the paper's wheel) at towing speed ``V``, in the model's
+    phase space (:attr:`~shimmylib.models.wheel_model.WheelModel.space`: its weights, box and escape limits).
+
+    Parameters
+    ----------
+    p : Params
+        The wheel and its absorber (every model has the NLTVA).
+    V : float
+        Towing speed (non-dimensional), finite and positive.
+    model : WheelModel or None
+        The wheel model; None: :func:`~shimmylib.models.wheels.paper_model`.
 
     Raises
     ------
     TypeError
-        If ``seed`` is not an integer.
+        Naming ``p`` or ``model`` if they are not a :class:`Params` and a :class:`WheelModel`.
     ValueError
-        If ``p`` has no absorber, the trivial equilibrium is not linearly stable at ``V``, or ``V``
-        is so large that the run cannot be integrated within the step budget.
+        If ``p`` has no absorber, or ``V`` is not a finite positive number.
+    """
+    check_params(p, absorber=True)
+    model = _model(model)
+    return Problem(system=model.system, par=np.asarray(model.par(p, check_velocity(V)), dtype=float),
+                   x_e=model.equilibrium, space=model.space)
+
+
+def box_radius(model: WheelModel | None = None) -> float:
+    """The largest LIM measurable in ``model``'s box (default: the paper's wheel): the weighted
+    distance from its straight run to the nearest face, dimensionless as the LIM."""
+    model = _model(model)
+    return lim.box_radius(model.space, model.equilibrium)
+
+
+def local_integrity_measure(p: Params, V: float, estimator: DynIn | RayBisection | None = None,
+                            seed: int = 0, model: WheelModel | None = None) -> LIMResult:
+    """LIM of the straight run of ``model`` (default: the paper's wheel) with the NLTVA at towing speed ``V``.
+
+    ``estimator`` defaults to ``DynIn()``, the DynIn set-up of the paper (80 runs, ``t_final = 2000``,
+    tolerance 1e-6, 1001 cells per axis, a 3-cell convergence hypercube, runs still undecided at
+    ``t_final`` counted as escapes); the LIM the book states is :func:`lim_estimator`'s.
+
+    Raises
+    ------
+    TypeError
+        If ``seed`` is not an integer, ``estimator`` is not an estimator, or as :func:`shimmy_problem`.
+    ValueError
+        If ``p`` has no absorber, the straight run is not linearly stable at ``V`` (its LIM is zero), or
+        ``V`` is so large that the run cannot be integrated within the step budget (each naming ``V``).
 
     Examples
     --------
     >>> from shimmylib.models.paper import paper_params
     >>> res = local_integrity_measure(paper_params(k_nl=-0.05), 0.5, DynIn(n_runs=4))  # doctest: +SKIP
     """
-    check_params(p)
-    V = check_velocity(V)
-    problem = shimmy_problem(p, V)
-    if not bool(is_stable(p, V)):
-        raise ValueError(f"the trivial equilibrium is unstable at V = {V}: its LIM is zero")
+    problem = shimmy_problem(p, V, model)
+    estimator = _estimator(estimator)
+    seed = checks.integer("seed", seed, 0, 2**63 - 1)
     try:
-        return (estimator or DynIn()).estimate(problem, seed)
+        return estimator.estimate(problem, seed)
     except ValueError as exc:
-        raise ValueError(f"V = {V:g}: {exc}") from None
+        raise ValueError(f"V = {float(V):g}: {exc}") from None
 
 
 def grid_seed(seed: int, i: int, j: int, n_V: int) -> int:
@@ -141,112 +199,97 @@ def grid_seed(seed: int, i: int, j: int, n_V: int) -> int:
     return seed * 1_000_003 + i * n_V + j
 
 
-def grid_arguments(k_nl: ArrayLike, V: ArrayLike, seeds: Sequence[int], workers: int, chunk: int
-                   ) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """The checked arguments of a seeded LIM grid (:func:`lim_grid`, :func:`seed_grid`).
-
-    Returns
-    -------
-    k_nl, V : arrays of shape ``(n_k,)``, ``(n_V,)``
-        The grids as float arrays.
-    seeds : list of int
-        The base seeds.
+def _grid_arguments(k_nl: ArrayLike, V: ArrayLike, seeds: Sequence[int], workers: int, chunk: int
+                    ) -> tuple[np.ndarray, np.ndarray, list[int], int, int]:
+    """The checked arguments of :func:`lim_grid`: the grids as float arrays, the seeds, workers and chunk.
 
     Raises
     ------
-    ValueError
-        If ``workers`` or ``chunk`` is not a positive integer, ``seeds`` is empty or has a negative
-        seed, or the grids are not non-empty and one-dimensional.
+    TypeError, ValueError
+        If ``workers`` (at most :data:`MAX_WORKERS`) or ``chunk`` is not a positive integer, ``seeds`` is
+        empty or holds a seed that is not a non-negative integer, or the grids are not non-empty,
+        one-dimensional and finite (each naming the argument).
     """
-    for name, value in (("workers", workers), ("chunk", chunk)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    seeds = list(seeds)
-    if not seeds or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0 for s in seeds):
+    workers, chunk = checks.integer("workers", workers, 1, MAX_WORKERS), checks.integer("chunk", chunk, 1)
+    try:
+        given = [] if isinstance(seeds, (str, bytes)) else list(seeds)
+    except TypeError:
+        given = []
+    if not given:
         raise ValueError(f"seeds must be a non-empty sequence of non-negative integers, got {seeds!r}")
-    seeds = [int(s) for s in seeds]
-    k_nl, V = np.asarray(k_nl, dtype=float), np.asarray(V, dtype=float)
-    if k_nl.ndim != 1 or V.ndim != 1 or not k_nl.size or not V.size:
-        raise ValueError("k_nl and V must be non-empty one-dimensional grids")
-    return k_nl, V, seeds
-
-
-def seed_grid(task: Callable[[tuple], list[tuple[float, ...]]], context: tuple, estimator: DynIn | RayBisection,
-              k_nl: np.ndarray, V: np.ndarray, seeds: Sequence[int], stable: np.ndarray, n_fields: int,
-              known: tuple[np.ndarray, np.ndarray] | None = None, workers: int = 2, chunk: int = 4,
-              desc: str = "LIM grid", progress: bool = True) -> dict[str, np.ndarray]:
-    """Estimate every stable cell of a ``(k_nl, V)`` grid once per base seed, and reduce over the seeds.
-
-    The (cell, seed) pairs ``(i, j, s)`` with ``stable[i, j]`` (seed-major, then row-major over the
-    cells; those marked in ``known`` skipped) are split into chunks of ``chunk``; chunk ``c`` is
-    estimated by ``task((*context, cells, estimator, threads))``, with ``cells`` the list of
-    ``(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V)))``, ``threads`` 1 with several workers (one
-    Numba thread per process) and 0 in this process, returning one tuple of ``n_fields`` numbers per
-    cell: radius, lower bound, limited_by_box (0 or 1), undecided runs, then any others. The chunks
-    run on ``workers`` local processes through :func:`shimmylib.runtime.fanout.fan_out`
-    (``task`` must then be importable), or here with ``workers=1``. Arguments are those of
-    :func:`grid_arguments` (already checked).
-
-    Parameters
-    ----------
-    stable : bool array of shape ``(n_k, n_V)``
-        The cells to estimate (the others stay NaN).
-    known : (mask, values) or None
-        ``mask`` (bool, shape ``(n_k, n_V, n_seeds)``): pairs already computed, whose ``values``
-        (shape ``(n_fields, n_k, n_V, n_seeds)``) are copied and not estimated again.
-
-    Returns
-    -------
-    dict of arrays of shape ``(n_k, n_V)`` unless stated
-        ``per_seed`` (shape ``(n_fields, n_k, n_V, n_seeds)``: each seed's values, NaN where not
-        stable); ``radius`` (the smallest estimate over the seeds: each is an upper bound of the LIM,
-        so their minimum is one too); ``lower_bound`` (the largest over the seeds);
-        ``limited_by_box`` (bool: the smallest estimate's flag, False where not stable);
-        ``n_undecided`` (summed over the seeds).
-    """
-    n_k, n_V, n_s = len(k_nl), len(V), len(seeds)
-    out = np.full((n_fields, n_k, n_V, n_s), np.nan)
-    done = np.zeros((n_k, n_V, n_s), bool)
-    if known is not None:
-        done = known[0] & stable[..., None]
-        out[:, done] = known[1][:, done]
-    todo = [(i, j, s) for s in range(n_s) for i, j in zip(*np.nonzero(stable)) if not done[i, j, s]]
-    chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
-    threads = 1 if workers > 1 else 0
-    tasks = [(*context, [(k_nl[i], V[j], grid_seed(seeds[s], i, j, n_V)) for i, j, s in c], estimator, threads)
-             for c in chunks]
-    results = fan_out(task, [(t,) for t in tasks], jobs=workers, desc=desc, progress=progress)
-    for c, values in zip(chunks, results):
-        for (i, j, s), vals in zip(c, values):
-            out[:, i, j, s] = vals
-    best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
-    return {"per_seed": out, "radius": np.min(out[0], axis=2), "lower_bound": np.max(out[1], axis=2),
-            "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
-            "n_undecided": np.sum(out[3], axis=2)}
+    seeds = [checks.integer("seeds", s, 0, 2**62) for s in given]
+    axes = []
+    for name, given_axis in (("k_nl", k_nl), ("V", V)):
+        try:
+            axis = np.asarray(given_axis, dtype=float)
+        except (TypeError, ValueError):
+            axis = np.empty(0)
+        if axis.ndim != 1 or not axis.size or not np.all(np.isfinite(axis)):
+            raise ValueError(f"{name} must be a non-empty one-dimensional grid of finite numbers, got {given_axis!r}")
+        axes.append(axis)
+    return axes[0], axes[1], seeds, workers, chunk
 
 
 def _grid_task(task: tuple) -> list[tuple[float, ...]]:
-    """Estimate a chunk of grid cells in one batch; ``threads`` > 0 sets Numba's thread count first."""
-    p, cells, estimator, threads = task
+    """Estimate a chunk of grid cells ``(k_nl, V, seed)`` in one batch; ``threads`` > 0 sets Numba's
+    thread count first. Per cell: radius, lower bound, limited_by_box, undecided and slow runs."""
+    model, p, cells, estimator, threads = task
     if threads:
         numba.set_num_threads(threads)
-    problems = [shimmy_problem(p.replace(k_nl=k), V) for k, V, _ in cells]
+    problems = [shimmy_problem(p.replace(k_nl=k), V, model) for k, V, _ in cells]
     res = estimator.estimate(problems, [s for _, _, s in cells])
     return [(r.radius, r.lower_bound, r.limited_by_box, r.n_undecided, r.n_slow) for r in res]
 
 
-def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBisection | None = None,
-             seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4,
-             progress: bool = True) -> dict[str, np.ndarray]:
-    """LIM of the trivial equilibrium over a (k_nl, V) grid, every cell from several seeds, cached on disk.
+def _seed_grid(model: WheelModel, p: Params, estimator: DynIn | RayBisection, k_nl: np.ndarray, V: np.ndarray,
+               seeds: list[int], stable: np.ndarray, known: np.ndarray | None, workers: int, chunk: int,
+               progress: bool) -> np.ndarray:
+    """Each seed's values of every stable cell, shape ``(5, n_k, n_V, n_seeds)`` (NaN where not stable).
 
-    Each stable cell ``(i, j)`` is estimated once per base seed ``s`` in ``seeds``, with the seed
-    :func:`grid_seed` ``(s, i, j, len(V))`` (so the result does not depend on the chunking or the
-    workers); the cell's LIM is the smallest of these estimates (each is an upper bound of the LIM,
-    so their minimum is one too). Cells where the equilibrium is linearly unstable get NaN.
-    The (cell, seed) pairs are split into chunks of ``chunk``, each estimated in one batch; chunks run
-    on ``workers`` local processes (one Numba thread each) through :func:`seed_grid`, or in this
-    process with ``workers=1``.
+    The (cell, seed) pairs (seed-major, then row-major over the cells) not already in ``known`` (same
+    shape; a pair whose series had no slow run there is copied) are split into chunks of ``chunk``,
+    each estimated in one batch by :func:`_grid_task` on ``workers`` local processes (one Numba thread
+    each) through :func:`~shimmylib.runtime.fanout.fan_out`, or here with ``workers=1``.
+    """
+    out = np.full((5, len(k_nl), len(V), len(seeds)), np.nan)
+    done = np.zeros(out.shape[1:], bool)
+    if known is not None:
+        done = (known[4] == 0) & stable[..., None]
+        out[:, done] = known[:, done]
+    todo = [(i, j, s) for s in range(len(seeds)) for i, j in zip(*np.nonzero(stable)) if not done[i, j, s]]
+    chunks = [todo[a:a + chunk] for a in range(0, len(todo), chunk)]
+    threads = 1 if workers > 1 else 0
+    tasks = [((model, p, [(k_nl[i], V[j], grid_seed(seeds[s], i, j, len(V))) for i, j, s in c], estimator,
+               threads),) for c in chunks]
+    results = fan_out(_grid_task, tasks, jobs=workers, desc=f"LIM grid ({model.name}, {type(estimator).__name__})",
+                      progress=progress)
+    for c, values in zip(chunks, results):
+        for (i, j, s), vals in zip(c, values):
+            out[:, i, j, s] = vals
+    return out
+
+
+def _model_description(model: WheelModel) -> dict:
+    """What identifies ``model`` in a cache key: its name, its System's expressions (their key), its
+    phase space and its straight run (the map ``par`` is code: the key's code fingerprint covers it)."""
+    return {"name": model.name, "system": model.system.key, "space": model.space, "x_e": model.equilibrium}
+
+
+def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBisection | None = None,
+             seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4, progress: bool = True,
+             model: WheelModel | None = None) -> dict[str, np.ndarray]:
+    """LIM of the straight run of ``model`` (default: the paper's wheel) over a (k_nl, V) grid, every
+    cell from several seeds, cached on disk.
+
+    Each cell ``(i, j)`` where the straight run is linearly stable
+    (:attr:`~shimmylib.engines.basins.lim.Problem.linearly_stable`, what the estimators require) is
+    estimated once per base seed ``s`` in ``seeds``, with the seed :func:`grid_seed` ``(s, i, j, len(V))``
+    (so the result does not depend on the chunking or the workers); the cell's LIM is the smallest of
+    these estimates (each is an upper bound of the LIM, so their minimum is one too). The other cells
+    get NaN. The (cell, seed) pairs are split into chunks of ``chunk``, each estimated in one batch;
+    chunks run on ``workers`` local processes (one Numba thread each; ``model`` must then pickle, as
+    the built-in ones and :meth:`WheelModel.from_sympy <shimmylib.models.wheel_model.WheelModel.from_sympy>`'s
+    do), or in this process with ``workers=1``.
 
     For an estimator with ``slow_as_converging=True`` the grid of the same estimator with
     ``slow_as_converging=False`` is computed first (or read from the cache): a (cell, seed) whose
@@ -261,69 +304,88 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
         estimate minus 1); ``lower_bound`` (largest certified bound); ``limited_by_box`` (bool, of the
         smallest estimate); ``n_undecided``, ``n_slow`` (undecided runs and those still decaying,
         summed over the seeds); ``stable`` (bool); ``per_seed`` (shape ``(5, len(k_nl), len(V),
-        len(seeds))``: each seed's radius, lower bound, limited_by_box, undecided and slow runs).
+        len(seeds))``: each seed's radius, lower bound, limited_by_box, undecided and slow runs);
+        ``runs`` (0-d: the estimator's runs per cell over all seeds, what ``n_undecided`` counts out
+        of); ``slow_returning`` (0-d bool: the estimator's ``slow_as_converging``).
 
     Raises
     ------
-    ValueError
-        As :func:`grid_arguments`, or if ``p`` has no absorber.
+    TypeError, ValueError
+        As :func:`shimmy_problem` and for bad grids, seeds, workers or chunk (each named).
     """
-    check_params(p)
-    estimator = estimator or DynIn()
-    k_nl, V, seeds = grid_arguments(k_nl, V, seeds, workers, chunk)
-    if p.n_states != 5:
-        raise ValueError("lim_grid needs a parameter set with an absorber")
-    description = dict(p=p.replace(k_nl=0.0), k_nl=k_nl, V=V, estimator=estimator, seeds=seeds)
+    check_params(p, absorber=True)
+    model, estimator = _model(model), _estimator(estimator)
+    k_nl, V, seeds, workers, chunk = _grid_arguments(k_nl, V, seeds, workers, chunk)
+    description = dict(model=_model_description(model), p=p.replace(k_nl=0.0), k_nl=k_nl, V=V,
+                       estimator=estimator, seeds=seeds)
 
     def compute() -> dict[str, np.ndarray]:
-        stable = np.asarray(is_stable(p, V[None, :], grid={"k_nl": k_nl[:, None]}))
-        stable = np.broadcast_to(stable, (len(k_nl), len(V)))
+        stable = np.array([[shimmy_problem(p.replace(k_nl=float(k)), float(v), model).linearly_stable for v in V]
+                           for k in k_nl])
         known = None
-        if getattr(estimator, "slow_as_converging", False):
-            plain = lim_grid(p, k_nl, V, estimator.replace(slow_as_converging=False), seeds, workers,
-                             chunk, progress)["per_seed"]
-            known = (plain[4] == 0, plain)
-        g = seed_grid(_grid_task, (p,), estimator, k_nl, V, seeds, stable, 5, known, workers, chunk,
-                      f"LIM grid ({type(estimator).__name__})", progress)
-        out = g["per_seed"]
-        return {"k_nl": k_nl, "V": V, "radius": g["radius"], "radius_seeds": out[0],
-                "spread": np.max(out[0], axis=2) / g["radius"] - 1.0, "lower_bound": g["lower_bound"],
-                "limited_by_box": g["limited_by_box"], "n_undecided": g["n_undecided"],
-                "n_slow": np.sum(out[4], axis=2), "stable": stable, "per_seed": out}
+        if estimator.slow_as_converging:
+            known = lim_grid(p, k_nl, V, estimator.replace(slow_as_converging=False), seeds, workers, chunk,
+                             progress, model)["per_seed"]
+        out = _seed_grid(model, p, estimator, k_nl, V, seeds, stable, known, workers, chunk, progress)
+        radius = np.min(out[0], axis=2)
+        best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
+        return {"k_nl": k_nl, "V": V, "radius": radius, "radius_seeds": out[0],
+                "spread": np.max(out[0], axis=2) / radius - 1.0, "lower_bound": np.max(out[1], axis=2),
+                "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
+                "n_undecided": np.sum(out[3], axis=2), "n_slow": np.sum(out[4], axis=2), "stable": stable,
+                "per_seed": out, "runs": np.array(estimator.n_runs * len(seeds)) if isinstance(estimator, DynIn)
+                else np.array(math.nan), "slow_returning": np.array(estimator.slow_as_converging)}
 
     return cached_arrays("lim_grid", description, compute)
 
 
 # --------------------------------------------------------------------------- static equilibria
-def static_equilibria(p: Params, V: float, weights: ArrayLike = SHIMMY_WEIGHTS) -> tuple[np.ndarray, np.ndarray]:
-    """Non-trivial equilibria of the full model created by a softening absorber, and their distance.
+def static_equilibria(p: Params, V: float, model: WheelModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The equilibria other than the straight run that a softening absorber spring adds to ``model``
+    (default: the paper's wheel), and their distance.
 
-    With ``k_nl < 0`` the absorber torque ``k_a d + k_nl d^3`` vanishes again at
-    ``d = psi - phi = +-sqrt(-k_a / k_nl)``. Starting from ``psi = alpha' = 0``, ``phi = -+d`` the
-    full five-state equilibrium equations ``f(x) = 0`` are solved with :func:`scipy.optimize.root`
-    and the exact Jacobian.
+    The absorber torque ``k_a d + k_nl d**3`` (``d = psi - phi``) vanishes again at
+    ``d = +-sqrt(-k_a / k_nl)`` for ``k_nl < 0``; from ``phi = -+d`` (the other states at the straight
+    run) Newton's method of the continuation engine
+    (:func:`~shimmylib.engines.continuation.arclength.correct_at` on the model's
+    :class:`~shimmylib.engines.continuation.equilibria.EquilibriumProblem`, ``V`` fixed) solves the
+    full equations ``f(x) = 0``.
 
     Returns
     -------
-    x : array (m, 5)
-        The equilibria found (m = 0 for ``k_nl >= 0``, else 2).
+    x : array (m, n)
+        The equilibria (m = 0 for ``k_nl >= 0``, else 2).
     distance : array (m,)
-        Their weighted distance from the trivial equilibrium.
+        Their distance from the straight run in the LIM's weighted norm (the model's weights).
+
+    Raises
+    ------
+    ValueError
+        If ``p`` has no absorber, ``V`` is not a finite positive number, or the model has no state
+        named ``phi`` (the absorber's angle).
+    RuntimeError
+        If Newton's method does not converge from a guess (or the guess overflows, for a ``k_nl`` of
+        about ``-1e-308``).
     """
-    check_params(p)
-    if p.n_states != 5:
-        raise ValueError("static_equilibria needs a parameter set with an absorber")
-    V = check_velocity(V)
-    ab = p.absorber
+    check_params(p, absorber=True)
+    model, V = _model(model), check_velocity(V)
+    S, ab = model.system, p.absorber
+    if "phi" not in S.states:
+        raise ValueError(f"model {model.name} has no state named phi (the absorber's angle), states {S.states}")
     if ab.k_nl >= 0:
-        return np.empty((0, 5)), np.empty(0)
+        return np.empty((0, model.n)), np.empty(0)
     d = math.sqrt(-ab.k_a / ab.k_nl)
+    if not math.isfinite(d):
+        raise RuntimeError(f"{model.name}: no static equilibrium found: k_nl = {ab.k_nl!r} puts it at phi = +-{d}, "
+                           f"beyond double precision")
+    problem = EquilibriumProblem(S, model.par(p, V), "V")
     xs = []
     for sign in (1.0, -1.0):
-        sol = optimize.root(lambda x: model.vector_field(x, V, p), np.array([0, 0, 0, -sign * d, 0.0]),
-                            jac=lambda x: model.jacobian(x, V, p), method="hybr", tol=1e-12)
-        if not sol.success:
-            raise RuntimeError(f"no static equilibrium found near phi = {-sign * d:.4g}: {sol.message}")
-        xs.append(sol.x)
+        guess = model.equilibrium.copy()
+        guess[S.states.index("phi")] -= sign * d
+        u, _, reason = correct_at(problem, problem.point(guess), V)
+        if u is None:
+            raise RuntimeError(f"{model.name}: no static equilibrium found near phi = {-sign * d:.4g}: {reason}")
+        xs.append(problem.split(u)[0])
     x = np.array(xs)
-    return x, np.sqrt(np.sum(np.asarray(weights) * x**2, axis=1))
+    return x, np.sqrt(np.sum(np.asarray(model.weights) * (x - model.equilibrium) ** 2, axis=1))

@@ -27,8 +27,9 @@ from ..engines.checks import positive
 from ..engines.basins.lim import DynIn, LIMResult, RayBisection
 from ..models.parameters import Params, check_params
 from ..models.paper import FIG10_K_NL, FIG10_V
+from ..models.wheels import SHIMMY_WEIGHTS
 from . import simulate
-from .integrity import SHIMMY_WEIGHTS, lim_grid, local_integrity_measure, static_equilibria
+from .integrity import lim_grid, local_integrity_measure, static_equilibria
 
 __all__ = ["Criteria", "CRITERIA", "Fig10Maps", "fig10_axes", "fig10_maps", "final_time_study",
            "Fig10Findings", "fig10_findings", "SustainedRun", "sustained_run", "undecided_runs_away",

@@ -14,7 +14,7 @@
    each candidate softening the bistable speed length at the worst-case wheels
    (:func:`~shimmylib.analyses.tyre_study.cycle_branch`, :func:`~shimmylib.analyses.tyre_study.bistable_ranges`);
 3. where ``problem.lim`` is given, the integrity constraint (:func:`lim_check`, the LIM of
-   :func:`~shimmylib.analyses.tyre_study.lim` at the worst-case wheel and the box's vertices): the
+   :func:`~shimmylib.analyses.integrity.local_integrity_measure` at the worst-case wheel and the box's vertices): the
    robust tuning is the best of the outer grid's tunings, in order of their worst case, that
    satisfies it (a budget of candidates);
 4. where ``problem.front`` is given, the front of the best worst case against the absorber inertia.
@@ -172,14 +172,15 @@ class LIMCheck:
 
 def lim_check(problem: DesignProblem, k_a: float, c_a: float, wheels: np.ndarray, quality: str) -> LIMCheck:
     """The LIM of ``x = 0`` at the constraint's speeds for the tuning at each of ``wheels`` (values of the
-    uncertain parameters), with chapter 6's DynIn estimator at ``quality`` (seed 0), ``k_nl`` the nominal's."""
-    est = integrity.QUALITY[quality].dynin()
+    uncertain parameters), with the estimator of the book's LIM at ``quality``
+    (:func:`~shimmylib.analyses.integrity.lim_estimator`, seed 0), ``k_nl`` the nominal's."""
+    est = integrity.lim_estimator(quality)
     rows = []
     for theta in wheels:
         p = problem.tuned(k_a, c_a, theta)
         stable = ts.abscissa(problem.model, p, np.array(problem.lim.speeds)) < 0
-        rows.append(tuple(float(ts.lim(problem.model, p, v, est).radius) if s else 0.0
-                          for v, s in zip(problem.lim.speeds, stable)))
+        rows.append(tuple(float(integrity.local_integrity_measure(p, v, est, model=problem.model).radius)
+                          if s else 0.0 for v, s in zip(problem.lim.speeds, stable)))
     smallest = float(np.min(rows))
     return LIMCheck(problem.lim.speeds, tuple(tuple(map(float, t)) for t in wheels), tuple(rows), problem.lim.minimum,
                     smallest, smallest >= problem.lim.minimum)

@@ -19,13 +19,11 @@ semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and th
 * Cycles: :func:`cycle_branch` (the continuation engine's periodic orbits from a Hopf point),
   reduced to speeds, amplitudes and stability; :func:`bistable_ranges`, the speeds where a stable cycle coexists with the stable
   straight run.
-* Basins: :func:`lim`, the local integrity measure of ``x = 0`` with the basins engine;
-  :func:`lim_map` over ``(k_nl, V)`` and :func:`lim_study` (Fig. 10's maps, the paper's wheel read
-  from chapter 6's grid); :func:`static_equilibria`, the equilibria a softening absorber adds, with
-  the engine's Newton corrector, whose distance bounds the LIM. The paper's wheel is posed in chapter
-  6's phase space and mapped with chapter 6's estimator (:func:`lim_estimator`), and its bistable
-  ranges follow chapter 4's rule (:func:`shimmylib.analyses.limit_cycles.stable_spans`), so the
-  chapters give it the same numbers.
+* Basins: the LIM and the static equilibria of any model are :mod:`shimmylib.analyses.integrity`'s
+  (chapter 6's); :func:`lim_study` maps each model with it (the paper's wheel on chapter 6's grid, read
+  from its cache) and :func:`static_study` follows the static equilibria against the softening. The
+  paper's wheel's bistable ranges follow chapter 4's rule
+  (:func:`shimmylib.analyses.limit_cycles.stable_spans`), so the chapters give it the same numbers.
 * Chapter 8's drivers: :data:`SETUPS` (what the chapter asks of each model) and the cached studies
   :func:`convergence_study`, :func:`tuning_studies`, :func:`criticality_studies`,
   :func:`cycle_studies`, :func:`quasi_studies`, :func:`lim_studies` (each result with the wall time
@@ -42,20 +40,15 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq, linear_sum_assignment, minimize, minimize_scalar
 
 from ..engines.checks import choose
 from ..engines import checks, normal_form
-from ..engines.basins import lim as basins
-from ..engines.basins.lim import DynIn, LIMResult, Problem
 from ..engines.continuation import (Collocation, ConvergenceWarning, PeriodicOrbitProblem, Settings, continue_orbits,
                                      hopf_guess, start_from_samples)
-from ..engines.continuation.arclength import correct_at
 from ..engines.continuation.branches import check_mesh
-from ..engines.continuation.equilibria import EquilibriumProblem
 from ..engines.continuation.events import PointKind
 from ..engines.system import System
 from ..models import brush_tyre as bt
@@ -68,16 +61,17 @@ from ..models.wheels import model
 from ..runtime.cache import cached_arrays
 from . import delay_stability as ds
 from . import hopf, integrity, stability, tuning
+from .integrity_study import fig10_axes
 from .limit_cycles import SPAN_ENDS, merge_intervals, stable_spans, subtract_intervals, total_length
 from .quasi import quasi_study
 from .verdict import Verdict
 
 __all__ = ["abscissa",
            "unstable_ranges", "tuning_objectives", "Tuning", "tuned_absorber", "minimise_over_ratios", "optimise_tuning", "Criticality",
-           "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
+           "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "evaluate_tuning",
            "PRESETS", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "LIM_HALVES", "conclusions", "conclusions_table", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
-           "box_radius", "LIM_V", "lim_estimator", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
+           "CONCLUSIONS", "LIM_HALVES", "conclusions", "conclusions_table", "bistable_length", "track_modes", "static_study",
+           "LIM_V", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
            "OWN_V", "EXACT_V", "ORDERS", "convergence_study", "convergence_order", "study_error", "orders_hold",
            "own_ranges", "tuning_studies", "design_tunings", "tuning_distance", "criticality_studies",
            "cycle_studies", "quasi_studies", "escaping_undecided", "lim_tunings", "lim_studies", "static_studies", "chapter_checks"]
@@ -559,143 +553,6 @@ def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[
     return subtract_intervals(merge_intervals(spans), unstable)
 
 
-# --------------------------------------------------------------------------- basins
-def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, seed: int = 0) -> LIMResult:
-    """Local integrity measure of ``x = 0`` at speed ``V`` (basins engine; default ``DynIn()``)."""
-    _check(model, p)
-    V = check_velocity(V)
-    if estimator is not None and not isinstance(estimator, DynIn):
-        raise TypeError(f"estimator must be a DynIn or None, got {type(estimator).__name__}")
-    seed = checks.integer("seed", seed, 0, 2**63 - 1)
-    return (estimator or DynIn()).estimate(_problem(model, p, V), seed)
-
-
-def _problem(model: WheelModel, p: Params, V: float) -> Problem:
-    """The basins engine's problem: ``x = 0`` at ``V`` in the model's phase space (for the paper's
-    wheel, :func:`shimmylib.analyses.integrity.shimmy_problem`)."""
-    return Problem(system=model.system, par=np.asarray(model.par(p, V), dtype=float), x_e=np.zeros(model.n),
-                   space=model.space)
-
-
-def box_radius(model: WheelModel) -> float:
-    """The largest LIM measurable in the model's box (the weighted distance of its nearest face).
-
-    Parameters
-    ----------
-    model : WheelModel
-        Its :attr:`WheelModel.box` (half-widths per state, in the states' units: rad, rad/s, m) and
-        :attr:`WheelModel.weights` define the box and the LIM's weighted norm.
-
-    Returns
-    -------
-    float
-        The radius, in the weighted norm (dimensionless, as the LIM).
-    """
-    if not isinstance(model, WheelModel):
-        raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
-    return basins.box_radius(model.space)
-
-
-def _lim_task(task: tuple) -> list[tuple[float, ...]]:
-    """Estimate a chunk of cells ``(k_nl, V, seed)`` of model ``(name, N)`` in one batch."""
-    name, N, p, cells, estimator, threads = task
-    if threads:
-        numba.set_num_threads(threads)
-    m = model(name, N)
-    res = estimator.estimate([_problem(m, p.replace(k_nl=k), V) for k, V, _ in cells], [s for _, _, s in cells])
-    return [(r.radius, r.lower_bound, r.limited_by_box, r.n_undecided, r.n_slow) for r in res]
-
-
-#: The most worker processes a map starts.
-MAX_WORKERS = 256
-
-
-def lim_map(name: str, p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn, seeds: Sequence[int] = (0,),
-            N: int = 10, workers: int = 2, chunk: int = 4) -> dict[str, np.ndarray]:
-    """LIM of ``x = 0`` of model ``name`` (``N`` cells for a patch tyre) over the grid ``k_nl x V``.
-
-    As :func:`shimmylib.analyses.integrity.lim_grid` for the paper's wheel, through the same
-    :func:`~shimmylib.analyses.integrity.seed_grid`: each linearly stable cell ``(i, j)`` is
-    estimated once per base seed ``s`` with the seed :func:`~shimmylib.analyses.integrity.grid_seed`
-    ``(s, i, j, len(V))`` and the smallest estimate is kept; chunks of ``chunk`` cells run on
-    ``workers`` processes (one Numba thread each). The cubic spring leaves the linearisation
-    unchanged, so one stability check per speed serves every ``k_nl``; unstable cells are NaN.
-
-    Returns
-    -------
-    dict of arrays of shape ``(len(k_nl), len(V))`` (and the axes ``k_nl``, ``V``)
-        ``radius`` (smallest estimate), ``lower_bound`` (largest certified bound),
-        ``limited_by_box`` (bool: the smallest estimate is the box radius), ``n_undecided`` and
-        ``n_slow`` (undecided runs and those of them still decaying, summed over seeds) and ``stable``
-        (bool); ``runs``, the estimator's runs per cell over all seeds (the total that ``n_undecided``
-        counts out of); ``slow_returning`` (0-d bool), the estimator's ``slow_as_converging``.
-
-    Raises
-    ------
-    ValueError
-        As :func:`shimmylib.analyses.integrity.grid_arguments` (bad grids, seeds, workers or chunk).
-    """
-    check_params(p)
-    if not isinstance(estimator, DynIn):
-        raise TypeError(f"estimator must be a DynIn, got {type(estimator).__name__}")
-    workers, chunk = checks.integer("workers", workers, 1, MAX_WORKERS), checks.integer("chunk", chunk, 1)
-    k_nl, V, seeds = integrity.grid_arguments(k_nl, V, seeds, workers, chunk)
-    m = model(name, N)
-    stable = np.broadcast_to(abscissa(m, p, V) < 0, (k_nl.size, V.size))
-    g = integrity.seed_grid(_lim_task, (name, N, p), estimator, k_nl, V, seeds, stable, 5, workers=workers,
-                            chunk=chunk, desc=f"LIM map ({name})", progress=False)
-    reduced = {key: g[key] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided")}
-    return {"k_nl": k_nl, "V": V} | reduced | {"n_slow": np.sum(g["per_seed"][4], axis=2), "stable": np.array(stable),
-                                               "runs": np.array(estimator.n_runs * len(seeds)),
-                                               "slow_returning": np.array(estimator.slow_as_converging)}
-
-
-def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarray, np.ndarray]:
-    """The equilibria other than ``x = 0`` that a softening absorber spring adds, and their distance.
-
-    The absorber torque ``k_a d + k_nl d**3`` (``d = psi - phi``) vanishes again at
-    ``d = +-sqrt(-k_a / k_nl)`` for ``k_nl < 0``; from ``phi = -+d`` (other states 0) Newton's method
-    of the continuation engine (:func:`~shimmylib.engines.continuation.arclength.correct_at` on the
-    model's :class:`~shimmylib.engines.continuation.equilibria.EquilibriumProblem`, ``V`` fixed)
-    solves the full equations ``f(x) = 0``.
-
-    Returns
-    -------
-    x : array (m, n)
-        The equilibria (m = 0 for ``k_nl >= 0``, else 2).
-    distance : array (m,)
-        Their distance from ``x = 0`` in the LIM's weighted norm (:attr:`WheelModel.weights`).
-
-    Raises
-    ------
-    ValueError
-        If ``p`` has no absorber.
-    RuntimeError
-        If Newton's method does not converge from a guess (or the guess overflows, for a ``k_nl`` of
-        about ``-1e-308``).
-    """
-    _check(model, p)
-    V = check_velocity(V)
-    ab = p.absorber
-    if ab.k_nl >= 0:
-        return np.empty((0, model.n)), np.empty(0)
-    S, d = model.system, math.sqrt(-ab.k_a / ab.k_nl)
-    if not math.isfinite(d):
-        raise RuntimeError(f"{model.name}: no static equilibrium found: k_nl = {ab.k_nl!r} puts it at phi = +-{d}, "
-                           f"beyond double precision")
-    problem = EquilibriumProblem(S, model.par(p, float(V)), "V")
-    xs = []
-    for sign in (1.0, -1.0):
-        guess = np.zeros(S.n)
-        guess[S.states.index("phi")] = -sign * d
-        u, _, reason = correct_at(problem, problem.point(guess), float(V))
-        if u is None:
-            raise RuntimeError(f"{model.name}: no static equilibrium found near phi = {-sign * d:.4g}: {reason}")
-        xs.append(problem.split(u)[0])
-    x = np.array(xs)
-    return x, np.sqrt(np.sum(np.asarray(model.weights) * x**2, axis=1))
-
-
 # --------------------------------------------------------------------------- the study, per model
 #: Resolutions for the chapter's ``quality``: cells ``N`` of the semi-discretised tyre (second-order
 #: upwind) and the cell counts of its convergence study, speeds of the linear scans, tuning grid and evaluations, the k_nl grid of the cycle study,
@@ -801,34 +658,15 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
 LIM_V = {"string": FIG10_V[1], "rigid": (0.5, 4.5)}
 
 
-def lim_estimator(quality: str) -> DynIn:
-    """The estimator of chapter 6's LIM statements at ``quality``: the DynIn-compatible one of
-    :data:`shimmylib.analyses.integrity.QUALITY` with runs still decaying at ``t_final`` (their
-    Lyapunov function falling over their last half) counted as returning (``slow_as_converging``).
-
-    DynIn itself counts them as escapes; near the static loss of stability (slow passages by the
-    static equilibria) such runs are common, and counting these returning runs as escapes puts the
-    estimate at a tenth of what they show (the paper's wheel at ``k_nl`` -0.12 to -0.14: median
-    0.03-0.05 against 0.25-0.28, chapter 6's table).
-    """
-    return integrity.QUALITY[_quality(quality)].dynin(slow_as_converging=True)
-
-
-def _quality(quality: str) -> str:
-    """``quality`` if it is a key of :data:`shimmylib.analyses.integrity.QUALITY`; else :class:`ValueError` naming it."""
-    choose(integrity.QUALITY, quality)
-    return quality
-
-
 def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> dict[str, np.ndarray]:
-    """The LIM map of ``x = 0`` of model ``name`` over ``(k_nl, V)``, with the estimator and seeds of
-    chapter 6's LIM statements at ``quality`` (:func:`lim_estimator`).
+    """The LIM map of the straight run of model ``name`` over ``(k_nl, V)``: chapter 6's call,
+    :func:`shimmylib.analyses.integrity.lim_grid`, with the estimator of the book's LIM
+    (:func:`shimmylib.analyses.integrity.lim_estimator`) and chapter 6's seeds at ``quality``.
 
-    The paper's wheel: chapter 6's grid itself (:func:`shimmylib.analyses.integrity.lim_grid` on
-    Fig. 10's axes, :data:`~shimmylib.models.paper.FIG10_K_NL` and :data:`~shimmylib.models.paper.FIG10_V`), so for the paper's tuning (``p`` of
-    :func:`shimmylib.models.paper.paper_params`) it is read from chapter 6's cache; its right panel
-    is returned. The others: :func:`lim_map` on ``PRESETS[quality]["lim_k_nl"]`` softenings over
-    :data:`~shimmylib.models.paper.FIG10_K_NL` and ``lim_V`` speeds over :data:`LIM_V`.
+    The paper's wheel: on Fig. 10's axes (:func:`shimmylib.analyses.integrity_study.fig10_axes`, chapter
+    6's grid), so for the paper's tuning (``p`` of :func:`shimmylib.models.paper.paper_params`) it is
+    read from chapter 6's cache; its right panel is returned. The others: ``PRESETS[quality]["lim_k_nl"]``
+    softenings over :data:`~shimmylib.models.paper.FIG10_K_NL` and ``lim_V`` speeds over :data:`LIM_V`.
 
     Parameters
     ----------
@@ -846,37 +684,35 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
     -------
     dict
         ``k_nl`` (shape ``(n,)``), ``V`` (non-dimensional speed, shape ``(m,)``) and, of shape ``(n, m)``,
-        ``radius``, ``lower_bound`` (weighted norm), ``limited_by_box``, ``n_undecided``,
-        ``stable``; ``runs``, the runs per cell over all seeds.
+        ``radius``, ``lower_bound`` (weighted norm), ``limited_by_box``, ``n_undecided``, ``n_slow``,
+        ``stable``; ``runs``, the runs per cell over all seeds; ``slow_returning`` (0-d bool).
     """
     res = _preset(quality)
     check_params(p, absorber=True)
     if not isinstance(name, str) or name not in ("paper", *LIM_V):
         raise ValueError(f"name must be 'paper' or one of {sorted(LIM_V)}, got {name!r}")
     Q = integrity.QUALITY[quality]
-    est, seeds = lim_estimator(quality), list(range(Q.n_seeds))
     if name == "paper":
-        k_nl = np.linspace(*FIG10_K_NL, Q.n_k_nl)
-        V = np.concatenate([np.linspace(*FIG10_V[0], Q.n_V), np.linspace(*FIG10_V[1], Q.n_V)])
-        g = integrity.lim_grid(p, k_nl, V, est, seeds, workers=workers, progress=False)
-        right = slice(Q.n_V, None)
-        return {"k_nl": k_nl, "V": V[right], "runs": np.array(est.n_runs * len(seeds)),
-                "slow_returning": np.array(est.slow_as_converging)} | {
-            key: g[key][:, right] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "n_slow",
-                                              "stable")}
-    return lim_map(name, p, np.linspace(*FIG10_K_NL, res["lim_k_nl"]).round(12), np.linspace(*LIM_V[name], res["lim_V"]),
-                   est, seeds, N=res["N"], workers=workers)
+        k_nl, V_left, V_right = fig10_axes(Q.n_k_nl, Q.n_V)
+        V, shown = np.concatenate([V_left, V_right]), slice(Q.n_V, None)
+    else:
+        k_nl, V = np.linspace(*FIG10_K_NL, res["lim_k_nl"]).round(12), np.linspace(*LIM_V[name], res["lim_V"])
+        shown = slice(None)
+    g = integrity.lim_grid(p, k_nl, V, integrity.lim_estimator(quality), list(range(Q.n_seeds)), workers=workers,
+                           progress=False, model=model(name, res["N"]))
+    return {"k_nl": k_nl, "V": V[shown], "runs": g["runs"], "slow_returning": g["slow_returning"]} | {
+        key: g[key][:, shown] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "n_slow", "stable")}
 
 
 def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality: str = "book") -> dict[str, np.ndarray]:
     """The static equilibria of model ``name`` at speed ``V`` against the softening.
 
     Returns ``k_nl``; ``distance``, the distance of the nearest equilibrium other than ``x = 0``
-    (:func:`static_equilibria`) for each ``k_nl`` (inf where there is none); ``box``, the model's
-    :func:`box_radius`; and ``k_box``, the softening within the range of ``k_nl`` at which that
-    distance reaches the box radius (Brent's method; NaN if it does not within the range): for
-    softer ``k_nl`` a non-trivial equilibrium, which is not in the basin of ``x = 0``, lies inside
-    the ball the LIM can measure.
+    (:func:`shimmylib.analyses.integrity.static_equilibria`) for each ``k_nl`` (inf where there is none);
+    ``box``, the model's :func:`~shimmylib.analyses.integrity.box_radius`; and ``k_box``, the softening
+    within the range of ``k_nl`` at which that distance reaches the box radius (Brent's method; NaN
+    if it does not within the range): for softer ``k_nl`` a non-trivial equilibrium, which is not in
+    the basin of ``x = 0``, lies inside the ball the LIM can measure.
 
     Parameters
     ----------
@@ -900,8 +736,8 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
     check_params(p, absorber=True)
     m = model(name, _preset(quality)["N"])
     V = check_velocity(V)
-    box = box_radius(m)
-    dist = lambda k: float(static_equilibria(m, p.replace(k_nl=float(k)), V)[1].min(initial=math.inf))
+    box = integrity.box_radius(m)
+    dist = lambda k: float(integrity.static_equilibria(p.replace(k_nl=float(k)), V, m)[1].min(initial=math.inf))
     k_nl = np.array([checks.real("k_nl", k) for k in np.atleast_1d(np.asarray(k_nl, dtype=object))])
     negative = k_nl[k_nl < 0]
     k_box = math.nan
@@ -1422,7 +1258,7 @@ def chapter_checks(p: Params, conv: dict, tunes: dict, design: dict[str, Params]
     exact = ds.unstable_ranges(design["string"], string, np.geomspace(*EXACT_V))
     semi = float(tunes["string"]["v_max"][1])
     ref = np.array([c.k_nl for c in hopf.critical_k_nl(design["paper"])])
-    box = box_radius(model("paper"))
+    box = integrity.box_radius(model("paper"))
     lim_ok = all(np.all((L["radius"][L["stable"]] > 0) & (L["radius"][L["stable"]] <= box * (1 + 1e-12)))
                  and np.isnan(L["radius"][~L["stable"]]).all() for L in lims.values())
     return {"orders": orders_hold(conv),

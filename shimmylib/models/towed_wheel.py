@@ -218,6 +218,6 @@ def numba_field(n: int = 5) -> Callable:
     """The vector field of :func:`symbolic_model` ``(n)`` as a Numba field ``rhs(x, q, out)``.
 
     Parameter vector ``q = (V, *parameters)`` in the order of ``symbolic_model(n).params``
-    (see :func:`shimmylib.analyses.integrity.parameter_vector`).
+    (built by :func:`shimmylib.models.wheels.paper_model`'s ``par``).
     """
     return system(n).numba_rhs
