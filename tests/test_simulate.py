@@ -370,7 +370,7 @@ def test_sweep_table_marks_disagreements_between_the_sweeps():
     assert sweep_verdicts([up, down], 1.0) == "P / E" and sweep_verdicts([up, down], 2.0) == "**Q**"
     assert sweep_verdicts([up], 3.0) == "-"
     table = sweep_table({-0.1: [up, down]}, [1.0, 2.0]).splitlines()
-    assert table == ["| $V$ | $k_{nl} = -0.1$ |", "|---|---|", "| 1.00 | P / E |", "| 2.00 | **Q** |"]
+    assert table == ["| $V$ | $k_\\mathrm{nl} = -0.1$ |", "|---|---|", "| 1.00 | P / E |", "| 2.00 | **Q** |"]
 
 
 def test_a_sweep_restarts_from_its_seed_after_rest_divergence_or_a_bad_state():

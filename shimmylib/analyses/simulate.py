@@ -557,7 +557,7 @@ def sweep_verdicts(runs: Sequence[dict[str, np.ndarray]], V: float) -> str:
 def sweep_table(sweeps: Mapping[float, Sequence[dict[str, np.ndarray]]], V: ArrayLike) -> str:
     """A Markdown table: one row per velocity of ``V``, one column per ``k_nl`` of ``sweeps``, each cell the
     :func:`sweep_verdicts` of that ``k_nl``'s runs (``sweeps[k_nl]`` = its up and down sweeps)."""
-    header = "| $V$ | " + " | ".join(f"$k_{{nl}} = {k:g}$" for k in sweeps) + " |"
+    header = "| $V$ | " + " | ".join(f"$k_\\mathrm{{nl}} = {k:g}$" for k in sweeps) + " |"
     rule = "|---" * (len(sweeps) + 1) + "|"
     rows = [f"| {v:.2f} | " + " | ".join(sweep_verdicts(runs, v) for runs in sweeps.values()) + " |"
             for v in np.asarray(V, dtype=float)]

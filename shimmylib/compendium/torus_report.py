@@ -49,7 +49,7 @@ def ns_table(k_nl: Sequence[float], ns_points: Mapping[float, Sequence],
     rows = [f"| {k:g} | {_listed([s.V for s in ns_points[k]], 4)} | "
             + (_listed(ns_shooting[k], 3) if k in ns_shooting else "no stable cycle to start from") + " |"
             for k in k_nl]
-    header = f"| $k_{{nl}}$ | NS points $V$, continuation | NS points $V$, shooting (step {dV}) |"
+    header = f"| $k_\\mathrm{{nl}}$ | NS points $V$, continuation | NS points $V$, shooting (step {dV}) |"
     return Markdown("\n".join([header, "|---|---|---|", *rows]))
 
 

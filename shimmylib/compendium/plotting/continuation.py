@@ -65,8 +65,8 @@ def k_nl_colors(k_nl: Iterable[float]) -> dict[float, str]:
 
 
 def k_nl_label(k_nl: float) -> str:
-    """Legend text of one cubic stiffness, e.g. ``$k_{nl} = -0.05926$``."""
-    return rf"$k_{{nl}} = {k_nl:g}$"
+    """Legend text of one cubic stiffness, e.g. ``$k_\\mathrm{nl} = -0.05926$``."""
+    return rf"$k_\mathrm{{nl}} = {k_nl:g}$"
 
 
 def _special_points(branches: Iterable, kinds: Sequence[str] | None = None):
@@ -255,7 +255,7 @@ def branches_3d(branches: Sequence, loci: Sequence = (), colors: Mapping[float, 
         keep = _inside(c.V, V_max)
         ax.plot(c.V[keep], c.k_nl[keep], c.amplitude[keep], color=_locus_color(c.kind), lw=2.0)
     ax.set_xlabel("$V$", labelpad=6)
-    ax.set_ylabel("$k_{nl}$", labelpad=10)
+    ax.set_ylabel("$k_\\mathrm{nl}$", labelpad=10)
     ax.set_zlabel(_AMPLITUDE, labelpad=6)
     if V_max is not None:
         ax.set_xlim(0, V_max)
@@ -356,16 +356,16 @@ def loci_plane(loci: Sequence, hopf_V: Sequence[float] = (), branch_k_nl: Sequen
         ax.plot(c.V, c.k_nl, color=_locus_color(c.kind), lw=2.0)
         for V, k in c.turns:
             ax.plot(V, k, "o", mfc=_locus_color(c.kind), mec="black", ms=6, zorder=4)
-    ax.set(xlabel="towing velocity $V$", ylabel="$k_{nl}$", xlim=xlim)
+    ax.set(xlabel="towing velocity $V$", ylabel="$k_\\mathrm{nl}$", xlim=xlim)
     handles = [Line2D([], [], color=_locus_color(kind), lw=2.0, label=_LOCUS_LABEL[kind])
                for kind in sorted({c.kind for c in loci})]
     if any(c.turns for c in loci):
         handles.append(Line2D([], [], ls="", marker="o", mfc="0.6", mec="black", ms=6,
-                              label="turning point in $k_{nl}$"))
+                              label="turning point in $k_\\mathrm{nl}$"))
     if len(hopf_V):
         handles.append(Line2D([], [], color="0.4", ls=":", lw=1.2, label="Hopf velocities"))
     if len(branch_k_nl):
-        handles.append(Line2D([], [], color="0.6", lw=1.0, label="$k_{nl}$ of a branch (its colour)"))
+        handles.append(Line2D([], [], color="0.6", lw=1.0, label="$k_\\mathrm{nl}$ of a branch (its colour)"))
     legend_below(fig, handles, ncols=3)
     return fig, ax
 
@@ -393,7 +393,7 @@ def unsafe_ranges_figure(k_nl: Sequence[float], ranges: Sequence[Sequence[tuple[
             ax.fill_between([lo, hi], k - dk, k + dk, color=COLORS["optimum"], alpha=0.85, lw=0)
     for c in loci:
         ax.plot(c.V, c.k_nl, color=COLORS["fold"], lw=1.4)
-    ax.set(xlabel="towing velocity $V$", ylabel="$k_{nl}$", xlim=xlim)
+    ax.set(xlabel="towing velocity $V$", ylabel="$k_\\mathrm{nl}$", xlim=xlim)
     none = [k for k, iv in zip(k_nl, ranges) if not iv]
     left = ax.get_xlim()[0] + 0.015 * np.ptp(ax.get_xlim())
     ax.plot(np.full(len(none), left), none, ls="", marker="x", color="0.3", ms=6)
@@ -402,7 +402,7 @@ def unsafe_ranges_figure(k_nl: Sequence[float], ranges: Sequence[Sequence[tuple[
                Patch(color="0.85", label="equilibrium unstable")]
     if none:
         handles.append(Line2D([], [], ls="", marker="x", color="0.3", ms=6,
-                              label="no unsafe range at this $k_{nl}$"))
+                              label="no unsafe range at this $k_\\mathrm{nl}$"))
     if len(loci):
         handles.append(Line2D([], [], color=COLORS["fold"], lw=1.4, label=_LOCUS_LABEL["LPC"]))
     legend_below(fig, handles, ncols=2)

@@ -89,7 +89,7 @@ def rho_versus_k_nl(ax, k_nl_range, critical, labels, paper=None, legend: bool =
             ax.plot(-rho_0 / slope, 0.0, "o", color=line.get_color(), mfc="white", ms=8, zorder=3)
         handles.append(Line2D([], [], color=line.get_color(), label=lab))
     ax.axhline(0.0, color=COLORS["boundary"], lw=0.8)
-    ax.set_xlabel(r"cubic absorber stiffness $k_{nl}$")
+    ax.set_xlabel(r"cubic absorber stiffness $k_\mathrm{nl}$")
     ax.set_ylabel(r"$\rho$")
     ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
     handles.append(Line2D([], [], color="0.3", marker="o", ms=6, label=r"ours; $\bullet$ where $\rho = 0$"))

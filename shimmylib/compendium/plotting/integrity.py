@@ -72,7 +72,7 @@ def lim_maps(panels: Sequence[Mapping[str, np.ndarray]], hopf: Sequence[float] =
         ax.set_ylim(k_edges[0], k_edges[-1])
         ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.set_xlabel("towing velocity $V$")
-        ax.set_ylabel("cubic stiffness $k_{nl}$" if k == 0 else "")
+        ax.set_ylabel("cubic stiffness $k_\\mathrm{nl}$" if k == 0 else "")
         ax.grid(False)
         if k < len(titles):
             ax.set_title(titles[k])
@@ -104,9 +104,9 @@ def lim_against_static_equilibria(k_nl: np.ndarray, lim: Mapping[str, np.ndarray
     fig, ax = figure(1, 1)
     for label, values in lim.items():
         ax.plot(k_nl, values, marker="o", ms=3, label=label)
-    ax.plot(k_nl, d_static, color=COLORS["analytic"], ls="--", label="static equilibria $d = \\pm\\sqrt{-k_a/k_{nl}}$")
+    ax.plot(k_nl, d_static, color=COLORS["analytic"], ls="--", label="static equilibria $d = \\pm\\sqrt{-k_a/k_\\mathrm{nl}}$")
     ax.xaxis.set_major_locator(MaxNLocator(5))
-    ax.set_xlabel("cubic stiffness $k_{nl}$")
+    ax.set_xlabel("cubic stiffness $k_\\mathrm{nl}$")
     ax.set_ylabel("weighted distance")
     legend_below(ax, ncols=2)
     return fig

@@ -62,7 +62,7 @@ def wheel_sketch(p: Params, psi: float = 0.3, phi: float = 0.12):
     ax.add_patch(patches.Circle((0, 0), 0.32, fc=COLORS["stable"], ec="black", lw=1.2))
     mark = _rotate(np.array([[0.0, 0.0], [0.0, 0.32]]), phi)
     ax.plot(*mark.T, lw=1.4, color=COLORS["optimum"])
-    ax.text(0.38, 0.22, r"NLTVA: $I_a$; $k_a,\ c_a,\ k_{nl}$ to the arm", fontsize=10)
+    ax.text(0.38, 0.22, r"NLTVA: $I_a$; $k_a,\ c_a,\ k_\mathrm{nl}$ to the arm", fontsize=10)
     ax.text(0.38, -0.2, r"suspension: $k_\psi,\ c_\psi$ to the towing frame", fontsize=10)
     ax.plot(0, 0, "o", ms=4, color="black")
     _dimension(ax, (0, 0), centre, r"$e$", _rotate(np.array([[-0.55, 0.0]]), psi)[0])

@@ -147,7 +147,7 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
             ok = branch["converged"]
             mark_stable_unstable(ax, branch["V"][ok], branch["amplitude"][ok], branch["stable"][ok],
                                  color=COLORS["numeric"], lw=1.0, label=cycle_label)
-        ax.set(title=f"$k_{{nl}} = {k_nl:g}$", xlabel="$V$")
+        ax.set(title=f"$k_\\mathrm{{nl}} = {k_nl:g}$", xlabel="$V$")
         if V_max is not None:
             ax.set_xlim(0, V_max)
         ax.yaxis.set_tick_params(labelleft=True)

@@ -290,8 +290,8 @@ def critical_softening_figure(ratio: np.ndarray, k_nl: Mapping[str, np.ndarray],
     for ax in axes:
         _percent_axis(ax)
         ax.axhline(0.0, color="0.6", lw=0.8)
-    axes[0].set_ylabel(r"critical $k_{nl}$")
+    axes[0].set_ylabel(r"critical $k_\mathrm{nl}$")
     if relative:
-        axes[1].set_ylabel(r"critical $k_{nl} / k_a$")
+        axes[1].set_ylabel(r"critical $k_\mathrm{nl} / k_a$")
     legend_below(fig, handles, ncols=2)
     return fig, axes

@@ -69,7 +69,7 @@ def branches_figure(cycles: Mapping[str, Mapping[str, np.ndarray]], k_nl: Sequen
         ax.set_ylabel(r"max $|\psi|$ (rad)")
     legend = axes[-1]
     for i, k in enumerate(k_nl):
-        legend.plot([], [], color=f"C{i}", label=f"$k_{{nl}}$ = {k:g}")
+        legend.plot([], [], color=f"C{i}", label=f"$k_\\mathrm{{nl}}$ = {k:g}")
     legend.plot([], [], "k-", label="stable cycle")
     legend.plot([], [], "k:", label="unstable cycle")
     legend.plot([], [], "k-", alpha=0.3, label="beyond friction limit")
