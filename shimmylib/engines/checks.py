@@ -15,7 +15,7 @@ from typing import TypeVar
 
 T = TypeVar("T")
 
-__all__ = ["MAX_SIZE", "integer", "named", "real", "positive", "choose"]
+__all__ = ["MAX_SIZE", "integer", "named", "real", "positive", "pair", "interval", "choose"]
 
 #: The largest count or discretisation size any entry point accepts (a mesh of this many intervals
 #: already asks for gigabytes); larger ones are refused before anything is allocated.
@@ -64,6 +64,35 @@ def positive(name: str, value: object, maximum: float = math.inf) -> float:
         bound = "" if maximum == math.inf else f" and at most {maximum:g}"
         raise ValueError(f"{name} must be positive{bound}, got {value!r}")
     return number
+
+
+def pair(name: str, value: object) -> tuple[float, float]:
+    """``value`` as a pair of finite floats; :class:`TypeError` naming ``name`` unless it is a pair of
+    real numbers, :class:`ValueError` for NaN or infinite ones."""
+    try:
+        a, b = value  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a pair of numbers, got {value!r}") from None
+    return real(name, a), real(name, b)
+
+
+def interval(name: str, value: object, positive_low: bool = False) -> tuple[float, float]:
+    """``value`` as an increasing pair ``(lo, hi)`` of finite floats, ``lo`` positive if ``positive_low``.
+
+    Raises
+    ------
+    TypeError
+        Naming ``name`` unless ``value`` is a pair of real numbers.
+    ValueError
+        Naming ``name`` for NaN or infinite ends, a ``lo`` that is not positive where it must be, or
+        ``lo >= hi``.
+    """
+    lo, hi = pair(name, value)
+    if positive_low:
+        positive(name, lo)
+    if not lo < hi:
+        raise ValueError(f"{name} must be increasing, got {value!r}")
+    return lo, hi
 
 
 def named(name: str, value: object, names: tuple[str, ...], what: str) -> int:
