@@ -96,6 +96,22 @@ def test_the_paper_wheels_facts_hold_numerically():
     assert l1[1] == pytest.approx((l1[0] + l1[2]) / 2, rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.parametrize("name", wheels.MODELS)
+def test_every_built_in_model_has_k_nl_in_third_order_terms_only(name):
+    """The flag ``l1_affine_in_k_nl`` of each built-in model, from its tensors: the field is affine in
+    k_nl, and the Jacobian and Hessian at the straight run do not depend on it (so only the third
+    derivatives do, and l1 is affine in k_nl)."""
+    m = wheels.model(name, 4)
+    assert m.l1_affine_in_k_nl
+    pars = [m.par(P.replace(k_nl=k), 3.0) for k in (0.0, 1.0, 2.0)]
+    x = RNG.uniform(-0.3, 0.3, (m.n, 5))
+    f = [m.system.f(x, par) for par in pars]
+    np.testing.assert_allclose(f[2] - f[1], f[1] - f[0], rtol=1e-10, atol=1e-12)
+    assert not np.allclose(f[1], f[0])  # k_nl does enter the field
+    for tensor in (m.system.jac, m.system.hess):
+        np.testing.assert_array_equal(tensor(m.equilibrium, pars[0]), tensor(m.equilibrium, pars[2]))
+
+
 # a user's caster written here (as examples/my_wheel.py): the tyre's negative damping -e V exp(-V / sigma0)
 psi, dpsi, phi, dphi = sp.symbols("psi psi_dot phi phi_dot")
 V_, I_z, c_psi, k_psi, e, sigma0, k_a, c_a, I_a, k_nl = sp.symbols("V I_z c_psi k_psi e sigma0 k_a c_a I_a k_nl")
@@ -134,7 +150,8 @@ def test_a_users_sympy_wheel_is_a_model_with_nothing_else_to_write():
     (k_nl * phi ** 2 * dphi, True, True),
     (k_nl * phi ** 2, True, False),            # quadratic: k_nl reaches the second derivative
     (k_nl ** 2 * phi ** 3, True, False),       # not affine in k_nl
-    (k_nl * sp.sin(phi) ** 3, True, False),    # not a polynomial
+    (k_nl * sp.sin(phi) ** 3, True, True),     # third order through a smooth function (the rigid wheel's)
+    (k_nl * sp.sin(phi), True, False),         # first order: k_nl reaches the Jacobian
     (V_ ** 2 * dpsi, False, True),             # the Jacobian quadratic in V; l1 constant in k_nl
 ])
 def test_the_structural_facts_are_read_from_the_field(term, affine_V, cubic):

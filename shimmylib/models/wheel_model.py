@@ -9,9 +9,10 @@ an analysis may use to choose an exact method:
 
 * ``jacobian_affine_in_V``: the Jacobian at the equilibrium is affine in ``V`` (the speed multiplies
   the kinematic terms), so the stability boundaries are exact Hurwitz roots;
-* ``l1_affine_in_k_nl``: ``k_nl`` enters the field only through a cubic term of the deflections, so
-  only the third-derivative tensor depends on it, linearly, and the first Lyapunov coefficient is
-  affine in ``k_nl``.
+* ``l1_affine_in_k_nl``: ``k_nl`` enters the field linearly and only through terms of third order
+  in the states (the cubic spring ``k_nl (psi - phi)**3``, times any smooth function of the states),
+  so only the third-derivative tensor at the straight run depends on it, linearly, and the first
+  Lyapunov coefficient is affine in ``k_nl``.
 
 A user's model written in SymPy is one with nothing else to write: :meth:`WheelModel.from_sympy`
 builds the System, reads its parameters from ``Params`` by name and finds both facts from the
@@ -33,7 +34,7 @@ from ..engines.basins.lim import PhaseSpace
 from ..engines.system import System, from_sympy
 from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params
 
-__all__ = ["WheelModel", "named_parameters", "PARAMETER_NAMES"]
+__all__ = ["WheelModel", "named_parameters", "check_model", "PARAMETER_NAMES"]
 
 #: The names a System's parameters may have to be read from :class:`Params` by name: ``V`` first.
 PARAMETER_NAMES: tuple[str, ...] = ("V",) + WHEEL_NAMES + ABSORBER_NAMES
@@ -102,8 +103,8 @@ class WheelModel:
         True where the Jacobian at ``x_e`` is affine in ``V`` (exact Hurwitz boundaries apply);
         False: not known.
     l1_affine_in_k_nl : bool
-        True where ``k_nl`` enters the field only through a cubic term of the states (the first
-        Lyapunov coefficient is affine in ``k_nl``); False: not known.
+        True where ``k_nl`` enters the field linearly and only through terms of third order in the
+        states about ``x = 0`` (the first Lyapunov coefficient is affine in ``k_nl``); False: not known.
     """
 
     name: str
@@ -211,21 +212,32 @@ class WheelModel:
         V = by_name["V"]
         affine_V = all(sp.simplify(sp.diff(e, V, 2)) == 0 for e in jac)
         k_nl = by_name.get("k_nl")
-        cubic = k_nl is not None and all(sp.diff(e, k_nl, 2) == 0 and _homogeneous_cubic(sp.diff(e, k_nl), x)
+        cubic = k_nl is not None and all(sp.diff(e, k_nl, 2) == 0 and _third_order(sp.diff(e, k_nl), x)
                                          for e in f)
         return cls(name, system, functools.partial(named_parameters, system), tuple(weights), tuple(box),
                    limits=None if limits is None else tuple(limits), jacobian_affine_in_V=affine_V,
                    l1_affine_in_k_nl=cubic)
 
 
-def _homogeneous_cubic(expr: sp.Expr, x: Sequence[sp.Symbol]) -> bool:
-    """Whether ``expr`` is a polynomial in ``x`` whose terms all have degree 3 (zero included)."""
-    expr = sp.expand(expr)
-    if expr == 0:
-        return True
-    if not expr.is_polynomial(*x):
-        return False
-    return all(sum(m) == 3 for m in sp.Poly(expr, *x).monoms())
+def _third_order(expr: sp.Expr, x: Sequence[sp.Symbol]) -> bool:
+    """Whether ``expr`` vanishes at ``x = 0`` with its first and second derivatives in ``x`` (zero included)."""
+    at_rest = {s: 0 for s in x}
+    orders = [expr] + [sp.diff(expr, a) for a in x] + [sp.diff(expr, a, b) for i, a in enumerate(x) for b in x[i:]]
+    return all(sp.simplify(e.subs(at_rest)) == 0 for e in orders)
+
+
+def check_model(model: WheelModel, p: Params) -> None:
+    """Check the arguments of an analysis of a wheel model.
+
+    Raises
+    ------
+    TypeError
+        Naming ``model`` unless it is a :class:`WheelModel`, naming ``p`` unless it is a
+        :class:`Params` with an absorber (every built-in model has the NLTVA).
+    """
+    check_params(p, absorber=True)
+    if not isinstance(model, WheelModel):
+        raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
 
 
 def _positive_or_inf(name: str, value: object) -> float:

@@ -7,6 +7,11 @@
 * :func:`string_model`, :func:`brush_model`: the finite-contact string tyre tied to the Magic Formula
   and the pure brush tyre, semi-discretised in ``N`` cells (:mod:`shimmylib.models.brush_tyre`).
 * :func:`rigid_model`: the rigid wheel on a lateral strut (:mod:`shimmylib.models.rigid_wheel`).
+
+In all four ``k_nl`` enters the field linearly, through the cubic spring of the absorber (times a
+function of the states in the rigid wheel's constrained equations), so the first Lyapunov coefficient
+is affine in ``k_nl`` (``l1_affine_in_k_nl``; ``tests/test_model_interface.py`` checks it from
+their tensors).
 * :func:`model`: one of them by name (:data:`MODELS`).
 """
 
@@ -59,7 +64,8 @@ def _patch_model(name: str, N: int, tyre_of: Callable[[Params], bt.BrushTyre], l
     # deflections q (tyre radii) weighted like the paper's alpha' times a relaxation length
     w = _WHEEL[0] + _ABS[0] + (1.0,) * nq
     b = _WHEEL[1] + _ABS[1] + (1.0,) * nq
-    return WheelModel(name, S, lambda p, V: bt.parameters(p, tyre_of(p), V), w, b, exact_d3=False)
+    return WheelModel(name, S, lambda p, V: bt.parameters(p, tyre_of(p), V), w, b, exact_d3=False,
+                      l1_affine_in_k_nl=True)
 
 
 def string_model(N: int, scheme: str = "upwind2") -> WheelModel:
@@ -79,7 +85,8 @@ def rigid_model() -> WheelModel:
     b = (1.0,) + _WHEEL[1] + _ABS[1]
     strut = rw.RigidStrut.from_magic_formula
     par = lambda p, V: rw.parameters(p, strut(p), V)
-    return WheelModel("rigid", S, par, w, b, load=lambda p, x, V: rw.friction_load(x, par(p, V), strut(p)))
+    return WheelModel("rigid", S, par, w, b, load=lambda p, x, V: rw.friction_load(x, par(p, V), strut(p)),
+                      l1_affine_in_k_nl=True)
 
 
 def model(name: str, N: int = 10) -> WheelModel:
