@@ -64,13 +64,14 @@ def worker(case: str) -> dict:
 def tyre_worker(case: str) -> dict:
     """Time the cycle branch of the 5-state wheel and of the string tyre (after a warm-up run each)."""
     from shimmylib.analyses import tyre_study as ts
+    from shimmylib.analyses.abscissa import unstable_on_grid
     from shimmylib.models import wheels
     from shimmylib.models.paper import paper_params
 
     cfg = dict(CASES[case])
     p, out = paper_params(), {}
     for name, model in (("wheel", wheels.paper_model()), ("string", wheels.string_model(cfg.pop("N")))):
-        lo, hi = ts.unstable_ranges(model, p, ts.speed_grid(300))[0]
+        lo, hi = unstable_on_grid(model, p, ts.speed_grid(300))[0]
         hopf_V = hi if hi < float("inf") else lo
         ts.cycle_branch(model, p, hopf_V, (0.3, 40.0), **(cfg | dict(max_steps=3)))  # warm-up
         c0 = time.process_time()

@@ -1,5 +1,8 @@
 """Every paper question asked of a model defined only in SymPy here, and of the string tyre, through
-the same calls of :mod:`shimmylib.analyses.tyre_study` (issue 21: one interface, every analysis once).
+the same calls (issue 21: one interface, every analysis once): stability
+(:func:`~shimmylib.analyses.stability.unstable_speeds`), Hopf criticality
+(:func:`~shimmylib.analyses.hopf.hopf_point`), tuning (:func:`~shimmylib.analyses.tuning.optimise_tuning`),
+cycles and the LIM (:mod:`shimmylib.analyses.tyre_study`).
 
 The SymPy model is a caster with the NLTVA on its yaw axis (``my wheel`` below): the tyre adds the
 speed-dependent negative damping ``-e V exp(-V / sigma0)`` and a Rayleigh damping
@@ -18,7 +21,10 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from shimmylib.analyses import hopf, tuning
 from shimmylib.analyses import tyre_study as ts
+from shimmylib.analyses.stability import StabilityMethod, UnstableSet, unstable_speeds
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models import wheels
 from shimmylib.models.wheel_model import WheelModel
@@ -67,7 +73,7 @@ def hurwitz_ranges(p):
 
 def hurwitz_v_max(p):
     """``v_max`` of :func:`hurwitz_ranges` (the empty set's value as the study's)."""
-    return ts.tuning_objectives(hurwitz_ranges(p))["v_max"]
+    return UnstableSet(IntervalSet(hurwitz_ranges(p))).v_max
 
 
 def kuznetsov_l1(p, V):
@@ -98,7 +104,9 @@ def settle(p, V, x0, t_final):
 
 @pytest.fixture(scope="module")
 def ranges():
-    return ts.unstable_ranges(MY_WHEEL, P, V_GRID)
+    U = unstable_speeds(MY_WHEEL, P, V_GRID)
+    assert U.method is StabilityMethod.ABSCISSA  # V enters the Jacobian through exp(-V / sigma0)
+    return U.intervals
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +125,7 @@ def test_unstable_range_ends_are_the_roots_of_the_hurwitz_determinants(ranges):
 
 
 def test_hopf_criticality_is_kuznetsovs_l1_and_affine_in_k_nl(ranges):
-    c = ts.hopf_criticality(MY_WHEEL, P, ranges[0][1])
+    c = hopf.hopf_point(MY_WHEEL, P, ranges[0][1])
     assert c.l1 == pytest.approx(kuznetsov_l1(P, c.V), rel=1e-6)
     assert c.l1 > 0, "the softening Rayleigh damping makes the Hopf point subcritical"
     for k in (-2.0, 3.0):
@@ -126,10 +134,11 @@ def test_hopf_criticality_is_kuznetsovs_l1_and_affine_in_k_nl(ranges):
 
 
 def test_tuning_beats_an_independent_hurwitz_grid_and_its_ranges_are_hurwitz():
-    t = ts.optimise_tuning(MY_WHEEL, P, "v_max", V_GRID, n_grid=6, max_evaluations=40)
-    tuned = ts.tuned_absorber(P, t.gamma, t.zeta_a)
-    assert np.allclose(t.ranges, hurwitz_ranges(tuned), rtol=1e-8)
-    grid = [hurwitz_v_max(ts.tuned_absorber(P, g, z)) for g in np.linspace(0.6, 2.0, 4)
+    t = tuning.optimise_tuning(MY_WHEEL, P, "v_max", V_GRID, gamma=(0.6, 2.0), zeta=ts.ZETA_BOX, n_grid=6,
+                               max_evaluations=40)
+    tuned = tuning.tuned_absorber(P, t.gamma, t.zeta_a)
+    assert np.allclose(t.unstable.intervals, np.reshape(hurwitz_ranges(tuned), (-1, 2)), rtol=1e-8)
+    grid = [hurwitz_v_max(tuning.tuned_absorber(P, g, z)) for g in np.linspace(0.6, 2.0, 4)
             for z in np.geomspace(*ts.ZETA_BOX, 4)]
     assert t.values["v_max"] <= min(grid) * (1 + 1e-9)
     assert t.values["v_max"] < hurwitz_v_max(P)
@@ -142,7 +151,7 @@ def test_the_cycle_branch_turns_at_a_fold_that_simulation_sees(ranges, branch):
     assert branch.status is ts.CycleStatus.OK and len(branch.folds) == 1
     fold = branch.folds[0]
     assert not branch.stable[1] and branch.stable[-1] and fold > ranges[0][1]
-    assert ts.bistable_ranges(ranges, [branch]) == [pytest.approx((ranges[0][1], fold), rel=1e-9)]
+    assert list(ts.bistable_ranges(ranges, [branch])) == [pytest.approx((ranges[0][1], fold), rel=1e-9)]
     on = branch.stable & (branch.V > 4.3) & (branch.V < 4.7)
     V, amplitude = float(branch.V[on][0]), float(branch.amplitude[on][0])
     assert settle(P, V, [amplitude, 0.0, 0.0, 0.0], 300.0) == pytest.approx(amplitude, rel=2e-3)
@@ -171,7 +180,7 @@ STRING = wheels.string_model(10)
 
 @pytest.fixture(scope="module")
 def string_ranges():
-    return ts.unstable_ranges(STRING, P, V_GRID)
+    return unstable_speeds(STRING, P, V_GRID).intervals
 
 
 def test_string_tyre_ranges_and_tuning_are_the_delay_equations(string_ranges):
@@ -180,9 +189,10 @@ def test_string_tyre_ranges_and_tuning_are_the_delay_equations(string_ranges):
 
     exact = lambda p: ds.unstable_ranges(p, bt.BrushTyre.from_magic_formula(p), np.geomspace(1.0, 40.0, 60))
     assert np.allclose(string_ranges, exact(P), rtol=3e-3)
-    t = ts.optimise_tuning(STRING, P, "v_max", V_GRID, n_grid=3, max_evaluations=10)
+    t = tuning.optimise_tuning(STRING, P, "v_max", V_GRID, gamma=(0.6, 2.0), zeta=ts.ZETA_BOX, n_grid=3,
+                               max_evaluations=10)
     assert t.values["v_max"] < string_ranges[-1][1]
-    assert np.allclose(t.ranges, exact(ts.tuned_absorber(P, t.gamma, t.zeta_a)), rtol=3e-3)
+    assert np.allclose(t.unstable.intervals, exact(tuning.tuned_absorber(P, t.gamma, t.zeta_a)), rtol=3e-3)
 
 
 def test_string_tyre_criticality_cycles_and_lim(string_ranges):
@@ -190,12 +200,12 @@ def test_string_tyre_criticality_cycles_and_lim(string_ranges):
     pair; l1 > 0 there and the cycles born there start unstable and turn at a located fold; the LIM
     between the ranges is positive and below the box."""
     V_h = string_ranges[1][0]
-    c = ts.hopf_criticality(STRING, P, V_h)
+    c = hopf.hopf_point(STRING, P, V_h)
     ev = np.linalg.eigvals(STRING.system.jac(np.zeros(STRING.n), STRING.par(P, V_h)))
     assert c.omega == pytest.approx(ev[np.argmax(ev.real)].imag.__abs__(), rel=1e-8)
     assert c.residual < 1e-8
     b = ts.cycle_branch(STRING, P, V_h, (V_h - 1.5, V_h + 0.5), ntst=10, max_steps=30)
     assert (c.l1 > 0) == (not b.stable[1]) and len(b.folds) == 1 and b.folds[0] < V_h
-    assert ts.bistable_ranges(string_ranges, [b]) == [pytest.approx((b.folds[0], V_h), rel=1e-9)]
+    assert list(ts.bistable_ranges(string_ranges, [b])) == [pytest.approx((b.folds[0], V_h), rel=1e-9)]
     res = ts.lim(STRING, P, 5.0, DynIn(n_runs=4, t_final=50.0))
     assert 0 < res.radius < ts.box_radius(STRING) and res.lower_bound <= res.radius

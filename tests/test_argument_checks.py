@@ -16,11 +16,12 @@ import sympy as sp
 import shimmylib
 from shimmylib import Absorber, Params
 from shimmylib.analyses import delay_stability as ds
-from shimmylib.analyses import hopf, limit_cycles, simulate, tuning, tyre_study as ts
+from shimmylib.analyses import abscissa, hopf, limit_cycles, simulate, tuning, tyre_study as ts
 from shimmylib.engines import checks
 from shimmylib.engines.continuation import branches
 from shimmylib.engines.continuation.events import PointKind
 from shimmylib.engines.dynamics import Status
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.engines.normal_form import lyapunov_coefficient
 from shimmylib.engines.system import from_sympy
 from shimmylib.models import brush_tyre as bt
@@ -117,7 +118,7 @@ def test_characteristic_roots_refuse_bad_counts(kwargs, name):
 def test_the_tyre_study_refuses_negative_and_string_speeds():
     RM = wheels.rigid_model()
     with pytest.raises(ValueError, match="V"):
-        ts.hopf_criticality(RM, P, -1.0)
+        hopf.hopf_point(RM, P, -1.0)
     with pytest.raises(TypeError, match="V"):
         ts.cycle_branch(RM, P, "1.0", (0.5, 2.0), max_steps=2)
     with pytest.raises(ValueError, match="hopf_V"):
@@ -125,9 +126,9 @@ def test_the_tyre_study_refuses_negative_and_string_speeds():
     with pytest.raises(ValueError, match="V"):
         ts.static_equilibria(RM, P, math.nan)
     with pytest.raises(TypeError, match="model"):
-        ts.abscissa("rigid", P, 1.0)
+        abscissa.abscissa("rigid", P, 1.0)
     with pytest.raises(ValueError, match="p must have an absorber"):
-        ts.abscissa(RM, P3, 1.0)
+        abscissa.abscissa(RM, P3, 1.0)
 
 
 @pytest.mark.parametrize("kwargs, name", [(dict(ntst=2.5), "ntst"), (dict(ncol="4"), "ncol"), (dict(ncol=99), "ncol"),
@@ -145,11 +146,13 @@ def test_the_tyre_study_cycle_settings_are_checked(kwargs, name):
     (lambda: ts.criticality_study("paper", {}, "test"), "^p must be a Params"), (lambda: ts.lim_study("brush", P, "test"), "name"),
     (lambda: ts.cycle_study("paper", P, (1.0, math.nan), "test"), "bounds"),
     (lambda: ts.static_study("paper", P, [-0.1, "x"], 1.0, "test"), "k_nl"),
-    (lambda: ts.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], n_grid=1), "n_grid"),
-    (lambda: ts.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], gamma=(2.0, 1.0)), "gamma"),
+    (lambda: tuning.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], gamma=(0.6, 2.0), zeta=ts.ZETA_BOX,
+                                    n_grid=1, max_evaluations=4), "n_grid"),
+    (lambda: tuning.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], gamma=(2.0, 1.0), zeta=ts.ZETA_BOX,
+                                    n_grid=2, max_evaluations=4), "gamma"),
     (lambda: ts.lim(wheels.paper_model(), P, 1.0, seed=-1), "seed"),
     (lambda: ts.lim(wheels.paper_model(), P, 1.0, estimator="DynIn"), "estimator"),
-    (lambda: ts.track_modes([1.0, 2.0], np.zeros((3, 2))), "lam"),
+    (lambda: abscissa.track_modes([1.0, 2.0], np.zeros((3, 2))), "lam"),
 ])
 def test_the_tyre_study_entry_points_name_their_bad_argument(call, name):
     with pytest.raises((TypeError, ValueError), match=name):
@@ -160,20 +163,20 @@ def test_tuned_absorber_and_the_ratio_search_check_their_ratios():
     """They took a negative gamma (a valid-looking Params), a zero n_grid (argmin of nothing) and a gamma
     range backwards; the closed forms still hold and a start outside the box (an undamped absorber's
     zeta_a = 0) is scored inf and not used."""
-    q = ts.tuned_absorber(P, 1.1, 0.0)
+    q = tuning.tuned_absorber(P, 1.1, 0.0)
     assert q.absorber.c_a == 0.0 and q.gamma == pytest.approx(1.1, rel=1e-14)
     for kwargs, name in ((dict(gamma=-1.0), "gamma"), (dict(zeta=-0.1), "zeta"), (dict(gamma=True), "gamma")):
         with pytest.raises((TypeError, ValueError), match=f"^{name} "):
-            ts.tuned_absorber(P, **(dict(gamma=1.0, zeta=0.1) | kwargs))
+            tuning.tuned_absorber(P, **(dict(gamma=1.0, zeta=0.1) | kwargs))
     with pytest.raises(ValueError, match="p must have an absorber"):
-        ts.tuned_absorber(P3, 1.0, 0.1)
+        tuning.tuned_absorber(P3, 1.0, 0.1)
     bowl = lambda g, z: (g - 1.2) ** 2 + (math.log(z) - math.log(0.05)) ** 2
     base = dict(score=bowl, gamma=(0.6, 2.0), zeta=(0.01, 0.5), n_grid=4, max_evaluations=80)
     for kwargs, name in ((dict(n_grid=0), "n_grid"), (dict(gamma=(2.0, 1.0)), "gamma"), (dict(zeta=(0.0, 0.5)), "zeta"),
                          (dict(score="bowl"), "score"), (dict(start=(1.0,)), "start"), (dict(max_evaluations=2.5), "max")):
         with pytest.raises((TypeError, ValueError), match=f"^{name}"):
-            ts.minimise_over_ratios(**(base | kwargs))
-    g, z, _ = ts.minimise_over_ratios(**base, start=(1.0, 0.0))
+            tuning.minimise_over_ratios(**(base | kwargs))
+    g, z, _ = tuning.minimise_over_ratios(**base, start=(1.0, 0.0))
     assert g == pytest.approx(1.2, abs=1e-3) and z == pytest.approx(0.05, rel=1e-3)
 
 
@@ -223,10 +226,10 @@ def test_bautin_points_refuse_a_tolerance_that_cannot_work(tol, error):
 
 @pytest.mark.parametrize("gap, error", [(math.nan, ValueError), (math.inf, ValueError), (-1.0, ValueError),
                                         ("0", TypeError), (None, TypeError)])
-def test_merge_intervals_refuses_a_gap_that_merges_nothing(gap, error):
+def test_bridging_refuses_a_gap_that_bridges_nothing(gap, error):
     with pytest.raises(error, match="gap"):
-        limit_cycles.merge_intervals([(0.0, 1.0), (1.5, 2.0)], gap=gap)
-    assert limit_cycles.merge_intervals([(0.0, 1.0), (1.5, 2.0)], gap=0.5) == [(0.0, 2.0)]
+        IntervalSet([(0.0, 1.0), (1.5, 2.0)]).bridged(gap)
+    assert IntervalSet([(0.0, 1.0), (1.5, 2.0)]).bridged(0.5) == IntervalSet([(0.0, 2.0)])
 
 
 @pytest.mark.parametrize("I_a, error", [(math.nan, ValueError), (-1.0, ValueError), (0.0, ValueError),
@@ -359,8 +362,8 @@ PARAMS_ENTRY_POINTS = _params_entry_points()
 def test_the_introspection_finds_the_entry_points_taking_a_params():
     """The enumeration below cannot pass by finding nothing: it holds known entry points of every layer."""
     for known in ("shimmylib.analyses.stability.unstable_intervals:p", "shimmylib.analyses.hopf.hopf_points:p",
-                  "shimmylib.analyses.tyre_study.abscissa:p", "shimmylib.analyses.tuning.TuningOptimum.params:p",
-                  "shimmylib.analyses.tuning.UnstableSet.of:p", "shimmylib.analyses.limit_cycles.LocusCurve:params",
+                  "shimmylib.analyses.abscissa.abscissa:p", "shimmylib.analyses.tuning.TuningOptimum.params:p",
+                  "shimmylib.analyses.stability.UnstableSet.of:p", "shimmylib.analyses.limit_cycles.LocusCurve:params",
                   "shimmylib.analyses.robust_problem.DesignProblem:nominal", "shimmylib.models.tyre.lateral_force:p",
                   "shimmylib.analyses.robust_search.eigen_objective:p", "shimmylib.models.towed_wheel.jacobian:p"):
         assert known in PARAMS_ENTRY_POINTS
@@ -442,7 +445,7 @@ def test_an_interval_open_at_the_top_of_the_grid_ends_at_inf_in_both_analyses():
     short, long = np.geomspace(1.0, 12.0, 30), np.geomspace(1.0, 40.0, 60)
     for grid, top in ((short, math.inf), (long, pytest.approx(17.128, rel=1e-3))):
         exact = ds.unstable_ranges(P0, tyre_, grid)
-        semi = ts.unstable_ranges(wheels.string_model(20), P0, grid)
+        semi = abscissa.unstable_on_grid(wheels.string_model(20), P0, grid)
         assert len(exact) == len(semi) == 2
         assert exact[-1][1] == top and semi[-1][1] == pytest.approx(exact[-1][1], rel=1e-3)
         assert exact[0][0] == pytest.approx(2.8000, rel=1e-4) and exact[0][1] == pytest.approx(4.3191, rel=1e-4)

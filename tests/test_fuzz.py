@@ -44,6 +44,7 @@ from hypothesis import strategies as st
 
 from shimmylib import Absorber, Params
 from shimmylib.analyses import hopf, limit_cycles, simulate, stability, tuning
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.engines.dynamics import Budget, Status
 from shimmylib.models import wheels as wheel_models
 from shimmylib.models.paper import paper_params
@@ -156,11 +157,13 @@ ISSUE_14_UNDAMPED = Params(c_psi=0.0003699161390179889, k_psi=0.0754243458528369
 @given(wheels)
 @example(ISSUE_14_UNDAMPED)
 def test_unstable_intervals_agree_with_a_dense_eigenvalue_scan(p):
-    U = stability.unstable_intervals(p)
-    note(f"{p!r} -> {list(U)} {U.status!r}")
+    certified = stability.UnstableSet.of(p)
+    U = certified.intervals
+    assert U == stability.unstable_intervals(p)
+    note(f"{p!r} -> {list(U)} {certified.status!r}")
     assert all(0.0 <= lo < hi for lo, hi in U) and all(a[1] <= b[0] for a, b in zip(U, U[1:]))
     assert all(math.isfinite(lo) for lo, _ in U)
-    if U.status == stability.Certificate.FAILED:
+    if certified.status == stability.Certificate.FAILED:
         return  # the result says it is not to be trusted: that is the documented outcome
     rate, size = growth(p, V_SCAN)
     clear = np.abs(rate) > 1e-6 * size  # eigenvalues clear of rounding: the scan's verdict is sure
@@ -234,14 +237,14 @@ def _singular_at_a_root(p: Params) -> bool:
 @example(CLOSE_CROSSINGS)
 @example(ZERO_HOPF)
 def test_hopf_points_are_interval_ends_with_a_pair_on_the_axis(p):
-    U = stability.unstable_intervals(p)
+    U = stability.UnstableSet.of(p)
     assume(U.status != stability.Certificate.FAILED)
     try:
         points = hopf.hopf_points(p)
     except ValueError as exc:  # warranted only where double precision cannot resolve the spectrum (below)
         assert _singular_at_a_root(p), f"hopf_points refused a valid parameter set {p!r} ({U.status!r}): {exc}"
         return
-    ends = np.array([x for iv in U for x in iv if 0 < x < np.inf])
+    ends = np.array([x for x in U.intervals.ends if x > 0])
     a0_roots = stability.real_roots(stability.boundary_polynomials(p)[0])
     for x in ends if U.status == stability.Certificate.CERTIFIED else ():  # each certified crossing of a pair
         note(f"{p!r}: interval end {x!r}; Hopf V {[h.V for h in points]}")
@@ -339,7 +342,7 @@ def test_the_tuning_optimum_reproduces_its_own_objective(I_a, e, objective):
     assert isinstance(best.on_edge, bool)
     (k_lo, k_hi), (c_lo, c_hi) = best.box
     assert k_lo <= best.k_a <= k_hi and c_lo <= best.c_a <= c_hi
-    again = tuning.UnstableSet.of(best.params(p)).objective(objective)
+    again = stability.UnstableSet.of(best.params(p)).objective(objective)
     assert again == pytest.approx(best.value, rel=1e-6, abs=max(best.tolerance, 1e-9)) or best.kind is tuning.OptimumKind.JUMP
     assert best.value <= best.grid_value * (1 + 1e-9) + 1e-12
 
@@ -387,6 +390,7 @@ def test_cycles_from_hopf_refuses_a_hopf_point_of_another_parameter_set():
 import re  # noqa: E402
 
 from shimmylib.analyses import delay_stability as ds  # noqa: E402
+from shimmylib.analyses import abscissa as ab  # noqa: E402
 from shimmylib.analyses import tyre_study as ts  # noqa: E402
 from shimmylib.engines.delay import RootStatus, central_derivative  # noqa: E402
 from shimmylib.models import brush_tyre as bt  # noqa: E402
@@ -394,6 +398,7 @@ from shimmylib.models import parameters as prm  # noqa: E402
 from shimmylib.models import rigid_wheel as rw  # noqa: E402
 from shimmylib.models import towed_wheel as tw  # noqa: E402
 from shimmylib.models import tyre as mf  # noqa: E402
+from shimmylib.models.wheel_model import check_model  # noqa: E402
 from shimmylib.engines.basins.lim import DynIn  # noqa: E402
 
 tyres = st.builds(bt.BrushTyre, a=positive(0.05, 1.0), sigma=nonneg(0.05, 3.0), k=positive(0.5, 50.0),
@@ -623,22 +628,28 @@ CALLS = {
     "wheels.string_model": (wheel_models.string_model, dict(N=4), {"N": "count"}),
     "wheels.brush_model": (wheel_models.brush_model, dict(N=4), {"N": "count"}),
     "tyre_study.speed_grid": (ts.speed_grid, dict(n_V=10), {"n_V": "count", "V_range": "pair"}),
-    "tyre_study.abscissa": (ts.abscissa, dict(model=PAPER_MODEL, p=P_AB, V=1.0), {"model": "model", "p": "params", "V": "speed"}),
-    "tyre_study.unstable_ranges": (ts.unstable_ranges, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
-                                   {"model": "model", "p": "params", "V_grid": "grid"}),
-    "tyre_study.evaluate_tuning": (ts.evaluate_tuning, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
-                                   {"model": "model", "p": "params", "V_grid": "grid"}),
-    "tyre_study.tuned_absorber": (ts.tuned_absorber, dict(p=P_AB, gamma=1.0, zeta=0.1),
-                                  {"p": "params", "gamma": "positive", "zeta": "non-negative"}),
-    "tyre_study.minimise_over_ratios": (ts.minimise_over_ratios, dict(score=lambda g, z: (g - 1) ** 2 + z, gamma=(0.5, 2.0),
+    "wheel_model.check_model": (check_model, dict(model=PAPER_MODEL, p=P_AB), {"model": "model", "p": "params"}),
+    "abscissa.jacobians": (ab.jacobians, dict(model=PAPER_MODEL, p=P_AB), {"model": "model", "p": "params"}),
+    "abscissa.abscissa": (ab.abscissa, dict(model=PAPER_MODEL, p=P_AB, V=1.0), {"model": "model", "p": "params", "V": "speed"}),
+    "abscissa.unstable_on_grid": (ab.unstable_on_grid, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
+                                  {"model": "model", "p": "params", "V_grid": "grid"}),
+    "stability.unstable_speeds": (stability.unstable_speeds, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
+                                  {"model": "model", "p": "params"}),
+    "tuning.evaluate_tuning": (tuning.evaluate_tuning, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
+                               {"model": "model", "p": "params"}),
+    "tuning.tuned_absorber": (tuning.tuned_absorber, dict(p=P_AB, gamma=1.0, zeta=0.1),
+                              {"p": "params", "gamma": "positive", "zeta": "non-negative"}),
+    "tuning.minimise_over_ratios": (tuning.minimise_over_ratios, dict(score=lambda g, z: (g - 1) ** 2 + z, gamma=(0.5, 2.0),
                                                                       zeta=(0.01, 0.5), n_grid=3, max_evaluations=5),
-                                        {"score": "callable", "gamma": "pair", "zeta": "pair", "n_grid": "count",
-                                         "max_evaluations": "count", "start": "not a pair"}),
-    "tyre_study.optimise_tuning": (ts.optimise_tuning, dict(model=PAPER_MODEL, p=P_AB, objective="v_max", V_grid=[1.0, 2.0]),
-                                   {"model": "model", "p": "params", "V_grid": "grid", "objective": "quality",
-                                    "gamma": "pair", "zeta": "pair", "n_grid": "count", "max_evaluations": "count"}),
-    "tyre_study.hopf_criticality": (ts.hopf_criticality, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
-                                    {"model": "model", "p": "params", "V": "speed"}),
+                                    {"score": "callable", "gamma": "pair", "zeta": "pair", "n_grid": "count",
+                                     "max_evaluations": "count", "start": "not a pair"}),
+    "tuning.optimise_tuning": (tuning.optimise_tuning, dict(model=PAPER_MODEL, p=P_AB, objective="v_max", V_grid=[1.0, 2.0],
+                                                            gamma=(0.6, 2.0), zeta=(0.01, 0.5), n_grid=2,
+                                                            max_evaluations=2),
+                               {"model": "model", "p": "params", "V_grid": "grid", "objective": "quality",
+                                "gamma": "pair", "zeta": "pair", "n_grid": "count", "max_evaluations": "count"}),
+    "hopf.hopf_point": (hopf.hopf_point, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
+                        {"model": "model", "p": "params", "V": "speed"}),
     "tyre_study.cycle_branch": (ts.cycle_branch, dict(model=PAPER_MODEL, p=P_AB, hopf_V=1.0, bounds=(0.5, 2.0)),
                                 {"model": "model", "p": "params", "hopf_V": "speed", "bounds": "pair", "ntst": "count",
                                  "ncol": "count", "ds_max": "positive", "max_steps": "count", "amplitude": "positive"}),
@@ -647,7 +658,7 @@ CALLS = {
     "tyre_study.static_equilibria": (ts.static_equilibria, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
                                      {"model": "model", "p": "params", "V": "speed"}),
     "tyre_study.box_radius": (ts.box_radius, dict(model=PAPER_MODEL), {"model": "model"}),
-    "tyre_study.track_modes": (ts.track_modes, dict(V=[1.0, 2.0], lam=np.zeros((2, 3))), {"V": "grid"}),
+    "abscissa.track_modes": (ab.track_modes, dict(V=[1.0, 2.0], lam=np.zeros((2, 3))), {"V": "grid"}),
     "tyre_study.tuning_study": (ts.tuning_study, dict(name="paper", p=P_AB, objectives=["v_max"]),
                                 {"name": "quality", "p": "params", "quality": "quality"}),
     "tyre_study.criticality_study": (ts.criticality_study, dict(name="paper", p=P_AB), {"name": "quality", "p": "params",
@@ -705,11 +716,13 @@ NOT_FUZZED = {
     "tyre_study.tuning_distance": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "tyre_study.escaping_undecided": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "paper.printed_unit": "the resolution of a number the paper prints (its doctest and tests/test_continuation_study.py)",
+    "abscissa.mode_peaks": "the peak search of abscissa.unstable_on_grid, fuzzed through it (its thin intervals: "
+                           "tests/test_stability_models.py)",
     "tyre_study.lim_estimator": "chapter 6's estimator by quality (test_the_study_estimator_is_chapter_6s_for_its_lim_statements)",
 }
 #: result records and enumerations the library builds (no input of a user's to check), and the model
 #: record the tyre study's functions take (built by ``wheels.model`` and its kin; ``model`` in CALLS)
-RECORDS = {"wheel_model.WheelModel", "delay_stability.HopfPoint", "delay_stability.Convergence", "tyre_study.Tuning", "tyre_study.Criticality",
+RECORDS = {"wheel_model.WheelModel", "delay_stability.HopfPoint", "delay_stability.Convergence",
            "tyre_study.Cycles", "tyre_study.CycleStatus", "towed_wheel.SymbolicModel",
            "tyre_study.ModelSetup"}
 
@@ -725,7 +738,7 @@ def _entry_points() -> list[str]:
 
     modules = [importlib.import_module(f"shimmylib.models.{m.name}") for m in pkgutil.iter_modules(shimmylib.models.__path__)]
     names = []
-    for module in [*modules, ds, ts]:
+    for module in [*modules, ds, ab, ts]:
         short = module.__name__.rsplit(".", 1)[-1]
         for name in module.__all__:
             obj = getattr(module, name)
@@ -810,20 +823,21 @@ def test_semidiscrete_hopf_speeds_are_finite_or_nan_as_documented(p, tyre, N):
 def test_tyre_study_ranges_lie_in_the_hurwitz_intervals_and_their_ends_have_finite_normal_forms(p, V0, ratio):
     grid = np.geomspace(V0, V0 * ratio, 60)
     note(f"{p!r}, grid {V0!r} .. {V0 * ratio!r}")
-    ranges = ts.unstable_ranges(PAPER_MODEL, p, grid)
-    U = stability.unstable_intervals(p)
+    ranges = ab.unstable_on_grid(PAPER_MODEL, p, grid)
+    U = stability.UnstableSet.of(p)
     assume(U.status != stability.Certificate.FAILED)
     for lo, hi in ranges:  # no false instability: each found interval (within the grid) lies inside a certified one
         top = min(hi, grid[-1])
-        assert grid[0] <= lo < hi and any(a <= lo * (1 + 1e-6) and top <= b * (1 + 1e-6) for a, b in U), (ranges, list(U))
+        assert grid[0] <= lo < hi and any(a <= lo * (1 + 1e-6) and top <= b * (1 + 1e-6) for a, b in U.intervals), \
+            (ranges, U.intervals)
         assert hi == math.inf or hi < grid[-1]  # open at the top of the grid: inf
-    g = ts.abscissa(PAPER_MODEL, p, grid)
+    g = ab.abscissa(PAPER_MODEL, p, grid)
     assert g.shape == grid.shape and np.all(np.isfinite(g))
-    t = ts.evaluate_tuning(PAPER_MODEL, p, grid)
-    assert t.ranges == tuple(ranges) and t.gamma == pytest.approx(p.gamma, rel=1e-12)
-    assert t.values == ts.tuning_objectives(ranges)
+    t = tuning.evaluate_tuning(PAPER_MODEL, p, grid)  # the paper model: the exact Hurwitz set
+    assert t.unstable == stability.unstable_speeds(PAPER_MODEL, p) == U and t.gamma == pytest.approx(p.gamma, rel=1e-12)
+    assert t.values == {name: U.objective(name) for name in tuning.OBJECTIVES}
     for V in [x for iv in ranges[:1] for x in iv if math.isfinite(x) and x > grid[0]]:
-        c = ts.hopf_criticality(PAPER_MODEL, p, V)
+        c = hopf.hopf_point(PAPER_MODEL, p, V)
         assert math.isfinite(c.l1) and math.isfinite(c.dl1_dk_nl) and c.omega > 0
         assert c.l1_at(c.k_nl_critical) == pytest.approx(0.0, abs=1e-9 * (abs(c.l1) + 1))
 
@@ -854,7 +868,7 @@ def test_track_modes_follows_straight_modes_through_any_shuffle(a, seed, n_V):
     b, c = rng.uniform(-1, 1, len(a)), rng.uniform(-1, 1, len(a))
     lam = 10.0 * np.array(a)[None, :] + b[None, :] * V[:, None] + 1j * c[None, :]
     shuffled = np.array([row[rng.permutation(len(a))] for row in lam])
-    tracked = ts.track_modes(V, shuffled)
+    tracked = ab.track_modes(V, shuffled)
     order = [int(np.argmin(np.abs(lam[0] - t))) for t in tracked[0]]
     assert np.allclose(tracked, lam[:, order])
 
@@ -863,7 +877,8 @@ def test_track_modes_follows_straight_modes_through_any_shuffle(a, seed, n_V):
 @given(rows=st.lists(st.tuples(st.sampled_from([0.0, -0.05, -0.1]), st.floats(0, 10), st.floats(0, 5)), max_size=8),
        k_nl=st.sampled_from([0.0, -0.05, -0.1]))
 def test_bistable_length_is_the_summed_length_of_its_rows(rows, k_nl):
-    arr = np.array([(k, lo, lo + w) for k, lo, w in rows]).reshape(-1, 3)
+    """Rows of one softening are disjoint intervals (as cycle_study writes them; row i starts past 20 i)."""
+    arr = np.array([(k, 20 * i + lo, 20 * i + lo + w) for i, (k, lo, w) in enumerate(rows)]).reshape(-1, 3)
     assert ts.bistable_length(arr, k_nl) == pytest.approx(sum(w for k, _, w in rows if k == k_nl), abs=1e-12)
 
 
@@ -875,13 +890,13 @@ def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(
     V = np.sort(V)
     st_ = np.array(stable[:V.size])
     b = ts.Cycles(1.0, V, np.ones(V.size), np.ones(V.size), st_, (), (), "BOUNDS", ts.CycleStatus.OK)
-    U = limit_cycles.merge_intervals([(lo, lo + w) for lo, w in unstable])
+    U = IntervalSet((lo, lo + w) for lo, w in unstable)
     out = ts.bistable_ranges(U, [b])
     ends = [x for iv in out for x in iv]
     assert ends == sorted(ends)
     for lo, hi in out:
         mid = 0.5 * (lo + hi)
-        assert not any(a < mid < c for a, c in U)  # not where the straight run is unstable
+        assert mid not in U  # not where the straight run is unstable
         i = min(int(np.searchsorted(V, mid, side="right")) - 1, V.size - 2)  # in a segment between two stable points
         assert 0 <= i < V.size - 1 and st_[i] and st_[i + 1]
 
@@ -891,7 +906,7 @@ def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(
 def test_a_tyre_study_cycle_branch_is_finite_with_a_documented_status(k_nl, which):
     p = paper_params(k_nl=k_nl)
     m = PAPER_MODEL if which == "paper" else wheel_models.rigid_model()
-    ends = [x for iv in ts.unstable_ranges(m, p, ts.speed_grid(80)) for x in iv if math.isfinite(x) and x > 0.05]
+    ends = [x for x in stability.unstable_speeds(m, p, ts.speed_grid(80)).intervals.ends if x > 0.05]
     assume(ends)
     note(f"cycle_branch({which}, k_nl={k_nl!r}, hopf_V={ends[0]!r})")
     b = ts.cycle_branch(m, p, ends[0], (0.5 * ends[0], 2.0 * ends[0]), ntst=12, max_steps=4)
@@ -904,7 +919,8 @@ def test_a_tyre_study_cycle_branch_is_finite_with_a_documented_status(k_nl, whic
 @given(objective=st.sampled_from(["v_max", "v_min", "width"]))
 def test_an_optimised_tyre_study_tuning_reproduces_its_objective(objective):
     grid = np.geomspace(0.2, 40.0, 40)
-    t = ts.optimise_tuning(PAPER_MODEL, P_AB, objective, grid, n_grid=2, max_evaluations=4)
-    again = ts.evaluate_tuning(PAPER_MODEL, P_AB.replace(k_a=t.k_a, c_a=t.c_a), grid)
+    t = tuning.optimise_tuning(PAPER_MODEL, P_AB, objective, grid, gamma=(0.6, 2.0), zeta=ts.ZETA_BOX, n_grid=2,
+                               max_evaluations=4)
+    again = tuning.evaluate_tuning(PAPER_MODEL, P_AB.replace(k_a=t.k_a, c_a=t.c_a), grid)
     assert again.values[objective] == pytest.approx(t.values[objective], rel=1e-9)
     assert 0.6 * (1 - 1e-9) <= t.gamma <= 2.0 * (1 + 1e-9) and 0.01 * (1 - 1e-9) <= t.zeta_a <= 0.5 * (1 + 1e-9)

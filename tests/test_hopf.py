@@ -389,7 +389,7 @@ def test_the_issue_22_undamped_absorber_gets_all_four_hopf_points():
     from the axis, which spoiled the polynomial's frequency (5.40816 instead of 5.40846) and made
     hopf_points refuse the set. Each point is now a pair of the Jacobian on the axis, crossing there."""
     U = stability.unstable_intervals(ISSUE_22)
-    assert U.status == stability.Certificate.CERTIFIED and len(U) == 1
+    assert stability.UnstableSet.of(ISSUE_22).status == stability.Certificate.CERTIFIED and len(U) == 1
     points = hopf.hopf_points(ISSUE_22)
     V = [h.V for h in points]
     assert len(points) == 4 and np.allclose([V[0], V[-1]], U[0], rtol=1e-12)

@@ -361,23 +361,6 @@ def test_cached_branch_of_a_parameter_set_without_hopf_points_says_so():
         lc.cached_branch(stable_wheel, 0, (0.05, 40.0), "test")
 
 
-def test_interval_union_and_difference():
-    from shimmylib.analyses.limit_cycles import merge_intervals, subtract_intervals
-
-    assert merge_intervals([(3.0, 4.0), (0.0, 1.0), (0.5, 2.0), (2.0, 2.5)]) == [(0.0, 2.5), (3.0, 4.0)]
-    assert subtract_intervals([(0.0, 10.0)], [(1.0, 2.0), (5.0, 12.0)]) == [(0.0, 1.0), (2.0, 5.0)]
-    assert subtract_intervals([(1.0, 2.0)], [(0.0, 3.0)]) == []
-
-
-def test_interval_helpers_merge_with_a_gap_subtract_and_measure():
-    iv = [(3.0, 4.0), (0.0, 1.0), (1.0, 2.0), (4.5, 5.0)]
-    assert lc.merge_intervals(iv) == [(0.0, 2.0), (3.0, 4.0), (4.5, 5.0)]  # touching ones joined
-    assert lc.merge_intervals(iv, gap=0.5) == [(0.0, 2.0), (3.0, 5.0)]  # 4 to 4.5 is within the gap
-    assert lc.merge_intervals(iv, gap=0.99) == [(0.0, 2.0), (3.0, 5.0)]  # 2 to 3 is not
-    assert lc.subtract_intervals([(0.0, 5.0)], [(1.0, 2.0), (4.0, 6.0)]) == [(0.0, 1.0), (2.0, 4.0)]
-    assert lc.total_length(lc.merge_intervals(iv)) == 3.5 and lc.total_length([]) == 0.0
-
-
 def test_a_locus_curve_of_a_string_kind_or_another_point_kind_is_refused():
     ok = _polyline_locus([1.0, 2.0], [0.0, -0.1])
     for kind in ("NS", PointKind.HOPF):

@@ -226,10 +226,11 @@ def test_parameter_chart_draws_one_labelled_boundary_per_value_and_marks_table_1
 
 
 def test_wheel_alone_lines_repeat_the_ends_of_the_unstable_set():
-    from shimmylib.analyses.tuning import UnstableSet
+    from shimmylib.analyses.stability import UnstableSet
     from shimmylib.compendium.plotting.tuning import wheel_alone_lines
+    from shimmylib.engines.intervals import IntervalSet
 
-    values, low, high = wheel_alone_lines([1.0, 2.0, 3.0], UnstableSet(((0.2, 90.0),)))
+    values, low, high = wheel_alone_lines([1.0, 2.0, 3.0], UnstableSet(IntervalSet([(0.2, 90.0)])))
     assert list(values) == [1.0, 2.0, 3.0] and list(low) == [0.2] * 3 and list(high) == [90.0] * 3
 
 

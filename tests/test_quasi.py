@@ -11,6 +11,7 @@ from shimmylib.analyses import quasi
 from shimmylib.analyses.verdict import Verdict
 from shimmylib.analyses.quasi import (QUASI_GRID, QUASI_THRESHOLD, edge_resolution, quasi_grid, quasi_study, quasi_verdict,
                                       quasi_windows)
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.analyses.quasi import _cells, _extend  # the quasi_study rules, tested one by one
 from shimmylib.analyses.simulate import PRESETS
 from toy_models import TwoFrequencies
@@ -82,22 +83,22 @@ def test_edge_resolution_is_the_stable_part_of_the_half_gaps_at_each_edge():
     V, fine = np.array([1.0, 2.0, 3.0, 4.0]), np.ones(4, dtype=bool)
     cells = _cells(V, fine, 1.0, (0.0, 10.0))  # [0.5, 1.5], [1.5, 2.5], ...
     torus = np.array([True, True, False, False])  # one edge, between 2 and 3 (midpoint 2.5)
-    assert edge_resolution(V, fine, cells, torus, [(0.0, 2.2)]) == pytest.approx(0.5)  # [2.5, 3] all stable
-    assert edge_resolution(V, fine, cells, torus, [(0.0, 2.8)]) == pytest.approx(0.2)  # [2, 2.5] none, [2.5, 3] 0.2
-    assert edge_resolution(V, fine, cells, torus, [(0.0, 3.5)]) == 0.0  # the edge lies where x = 0 is unstable
+    assert edge_resolution(V, fine, cells, torus, IntervalSet([(0.0, 2.2)])) == pytest.approx(0.5)  # [2.5, 3] all stable
+    assert edge_resolution(V, fine, cells, torus, IntervalSet([(0.0, 2.8)])) == pytest.approx(0.2)  # [2, 2.5] none, [2.5, 3] 0.2
+    assert edge_resolution(V, fine, cells, torus, IntervalSet([(0.0, 3.5)])) == 0.0  # the edge lies where x = 0 is unstable
     # two edges, at 1|2 and 2|3: 0.2 ([1.8, 2]) + 0.5
-    assert edge_resolution(V, fine, cells, np.array([False, True, False, False]), [(0.0, 1.8)]) == pytest.approx(0.7)
+    assert edge_resolution(V, fine, cells, np.array([False, True, False, False]), IntervalSet([(0.0, 1.8)])) == pytest.approx(0.7)
     # samples of two windows more than a step apart: no edge between them (the gap is not measured)
     V2 = np.array([1.0, 2.0, 5.0, 6.0])
-    assert edge_resolution(V2, fine, _cells(V2, fine, 1.0, (0.0, 10.0)), torus, []) == 0.0
+    assert edge_resolution(V2, fine, _cells(V2, fine, 1.0, (0.0, 10.0)), torus, IntervalSet([])) == 0.0
     # nor between a window sample and a probe
     probe = np.array([True, True, False, True])
-    assert edge_resolution(V, probe, _cells(V, probe, 1.0, (0.0, 10.0)), torus, []) == 0.0
+    assert edge_resolution(V, probe, _cells(V, probe, 1.0, (0.0, 10.0)), torus, IntervalSet([])) == 0.0
 
 
 def test_quasi_windows_and_grid_sample_each_window_at_the_step_and_probe_between():
-    assert quasi_windows([3.0, 1.0, 1.1], 0.2, (0.0, 10.0)) == [(0.8, 1.3), (2.8, 3.2)]  # overlapping: one
-    assert quasi_windows([0.1, 20.0], 0.2, (0.0, 10.0)) == [(0.0, 0.30000000000000004)]  # clipped, outside dropped
+    assert quasi_windows([3.0, 1.0, 1.1], 0.2, (0.0, 10.0)) == IntervalSet([(0.8, 1.3), (2.8, 3.2)])  # overlapping: one
+    assert quasi_windows([0.1, 20.0], 0.2, (0.0, 10.0)) == IntervalSet([(0.0, 0.30000000000000004)])  # clipped
     V, fine = quasi_grid([(0.8, 1.2), (2.8, 3.2)], 0.2, 1)
     np.testing.assert_allclose(V, [0.8, 1.0, 1.2, 2.0, 2.8, 3.0, 3.2])
     assert list(fine) == [True, True, True, False, True, True, True]

@@ -12,7 +12,6 @@ import pytest
 from shimmylib import Params
 from shimmylib.__main__ import main
 from shimmylib.analyses import robust, robust_file, robust_search as rs, tuning
-from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.robust_problem import DesignProblem, LIMConstraint, Resolution
 from shimmylib.models.paper import paper_params
 from shimmylib.models import wheels
@@ -209,7 +208,7 @@ def test_bad_design_files_name_the_key(tmp_path, text, key):
 def test_outer_search_is_never_worse_than_its_start():
     """A plateau the grid cannot see into: Nelder-Mead starts from the known point and improves on it."""
     well = lambda g, z: min(1.0, 10 * (abs(g - 1.234) + abs(math.log(z / 0.0567))))
-    g, z, grid = ts.minimise_over_ratios(well, (0.6, 2.0), (0.01, 0.5), 4, 60, start=(1.25, 0.06))
+    g, z, grid = tuning.minimise_over_ratios(well, (0.6, 2.0), (0.01, 0.5), 4, 60, start=(1.25, 0.06))
     assert grid["score"].min() == 1.0  # the grid is all plateau
     assert well(g, z) < well(1.25, 0.06) < 1.0
 

@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 from shimmylib import Absorber, Params
 from shimmylib.analyses import stability
-from shimmylib.analyses.stability import Certificate
+from shimmylib.analyses.stability import Certificate, UnstableSet
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.models.paper import TUNING_V_MIN, paper_params
 
 WHEEL = Params()
@@ -132,8 +133,11 @@ def test_is_stable_broadcasts_an_array_of_velocities():
     assert grid.shape == (2, 4) and grid[1].all()
 
 
-def test_stable_everywhere_gives_an_empty_list():
-    assert stability.unstable_intervals(WHEEL.replace(e=2.0)) == []
+def test_stable_everywhere_gives_an_empty_set():
+    assert stability.unstable_intervals(WHEEL.replace(e=2.0)) == IntervalSet()
+    U = UnstableSet.of(WHEEL.replace(e=2.0))
+    assert U.empty and (U.v_min, U.v_max, U.width, U.measure) == (np.inf, 0.0, 0.0, 0.0)
+    assert str(U) == "empty (stable for every V > 0)"
 
 
 # --------------------------------------------------------------------------- issue 14: certified intervals
@@ -143,8 +147,8 @@ def _growth(p, V):
 
 
 def test_double_crossing_of_an_undamped_absorber_is_a_boundary():
-    U = stability.unstable_intervals(DOUBLE_CROSSING)
-    (lo, hi), = U
+    U = UnstableSet.of(DOUBLE_CROSSING)
+    (lo, hi), = U.intervals
     assert lo == 0.0 and 3130.0 < hi < 3131.5
     assert U.status is not Certificate.FAILED
     V = np.geomspace(1e-6, 1e5, 4001)
@@ -178,15 +182,15 @@ def random_params(draw):
 @settings(max_examples=40, deadline=None)
 @given(p=random_params())
 def test_intervals_agree_with_a_dense_eigenvalue_scan_on_random_parameters(p):
-    U = stability.unstable_intervals(p)
+    U = UnstableSet.of(p)
     assert U.status is not Certificate.FAILED
-    ends = [x for iv in U for x in iv if 0 < x < np.inf]
+    ends = [x for x in U.intervals.ends if x > 0]
     V = np.geomspace(1e-4, 10.0 * max(ends + [1e3]), 3001)
     g, size = _growth(p, V)
     decided = np.abs(g) > 1e-9 * size  # the scan cannot decide a neutral mode either
     for end in ends:
         decided &= np.abs(V / end - 1.0) > 1e-3  # nor the scan points straddling an end
-    assert np.array_equal((g > 0)[decided], _flags_from_intervals(U, V)[decided])
+    assert np.array_equal((g > 0)[decided], _flags_from_intervals(U.intervals, V)[decided])
     for end in ends:  # every end is a boundary: the growth rate vanishes there
         g_end, size_end = _growth(p, end)
         assert abs(g_end) <= 1e-8 * size_end
@@ -196,7 +200,7 @@ def test_certification_reports_a_wrong_verdict():
     lo, hi, bad = stability.unstable_segments(TUNED)
     assert stability.certify_segments(TUNED, (lo, hi, bad)) == Certificate.CERTIFIED
     assert stability.certify_segments(TUNED, (lo, hi, np.isfinite(lo) & ~bad)) == Certificate.FAILED
-    assert stability.unstable_intervals(TUNED).status is Certificate.CERTIFIED
+    assert UnstableSet.of(TUNED).status is Certificate.CERTIFIED
 
 
 @pytest.mark.parametrize("p", [WHEEL.replace(e=0.4, k_psi=0.0), TUNED.replace(e=0.4, k_psi=0.0)],

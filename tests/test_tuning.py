@@ -9,7 +9,8 @@ import pytest
 from shimmylib import Params
 from shimmylib.analyses import stability, tuning
 from shimmylib.analyses.stability import Certificate
-from shimmylib.models.paper import TUNING_V_MAX, TUNING_V_MIN
+from shimmylib.engines.intervals import IntervalSet
+from shimmylib.models.paper import TUNING_V_MAX, TUNING_V_MIN, paper_params
 
 WHEEL = Params()
 V_SCAN = np.geomspace(0.01, 300.0, 40001)  # relative spacing 2.6e-4
@@ -40,7 +41,7 @@ def test_lienard_chipart_verdicts_equal_the_full_hurwitz_test():
 
 @pytest.mark.parametrize("p", random_tunings(8, seed=3) + [tuning.with_absorber(WHEEL, *TUNING_V_MAX), WHEEL])
 def test_unstable_set_matches_a_dense_eigenvalue_scan(p):
-    U = tuning.UnstableSet.of(p)
+    U = stability.UnstableSet.of(p)
     exact = np.zeros(V_SCAN.shape, bool)
     for a, b in U.intervals:
         exact |= (V_SCAN > a) & (V_SCAN < b)
@@ -56,7 +57,7 @@ def test_objective_maps_match_per_point_unstable_sets():
     ds = tuning.objective_maps(WHEEL, K, C)
     for i, k in enumerate(K):
         for j, c in enumerate(C):
-            U = tuning.UnstableSet.of(tuning.with_absorber(WHEEL, k, c))
+            U = stability.UnstableSet.of(tuning.with_absorber(WHEEL, k, c))
             for name in tuning.OBJECTIVES:
                 assert float(ds[name][i, j]) == pytest.approx(U.objective(name), rel=1e-12)
             assert int(ds["n_intervals"][i, j]) == len(U.intervals)
@@ -65,7 +66,7 @@ def test_objective_maps_match_per_point_unstable_sets():
 
 
 def test_printed_tuning_has_a_thin_second_interval_near_V_9():
-    U = tuning.UnstableSet.of(tuning.with_absorber(WHEEL, *TUNING_V_MAX))
+    U = stability.UnstableSet.of(tuning.with_absorber(WHEEL, *TUNING_V_MAX))
     assert len(U.intervals) == 2 and U.status is Certificate.CERTIFIED
     assert U.intervals[0][1] == pytest.approx(5.4833, abs=1e-4)
     assert U.intervals[1] == pytest.approx((8.8828, 9.0149), abs=1e-4)
@@ -73,7 +74,7 @@ def test_printed_tuning_has_a_thin_second_interval_near_V_9():
 
 
 def test_empty_set_conventions_rank_it_best():
-    U = tuning.UnstableSet(())
+    U = stability.UnstableSet(IntervalSet())
     assert U.empty and (U.v_max, U.v_min, U.width, U.measure) == (0.0, math.inf, 0.0, 0.0)
     assert "stable for every V" in str(U)
     with pytest.raises(ValueError, match="unknown objective"):
@@ -82,11 +83,11 @@ def test_empty_set_conventions_rank_it_best():
 
 def test_a_heavier_absorber_can_make_the_wheel_stable_at_every_V():
     p = tuning.with_absorber(WHEEL, 0.7257, 0.04294, I_a=0.05)
-    assert tuning.UnstableSet.of(p).empty
+    assert stability.UnstableSet.of(p).empty
     assert not scan_unstable(p).any()
     best = tuning.optimise_absorber(WHEEL, "v_min", I_a=0.05, k_a=(0.3, 2.0), c_a=(0.005, 0.2), n_k=40, n_c=40)
     assert best.kind is tuning.OptimumKind.STABLE_EVERYWHERE and best.unstable.empty and best.value == math.inf
-    assert tuning.UnstableSet.of(best.params(WHEEL)).empty
+    assert stability.UnstableSet.of(best.params(WHEEL)).empty
 
 
 @pytest.mark.parametrize("objective, ranges", [("v_max", ((0.3, 0.5), (0.008, 0.03))),
@@ -95,7 +96,7 @@ def test_optimum_beats_a_fine_grid_and_sits_at_a_jump(objective, ranges):
     best = tuning.optimise_absorber(WHEEL, objective, k_a=ranges[0], c_a=ranges[1], n_k=50, n_c=50)
     sense = tuning.OBJECTIVES[objective]
     assert best.kind is tuning.OptimumKind.JUMP and len(best.unstable.intervals) == 1 and not best.on_edge
-    assert best.value == tuning.UnstableSet.of(best.params(WHEEL)).objective(objective)
+    assert best.value == stability.UnstableSet.of(best.params(WHEEL)).objective(objective)
     # a 301 x 301 grid over +-1 % around the optimum never does better
     K = best.k_a * np.linspace(0.99, 1.01, 301)
     C = best.c_a * np.linspace(0.99, 1.01, 301)
@@ -109,15 +110,15 @@ def test_optimum_beats_a_fine_grid_and_sits_at_a_jump(objective, ranges):
 def test_profiles_and_charts_agree_with_the_hurwitz_test():
     p = tuning.with_absorber(WHEEL, *TUNING_V_MAX)
     prof = tuning.objective_profile(p, "gamma", p.gamma * np.array([0.9, 1.0, 1.1]))
-    assert float(prof["v_max"][1]) == pytest.approx(tuning.UnstableSet.of(p).v_max, rel=1e-9)  # k_a round trip
+    assert float(prof["v_max"][1]) == pytest.approx(stability.UnstableSet.of(p).v_max, rel=1e-9)  # k_a round trip
     k_up = p.k_a_from_gamma(1.1 * p.gamma)
-    assert float(prof["v_max"][2]) == pytest.approx(tuning.UnstableSet.of(p.replace(k_a=k_up)).v_max, rel=1e-12)
+    assert float(prof["v_max"][2]) == pytest.approx(stability.UnstableSet.of(p.replace(k_a=k_up)).v_max, rel=1e-12)
     e, V = np.linspace(0.3, 1.8, 23), np.geomspace(0.05, 150.0, 211)
     chart = tuning.stability_chart(p, "e", e, V)
     reference = stability.is_stable(p, V[None, :], {"e": e[:, None]})
     assert np.array_equal(chart["stable"].values, reference)
     for row in (0, 11, 22):  # the drawn boundaries are exactly the ends of U, nothing else
-        ends = [x for iv in tuning.UnstableSet.of(p.replace(e=float(e[row]))).intervals for x in iv]
+        ends = [x for iv in stability.UnstableSet.of(p.replace(e=float(e[row]))).intervals for x in iv]
         drawn = chart["boundary"].values[row]
         np.testing.assert_allclose(np.sort(drawn[np.isfinite(drawn)]), ends, rtol=1e-12)
 
@@ -189,8 +190,8 @@ def test_scaled_objective_is_the_profile_at_the_scaled_parameter():
     p = tuning.with_absorber(WHEEL, *TUNING_V_MAX)
     k_up = p.k_a_from_gamma(1.1 * p.gamma)
     assert tuning.scaled_objective(p, "gamma", 1.1) == pytest.approx(
-        tuning.UnstableSet.of(p.replace(k_a=k_up)).v_max, rel=1e-12)
-    assert tuning.scaled_objective(p, "c_a", 0.9, "v_min") == tuning.UnstableSet.of(
+        stability.UnstableSet.of(p.replace(k_a=k_up)).v_max, rel=1e-12)
+    assert tuning.scaled_objective(p, "c_a", 0.9, "v_min") == stability.UnstableSet.of(
         p.replace(c_a=0.9 * p.absorber.c_a)).v_min
     with pytest.raises(ValueError, match="unknown parameter"):
         tuning.scaled_objective(p, "k_b", 1.1)
@@ -205,8 +206,8 @@ def test_interval_count_changes_where_the_thin_interval_closes():
     k_jump = tuning.interval_count_changes_at(p, "k_a", k)
     step = k[1] - k[0]
     assert k[0] < k_jump <= k[-1]
-    assert len(tuning.UnstableSet.of(p.replace(k_a=k_jump)).intervals) == 1
-    assert len(tuning.UnstableSet.of(p.replace(k_a=k_jump - step)).intervals) == 2
+    assert len(stability.UnstableSet.of(p.replace(k_a=k_jump)).intervals) == 1
+    assert len(stability.UnstableSet.of(p.replace(k_a=k_jump - step)).intervals) == 2
     assert math.isnan(tuning.interval_count_changes_at(p, "k_a", [0.41, 0.42]))
 
 
@@ -231,3 +232,34 @@ def test_optimum_is_best_of_its_zoomed_map_and_distance_is_relative():
     assert best.distance(other) == pytest.approx(0.02, rel=1e-9)
     with pytest.raises(ValueError, match="span"):
         tuning.zoom_maps(WHEEL, best, 11, span=(0.0, 0.1))
+
+
+# --------------------------------------------------------------------------- any wheel model
+def test_the_ratio_search_on_the_paper_model_finds_the_jump_aware_optimum():
+    """v_max optimum 5.4835 (optimise_absorber, jump-aware) within 1 %, from the grid and Nelder-Mead
+    of minimise_over_ratios on the exact Hurwitz sets of the paper model; the paper's tuning is it."""
+    from shimmylib.analyses.tyre_study import ZETA_BOX, speed_grid
+    from shimmylib.models import wheels
+
+    m, P, V = wheels.paper_model(), paper_params(), speed_grid(300)
+    best = tuning.optimise_tuning(m, P, "v_max", V, gamma=(0.6, 2.0), zeta=ZETA_BOX, n_grid=8, max_evaluations=80)
+    assert best.values["v_max"] == pytest.approx(5.4835, rel=1e-2)
+    assert best.gamma == pytest.approx(1.2696, rel=3e-2)
+    assert best.unstable.method is stability.StabilityMethod.HURWITZ
+    again = tuning.evaluate_tuning(m, tuning.tuned_absorber(P, best.gamma, best.zeta_a), V, "v_max")
+    assert again.unstable == best.unstable and (again.k_a, again.c_a) == pytest.approx((best.k_a, best.c_a), rel=1e-12)
+    with pytest.raises(ValueError, match="objective"):
+        tuning.optimise_tuning(m, P, "speed", V, gamma=(0.6, 2.0), zeta=ZETA_BOX, n_grid=8, max_evaluations=80)
+
+
+def test_minimise_over_ratios_finds_a_smooth_minimum_and_respects_its_start():
+    bowl = lambda g, z: (g - 1.3) ** 2 + math.log(z / 0.05) ** 2
+    g, z, grid = tuning.minimise_over_ratios(bowl, (0.6, 2.0), (0.01, 0.5), 6, 200)
+    assert (g, z) == pytest.approx((1.3, 0.05), rel=1e-4) and grid["score"].shape == (6, 6)
+    flat = lambda g, z: 0.0 if (g, z) == (1.0, 0.1) else 1.0  # only the start scores 0
+    assert tuning.minimise_over_ratios(flat, (0.6, 2.0), (0.01, 0.5), 4, 10, start=(1.0, 0.1))[:2] == \
+        pytest.approx((1.0, 0.1), rel=1e-14)
+    for bad, word in (({"gamma": (2.0, 0.6)}, "gamma"), ({"zeta": (0.0, 0.5)}, "zeta"), ({"n_grid": 1}, "n_grid")):
+        kwargs = dict(gamma=(0.6, 2.0), zeta=(0.01, 0.5), n_grid=4, max_evaluations=10) | bad
+        with pytest.raises(ValueError, match=word):
+            tuning.minimise_over_ratios(bowl, **kwargs)

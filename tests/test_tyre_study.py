@@ -1,4 +1,6 @@
-"""The study's generic analyses against independent implementations and formulations."""
+"""Chapter 8's cycles, LIM, static equilibria and verdict rules on every model, against independent
+implementations and formulations (its linear questions: tests/test_stability_models.py,
+tests/test_hopf_point.py and tests/test_tuning.py)."""
 
 import dataclasses
 import math
@@ -7,11 +9,11 @@ import warnings
 import numpy as np
 import pytest
 
-from shimmylib.analyses import delay_stability as ds
-from shimmylib.analyses import hopf, stability, tyre_study as ts
+from shimmylib.analyses import hopf, tyre_study as ts
+from shimmylib.analyses.stability import unstable_speeds
 from shimmylib.analyses.verdict import Verdict
 from shimmylib.engines.continuation import ConvergenceWarning
-from shimmylib.models import brush_tyre as bt
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.models import wheels
 from shimmylib.models.paper import FIG10_K_NL, FIG10_V, paper_params
 
@@ -19,79 +21,15 @@ P = paper_params()
 V_GRID = ts.speed_grid(300)
 
 
-def test_paper_model_ranges_are_the_hurwitz_intervals():
-    """Eigenvalue scan + Brent against the Hurwitz polynomials of the stability analysis."""
-    ours = ts.unstable_ranges(wheels.paper_model(), P, V_GRID)
-    ref = stability.unstable_intervals(P)
-    assert len(ours) == len(ref) == 2
-    assert np.allclose(ours, [tuple(iv) for iv in ref], rtol=1e-8)
-
-
-def test_string_model_ranges_approach_the_exact_delay_equation():
-    """Second-order semi-discretisation (N = 20) against the characteristic function of the delay equation."""
-    ours = ts.unstable_ranges(wheels.string_model(20), P, V_GRID)
-    exact = ds.unstable_ranges(P, bt.BrushTyre.from_magic_formula(P), np.geomspace(1.0, 40.0, 60))
-    assert len(ours) == len(exact) == 2
-    assert np.allclose(ours, exact, rtol=1e-3)
-
-
-def test_jacobian_is_affine_in_speed_and_the_shortcut_matches_the_system():
-    m = wheels.rigid_model()
-    V = np.array([0.3, 7.0, 41.0])
-    shortcut = ts._jacobian_map(m, P)
-    assert shortcut.__name__ == "<lambda>", "the affine shortcut was not taken"
-    fast = shortcut(V)
-    direct = np.moveaxis(m.system.jac(np.zeros((m.n, 3)), m.par(P, V)), -1, 0)
-    assert np.allclose(fast, direct, rtol=1e-12, atol=1e-12)
-
-
-def test_paper_criticality_matches_the_hopf_analysis():
-    """l1 and the critical softening from the generic engine against analyses.hopf (towed-wheel code)."""
-    ours = [ts.hopf_criticality(wheels.paper_model(), P, v) for iv in ts.unstable_ranges(wheels.paper_model(), P, V_GRID)
-            for v in iv]
-    ref = hopf.hopf_points(P)
-    assert [c.V for c in ours] == pytest.approx([h.V for h in ref], rel=1e-8)
-    assert [c.l1 for c in ours] == pytest.approx([h.l1 for h in ref], rel=1e-6)
-    assert sorted(c.k_nl_critical for c in ours) == pytest.approx(sorted(c.k_nl for c in hopf.critical_k_nl(P)),
-                                                                  rel=1e-6)
-
-
-def test_l1_is_affine_in_k_nl():
-    m = wheels.paper_model()
-    c = ts.hopf_criticality(m, P, 5.483275764871)
-    for k in (-0.3, 0.7):
-        assert ts._l1(m, m.par(P.replace(k_nl=k), c.V)).l1 == pytest.approx(c.l1_at(k), rel=1e-9)
-    # the zero of the affine fit is where the normal form itself changes sign
-    assert ts._l1(m, m.par(P.replace(k_nl=c.k_nl_critical), c.V)).l1 == pytest.approx(0.0, abs=1e-9)
-
-
-def test_third_derivative_by_hessian_differences_matches_the_exact_tensor():
-    m = wheels.string_model(4)
-    V = ts.unstable_ranges(m, P, V_GRID)[0][0]
-    approx = ts.hopf_criticality(m, P, V)
-    exact = ts.hopf_criticality(dataclasses.replace(m, exact_d3=True), P, V)
-    assert approx.l1 == pytest.approx(exact.l1, rel=1e-7)
-    assert approx.dl1_dk_nl == pytest.approx(exact.dl1_dk_nl, rel=1e-7)
-
-
-def test_optimiser_finds_the_tuning_chapter_optimum_on_the_paper_model():
-    """v_max optimum 5.4835 (tuning.optimise_absorber, jump-aware) within 1 %; the paper's tuning is it."""
-    best = ts.optimise_tuning(wheels.paper_model(), P, "v_max", V_GRID, n_grid=8, max_evaluations=80)
-    assert best.values["v_max"] == pytest.approx(5.4835, rel=1e-2)
-    assert best.gamma == pytest.approx(1.2696, rel=3e-2)
-    with pytest.raises(ValueError, match="objective"):
-        ts.optimise_tuning(wheels.paper_model(), P, "speed", V_GRID)
-
-
 def test_cycle_branch_starts_at_the_hopf_frequency_and_is_bistable_above_v_max():
     m = wheels.paper_model()
     q = P.replace(k_nl=0.0)
-    c = ts.hopf_criticality(m, q, 5.483275764871)
+    c = hopf.hopf_point(m, q, 5.483275764871)
     br = ts.cycle_branch(m, q, c.V, (0.3, 20.0), ntst=20, max_steps=120, ds_max=0.5)
     assert br.status is ts.CycleStatus.OK
     assert br.period[0] == pytest.approx(2 * math.pi / c.omega, rel=1e-3)
     assert br.amplitude[0] < 1e-2
-    unsafe = ts.bistable_ranges(ts.unstable_ranges(m, q, V_GRID), [br])
+    unsafe = ts.bistable_ranges(unstable_speeds(m, q, V_GRID).intervals, [br])
     assert c.l1 > 0  # subcritical: the large stable cycles outlive the straight run's loss of stability
     assert [lo for lo, _ in unsafe if lo > 1.0][0] == pytest.approx(c.V, rel=1e-9)
     assert unsafe[-1][1] == pytest.approx(br.folds[0], rel=1e-3)  # up to the fold of cycles (13.29)
@@ -100,17 +38,17 @@ def test_cycle_branch_starts_at_the_hopf_frequency_and_is_bistable_above_v_max()
 def test_bistable_ranges_cut_the_unstable_speeds_out_of_the_stable_cycles():
     V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     br = ts.Cycles(1.0, V, V, V, np.array([True, True, False, True, True, True]), (), (), "BOUNDS", ts.CycleStatus.OK)
-    assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [br]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)]
+    assert ts.bistable_ranges(IntervalSet([(0.5, 1.5), (4.5, 4.8)]), [br]) == IntervalSet([(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)])
     # orbits beyond the model's validity limit (load > 1) do not count, stable or not
     cut = dataclasses.replace(br, load=np.array([0.1, 0.2, 0.3, 0.5, 0.9, 2.0]))
-    assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [cut]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)]
+    assert ts.bistable_ranges(IntervalSet([(0.5, 1.5), (4.5, 4.8)]), [cut]) == IntervalSet([(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)])
     assert cut.first_invalid == 5 and br.first_invalid is None
 
 
 def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
     m = wheels.rigid_model()
     q = P.replace(k_a=1.1109, c_a=0.035827, k_nl=-0.1)  # the chapter's best v_min tuning, softened
-    (hopf_V, _), = ts.unstable_ranges(m, q, V_GRID)
+    (hopf_V, _), = unstable_speeds(m, q, V_GRID).intervals
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the engine's warning is for branches that failed, not this one
         br = ts.cycle_branch(m, q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60, ds_max=0.5)
@@ -120,7 +58,7 @@ def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
     assert br.valid[:i].all() and 0.02 < br.amplitude[i] < 0.1
     # subcritical (k_nl below k_nl* = -0.057): the branch turns back to lower speeds, unstable
     assert not br.stable[1:].any() and br.V[-1] < hopf_V
-    assert ts.bistable_ranges(ts.unstable_ranges(m, q, V_GRID), [br]) == []
+    assert ts.bistable_ranges(unstable_speeds(m, q, V_GRID).intervals, [br]) == IntervalSet()
     # the same branch without the friction limit is a numerical failure, and says so
     with pytest.warns(ConvergenceWarning, match="MESH_FAILURE"):
         bare = ts.cycle_branch(dataclasses.replace(m, load=None), q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60,
@@ -244,49 +182,10 @@ def test_bistable_length_sums_the_intervals_of_one_softening_only():
 def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="model name"):
         wheels.model("elastic")
-    with pytest.raises(ValueError, match="V_grid"):
-        ts.unstable_ranges(wheels.paper_model(), P, [1.0, 0.5])
     from shimmylib.engines.basins.lim import DynIn
     for bad, error in (({"workers": 0}, ValueError), ({"chunk": 1.5}, TypeError), ({"workers": 10**6}, ValueError)):
         with pytest.raises(error, match=next(iter(bad))):
             ts.lim_map("rigid", P, [0.0], [2.0], DynIn(n_runs=1), **bad)
-
-
-def test_a_thin_interval_between_two_grid_speeds_is_found_at_its_abscissa_peak():
-    """The paper's tuning leaves a thin unstable interval [8.883, 9.015]; on a grid 20 times coarser
-    than its width only the located abscissa maximum shows it. Reference: the Hurwitz intervals."""
-    coarse = np.concatenate([np.geomspace(0.3, 8.0, 15), np.geomspace(10.0, 100.0, 10)])
-    ours = ts.unstable_ranges(wheels.paper_model(), P, coarse)
-    ref = [tuple(iv) for iv in stability.unstable_intervals(P)]
-    assert len(ours) == len(ref) == 2
-    assert np.allclose(ours, ref, rtol=1e-8)
-
-
-def test_track_modes_follows_crossing_real_parts():
-    """Two real modes V and 2 - V cross at V = 1; per speed the eigenvalues come in either order."""
-    V = np.linspace(0.5, 1.5, 11)
-    lam = np.column_stack([V, 2 - V]).astype(complex)
-    lam[::2] = lam[::2, ::-1]
-    out = ts.track_modes(V, lam)
-    assert np.allclose(np.sort(out[0].real), [0.5, 1.5])
-    assert np.all(np.diff(out.real, axis=0) * np.sign(np.diff(out.real, axis=0)[0]) > 0)  # each column monotone
-
-
-def test_a_thin_interval_on_a_rising_flank_of_the_abscissa_is_found():
-    """The rigid wheel near its best-onset tuning has a thin interval [4.428, 4.481] below its onset
-    4.754. On a grid with no speed between 4.2 and 4.75 the abscissa rises from one grid speed to
-    the next over it (no local maximum of the abscissa): the mode that crosses has one at 4.2.
-    Reference: the sign changes on a grid of 10^5 speeds."""
-    m = wheels.rigid_model()
-    q = P.replace(k_a=1.1109118836887812, c_a=0.03582273461382491 * 0.9995)
-    coarse = np.concatenate([np.geomspace(0.3, 4.2, 20), [4.75], np.geomspace(4.9, 100.0, 10)])
-    g = ts.abscissa(m, q, coarse[18:22])
-    assert np.all(np.diff(g) > 0) and g[2] < 0  # a rising flank: the abscissa-peak rule cannot see it
-    ours = ts.unstable_ranges(m, q, coarse)
-    fine = ts.abscissa(m, q, np.linspace(4.0, 5.0, 100001))
-    crossings = np.linspace(4.0, 5.0, 100001)[np.flatnonzero(np.diff(np.sign(fine)))]
-    assert len(ours) == 2 and ours[1][1] == math.inf
-    assert np.allclose([ours[0][0], ours[0][1], ours[1][0]], crossings, atol=2e-5)
 
 
 def test_static_equilibria_match_the_towed_wheel_analysis_and_are_the_absorber_zeros():
@@ -388,7 +287,7 @@ def test_bistable_ranges_of_the_paper_wheel_are_chapter_4s(k_nl):
     nearest branch point), to the Newton tolerance of the located points."""
     from shimmylib.analyses import limit_cycles as lc
     m, q, bounds = wheels.paper_model(), P.replace(k_nl=k_nl), (0.3, 20.0)
-    U = ts.unstable_ranges(m, q, V_GRID)
+    U = unstable_speeds(m, q, V_GRID).intervals
     branches = [ts.cycle_branch(m, q, v, bounds, ntst=30, max_steps=300, ds_max=0.4)
                 for iv in U for v in iv if bounds[0] < v < bounds[1]]
     ours = ts.bistable_ranges(U, branches)
@@ -419,11 +318,11 @@ def test_bistable_ranges_end_at_the_located_folds_and_torus_points():
     V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     stable = np.array([False, True, False, True, True, False])
     br = ts.Cycles(1.0, V, V, V, stable, (2.4,), (5.7,), "BOUNDS", ts.CycleStatus.OK, ends=((1, 2.4), (4, 5.7)))
-    assert ts.bistable_ranges([], [br]) == [(2.0, 2.4), (4.0, 5.7)]
-    assert ts.bistable_ranges([(5.0, 5.5)], [br]) == [(2.0, 2.4), (4.0, 5.0), (5.5, 5.7)]
+    assert ts.bistable_ranges(IntervalSet(), [br]) == IntervalSet([(2.0, 2.4), (4.0, 5.7)])
+    assert ts.bistable_ranges(IntervalSet([(5.0, 5.5)]), [br]) == IntervalSet([(2.0, 2.4), (4.0, 5.0), (5.5, 5.7)])
     # a lone stable point with no located end has no length
     lone = dataclasses.replace(br, ends=())
-    assert ts.bistable_ranges([], [lone]) == [(4.0, 5.0)]
+    assert ts.bistable_ranges(IntervalSet(), [lone]) == IntervalSet([(4.0, 5.0)])
 
 
 def test_undecided_runs_still_decaying_are_not_escapes_under_chapter_6s_rule():

@@ -22,6 +22,7 @@ from scipy.optimize import root
 
 from ..engines import checks
 from ..engines.delay import RootStatus, Roots, central_derivative, rightmost_roots
+from ..engines.intervals import IntervalSet
 from ..models import brush_tyre as bt
 from ..models.parameters import Params, check_params, check_speed_grid, check_velocities, check_velocity
 
@@ -149,9 +150,9 @@ def _bracketed_hopf(p: Params, tyre: bt.BrushTyre, V: tuple[float, float], g: tu
                      status=RootStatus.NOT_CONVERGED)
 
 
-def unstable_ranges(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[tuple[float, float]]:
-    """Speed intervals where the straight running is unstable, as
-    :func:`shimmylib.analyses.tyre_study.unstable_ranges` gives them: an interval open at the bottom of
+def unstable_ranges(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> IntervalSet:
+    """Speed intervals where the straight running is unstable, as the abscissa method of
+    :func:`shimmylib.analyses.abscissa.unstable_on_grid` gives them: an interval open at the bottom of
     the grid starts at its first speed, one still open at the top ends at ``inf`` (unbounded as far as
     the grid can tell)."""
     check_params(p)
@@ -159,7 +160,7 @@ def unstable_ranges(p: Params, tyre: bt.BrushTyre, V_grid: ArrayLike) -> list[tu
     points = hopf_points(p, tyre, V)
     unstable_start = not points[0].gaining if points else _sign(characteristic_roots(p, tyre, float(V[0]))) > 0
     cuts = [float(V[0])] + [h.V for h in points] + [math.inf]
-    return [(cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1) if (i % 2 == 0) == unstable_start]
+    return IntervalSet((cuts[i], cuts[i + 1]) for i in range(len(cuts) - 1) if (i % 2 == 0) == unstable_start)
 
 
 def stability_chart(p: Params, tyre: bt.BrushTyre, e_values: ArrayLike, V_grid: ArrayLike

@@ -46,13 +46,14 @@ from ..engines import checks
 from ..engines import normal_form as nf
 from ..engines.system import System, from_source
 from ..models import SOURCES
-from ..models import towed_wheel as model
+from ..models import towed_wheel
 from ..models.paper import paper_params
-from ..models.parameters import Params, check_params, check_velocity
+from ..models.parameters import Absorber, Params, check_params, check_velocity
+from ..models.wheel_model import WheelModel, check_model
 from .stability import (NEAR_REAL_RTOL, boundary_polynomials, characteristic_polynomial, real_roots,
                         trail_stable_for_all_V)
 
-__all__ = ["HopfCriticality", "HopfPoint", "hopf_points", "rho_in_k_nl", "CriticalStiffness", "critical_k_nl", "predicted_amplitude",
+__all__ = ["HopfCriticality", "HopfPoint", "hopf_points", "hopf_point", "rho_in_k_nl", "CriticalStiffness", "critical_k_nl", "predicted_amplitude",
            "predicted_cycle", "HopfBoundary", "BoundaryPoint", "hopf_boundary", "boundary_trails", "BautinPoint",
            "bautin_points", "RHO_NORMALISATION", "FROZEN_SIGMA_NOTE", "HopfPreset", "PRESETS", "preset",
            "TRAIL_MIN", "TRAIL_MARGIN", "PAIR_RTOL", "SPECTRUM_RTOL"]
@@ -128,7 +129,7 @@ def _frozen_sigma_system(n: int) -> System:
     at least linear in the state, so setting that factor to one changes the third derivatives at
     x = 0 and leaves the Jacobian and the second derivatives there unchanged.
     """
-    wheel = model.system(n)
+    wheel = towed_wheel.system(n)
     return from_source(wheel.states, wheel.params, functools.partial(_frozen_sigma_equations, n),
                        sources=(__file__, *SOURCES), label=f"hopf._frozen_sigma_system({n})",
                        name=f"towed wheel ({n} states), sigma frozen")
@@ -138,7 +139,7 @@ def _frozen_sigma_equations(n: int) -> tuple:
     """States, parameters and field of :func:`_frozen_sigma_system`, symbolically."""
     import sympy as sp
 
-    m = model.symbolic_model(n)
+    m = towed_wheel.symbolic_model(n)
     alpha = m.x[2]
     f = m.f.subs({sp.exp(-alpha**2): 1, sp.exp(alpha**2): 1}, simultaneous=True)
     if f.has(sp.exp):
@@ -147,12 +148,12 @@ def _frozen_sigma_equations(n: int) -> tuple:
 
 
 def _system(p: Params, frozen_sigma: bool) -> System:
-    return _frozen_sigma_system(p.n_states) if frozen_sigma else model.system(p.n_states)
+    return _frozen_sigma_system(p.n_states) if frozen_sigma else towed_wheel.system(p.n_states)
 
 
 def _par(p: Params, V: ArrayLike, grid: Grid) -> list:
     """The parameter sequence ``(V, *parameters)`` of :func:`shimmylib.models.towed_wheel.system`."""
-    return [np.asarray(V, dtype=float), *model.parameter_values(p, grid).values()]
+    return [np.asarray(V, dtype=float), *towed_wheel.parameter_values(p, grid).values()]
 
 
 def _hopf_velocities(p: Params, name: str, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -186,7 +187,7 @@ def _hopf_velocities(p: Params, name: str, values: np.ndarray) -> tuple[np.ndarr
 @functools.cache
 def _linear_parameters(n: int) -> frozenset[str]:
     """Names of the parameters that enter the Jacobian at x = 0 of the ``n``-state wheel (not k_nl, Bt, ...)."""
-    m = model.symbolic_model(n)
+    m = towed_wheel.symbolic_model(n)
     J0 = m.jacobian.subs({s: 0 for s in m.x})
     return frozenset(str(s) for s in J0.free_symbols) & set(m.param_names)
 
@@ -237,7 +238,7 @@ def _crossing_pairs(p: Params, name: str, values: np.ndarray, V: np.ndarray) -> 
         If a check fails: double precision does not resolve the eigenvalues of the parameter set (the
         message names the parameters that enter the linearisation furthest from Table 1).
     """
-    system = model.system(p.n_states)
+    system = towed_wheel.system(p.n_states)
     x0 = np.zeros((p.n_states,) + V.shape)
     par = _par(p, V, {name: values})
     J = np.moveaxis(system.jac(x0, par), (0, 1), (-2, -1))  # (M, n, n)
@@ -338,6 +339,13 @@ class HopfPoint:
         ``d Im(lambda) / dV``, the linear frequency drift.
     c1 : complex
         Cubic normal-form coefficient (``Re(c1) = omega l1``).
+    dl1_dk_nl : float
+        ``d l1 / d k_nl``: ``l1`` is affine in the absorber's cubic stiffness (``l1_at``); NaN where
+        not known (no absorber, or a model not known to have ``k_nl`` in third-order terms only).
+    residual : float
+        ``|Re lambda| / |lambda|`` of the critical pair: how far the point is from an exact Hopf point.
+    k_nl : float
+        The absorber's cubic stiffness at which ``l1`` is given (NaN without absorber).
     """
 
     V: float
@@ -350,6 +358,20 @@ class HopfPoint:
     p_adj: np.ndarray
     dIm_dV: float
     c1: complex
+    dl1_dk_nl: float = math.nan
+    residual: float = math.nan
+    k_nl: float = math.nan
+
+    def l1_at(self, k_nl: float) -> float:
+        """``l1`` at the cubic stiffness ``k_nl`` (the point's ``l1`` at its own ``k_nl`` plus the slope
+        times the change; NaN where the slope is not known)."""
+        return self.l1 + self.dl1_dk_nl * (checks.real("k_nl", k_nl) - self.k_nl)
+
+    @property
+    def k_nl_critical(self) -> float:
+        """The ``k_nl`` at which ``l1`` vanishes (the criticality changes); NaN where the slope is not
+        known or zero."""
+        return self.k_nl - self.l1 / self.dl1_dk_nl if self.dl1_dk_nl else math.nan
 
 
 def _points_at(p: Params) -> tuple[np.ndarray, np.ndarray]:
@@ -391,10 +413,65 @@ def hopf_points(p: Params, frozen_sigma: bool = False) -> list[HopfPoint]:
     if np.any(dlam.real == 0):
         warnings.warn("a Hopf point with zero transversality: its amplitude prediction is invalid",
                       RuntimeWarning, stacklevel=2)
+    ab = p.absorber
+    slope = _c1_slope(ab, L).real / L.omega if ab is not None and ab.k_a > 0 else np.full(V.shape, np.nan)
     return [HopfPoint(V=float(V[i]), omega=float(L.omega[i]), dRe_dV=float(dlam[i].real),
                       l1=float(L.l1[i]), rho=float(RHO_NORMALISATION * L.c1[i].real),
                       criticality=HopfCriticality.of(L.l1[i]), q=L.q[i], p_adj=L.p_adj[i],
-                      dIm_dV=float(dlam[i].imag), c1=complex(L.c1[i])) for i in range(V.size)]
+                      dIm_dV=float(dlam[i].imag), c1=complex(L.c1[i]), dl1_dk_nl=float(slope[i]),
+                      residual=float(L.residual[i]), k_nl=math.nan if ab is None else ab.k_nl)
+            for i in range(V.size)]
+
+
+def hopf_point(model: WheelModel, p: Params, V: float) -> HopfPoint:
+    """The Hopf point of the straight run of any wheel model at the speed ``V``: its normal form and
+    criticality (``V`` an end of :func:`~shimmylib.analyses.stability.unstable_speeds`).
+
+    The normal form of the engine (:mod:`shimmylib.engines.normal_form`) at ``model``'s straight
+    run: with the exact third-derivative tensor where ``model.exact_d3``, else with central
+    differences of the exact Hessian (:func:`~shimmylib.engines.normal_form.hessian_difference_form`),
+    for the large semi-discretised tyres. Where ``model.l1_affine_in_k_nl``, ``dl1_dk_nl`` is the
+    exact slope ``l1(k_nl = 1) - l1(k_nl = 0)``; NaN otherwise. For the paper wheel
+    :func:`hopf_points` gives the same points from the exact Hurwitz roots, batched.
+
+    Parameters
+    ----------
+    model : WheelModel
+    p : Params
+        The wheel and its absorber (``l1`` at its ``k_nl``).
+    V : float
+        The speed (finite, positive); where the straight run is not at a Hopf point, ``residual``
+        says how far it is.
+
+    Returns
+    -------
+    HopfPoint
+        ``q`` and ``p_adj`` in the model's state order.
+    """
+    check_model(model, p)
+    V = check_velocity(V)
+    x = model.equilibrium
+    here = _model_normal_form(model, model.par(p, V))
+    slope = math.nan
+    if model.l1_affine_in_k_nl:
+        base = here if p.absorber.k_nl == 0 else _model_normal_form(model, model.par(p.replace(k_nl=0.0), V))
+        slope = float(_model_normal_form(model, model.par(p.replace(k_nl=1.0), V)).l1 - base.l1)
+    dlam = complex(nf.eigenvalue_derivative(model.system, x, model.par(p, V), "V", here))
+    return HopfPoint(V=V, omega=float(here.omega), dRe_dV=dlam.real, l1=float(here.l1),
+                     rho=float(RHO_NORMALISATION * here.c1.real), criticality=HopfCriticality.of(float(here.l1)),
+                     q=here.q, p_adj=here.p_adj, dIm_dV=dlam.imag, c1=complex(here.c1), dl1_dk_nl=slope,
+                     residual=float(here.residual), k_nl=p.absorber.k_nl)
+
+
+def _model_normal_form(model: WheelModel, par: list) -> nf.LyapunovData:
+    """The normal-form data at ``model``'s straight run for the parameter vector ``par``."""
+    x = model.equilibrium
+    if model.exact_d3:
+        return nf.lyapunov_coefficient(model.system, x, par)
+    S = model.system
+    A, D2 = S.jac(x, par), S.hess(x, par)
+    B = lambda u, v: np.einsum("ijk,j,k->i", D2, u, v)
+    return nf.first_lyapunov_coefficient(A, B, nf.hessian_difference_form(S, x, par))
 
 
 def rho_in_k_nl(p: Params, frozen_sigma: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -438,11 +515,16 @@ def _rho_lines(p: Params, frozen_sigma: bool) -> tuple[np.ndarray, np.ndarray, n
         raise ValueError(f"rho_in_k_nl needs a positive absorber stiffness k_a, got {ab.k_a!r}")
     V, omega = _points_at(p)
     L, _ = _normal_form(p.replace(k_nl=0.0), "e", np.full(V.shape, p.e), V, omega, frozen_sigma)
-    i_phi = model.STATE_NAMES.index("phi")
+    return V, L.omega, RHO_NORMALISATION * L.c1.real, RHO_NORMALISATION * _c1_slope(ab, L).real
+
+
+def _c1_slope(ab: Absorber, L: nf.LyapunovData) -> np.ndarray:
+    """``d c1 / d k_nl`` at the paper wheel's Hopf points ``L`` with the absorber ``ab`` (``k_a > 0``):
+    the closed form of :func:`rho_in_k_nl`."""
+    i_phi = towed_wheel.STATE_NAMES.index("phi")
     q_phi, p_phi = L.q[..., i_phi], L.p_adj[..., i_phi]
     d = -ab.I_a * L.omega**2 * q_phi / (ab.k_a + 1j * ab.c_a * L.omega)
-    slope = -3.0 * np.abs(d) ** 2 * d * 1j * L.omega * np.conj(p_phi) / ab.k_a
-    return V, L.omega, RHO_NORMALISATION * L.c1.real, RHO_NORMALISATION * slope.real
+    return -3.0 * np.abs(d) ** 2 * d * 1j * L.omega * np.conj(p_phi) / ab.k_a
 
 
 @dataclass(frozen=True)

@@ -35,9 +35,9 @@ from ..runtime import cache
 from ..engines.continuation import (Collocation, FoldCurveProblem, NSCurveProblem, PeriodicOrbitProblem,
                                     PointKind, Settings, StopReason, continuation, continue_orbits, correct,
                                     start_from_samples)
-from ..engines import checks
 from ..engines.continuation.arclength import Branch
 from ..engines.continuation.branches import check_mesh
+from ..engines.intervals import IntervalSet
 from ..engines.system import System
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_params, check_velocity
@@ -46,8 +46,8 @@ from . import hopf, stability
 
 __all__ = ["PRESETS", "SWEEP_K_NL", "preset", "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
            "LOCUS_KINDS", "LocusCurve", "Crossing", "cycles_from_hopf", "fold_curve", "ns_curve", "unsafe_ranges", "stable_spans", "SPAN_ENDS", "crossings",
-           "crossing", "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus", "merge_intervals",
-           "subtract_intervals", "total_length", "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
+           "crossing", "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus",
+           "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
            "paper_fold_loci", "paper_ns_locus"]
 
 #: Discretisation and step control for each notebook quality. ``ntst``/``ncol``: mesh intervals and
@@ -416,17 +416,17 @@ def _to_cycle_branch(p: Params, hp: hopf.HopfPoint, br: Branch, coll: Collocatio
                        meshes=np.array(br.meshes[:end]).reshape(end, coll.ntst + 1), ncol=ncol)
 
 
-def unsafe_ranges(p: Params, branches: list[CycleBranch]) -> list[tuple[float, float]]:
+def unsafe_ranges(p: Params, branches: list[CycleBranch]) -> IntervalSet:
     """V intervals where the equilibrium is stable and a stable cycle of ``branches`` exists.
 
     The stable spans of each branch (:func:`stable_spans`, bounded by its located LPC, NS, PD or BP
     points) less the parts where the equilibrium is unstable
-    (:func:`shimmylib.analyses.stability.unstable_intervals`), merged and sorted.
+    (:func:`shimmylib.analyses.stability.unstable_intervals`).
     """
     check_params(p)
     pieces = [s for b in branches
               for s in stable_spans(b.V, b.stable, {s.index: s.V for s in b.special_points if s.kind in SPAN_ENDS})]
-    return subtract_intervals(merge_intervals(pieces), stability.unstable_intervals(p))
+    return IntervalSet(pieces) - stability.unstable_intervals(p)
 
 
 #: The special points that end a stretch of stable cycles (:func:`stable_spans`).
@@ -460,38 +460,6 @@ def stable_spans(V: np.ndarray, stable: np.ndarray, ends: dict[int, float]) -> l
         bounds = [first, last, ends.get(start - 1, first), ends.get(stop - 1, last)]
         pieces.append((float(min(bounds)), float(max(bounds))))
     return [(lo, hi) for lo, hi in pieces if hi > lo]
-
-
-def merge_intervals(iv: Sequence[tuple[float, float]], gap: float = 0.0) -> list[tuple[float, float]]:
-    """The union of intervals ``iv`` as sorted, disjoint ``(low, high)`` pairs (touching ones joined,
-    and those at most ``gap`` apart: ``gap = 0`` gives the exact union). ``gap`` must be a finite
-    non-negative number (:class:`TypeError` / :class:`ValueError` naming it)."""
-    if checks.real("gap", gap) < 0:
-        raise ValueError(f"gap must be non-negative, got {gap!r}")
-    out: list[tuple[float, float]] = []
-    for a, b in sorted(iv):
-        if out and a <= out[-1][1] + gap:
-            out[-1] = (out[-1][0], max(out[-1][1], b))
-        else:
-            out.append((a, b))
-    return out
-
-
-def total_length(iv: Sequence[tuple[float, float]]) -> float:
-    """The summed length ``sum(high - low)`` of the intervals ``iv`` (disjoint ones measure their union)."""
-    return float(sum(hi - lo for lo, hi in iv))
-
-
-def subtract_intervals(iv: Sequence[tuple[float, float]],
-                       holes: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
-    """The parts of intervals ``iv`` outside every interval of ``holes`` (empty pieces dropped)."""
-    out = []
-    for a, b in iv:
-        segs = [(a, b)]
-        for c, d in holes:
-            segs = [s for lo, hi in segs for s in ((lo, min(hi, c)), (max(lo, d), hi)) if s[1] > s[0]]
-        out += segs
-    return out
 
 
 # --------------------------------------------------------------------------- two-parameter loci

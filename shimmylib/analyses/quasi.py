@@ -28,9 +28,9 @@ from numpy.typing import ArrayLike
 from ..engines.checks import choose
 from ..runtime.fanout import fan_out
 from ..engines.dynamics import ClassifySettings
+from ..engines.intervals import IntervalSet
 from ..engines.system import System
 from ..models.parameters import Params, check_params
-from .limit_cycles import merge_intervals, subtract_intervals, total_length
 from .simulate import PRESETS, restarts, system_sweep
 from .verdict import Verdict
 
@@ -65,14 +65,13 @@ class ModelLike(Protocol):
     par: Callable[[Params, ArrayLike], list]
 
 
-def quasi_windows(ns_V: ArrayLike, half_width: float, bounds: tuple[float, float]) -> list[tuple[float, float]]:
+def quasi_windows(ns_V: ArrayLike, half_width: float, bounds: tuple[float, float]) -> IntervalSet:
     """The first windows of :func:`quasi_study`: ``[v - half_width, v + half_width]`` around each NS
     speed ``v`` of ``ns_V`` inside ``bounds`` (those outside are dropped), clipped to ``bounds`` and
     merged where they overlap (speed units)."""
     lo_b, hi_b = bounds
     ns_V = np.asarray(ns_V, dtype=float).ravel()
-    return merge_intervals([(max(v - half_width, lo_b), min(v + half_width, hi_b)) for v in ns_V
-                            if lo_b <= v <= hi_b])
+    return IntervalSet((max(v - half_width, lo_b), min(v + half_width, hi_b)) for v in ns_V if lo_b <= v <= hi_b)
 
 
 def quasi_grid(windows: Sequence[tuple[float, float]], step: float, between: int) -> tuple[np.ndarray, np.ndarray]:
@@ -84,7 +83,7 @@ def quasi_grid(windows: Sequence[tuple[float, float]], step: float, between: int
     """
     if not step > 0:
         raise ValueError(f"step must be positive, got {step!r}")
-    windows = merge_intervals(windows)
+    windows = IntervalSet(windows)
     if not windows:
         return np.zeros(0), np.zeros(0, dtype=bool)
     parts = [np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / step - 1e-9)) + 1)) for lo, hi in windows]
@@ -118,12 +117,12 @@ def _edges(fine: np.ndarray, cells: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return a[touching & (mask[:-1] != mask[1:])]
 
 
-def _stable_part(lo: float, hi: float, unstable: Sequence[tuple[float, float]]) -> float:
-    return total_length(subtract_intervals([(lo, hi)], unstable)) if hi > lo else 0.0
+def _stable_part(lo: float, hi: float, unstable: IntervalSet) -> float:
+    return (IntervalSet([(lo, hi)]) - unstable).measure if hi > lo else 0.0
 
 
 def edge_resolution(V: ArrayLike, fine: ArrayLike, cells: ArrayLike, mask: ArrayLike,
-                    unstable: Sequence[tuple[float, float]]) -> float:
+                    unstable: IntervalSet) -> float:
     """How far the stable part of the cells in ``mask`` can be from the true one: the sampling error.
 
     Between neighbouring window samples on either side of an edge of the set (one sample in it, one
@@ -138,7 +137,7 @@ def edge_resolution(V: ArrayLike, fine: ArrayLike, cells: ArrayLike, mask: Array
         Sorted speeds ``(n,)``, which sample a window ``(n,)``, their cells ``(n, 2)`` (as
         :func:`quasi_study` returns them in ``lo``, ``hi``) and the set measured ``(n,)`` (e.g. the
         speeds on a torus).
-    unstable : sequence of (low, high)
+    unstable : IntervalSet
         Where the straight run is linearly unstable.
     """
     V, fine, cells, mask = (np.asarray(V, dtype=float), np.asarray(fine, dtype=bool),
@@ -150,8 +149,8 @@ def edge_resolution(V: ArrayLike, fine: ArrayLike, cells: ArrayLike, mask: Array
     return error
 
 
-def _extend(windows: Sequence[tuple[float, float]], V: np.ndarray, fine: np.ndarray, qp: np.ndarray,
-            grow: float, bounds: tuple[float, float], step: float) -> tuple[list[tuple[float, float]], bool]:
+def _extend(windows: IntervalSet, V: np.ndarray, fine: np.ndarray, qp: np.ndarray,
+            grow: float, bounds: tuple[float, float], step: float) -> tuple[IntervalSet, bool]:
     """One outward round of :func:`quasi_study`: ``(windows, open)``.
 
     A window whose lowest (highest) sample ``qp`` may be on a torus (``quasi_study`` passes the tori and
@@ -170,7 +169,7 @@ def _extend(windows: Sequence[tuple[float, float]], V: np.ndarray, fine: np.ndar
     for v in V[~fine & qp]:
         is_open = True
         out.append((max(v - grow, bounds[0]), min(v + grow, bounds[1])))
-    return merge_intervals(out, gap=step * (1 + 1e-9)), is_open  # windows less than one step apart joined
+    return IntervalSet(out).bridged(step * (1 + 1e-9)), is_open  # windows less than one step apart joined
 
 
 @dataclass
@@ -249,17 +248,17 @@ class _Measure:
                 or (not is_open and self.stable + self.undecided_stable + self.resolution < bound))
 
 
-def _measure(s: _Sweeps, step: float, bounds: tuple[float, float], unstable: list[tuple[float, float]]) -> _Measure:
+def _measure(s: _Sweeps, step: float, bounds: tuple[float, float], unstable: IntervalSet) -> _Measure:
     cells = _cells(s.V, s.fine, step, bounds)
     qp = s.of_kind("quasiperiodic")
     undecided = ~qp & s.of_kind("undecided")
 
     def stable_width(mask: np.ndarray) -> float:
-        return total_length(subtract_intervals([tuple(c) for c in cells[mask]], unstable))
+        return (IntervalSet(cells[mask]) - unstable).measure
 
     resolution = max(edge_resolution(s.V, s.fine, cells, qp, unstable),
                      edge_resolution(s.V, s.fine, cells, qp | undecided, unstable))
-    return _Measure(cells, qp, undecided, total_length(cells[qp]), stable_width(qp),
+    return _Measure(cells, qp, undecided, IntervalSet(cells[qp]).measure, stable_width(qp),
                     stable_width(undecided), resolution)
 
 
@@ -271,7 +270,7 @@ def _start(s: _Sweeps, d: str, before: int | None, x0: np.ndarray, seed_size: fl
     return s.ends[d][before]
 
 
-def _refinement(s: _Sweeps, m: _Measure, unstable: list[tuple[float, float]], min_gap: float
+def _refinement(s: _Sweeps, m: _Measure, unstable: IntervalSet, min_gap: float
                 ) -> tuple[list[float], list[int]]:
     """The speeds to add (midpoints of the edges of the torus set, and of torus-or-undecided, that have a
     stable part and are wider than ``min_gap``) and the undecided samples to run again (those whose cell
@@ -370,9 +369,9 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
     ns = np.asarray(ns, dtype=float).reshape(-1, 2)
     lo_b, hi_b = bounds
     # NaN rows (padding of tyre_study.tuning_study's ranges) dropped; an unbounded range clipped
-    ranges = merge_intervals([(float(a), float(b)) for a, b in unstable if not math.isnan(a)])
-    clipped = [(max(a, lo_b), min(b, hi_b)) for a, b in ranges if min(b, hi_b) > max(a, lo_b)]
-    W = total_length(clipped)
+    ranges = IntervalSet((float(a), float(b)) for a, b in unstable if not math.isnan(a))
+    clipped = ranges & IntervalSet([(lo_b, hi_b)])
+    W = clipped.measure
     if not W > 0:
         raise ValueError(f"unstable ranges {unstable!r} leave no width within bounds {bounds!r}")
     factory = None if hasattr(model, "system") else model
@@ -474,9 +473,9 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
             rows[key].append(val)
         divergent = s.of_kind("divergent")
         for key, val in (("k_k_nl", k), ("k_width", m.width), ("k_stable", m.stable),
-                         ("k_undecided", total_length(m.cells[m.undecided])),
+                         ("k_undecided", IntervalSet(m.cells[m.undecided]).measure),
                          ("k_undecided_stable", m.undecided_stable),
-                         ("k_divergent", total_length(m.cells[divergent])), ("k_step", step),
+                         ("k_divergent", IntervalSet(m.cells[divergent]).measure), ("k_step", step),
                          ("k_resolution", m.resolution), ("k_open", float(s.is_open)),
                          ("k_rounds", float(s.rounds)), ("k_refined", float(s.refined)),
                          ("k_retried", float(s.retried.sum()))):

@@ -10,7 +10,7 @@
    re-evaluation, the largest violation);
 2. where ``problem.k_nl`` is given, the nonlinear study (:func:`nonlinear_study`): the range of
    ``k_nl`` for which every Hopf point of ``x = 0`` over the box's sampled wheels is supercritical
-   (``l1`` is affine in ``k_nl``: :func:`~shimmylib.analyses.tyre_study.hopf_criticality`), and for
+   (``l1`` is affine in ``k_nl``: :func:`~shimmylib.analyses.hopf.hopf_point`), and for
    each candidate softening the bistable speed length at the worst-case wheels
    (:func:`~shimmylib.analyses.tyre_study.cycle_branch`, :func:`~shimmylib.analyses.tyre_study.bistable_ranges`);
 3. where ``problem.lim`` is given, the integrity constraint (:func:`lim_check`, the LIM of
@@ -35,11 +35,12 @@ import numpy as np
 from tqdm import tqdm
 
 from ..engines.checks import choose
+from ..engines.intervals import IntervalSet
 from ..models.parameters import Params
-from . import integrity
+from . import hopf, integrity
 from . import tyre_study as ts
-from .tuning import UnstableSet
-from .limit_cycles import total_length
+from .abscissa import abscissa
+from .stability import UnstableSet
 from .robust_problem import (OTHER_MODELS, PRESETS, V_FLOOR, DesignProblem, LIMConstraint, Resolution, objective_value,
                              speed_grid)
 from .robust_search import Certificate, CertificateStatus, WorstCase, certify, optimise_worst_case, worst_case
@@ -102,9 +103,9 @@ class NonlinearStudy:
     status: NonlinearStatus
 
 
-def _hopf_speeds(problem: DesignProblem, p: Params, V: np.ndarray) -> tuple[list, list[float]]:
-    ranges = ts.unstable_ranges(problem.model, p, V)
-    return ranges, [v for iv in ranges for v in iv if math.isfinite(v) and V[0] < v < problem.V_max]
+def _hopf_speeds(problem: DesignProblem, p: Params, V: np.ndarray) -> tuple[IntervalSet, list[float]]:
+    U = problem.unstable(p, V)
+    return U, [v for v in U.ends if V[0] < v < problem.V_max]
 
 
 def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.ndarray, cycle_wheels: np.ndarray,
@@ -121,13 +122,22 @@ def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.n
         Uncertain-parameter values: where the Hopf points are evaluated, and where the cycle branches
         are continued (over ``[V_FLOOR, V_max]``, ``res.cycle_steps`` steps, ``res.ntst`` intervals).
     res : Resolution
+
+    Raises
+    ------
+    ValueError
+        If ``problem.model`` does not have ``k_nl`` in third-order terms only
+        (``l1_affine_in_k_nl``): the supercritical range needs ``l1`` affine in ``k_nl``.
     """
+    if not problem.model.l1_affine_in_k_nl:
+        raise ValueError(f"problem.model {problem.model.name!r} is not known to have l1 affine in k_nl "
+                         f"(l1_affine_in_k_nl), which the supercritical k_nl range needs")
     V = speed_grid(problem.V_max, res.n_V)
     lo, hi, n = -math.inf, math.inf, 0
     for theta in wheels:
         p = problem.tuned(k_a, c_a, theta)
         for v in _hopf_speeds(problem, p, V)[1]:
-            c = ts.hopf_criticality(problem.model, p, v)
+            c = hopf.hopf_point(problem.model, p.replace(k_nl=0.0), v)
             n += 1
             if c.dl1_dk_nl > 0:
                 hi = min(hi, c.k_nl_critical)
@@ -145,7 +155,7 @@ def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.n
             branches = [ts.cycle_branch(problem.model, q, v, (V_FLOOR, problem.V_max), ntst=res.ntst,
                                         max_steps=res.cycle_steps, ds_max=0.5) for v in speeds]
             failed |= any(b.status is ts.CycleStatus.FAILED for b in branches)
-            worst = max(worst, total_length(ts.bistable_ranges(ranges, branches)))
+            worst = max(worst, ts.bistable_ranges(ranges, branches).measure)
         bistable.append(worst)
     sup = tuple(bool(lo < k < hi) for k in problem.k_nl)
     status = NonlinearStatus.NO_HOPF if n == 0 else NonlinearStatus.HOPF_ONLY if not len(cycle_wheels) else \
@@ -177,7 +187,7 @@ def lim_check(problem: DesignProblem, k_a: float, c_a: float, wheels: np.ndarray
     rows = []
     for theta in wheels:
         p = problem.tuned(k_a, c_a, theta)
-        stable = ts.abscissa(problem.model, p, np.array(problem.lim.speeds)) < 0
+        stable = abscissa(problem.model, p, np.array(problem.lim.speeds)) < 0
         rows.append(tuple(float(ts.lim(problem.model, p, v, est).radius) if s else 0.0
                           for v, s in zip(problem.lim.speeds, stable)))
     smallest = float(np.min(rows))
@@ -287,7 +297,7 @@ def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, q
                   lambda: certify(problem, k_a, c_a, w, res.n_V, res.n_inner, res.refine))
     V = speed_grid(problem.V_max, res.n_V)
     nominal = problem.nominal.replace(I_a=problem.I_a, k_a=k_a, c_a=c_a)
-    value = objective_value(problem.objective, ts.unstable_ranges(problem.model, nominal, V), problem.V_max)
+    value = objective_value(problem.objective, problem.unstable(nominal, V), problem.V_max)
     hopf_wheels, corners = _wheels(problem, w.theta, res.n_inner)
     nl = None if problem.k_nl is None else cached(
         "nonlinear", tag, NonlinearStudy,
@@ -380,7 +390,7 @@ def on_edge(x: float, bounds: tuple[float, float]) -> bool:
 def hurwitz_worst(problem: DesignProblem, d: Design) -> tuple[float, bool]:
     """An exact check of ``d``'s worst case for the paper wheel's Params model.
 
-    Chapter 3's Hurwitz intervals (:class:`~shimmylib.analyses.tuning.UnstableSet`) of the tuning at
+    Chapter 3's Hurwitz intervals (:class:`~shimmylib.analyses.stability.UnstableSet`) of the tuning at
     ``d``'s worst wheel give its exact ``v_max``.
 
     Returns
@@ -404,7 +414,7 @@ def worst_case_chart(problem: DesignProblem, k_a: float, c_a: float, theta: tupl
 
     Returns ``values`` (``n_values`` points over ``name``'s range, shape ``(n_values,)``), ``V``
     (log-spaced over ``[V_FLOOR, V_max]``, shape ``(n_V,)``) and ``growth``, the largest real part of
-    the eigenvalues at ``x = 0`` (:func:`~shimmylib.analyses.tyre_study.abscissa`), shape ``(n_values, n_V)``.
+    the eigenvalues at ``x = 0`` (:func:`~shimmylib.analyses.abscissa.abscissa`), shape ``(n_values, n_V)``.
     """
     if name not in problem.names:
         raise ValueError(f"name must be one of the uncertain parameters {problem.names}, got {name!r}")
@@ -415,7 +425,7 @@ def worst_case_chart(problem: DesignProblem, k_a: float, c_a: float, theta: tupl
     for v in values:
         t = np.array(theta, dtype=float)
         t[i] = v
-        rows.append(ts.abscissa(problem.model, problem.tuned(k_a, c_a, t), V))
+        rows.append(abscissa(problem.model, problem.tuned(k_a, c_a, t), V))
     return {"values": values, "V": V, "growth": np.array(rows)}
 
 

@@ -9,7 +9,9 @@ parameters of a linear objective is as small as possible,
 with ``J`` either ``v_max`` (the sup of the unstable speeds within ``[0, V_max]``: the paper's own
 objective, made robust; ``V_max`` where the wheel is still unstable at ``V_max``) or
 ``unstable_measure`` (their total length within ``[0, V_max]``). :func:`objective_value` evaluates
-``J`` for one wheel with the linear scan of :mod:`shimmylib.analyses.tyre_study`.
+``J`` of one wheel's unstable speeds (:meth:`DesignProblem.unstable`: the eigenvalue-abscissa method
+on every model, so that the paper wheel's exact Hurwitz intervals stay an independent check,
+:func:`shimmylib.analyses.robust.hurwitz_worst`).
 
 :data:`PRESETS` maps a notebook's ``quality`` to resolutions (:class:`Resolution`).
 """
@@ -23,12 +25,15 @@ from typing import Mapping
 
 import numpy as np
 
+from ..engines.intervals import IntervalSet
 from ..models.parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params, damping_ratio, frequency_ratio
 from ..models.wheel_model import WheelModel
 from . import tyre_study as ts
+from .stability import StabilityMethod, unstable_speeds
+from .tuning import tuned_absorber
 
 __all__ = ["Objective", "LIMConstraint", "DesignProblem", "Resolution", "PRESETS", "OTHER_MODELS", "speed_grid",
-           "objective_value", "clip_ranges"]
+           "objective_value"]
 
 #: Lowest speed of the linear scans (the library's): the state there stands for ``[0, V_floor]``.
 V_FLOOR = 0.05
@@ -184,9 +189,15 @@ class DesignProblem:
         """:meth:`wheel` with the absorber ``(k_a, c_a)``."""
         return self.wheel(theta).replace(k_a=float(k_a), c_a=float(c_a))
 
+    def unstable(self, p: Params, V: np.ndarray) -> IntervalSet:
+        """The unstable speeds of the wheel ``p`` on the model, by the eigenvalue-abscissa method on
+        the speeds ``V`` (:func:`~shimmylib.analyses.stability.unstable_speeds`)."""
+        check_params(p)
+        return unstable_speeds(self.model, p, V, method=StabilityMethod.ABSCISSA).intervals
+
     def ratios_to_tuning(self, gamma: float, zeta_a: float) -> tuple[float, float]:
         """``(k_a, c_a)`` of the frequency and damping ratios at the nominal wheel (inertia ``I_a``)."""
-        q = ts.tuned_absorber(self.nominal.replace(I_a=self.I_a), gamma, zeta_a)
+        q = tuned_absorber(self.nominal.replace(I_a=self.I_a), gamma, zeta_a)
         return q.absorber.k_a, q.absorber.c_a
 
     def tuning_to_ratios(self, k_a: float, c_a: float) -> tuple[float, float]:
@@ -266,14 +277,10 @@ def speed_grid(V_max: float, n_V: int) -> np.ndarray:
     return ts.speed_grid(n_V, (V_FLOOR, V_max))
 
 
-def clip_ranges(ranges: list[tuple[float, float]], V_max: float) -> list[tuple[float, float]]:
-    """The unstable intervals cut to ``[0, V_max]`` (an interval open at the top ends at ``V_max``)."""
-    return [(lo, min(hi, V_max)) for lo, hi in ranges if lo < V_max]
-
-
-def objective_value(objective: Objective, ranges: list[tuple[float, float]], V_max: float) -> float:
-    """``J`` of the unstable intervals ``ranges``: their sup (0 if none) or total length within ``[0, V_max]``."""
-    cut = clip_ranges(ranges, V_max)
+def objective_value(objective: Objective, unstable: IntervalSet, V_max: float) -> float:
+    """``J`` of the unstable speeds ``unstable`` cut at ``V_max`` (an interval open at the top ends
+    there): their sup (0 if none) or their total length."""
+    cut = unstable & IntervalSet([(-math.inf, V_max)])
     if objective is Objective.V_MAX:
-        return cut[-1][1] if cut else 0.0
-    return float(sum(hi - lo for lo, hi in cut))
+        return cut.upper if cut else 0.0
+    return cut.measure

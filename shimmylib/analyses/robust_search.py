@@ -4,7 +4,7 @@
   vertices, a scrambled Sobol set (fixed seed) and the nominal point, then Nelder-Mead in the box's
   unit cube from the best of them (a budget of evaluations).
 * :func:`optimise_worst_case`: the tuning minimising that worst case, with the jump-surviving grid
-  and Nelder-Mead of :func:`shimmylib.analyses.tyre_study.minimise_over_ratios`.
+  and Nelder-Mead of :func:`shimmylib.analyses.tuning.minimise_over_ratios`.
 * :func:`certify`: the reported worst case checked afterwards on a grid ``refine`` times finer (per
   uncertain parameter and in speed), with the objective along each parameter's axis through the
   worst case (is it monotone?), and re-evaluated at the worst case by an independent method: the
@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 from scipy.stats import qmc
 
 from ..models.parameters import Params, check_params
-from . import tyre_study as ts
+from .tuning import minimise_over_ratios
 from .robust_problem import DesignProblem, Objective, objective_value, speed_grid
 
 __all__ = ["SEED", "SearchStatus", "WorstCase", "start_points", "worst_case", "Optimum", "optimise_worst_case", "CertificateStatus",
@@ -59,8 +59,8 @@ class WorstCase:
 
 
 def _evaluate(problem: DesignProblem, k_a: float, c_a: float, theta, V: np.ndarray) -> float:
-    ranges = ts.unstable_ranges(problem.model, problem.tuned(k_a, c_a, theta), V)
-    return objective_value(problem.objective, ranges, problem.V_max)
+    U = problem.unstable(problem.tuned(k_a, c_a, theta), V)
+    return objective_value(problem.objective, U, problem.V_max)
 
 
 def start_points(problem: DesignProblem, n_inner: int) -> np.ndarray:
@@ -141,7 +141,7 @@ def optimise_worst_case(problem: DesignProblem, n_V: int, n_inner: int, n_local:
                         max_evaluations: int, progress=None) -> Optimum:
     """Minimise :func:`worst_case` over the absorber's ratios (``problem.gamma`` x ``problem.zeta_a``).
 
-    The outer search is :func:`~shimmylib.analyses.tyre_study.minimise_over_ratios` (a grid, then
+    The outer search is :func:`~shimmylib.analyses.tuning.minimise_over_ratios` (a grid, then
     Nelder-Mead from its best cell, which survives the objective's jumps), with the nominal absorber
     (the reference tuning) as a known start, so the result is never worse than it where it lies in
     the box; ``progress`` (a tqdm bar or None) is advanced once per outer evaluation.
@@ -152,8 +152,8 @@ def optimise_worst_case(problem: DesignProblem, n_V: int, n_inner: int, n_local:
         return worst_case(problem, *problem.ratios_to_tuning(g, z), n_V, n_inner, n_local).value
 
     ab = problem.nominal.absorber
-    g, z, grid = ts.minimise_over_ratios(score, problem.gamma, problem.zeta_a, n_grid, max_evaluations,
-                                         start=problem.tuning_to_ratios(ab.k_a, ab.c_a))
+    g, z, grid = minimise_over_ratios(score, problem.gamma, problem.zeta_a, n_grid, max_evaluations,
+                                      start=problem.tuning_to_ratios(ab.k_a, ab.c_a))
     k_a, c_a = problem.ratios_to_tuning(g, z)
     tunings = np.array([[problem.ratios_to_tuning(a, b) for a, b in zip(ga, za)]
                         for ga, za in zip(grid["gamma"], grid["zeta_a"])])

@@ -19,33 +19,50 @@ silent wrong answer. Multiple and nearly multiple roots are handled on purpose b
 (a double root of Delta_{n-1} is a boundary when two complex pairs cross the axis together, which an
 undamped absorber produces).
 
-Every function here accepts a ``grid`` mapping of parameter names to broadcastable arrays, so a chart
-over (V, e) or a map over (k_a, c_a) is one vectorised call.
+Every function of the paper wheel's :class:`Params` here accepts a ``grid`` mapping of parameter
+names to broadcastable arrays, so a chart over (V, e) or a map over (k_a, c_a) is one vectorised call.
+
+Any wheel model
+---------------
+:func:`unstable_speeds` is the one entry point for a :class:`~shimmylib.models.wheel_model.WheelModel`:
+where the model's Jacobian at the straight run is affine in V (its structural fact
+``jacobian_affine_in_V``) the boundaries are the exact Hurwitz roots above (for the paper wheel the
+characteristic polynomial of :func:`characteristic_polynomial`, for another model one generated from
+its SymPy field, its coefficients polynomials in V); otherwise the eigenvalue-abscissa method of
+:mod:`shimmylib.analyses.abscissa` on a speed grid. Either way the answer is an :class:`UnstableSet`:
+the :class:`~shimmylib.engines.intervals.IntervalSet` of unstable speeds, the
+:class:`StabilityMethod` that found it and its :class:`Certificate`.
 """
 
 from __future__ import annotations
 
 import enum
 import functools
+import hashlib
 import itertools
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Callable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..engines.checks import choose
 from ..engines.codegen import compile_array
+from ..engines.intervals import IntervalSet
+from ..engines.system import System
 from ..models.towed_wheel import jacobian, parameter_values, symbolic_model, system
-from ..models.parameters import Params, check_params, check_velocities
+from ..models.parameters import Params, check_params, check_speed_grid, check_velocities
+from ..models.wheel_model import WheelModel, check_model
+from . import abscissa
 
 if TYPE_CHECKING:
     import sympy as sp
 
 __all__ = ["equilibrium_jacobian", "eigenvalues", "characteristic_polynomial", "hurwitz_minors",
            "is_stable", "boundary_polynomials", "real_roots", "unstable_segments", "certify_segments",
-           "unstable_range", "unstable_intervals", "UnstableIntervals", "Certificate",
+           "unstable_range", "unstable_intervals", "UnstableSet", "StabilityMethod", "unstable_speeds",
+           "HURWITZ_MAX_STATES", "Certificate",
            "wheel_boundaries_closed_form", "trail_stable_for_all_V", "trail_widest_unstable",
            "eigenvalue_chart", "eigenvalue_agreement", "closed_form_deviation", "ChartResolution",
            "CHART_RESOLUTION", "chart_resolution", "NEAR_REAL_RTOL", "COEFFICIENT_RANGE"]
@@ -67,6 +84,12 @@ _CANCEL = 64 * np.finfo(float).eps  # relative size of a determinant coefficient
 _NOISE = 1e-9  # growth rates below this times max |lambda| are rounding (eigenvalue certification)
 _END_RTOL = 1e-8  # growth rate at an interval end, relative to max |lambda|, that certifies the end
 _CHARPOLY_VERSION = 2  # bump when the symbolic construction of the coefficients changes
+_MODEL_CHARPOLY_VERSION = 1  # the same, for the characteristic polynomial of any model (_model_charpoly)
+
+#: The largest model (number of states) that :func:`unstable_speeds` gives the exact Hurwitz route:
+#: the symbolic characteristic polynomial and the Hurwitz determinant grow too fast beyond it (a
+#: semi-discretised tyre has tens of states), and the abscissa method is used instead.
+HURWITZ_MAX_STATES = 8
 
 
 class Certificate(enum.IntEnum):
@@ -80,6 +103,9 @@ class Certificate(enum.IntEnum):
     system); there the Hurwitz verdict stands alone.
     ``FAILED``: the eigenvalues contradict the Hurwitz verdict, or an end is not a zero of the growth
     rate; the interval set must not be trusted.
+
+    For the abscissa method (:class:`StabilityMethod`) the same rules check its verdict between the
+    grid speeds and its solved ends.
     """
 
     CERTIFIED = 0
@@ -171,14 +197,23 @@ def characteristic_polynomial(p: Params, grid: Grid = None) -> np.ndarray:
 
 
 def _at(c: np.ndarray, V: ArrayLike) -> np.ndarray:
-    """Evaluate the affine coefficients at V: shape ``(n + 1, ...)``, highest power first.
+    """Evaluate coefficients ``c`` (shape ``(n + 1, d + 1, ...)``, polynomials in V lowest power first
+    on axis 1) at V: shape ``(n + 1, ...)``, highest power of lambda first.
 
     ``V`` broadcasts against the grid axes of ``c`` (aligned on the right, as NumPy does).
     """
     V = np.asarray(V, dtype=float)
     grid = c.shape[2:]
     pad = (1,) * max(0, V.ndim - len(grid))
-    return c[:, 0].reshape(c.shape[:1] + pad + grid) + V * c[:, 1].reshape(c.shape[:1] + pad + grid)
+    return _horner(c.reshape(c.shape[:2] + pad + grid), V)
+
+
+def _horner(c: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """``sum_j c[:, j] V**j`` by Horner's rule (for ``d = 1`` exactly ``c[:, 0] + V c[:, 1]``)."""
+    out = c[:, -1]
+    for j in range(c.shape[1] - 2, -1, -1):
+        out = out * V + c[:, j]
+    return out
 
 
 def _hurwitz_matrix(a: list, order: int) -> list[list]:
@@ -245,14 +280,15 @@ def _pad_add(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _boundary_polynomials(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(a_0, Delta_{n-1})`` in V of coefficients ``c`` (n + 1, d + 1, ...), lowest power first."""
     n = c.shape[0] - 1
     zero = np.zeros_like(c[0])
-    H = _hurwitz_matrix([c[k] for k in range(n + 1)], n - 1)  # entries a_n .. a_0, each (2, ...)
+    H = _hurwitz_matrix([c[k] for k in range(n + 1)], n - 1)  # entries a_n .. a_0, each (d + 1, ...)
     H = [[entry if isinstance(entry, np.ndarray) else zero for entry in row] for row in H]
     delta = _poly_det(H)
-    # the constant and leading coefficients are the determinants of the constant and slope parts: where
+    # the constant and leading coefficients are the determinants of the constant and top parts: where
     # their terms cancel to rounding they are zero (a root at V = 0, a lower degree), exactly
-    for k, j in ((0, 0), (-1, 1)):
+    for k, j in ((0, 0), (-1, -1)):
         size = _term_size([[entry[j] for entry in row] for row in H])
         delta[k] = np.where(np.abs(delta[k]) <= _CANCEL * size, 0.0, delta[k])
     return c[n], delta
@@ -394,7 +430,11 @@ def unstable_segments(p: Params, grid: Grid = None) -> tuple[np.ndarray, np.ndar
     ``Delta_{n-1}, Delta_{n-3}, ...`` positive), which needs about half the determinants of the full
     test; :func:`is_stable` keeps the full test as an independent check.
     """
-    c = characteristic_polynomial(p, grid)
+    return _segments(characteristic_polynomial(p, grid))
+
+
+def _segments(c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`unstable_segments` of coefficients ``c`` (n + 1, d + 1, ...) polynomial in V."""
     a0, delta = _boundary_polynomials(c)
     roots = _distinct(np.concatenate([real_roots(a0), real_roots(delta)], axis=-1))
     batch = roots.shape[:-1]
@@ -409,11 +449,11 @@ def unstable_segments(p: Params, grid: Grid = None) -> tuple[np.ndarray, np.ndar
 
 
 def _lienard_chipart(c: np.ndarray, delta: np.ndarray, V: np.ndarray) -> np.ndarray:
-    """Hurwitz stability at V (..., K) of affine coefficients ``c`` (n+1, 2, ...).
+    """Hurwitz stability at V (..., K) of coefficients ``c`` (n+1, d+1, ...) polynomial in V.
 
     ``delta`` holds the coefficients of Delta_{n-1}(V) (lowest power first), evaluated directly.
     """
-    a = c[:, 0, ..., None] + V * c[:, 1, ..., None]  # (n + 1, ..., K), highest power first
+    a = _horner(c[..., None], V)  # (n + 1, ..., K), highest power first
     n = a.shape[0] - 1
     ok = np.all(a > 0, axis=0) & (_polyval(delta[..., None], V) > 0)
     for order in range(n - 3, 0, -2):
@@ -441,6 +481,13 @@ def certify_segments(p: Params, segments: tuple[np.ndarray, np.ndarray, np.ndarr
         The worst code over the pieces of each partition (compare with ``Certificate`` members).
     """
     check_params(p)
+    return _certificate(segments, lambda V: _growth(p, V, grid, 2))
+
+
+def _certificate(segments: tuple[np.ndarray, np.ndarray, np.ndarray],
+                 growth: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """The rules of :func:`certify_segments` on partitions ``segments``, ``growth(V)`` giving the largest
+    real part and the largest modulus of the eigenvalues at the probes ``V`` (shape ``(..., K, 4)``)."""
     lo, hi, bad = segments
     valid = np.isfinite(lo)
     last = np.isinf(hi)
@@ -450,7 +497,7 @@ def certify_segments(p: Params, segments: tuple[np.ndarray, np.ndarray, np.ndarr
     change = valid[..., 1:] & (bad[..., 1:] != bad[..., :-1])
     ends = np.concatenate([np.where(change, hi[..., :-1], 1.0), np.ones_like(lo[..., :1])], axis=-1)
     V = np.concatenate([np.where(valid[..., None], probes, 1.0), ends[..., None]], axis=-1)  # one batched call
-    g, size = _growth(p, V, grid, 2)
+    g, size = growth(V)
     conclusive = valid[..., None] & (np.abs(g[..., :3]) > _NOISE * size[..., :3])
     contradicts = np.any(conclusive & ((g[..., :3] > 0) != bad[..., None]), axis=(-2, -1))
     neutral = np.any(valid & ~conclusive.any(axis=-1), axis=-1)
@@ -477,38 +524,219 @@ def unstable_range(p: Params, grid: Grid = None) -> tuple[np.ndarray, np.ndarray
     return np.where(empty, np.nan, v_min), np.where(empty, np.nan, v_max)
 
 
-class UnstableIntervals(list):
-    """A sorted list of disjoint unstable intervals ``(V_low, V_high)`` with its :class:`Certificate`.
+class StabilityMethod(enum.Enum):
+    """How :func:`unstable_speeds` found the unstable set, its value the method in words."""
 
-    It behaves as the plain list; ``status`` says how far the list is confirmed by the eigenvalues.
+    HURWITZ = "exact Hurwitz boundaries: the positive roots of a_0(V) and Delta_{n-1}(V)"
+    ABSCISSA = "sign changes of the eigenvalue abscissa on a speed grid, solved by Brent's method"
+
+
+#: The measures of an unstable set that :class:`UnstableSet` gives by name (the tuning objectives).
+SET_MEASURES = ("v_max", "v_min", "width", "measure")
+
+
+@dataclass(frozen=True)
+class UnstableSet:
+    """The set U of towing velocities at which the straight run is unstable, how it was found, and
+    how far the eigenvalues confirm it.
+
+    The measures use the conventions of the tuning objectives (:mod:`shimmylib.analyses.tuning`):
+    for an empty U (stable at every speed) ``v_max = 0``, ``v_min = inf`` and ``width = 0``, so an
+    empty set ranks best without a special case.
+
+    Attributes
+    ----------
+    intervals : IntervalSet
+        The unstable speeds (non-dimensional); a piece may end at ``inf``. For the abscissa method,
+        within the speeds from the grid's first up (a piece open at its bottom starts there).
+    method : StabilityMethod
+        The exact Hurwitz boundaries or the abscissa method.
+    status : Certificate
+        Whether the eigenvalues confirm the intervals (``CERTIFIED``, ``MARGINAL`` or ``FAILED``).
     """
 
-    def __init__(self, intervals=(), status: Certificate = Certificate.CERTIFIED):
-        super().__init__(intervals)
-        self.status = Certificate(status)
+    intervals: IntervalSet
+    method: StabilityMethod = StabilityMethod.HURWITZ
+    status: Certificate = Certificate.CERTIFIED
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.intervals, IntervalSet):
+            raise TypeError(f"intervals must be an IntervalSet, got {type(self.intervals).__name__}")
+        for name, kind in (("method", StabilityMethod), ("status", Certificate)):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+
+    @classmethod
+    def of(cls, p: Params) -> UnstableSet:
+        """The exact unstable set of the paper wheel ``p`` (with or without absorber), certified.
+
+        >>> U = UnstableSet.of(Params())
+        >>> [(round(lo, 3), round(hi, 2)) for lo, hi in U.intervals], U.status.name
+        ([(0.225, 89.71)], 'CERTIFIED')
+        """
+        check_params(p)
+        segments = unstable_segments(p)
+        return cls(_merged(segments), StabilityMethod.HURWITZ, Certificate(int(certify_segments(p, segments))))
+
+    @property
+    def empty(self) -> bool:
+        """True when the straight run is stable at every speed."""
+        return not self.intervals
+
+    @property
+    def v_min(self) -> float:
+        """``inf U``; ``inf`` for an empty set."""
+        return self.intervals.lower
+
+    @property
+    def v_max(self) -> float:
+        """``sup U``; 0 for an empty set, ``inf`` if unstable for all large V."""
+        return self.intervals.upper if self.intervals else 0.0
+
+    @property
+    def width(self) -> float:
+        """``v_max - v_min``; 0 for an empty set."""
+        return self.v_max - self.v_min if self.intervals else 0.0
+
+    @property
+    def measure(self) -> float:
+        """Total length of U."""
+        return self.intervals.measure
+
+    def objective(self, name: str) -> float:
+        """The measure ``name``, one of :data:`SET_MEASURES` (:class:`ValueError` naming it otherwise)."""
+        if name not in SET_MEASURES:
+            raise ValueError(f"unknown objective {name!r}; choose one of {sorted(SET_MEASURES)}")
+        return float(getattr(self, name))
+
+    def __str__(self) -> str:
+        if self.empty:
+            return "empty (stable for every V > 0)" if self.method is StabilityMethod.HURWITZ else \
+                "empty (stable on the speed grid)"
+        return str(self.intervals)
 
 
-def unstable_intervals(p: Params) -> UnstableIntervals:
-    """Every V > 0 interval where the trivial equilibrium is unstable, sorted, as ``(V_low, V_high)``.
+def _merged(segments: tuple[np.ndarray, np.ndarray, np.ndarray]) -> IntervalSet:
+    """The unstable pieces of one partition from :func:`unstable_segments` as an IntervalSet."""
+    lo, hi, bad = segments
+    return IntervalSet(zip(lo[bad].tolist(), hi[bad].tolist()))
+
+
+def unstable_intervals(p: Params) -> IntervalSet:
+    """Every V > 0 interval where the trivial equilibrium of the paper wheel ``p`` is unstable.
 
     The ends are roots of a_0(V) or Delta_{n-1}(V), exact to floating-point precision (a multiple
     root at its cluster centre); an interval that is unstable for all larger V ends at ``inf``. An
-    empty list means stable for every V > 0. The result's ``status`` (:class:`Certificate`) says
-    whether the eigenvalues confirm it (:func:`certify_segments`).
+    empty set means stable for every V > 0. :meth:`UnstableSet.of` gives the same set with its
+    :class:`Certificate` (:func:`certify_segments`).
 
-    >>> U = unstable_intervals(Params())
-    >>> [(round(lo, 3), round(hi, 2)) for lo, hi in U], U.status.name
-    ([(0.225, 89.71)], 'CERTIFIED')
+    >>> [(round(lo, 3), round(hi, 2)) for lo, hi in unstable_intervals(Params())]
+    [(0.225, 89.71)]
     """
-    segments = unstable_segments(p)
-    lo, hi, bad = segments
-    out: list[tuple[float, float]] = []
-    for a, b in zip(lo[bad], hi[bad]):
-        if out and out[-1][1] == a:  # consecutive pieces share their end exactly
-            out[-1] = (out[-1][0], float(b))
-        else:
-            out.append((float(a), float(b)))
-    return UnstableIntervals(out, Certificate(int(certify_segments(p, segments))))
+    check_params(p)
+    return _merged(unstable_segments(p))
+
+
+# --------------------------------------------------------------------------- any wheel model
+def unstable_speeds(model: WheelModel, p: Params, V_grid: ArrayLike | None = None, *,
+                    method: StabilityMethod | None = None) -> UnstableSet:
+    """The speeds at which the straight run of ``model`` is unstable: the one entry point for any model.
+
+    Parameters
+    ----------
+    model : WheelModel
+        The wheel model.
+    p : Params
+        The wheel and its absorber.
+    V_grid : array of increasing positive speeds, or None
+        The grid of the abscissa method (:func:`shimmylib.analyses.abscissa.unstable_on_grid`);
+        checked, but not used, by the Hurwitz route, which needs none.
+    method : StabilityMethod or None
+        None: ``HURWITZ`` where ``model.jacobian_affine_in_V`` and the model has at most
+        :data:`HURWITZ_MAX_STATES` states, else ``ABSCISSA``.
+
+    Returns
+    -------
+    UnstableSet
+        The Hurwitz route: every unstable V > 0, exact (the paper wheel's through
+        :meth:`UnstableSet.of`, another model's from its characteristic polynomial generated from
+        its SymPy field). The abscissa route: the unstable speeds from ``V_grid[0]`` up, the ends to
+        ``1e-10`` relative. Both certified by the eigenvalues (:class:`Certificate`).
+
+    Raises
+    ------
+    TypeError
+        Naming ``model``, ``p`` or ``method``.
+    ValueError
+        Naming ``method`` for ``HURWITZ`` on a model whose Jacobian is not known to be affine in V,
+        naming ``V_grid`` where the abscissa method has none (or a bad one).
+    """
+    check_model(model, p)
+    if V_grid is not None:
+        V_grid = check_speed_grid(V_grid)
+    if method is None:
+        hurwitz = model.jacobian_affine_in_V and model.n <= HURWITZ_MAX_STATES
+        method = StabilityMethod.HURWITZ if hurwitz else StabilityMethod.ABSCISSA
+    if not isinstance(method, StabilityMethod):
+        raise TypeError(f"method must be a StabilityMethod or None, got {method!r}")
+    if method is StabilityMethod.HURWITZ:
+        if not model.jacobian_affine_in_V:
+            raise ValueError(f"method HURWITZ needs a Jacobian affine in V, which {model.name!r} does not declare "
+                             f"(jacobian_affine_in_V); use ABSCISSA")
+        if model.n in (3, 5) and model.system is system(model.n):  # the paper wheel: its exact coefficients
+            return UnstableSet.of(p)
+        c = _model_charpoly(model.system, tuple(model.equilibrium))(*model.par(p, 1.0))
+        c = c.reshape(model.n + 1, -1)
+        segments = _segments(c)
+        return UnstableSet(_merged(segments), method, Certificate(int(_certificate(segments, _model_growth(model, p)))))
+    if V_grid is None:
+        raise ValueError(f"V_grid must be given for the abscissa method ({model.name!r})")
+    U = abscissa.unstable_on_grid(model, p, V_grid)
+    start = float(V_grid[0])
+    return UnstableSet(U, method, Certificate(int(_certificate(_partition(U, start), _model_growth(model, p)))))
+
+
+def _partition(U: IntervalSet, start: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The speeds from ``start`` up cut at the ends of ``U``, as :func:`unstable_segments` gives a
+    partition: ``(lo, hi, unstable)`` of shape ``(K,)``."""
+    cuts = [start] + [v for v in U.ends if v > start]
+    lo, hi = np.array(cuts), np.array(cuts[1:] + [math.inf])
+    mid = np.where(np.isinf(hi), 2.0 * lo + 1.0, 0.5 * (lo + hi))
+    return lo, hi, U.contains(mid)
+
+
+def _model_growth(model: WheelModel, p: Params) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """``V -> (largest real part, largest modulus)`` of the eigenvalues at the straight run of ``model``."""
+    J = abscissa.jacobians(model, p)
+
+    def growth(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lam = np.linalg.eigvals(J(V.reshape(-1)))
+        return lam.real.max(axis=-1).reshape(V.shape), np.abs(lam).max(axis=-1).reshape(V.shape)
+
+    return growth
+
+
+@functools.cache
+def _model_charpoly(S: System, x_e: tuple[float, ...]) -> Callable:
+    """Generated coefficients of the characteristic polynomial of ``S``'s Jacobian at ``x_e`` in V.
+
+    The function takes ``S``'s parameter vector (its ``V`` entry unused) and returns ``c[k][j]``,
+    the coefficient of ``V**j`` in ``a_{n-k}``, flat (``k = 0..n``, ``j = 0..d``, ``d`` the largest
+    degree in V); cached on disk under the model's key.
+    """
+    def build():
+        import sympy as sp
+
+        x, theta = S.symbols
+        V = theta[S.params.index("V")]
+        J0 = sp.Matrix(S.exprs).jacobian(x).subs(dict(zip(x, x_e)))
+        coeffs = [sp.Poly(sp.expand(c), V) for c in J0.charpoly(sp.Symbol("lambda")).all_coeffs()]
+        d = max([0] + [c.degree() for c in coeffs if not c.is_zero])
+        return sp.Array([c.coeff_monomial(V**j) for c in coeffs for j in range(d + 1)])
+
+    digest = hashlib.sha256(repr(x_e).encode()).hexdigest()[:12]
+    return compile_array(lambda: S.symbols[1], None, key=f"stability_model_charpoly_{_MODEL_CHARPOLY_VERSION}_"
+                                                        f"{S.key}_{digest}", build=build)
 
 
 # --------------------------------------------------------------------------- the wheel alone (Eqs. 8-9)
@@ -533,8 +761,7 @@ def wheel_boundaries_closed_form(p: Params, grid: Grid = None) -> tuple[np.ndarr
 
 
 def _width(p: Params, name: str, value: float) -> float:
-    intervals = unstable_intervals(p.replace(**{name: value}))
-    return intervals[-1][1] - intervals[0][0] if intervals else 0.0
+    return UnstableSet(unstable_intervals(p.replace(**{name: value}))).width
 
 
 def trail_stable_for_all_V(p: Params, bracket: tuple[float, float] = (1.0, 3.0)) -> float:

@@ -34,7 +34,7 @@ import functools
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 import xarray as xr
@@ -43,17 +43,21 @@ from scipy.ndimage import distance_transform_edt
 from scipy.optimize import minimize
 
 from . import stability
+from .stability import UnstableSet, unstable_speeds
 from ..engines.checks import choose
 from ..engines import checks
-from ..models.parameters import (Absorber, Params, check_params, damping_for_ratio, damping_ratio, frequency_ratio,
-                                 stiffness_for_ratio)
+from ..models.parameters import (Absorber, Params, check_params, check_speed_grid, damping_for_ratio, damping_ratio,
+                                 frequency_ratio, stiffness_for_ratio)
+from ..models.wheel_model import WheelModel, check_model
 
-__all__ = ["OBJECTIVES", "TuningPreset", "PRESETS", "preset", "ZOOM_SPAN", "MAP_ATOL", "SEARCH_BOX", "UnstableSet",
+__all__ = ["OBJECTIVES", "TuningPreset", "PRESETS", "preset", "ZOOM_SPAN", "MAP_ATOL", "SEARCH_BOX",
            "OptimumKind", "TuningOptimum", "with_absorber", "search_box", "objective_values", "objective_maps", "zoom_maps",
            "optimise_absorber", "objective_profile", "scaled_objective", "interval_count_changes_at",
-           "NearInstability", "near_instability", "stability_chart"]
+           "NearInstability", "near_instability", "stability_chart", "ModelTuning", "tuned_absorber",
+           "evaluate_tuning", "minimise_over_ratios", "optimise_tuning"]
 
-#: Tuning objectives and their sense: +1 is minimised, -1 is maximised.
+#: Tuning objectives and their sense: +1 is minimised, -1 is maximised (the measures of
+#: :class:`~shimmylib.analyses.stability.UnstableSet`).
 OBJECTIVES: dict[str, int] = {"v_max": 1, "v_min": -1, "width": 1, "measure": 1}
 
 @dataclass(frozen=True)
@@ -112,63 +116,6 @@ SEARCH_BOX: dict[str, tuple[float, float]] = {"gamma": (0.7, 2.0), "zeta_a": (0.
 
 _MAX_MOVES = 12  # boundary crossings of the optimiser before giving up
 _RING = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)  # probe directions around a candidate
-
-
-# --------------------------------------------------------------------------- the unstable set
-@dataclass(frozen=True)
-class UnstableSet:
-    """The set U of towing velocities with an unstable trivial equilibrium, as disjoint intervals.
-
-    Attributes
-    ----------
-    intervals : tuple of (float, float)
-        Sorted, disjoint ``(V_low, V_high)`` pairs; ``V_high`` may be ``inf``. Empty: stable for every V > 0.
-    status : shimmylib.analyses.stability.Certificate
-        Whether the eigenvalues confirm the intervals (``CERTIFIED``, ``MARGINAL`` or ``FAILED``).
-    """
-
-    intervals: tuple[tuple[float, float], ...]
-    status: stability.Certificate = stability.Certificate.CERTIFIED
-
-    @classmethod
-    def of(cls, p: Params) -> "UnstableSet":
-        """The exact unstable set of ``p`` (from :func:`shimmylib.analyses.stability.unstable_intervals`)."""
-        U = stability.unstable_intervals(p)
-        return cls(tuple((float(a), float(b)) for a, b in U), U.status)
-
-    @property
-    def empty(self) -> bool:
-        """True when the equilibrium is stable for every V > 0."""
-        return not self.intervals
-
-    @property
-    def v_min(self) -> float:
-        """``inf U``; ``inf`` for an empty set."""
-        return self.intervals[0][0] if self.intervals else math.inf
-
-    @property
-    def v_max(self) -> float:
-        """``sup U``; 0 for an empty set, ``inf`` if unstable for all large V."""
-        return self.intervals[-1][1] if self.intervals else 0.0
-
-    @property
-    def width(self) -> float:
-        """``v_max - v_min``; 0 for an empty set."""
-        return self.v_max - self.v_min if self.intervals else 0.0
-
-    @property
-    def measure(self) -> float:
-        """Total length of U."""
-        return float(sum(b - a for a, b in self.intervals))
-
-    def objective(self, name: str) -> float:
-        """The value of objective ``name`` (a key of :data:`OBJECTIVES`)."""
-        return float(getattr(self, _check_objective(name)))
-
-    def __str__(self) -> str:
-        if self.empty:
-            return "empty (stable for every V > 0)"
-        return " U ".join(f"[{a:.6g}, {b:.6g}]" for a, b in self.intervals)
 
 
 def _check_objective(name: str) -> str:
@@ -753,3 +700,144 @@ def stability_chart(p: Params, name: str, values: ArrayLike, V: ArrayLike) -> xr
                        "hi": ((name, "piece"), hi), "unstable": ((name, "piece"), bad),
                        "boundary": ((name, "root"), boundary)},
                       coords={name: values, "V": V})
+
+
+# --------------------------------------------------------------------------- any wheel model
+@dataclass(frozen=True)
+class ModelTuning:
+    """A linear absorber tuning of a wheel model and its unstable speed set.
+
+    Attributes
+    ----------
+    objective : str
+        The objective optimised (a key of :data:`OBJECTIVES`), or ``"given"`` for a tuning only
+        evaluated (:func:`evaluate_tuning`).
+    k_a, c_a : float
+        The absorber's stiffness and damping (non-dimensional).
+    gamma, zeta_a : float
+        Its frequency and damping ratios.
+    unstable : UnstableSet
+        The unstable speeds at the tuning (:func:`~shimmylib.analyses.stability.unstable_speeds`).
+    """
+
+    objective: str
+    k_a: float
+    c_a: float
+    gamma: float
+    zeta_a: float
+    unstable: UnstableSet
+
+    @property
+    def values(self) -> dict[str, float]:
+        """Every objective of :data:`OBJECTIVES` at this tuning, by name."""
+        return {name: self.unstable.objective(name) for name in OBJECTIVES}
+
+
+def tuned_absorber(p: Params, gamma: float, zeta: float) -> Params:
+    """``p`` with the absorber of frequency ratio ``gamma`` and damping ratio ``zeta`` (its ``I_a`` and ``k_nl`` kept)."""
+    check_params(p, absorber=True)
+    gamma, zeta = checks.positive("gamma", gamma), checks.real("zeta", zeta)
+    if zeta < 0:
+        raise ValueError(f"zeta must be non-negative, got {zeta!r}")
+    ab = p.absorber
+    k_a = float(stiffness_for_ratio(gamma, ab.I_a, p.I_t, p.k_psi))
+    return p.replace(k_a=k_a, c_a=float(damping_for_ratio(zeta, k_a, ab.I_a)))
+
+
+def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: str = "given") -> ModelTuning:
+    """The :class:`ModelTuning` of ``p``'s absorber on ``model`` (``V_grid`` as
+    :func:`~shimmylib.analyses.stability.unstable_speeds` takes it)."""
+    check_model(model, p)
+    if not isinstance(objective, str):
+        raise TypeError(f"objective must be a str, got {objective!r}")
+    ab = p.absorber
+    gamma = float(frequency_ratio(ab.k_a, ab.I_a, p.I_t, p.k_psi))
+    zeta = float(damping_ratio(ab.c_a, ab.k_a, ab.I_a))
+    return ModelTuning(objective, ab.k_a, ab.c_a, gamma, zeta, unstable_speeds(model, p, V_grid))
+
+
+def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[float, float],
+                         zeta: tuple[float, float], n_grid: int, max_evaluations: int,
+                         start: tuple[float, float] | None = None) -> tuple[float, float, dict[str, np.ndarray]]:
+    """Minimise ``score(gamma, zeta_a)`` over a ratio box that may hold jumps: a grid, then Nelder-Mead.
+
+    The objectives of a tuning jump where a thin unstable interval appears, so the result is the
+    best point found, not a certified optimum (:func:`optimise_absorber` locates the jumps of the
+    paper wheel's exact objectives instead).
+
+    Parameters
+    ----------
+    score : callable
+        ``score(gamma, zeta_a) -> float`` to minimise (``inf`` allowed); it is called with ratios
+        inside the box only (outside, the search scores ``inf`` itself).
+    gamma, zeta : (float, float)
+        The frequency-ratio range (linear grid) and damping-ratio range (log-spaced grid), both > 0.
+    n_grid : int
+        Cells per side of the grid.
+    max_evaluations : int
+        Budget of Nelder-Mead's objective evaluations from the best cell.
+    start : (float, float) or None
+        A known point ``(gamma, zeta_a)`` (a reference tuning), scored too: Nelder-Mead starts from
+        it where it beats the grid's best cell, so the result is never worse than it.
+
+    Returns
+    -------
+    gamma, zeta_a : float
+        The best point found (the start, the grid's best cell, or where Nelder-Mead improved on it).
+    grid : dict of arrays
+        ``gamma`` and ``zeta_a`` (shape ``(n_grid, n_grid)``, ``indexing="ij"``) and ``score`` there.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming the argument: ``score`` not callable, a range that is not an increasing pair of
+        positive numbers, a count out of ``[2, 1000]`` (``n_grid``) or not positive
+        (``max_evaluations``), a ``start`` that is not a pair of finite numbers (one outside the box,
+        such as the ratios of an undamped absorber, scores ``inf`` and is not used).
+    """
+    if not callable(score):
+        raise TypeError(f"score must be callable, got {type(score).__name__}")
+    gamma, zeta = checks.interval("gamma", gamma, True), checks.interval("zeta", zeta, True)
+    n_grid = checks.integer("n_grid", n_grid, 2, 1000)
+    max_evaluations = checks.integer("max_evaluations", max_evaluations, 1)
+    if start is not None:
+        start = checks.pair("start", start)
+
+    def inside(g: float, z: float) -> float:
+        return score(g, z) if gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1] else math.inf
+
+    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
+    S = np.array([[inside(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
+    i, j = np.unravel_index(np.argmin(S), S.shape)
+    x0, f0 = np.array([G[i, j], math.log(Z[i, j])]), S[i, j]
+    if start is not None and (f := inside(*start)) < f0:
+        x0, f0 = np.array([start[0], math.log(start[1])]), f
+    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
+    best = minimize(lambda u: inside(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
+                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
+                             "xatol": 1e-6, "fatol": 1e-8})
+    u = best.x if best.fun <= f0 else x0
+    return float(u[0]), math.exp(u[1]), {"gamma": G, "zeta_a": Z, "score": S}
+
+
+def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayLike, *,
+                    gamma: tuple[float, float], zeta: tuple[float, float], n_grid: int,
+                    max_evaluations: int) -> ModelTuning:
+    """The linear absorber (``k_nl`` unchanged) optimising ``objective`` for ``model``.
+
+    :func:`minimise_over_ratios` over the frequency ratios ``gamma`` and damping ratios ``zeta``
+    (``n_grid`` cells per side, ``max_evaluations`` of Nelder-Mead), each tuning scored by its
+    :func:`~shimmylib.analyses.stability.unstable_speeds` (exact Hurwitz boundaries where the model
+    allows, the abscissa method on ``V_grid`` otherwise); an unbounded unstable set (unstable at
+    the top of the grid) scores ``inf``.
+    """
+    check_model(model, p)
+    sense = OBJECTIVES[_check_objective(objective)]
+    check_speed_grid(V_grid)
+
+    def score(g: float, z: float) -> float:
+        v = unstable_speeds(model, tuned_absorber(p, g, z), V_grid).objective(objective)
+        return sense * v if math.isfinite(v) else math.inf
+
+    g, z, _ = minimise_over_ratios(score, gamma, zeta, n_grid, max_evaluations)
+    return evaluate_tuning(model, tuned_absorber(p, g, z), V_grid, objective)

@@ -1,21 +1,18 @@
-"""The paper's questions asked of any wheel model: tuning, Hopf criticality, cycles and LIM by System.
+"""Chapter 8: the paper's questions asked of every wheel model, and the cycles and LIM by System.
 
 Every function takes a :class:`~shimmylib.models.wheel_model.WheelModel` -- a
 :class:`~shimmylib.engines.system.System` whose straight run is the equilibrium ``x = 0``, with a map
 from the wheel's :class:`Params` and the towing speed ``V`` to its parameter vector (the built-in
-models are in :mod:`shimmylib.models.wheels`) -- and uses the engines only (Jacobian eigenvalues, the normal
-form, continuation, basins), so the paper's tyre (:mod:`shimmylib.models.towed_wheel`), the
-semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and the rigid wheel
-(:mod:`shimmylib.models.rigid_wheel`) go through the same code.
+models are in :mod:`shimmylib.models.wheels`) -- and uses the engines only (continuation, basins),
+so the paper's tyre (:mod:`shimmylib.models.towed_wheel`), the semi-discretised finite-contact tyre
+(:mod:`shimmylib.models.brush_tyre`) and the rigid wheel (:mod:`shimmylib.models.rigid_wheel`) go
+through the same code. The linear questions are asked of every model once, elsewhere: the unstable
+speeds by :func:`shimmylib.analyses.stability.unstable_speeds` (exact Hurwitz boundaries for the
+paper wheel, the eigenvalue abscissa for the others), the absorber tuning by
+:func:`shimmylib.analyses.tuning.optimise_tuning` and the criticality of the Hopf points by
+:func:`shimmylib.analyses.hopf.hopf_point` (``l1`` affine in ``k_nl``, so the softening that makes
+a point supercritical is exact).
 
-* Linear: :func:`abscissa` (largest real part of the Jacobian's eigenvalues at ``x = 0``, batched
-  over speeds), :func:`unstable_ranges` (sign changes on a speed grid, refined by Brent's method),
-  :func:`tuning_objectives` and :func:`optimise_tuning` (``v_max`` / ``v_min`` / ``width`` over the
-  absorber's frequency and damping ratios: a grid, then Nelder-Mead from the best cell).
-* Hopf: :func:`hopf_criticality`, the first Lyapunov coefficient ``l1`` at each end of the unstable
-  ranges and, since ``k_nl`` enters the field only through the cubic torque ``k_nl (psi - phi)**3``
-  (so only the third-derivative tensor, linearly), ``l1`` is affine in ``k_nl`` and the softening
-  that makes the point supercritical is ``k_nl* = -l1(0) / (l1(1) - l1(0))``.
 * Cycles: :func:`cycle_branch` (the continuation engine's periodic orbits from a Hopf point),
   reduced to speeds, amplitudes and stability; :func:`bistable_ranges`, the speeds where a stable cycle coexists with the stable
   straight run.
@@ -45,10 +42,10 @@ from typing import Callable, Sequence
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq, linear_sum_assignment, minimize, minimize_scalar
+from scipy.optimize import brentq
 
 from ..engines.checks import choose
-from ..engines import checks, normal_form
+from ..engines import checks
 from ..engines.basins import lim as basins
 from ..engines.basins.lim import DynIn, LIMResult, Problem
 from ..engines.continuation import (Collocation, ConvergenceWarning, PeriodicOrbitProblem, Settings, continue_orbits,
@@ -57,59 +54,29 @@ from ..engines.continuation.arclength import correct_at
 from ..engines.continuation.branches import check_mesh
 from ..engines.continuation.equilibria import EquilibriumProblem
 from ..engines.continuation.events import PointKind
-from ..engines.system import System
+from ..engines.intervals import IntervalSet
 from ..models import brush_tyre as bt
 from ..models import rigid_wheel as rw
 from ..models.paper import FIG10_K_NL, FIG10_V, V_MAX_STATED
-from ..models.parameters import (Params, check_params, check_speed_grid, check_velocities, check_velocity,
-                                 damping_for_ratio, damping_ratio, frequency_ratio, stiffness_for_ratio)
-from ..models.wheel_model import WheelModel
+from ..models.parameters import Params, check_params, check_velocity
+from ..models.wheel_model import WheelModel, check_model
 from ..models.wheels import model
 from ..runtime.cache import cached_arrays
 from . import delay_stability as ds
 from . import hopf, integrity, stability, tuning
-from .limit_cycles import SPAN_ENDS, merge_intervals, stable_spans, subtract_intervals, total_length
+from .abscissa import abscissa
+from .limit_cycles import SPAN_ENDS, stable_spans
+from .stability import unstable_speeds
 from .quasi import quasi_study
 from .verdict import Verdict
 
-__all__ = ["abscissa",
-           "unstable_ranges", "tuning_objectives", "Tuning", "tuned_absorber", "minimise_over_ratios", "optimise_tuning", "Criticality",
-           "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
+__all__ = ["CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim",
            "PRESETS", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "LIM_HALVES", "conclusions", "conclusions_table", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
+           "CONCLUSIONS", "LIM_HALVES", "conclusions", "conclusions_table", "bistable_length", "lim_map", "static_equilibria", "static_study",
            "box_radius", "LIM_V", "lim_estimator", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
            "OWN_V", "EXACT_V", "ORDERS", "convergence_study", "convergence_order", "study_error", "orders_hold",
            "own_ranges", "tuning_studies", "design_tunings", "tuning_distance", "criticality_studies",
            "cycle_studies", "quasi_studies", "escaping_undecided", "lim_tunings", "lim_studies", "static_studies", "chapter_checks"]
-
-
-def _check(model: WheelModel, p: Params) -> None:
-    """:class:`TypeError` naming ``model`` or ``p`` unless they are a :class:`WheelModel` and a
-    :class:`Params` with an absorber (every model has the NLTVA)."""
-    check_params(p, absorber=True)
-    if not isinstance(model, WheelModel):
-        raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
-
-
-def _range(name: str, bounds: object, positive: bool = False) -> tuple[float, float]:
-    """``bounds`` as an increasing pair of finite (positive) floats; errors name ``name``."""
-    try:
-        lo, hi = bounds  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a pair (lo, hi), got {bounds!r}") from None
-    lo, hi = (checks.positive if positive else checks.real)(name, lo), checks.real(name, hi)
-    if not lo < hi:
-        raise ValueError(f"{name} must be increasing, got {bounds!r}")
-    return lo, hi
-
-
-def _point(name: str, point: object) -> tuple[float, float]:
-    """``point`` as a pair of finite floats; errors name ``name``."""
-    try:
-        a, b = point  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a pair of numbers, got {point!r}") from None
-    return checks.real(name, a), checks.real(name, b)
 
 
 def _preset(quality: str) -> dict:
@@ -117,334 +84,8 @@ def _preset(quality: str) -> dict:
     return choose(PRESETS, quality)
 
 
-# --------------------------------------------------------------------------- linear stability
-def _jacobian_map(model: WheelModel, p: Params) -> Callable[[np.ndarray], np.ndarray]:
-    """``V -> Jacobians at x = 0`` of shape ``(len(V), n, n)`` for the wheel ``p``.
-
-    The Jacobian at the straight run is affine in ``V`` for the wheel models (the speed multiplies
-    the kinematic terms); that is checked at a third speed, and then ``J(V) = J(1) + (V - 1) (J(2) - J(1))``
-    replaces one evaluation of the generated code per speed (the general path is kept for a model
-    where it is not).
-    """
-    S, n = model.system, model.n
-
-    def direct(V: np.ndarray) -> np.ndarray:
-        return np.moveaxis(np.broadcast_to(S.jac(np.zeros((n, V.size)), model.par(p, V)), (n, n, V.size)), -1, 0)
-
-    J = direct(np.array([1.0, 2.0, 5.0]))
-    slope = J[1] - J[0]
-    if np.allclose(J[0] + 4.0 * slope, J[2], rtol=1e-12, atol=1e-12 * (1.0 + np.abs(J).max())):
-        return lambda V: J[0][None] + (V - 1.0)[:, None, None] * slope[None]
-    return direct
-
-
-def _abscissa(jacobians: Callable[[np.ndarray], np.ndarray], V: ArrayLike) -> np.ndarray:
-    V = np.asarray(V, dtype=float)
-    return np.linalg.eigvals(jacobians(V.reshape(-1))).real.max(axis=-1).reshape(V.shape)
-
-
-def abscissa(model: WheelModel, p: Params, V: ArrayLike) -> np.ndarray:
-    """Largest real part of the eigenvalues of the Jacobian at ``x = 0``; shape of ``V`` (finite, positive)."""
-    _check(model, p)
-    return _abscissa(_jacobian_map(model, p), check_velocities(V))
-
-
-def track_modes(V: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """The eigenvalues ``lam`` (shape ``(len(V), n)``, any order per speed) reordered so that column
-    ``j`` follows one mode across the increasing speeds ``V``.
-
-    From speed ``k`` to ``k + 1`` each mode is predicted by linear extrapolation from the two
-    previous speeds (the value itself at the second speed) and the eigenvalues of speed ``k + 1``
-    are assigned to the predictions by the matching of least total distance (Hungarian algorithm),
-    so that modes whose real parts cross keep their identity as long as the grid resolves them.
-    """
-    V, out = check_speed_grid(V, "V"), np.array(lam, dtype=complex)
-    if out.ndim != 2 or out.shape[0] != V.size:
-        raise ValueError(f"lam must have shape (len(V), n) = ({V.size}, n), got {out.shape}")
-    for k in range(1, len(V)):
-        guess = out[k - 1] if k == 1 else \
-            out[k - 1] + (out[k - 1] - out[k - 2]) * (V[k] - V[k - 1]) / (V[k - 1] - V[k - 2])
-        _, col = linear_sum_assignment(np.abs(guess[:, None] - out[k][None, :]))
-        out[k] = out[k][col]
-    return out
-
-
-def _mode_peaks(jacobians: Callable[[np.ndarray], np.ndarray], V: np.ndarray, lam: np.ndarray
-                ) -> list[tuple[float, float]]:
-    """The located positive peaks, ``(V, abscissa)``, of every mode's real part between grid speeds.
-
-    ``lam`` are the tracked eigenvalues (:func:`track_modes`). Wherever a mode's real part is a
-    local maximum at an interior grid speed at which the abscissa is negative (above a neighbour by
-    more than ``1e-9 max(1, |lambda|)``: a mode constant in ``V`` shows rounding noise), the mode is followed
-    between the neighbouring speeds (the eigenvalue nearest its quadratic interpolation in ``V``)
-    and the maximum of its real part located by bounded Brent; a positive maximum is returned with
-    the abscissa there (at least that real part, so positive).
-    """
-    g = lam.real.max(axis=1)
-    r = lam.real
-    rise = r[1:-1] - np.minimum(r[:-2], r[2:])  # a maximum above rounding noise (not a constant mode)
-    interior = (r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (rise > 1e-9 * np.maximum(1.0, np.abs(lam[1:-1])))\
-        & (g[1:-1, None] < 0)
-    out, seen = [], set()
-    for k, j in zip(*np.nonzero(interior)):
-        i = k + 1
-        key = (i, round(float(r[i, j]), 12))  # a complex pair: its two members have one real part
-        if key in seen:
-            continue
-        seen.add(key)
-        nodes, values = V[i - 1:i + 2], lam[i - 1:i + 2, j]
-
-        def mode(v: float) -> complex:
-            w = [np.prod([(v - nodes[b]) / (nodes[a] - nodes[b]) for b in range(3) if b != a]) for a in range(3)]
-            ev = np.linalg.eigvals(jacobians(np.array([v]))[0])
-            return ev[np.argmin(np.abs(ev - np.dot(w, values)))]
-
-        # located to 1e-7 V: only its sign matters (Brent solves the crossings on either side to 1e-10 V)
-        best = minimize_scalar(lambda v: -mode(v).real, bounds=(V[i - 1], V[i + 1]), method="bounded",
-                               options={"xatol": 1e-7 * V[i + 1]})
-        if -best.fun > 0:
-            out.append((float(best.x), float(_abscissa(jacobians, best.x))))
-    return out
-
-
-def unstable_ranges(model: WheelModel, p: Params, V_grid: ArrayLike) -> list[tuple[float, float]]:
-    """Speed intervals where ``x = 0`` is unstable, ends solved by Brent's method on the abscissa.
-
-    An interval open at the bottom of the grid starts at its first speed; one still open at the top
-    ends at ``inf`` (unbounded as far as the grid can tell). A thin interval that lies between two
-    grid speeds is found where the grid sees a local maximum of the real part of *any* mode (the
-    eigenvalues tracked across the grid, :func:`track_modes`), not only of the abscissa, so an
-    interval on a rising or falling flank of the abscissa is found too: the mode's maximum is
-    located between the neighbouring speeds and, if positive, both crossings are solved on either
-    side of it. An interval whose mode has no local maximum on the grid is still missed: the grid
-    must resolve the shape of each mode's real part.
-    """
-    _check(model, p)
-    V = check_speed_grid(V_grid)
-    jacobians = _jacobian_map(model, p)
-    f = lambda v: float(_abscissa(jacobians, v))
-    lam = track_modes(V, np.linalg.eigvals(jacobians(V)))
-    g = lam.real.max(axis=1)
-    extra = _mode_peaks(jacobians, V, lam)
-    if extra:
-        order = np.argsort(np.concatenate([V, [v for v, _ in extra]]))
-        V = np.concatenate([V, [v for v, _ in extra]])[order]
-        g = np.concatenate([g, [h for _, h in extra]])[order]
-    cuts = [brentq(f, V[i], V[i + 1], xtol=1e-10 * V[i + 1])
-            for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
-    ends = [V[0]] + cuts + [math.inf]
-    start = bool(g[0] > 0)
-    return [(float(ends[i]), float(ends[i + 1])) for i in range(len(ends) - 1) if (i % 2 == 0) == start]
-
-
-def tuning_objectives(ranges: Sequence[tuple[float, float]]) -> dict[str, float]:
-    """``v_max = sup U``, ``v_min = inf U`` and ``width = v_max - v_min`` of the unstable set ``U``
-    given as sorted intervals (empty-set values as :class:`shimmylib.analyses.tuning.UnstableSet`)."""
-    U = tuning.UnstableSet(tuple(ranges))
-    return {name: U.objective(name) for name in _SENSE}
-
-
-#: The objectives this study optimises, with their sense (+1 minimised, -1 maximised) from tuning.
-_SENSE = {name: float(tuning.OBJECTIVES[name]) for name in ("v_max", "v_min", "width")}
-
-
-@dataclass(frozen=True)
-class Tuning:
-    """An absorber tuning and its unstable speed set.
-
-    ``objective`` is what was optimised (``"given"`` for a tuning only evaluated); ``gamma`` and
-    ``zeta_a`` the frequency and damping ratios; ``ranges`` the unstable intervals.
-    """
-
-    objective: str
-    k_a: float
-    c_a: float
-    gamma: float
-    zeta_a: float
-    ranges: tuple[tuple[float, float], ...]
-
-    @property
-    def values(self) -> dict[str, float]:
-        """The three objectives of this tuning."""
-        return tuning_objectives(self.ranges)
-
-
-def tuned_absorber(p: Params, gamma: float, zeta: float) -> Params:
-    """``p`` with the absorber of frequency ratio ``gamma`` and damping ratio ``zeta`` (its ``I_a`` and ``k_nl`` kept)."""
-    check_params(p, absorber=True)
-    gamma, zeta = checks.positive("gamma", gamma), checks.real("zeta", zeta)
-    if zeta < 0:
-        raise ValueError(f"zeta must be non-negative, got {zeta!r}")
-    ab = p.absorber
-    k_a = float(stiffness_for_ratio(gamma, ab.I_a, p.I_t, p.k_psi))
-    return p.replace(k_a=k_a, c_a=float(damping_for_ratio(zeta, k_a, ab.I_a)))
-
-
-def _ratios(p: Params) -> tuple[float, float]:
-    ab = p.absorber
-    return (float(frequency_ratio(ab.k_a, ab.I_a, p.I_t, p.k_psi)),
-            float(damping_ratio(ab.c_a, ab.k_a, ab.I_a)))
-
-
-def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: str = "given") -> Tuning:
-    """The :class:`Tuning` of ``p``'s absorber (unstable ranges on ``V_grid``)."""
-    _check(model, p)
-    if not isinstance(objective, str):
-        raise TypeError(f"objective must be a str, got {objective!r}")
-    gamma, zeta = _ratios(p)
-    return Tuning(objective, p.absorber.k_a, p.absorber.c_a, gamma, zeta, tuple(unstable_ranges(model, p, V_grid)))
-
-
-def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[float, float],
-                         zeta: tuple[float, float], n_grid: int, max_evaluations: int,
-                         start: tuple[float, float] | None = None) -> tuple[float, float, dict[str, np.ndarray]]:
-    """Minimise ``score(gamma, zeta_a)`` over a ratio box that may hold jumps: a grid, then Nelder-Mead.
-
-    Parameters
-    ----------
-    score : callable
-        ``score(gamma, zeta_a) -> float`` to minimise (``inf`` allowed); it is called with ratios
-        inside the box only (outside, the search scores ``inf`` itself).
-    gamma, zeta : (float, float)
-        The frequency-ratio range (linear grid) and damping-ratio range (log-spaced grid), both > 0.
-    n_grid : int
-        Cells per side of the grid.
-    max_evaluations : int
-        Budget of Nelder-Mead's objective evaluations from the best cell.
-    start : (float, float) or None
-        A known point ``(gamma, zeta_a)`` (a reference tuning), scored too: Nelder-Mead starts from
-        it where it beats the grid's best cell, so the result is never worse than it.
-
-    Returns
-    -------
-    gamma, zeta_a : float
-        The best point found (the start, the grid's best cell, or where Nelder-Mead improved on it).
-    grid : dict of arrays
-        ``gamma`` and ``zeta_a`` (shape ``(n_grid, n_grid)``, ``indexing="ij"``) and ``score`` there.
-
-    Raises
-    ------
-    TypeError, ValueError
-        Naming the argument: ``score`` not callable, a range that is not an increasing pair of
-        positive numbers, a count out of ``[2, 1000]`` (``n_grid``) or not positive
-        (``max_evaluations``), a ``start`` that is not a pair of finite numbers (one outside the box,
-        such as the ratios of an undamped absorber, scores ``inf`` and is not used).
-    """
-    if not callable(score):
-        raise TypeError(f"score must be callable, got {type(score).__name__}")
-    gamma, zeta = _range("gamma", gamma, positive=True), _range("zeta", zeta, positive=True)
-    n_grid = checks.integer("n_grid", n_grid, 2, 1000)
-    max_evaluations = checks.integer("max_evaluations", max_evaluations, 1)
-    if start is not None:
-        start = _point("start", start)
-
-    def inside(g: float, z: float) -> float:
-        return score(g, z) if gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1] else math.inf
-
-    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
-    S = np.array([[inside(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
-    i, j = np.unravel_index(np.argmin(S), S.shape)
-    x0, f0 = np.array([G[i, j], math.log(Z[i, j])]), S[i, j]
-    if start is not None and (f := inside(*start)) < f0:
-        x0, f0 = np.array([start[0], math.log(start[1])]), f
-    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
-    best = minimize(lambda u: inside(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
-                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
-                             "xatol": 1e-6, "fatol": 1e-8})
-    u = best.x if best.fun <= f0 else x0
-    return float(u[0]), math.exp(u[1]), {"gamma": G, "zeta_a": Z, "score": S}
-
-
-#: The damping-ratio box of :func:`optimise_tuning` (log-spaced grid).
+#: The damping-ratio box of the chapter's tuning searches (:func:`tuning_study`; log-spaced grid).
 ZETA_BOX: tuple[float, float] = (0.01, 0.5)
-
-
-def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayLike, *,
-                    gamma: tuple[float, float] = (0.6, 2.0), zeta: tuple[float, float] = ZETA_BOX,
-                    n_grid: int = 12, max_evaluations: int = 80) -> Tuning:
-    """The linear absorber (``k_nl`` unchanged) optimising ``objective`` for ``model``.
-
-    A ``n_grid x n_grid`` map over the frequency ratio ``gamma`` and (log-spaced) damping ratio
-    ``zeta_a``, then Nelder-Mead from its best cell (``max_evaluations`` objective evaluations):
-    :func:`minimise_over_ratios`. The
-    objectives jump where a thin unstable interval appears, so the result is the best point found,
-    not a certified optimum; an unbounded range (unstable at the top of ``V_grid``) scores ``inf``.
-    """
-    _check(model, p)
-    if not isinstance(objective, str) or objective not in _SENSE:
-        raise ValueError(f"objective must be one of {sorted(_SENSE)}, got {objective!r}")
-    check_speed_grid(V_grid)
-    sense = _SENSE[objective]
-
-    def score(g: float, z: float) -> float:
-        v = tuning_objectives(unstable_ranges(model, tuned_absorber(p, g, z), V_grid))[objective]
-        return sense * v if math.isfinite(v) else math.inf
-
-    g, z, _ = minimise_over_ratios(score, gamma, zeta, n_grid, max_evaluations)
-    return evaluate_tuning(model, tuned_absorber(p, g, z), V_grid, objective)
-
-
-# --------------------------------------------------------------------------- Hopf criticality
-@dataclass(frozen=True)
-class Criticality:
-    """One Hopf point of ``x = 0`` in ``V``: speed, frequency (rad/s), ``l1`` at ``k_nl = 0`` and its slope.
-
-    ``l1(k_nl) = l1 + dl1_dk_nl k_nl`` (:meth:`l1_at`); it vanishes at ``k_nl_critical``, and the point
-    is supercritical (``l1 < 0``) below it when the slope is positive, above it when negative.
-    ``residual`` as in :class:`~shimmylib.engines.normal_form.LyapunovData`.
-    """
-
-    V: float
-    omega: float
-    l1: float
-    dl1_dk_nl: float
-    residual: float
-
-    @property
-    def k_nl_critical(self) -> float:
-        return -self.l1 / self.dl1_dk_nl
-
-    def l1_at(self, k_nl: float) -> float:
-        return self.l1 + self.dl1_dk_nl * k_nl
-
-
-def _third_from_hessian(system: System, par: list, h: float = 1e-4) -> normal_form.Trilinear:
-    """``C(u, v, w)`` at ``x = 0`` by a central difference of the exact Hessian along ``w`` (real and
-    imaginary parts separately); error ``O(h**2)`` times the fourth derivatives."""
-    n = system.n
-
-    def C(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-        out = np.zeros(n, dtype=complex)
-        for part, scale in ((w.real, 1.0), (w.imag, 1j)):
-            size = np.linalg.norm(part)
-            if size == 0:
-                continue
-            d = h / size
-            dH = (system.hess(d * part, par) - system.hess(-d * part, par)) / (2 * d)
-            out += scale * np.einsum("ijk,j,k->i", dH, u, v)
-        return out
-
-    return C
-
-
-def _l1(model: WheelModel, par: list) -> normal_form.LyapunovData:
-    x = np.zeros(model.n)
-    if model.exact_d3:
-        return normal_form.lyapunov_coefficient(model.system, x, par)
-    A, D2 = model.system.jac(x, par), model.system.hess(x, par)
-    B = lambda u, v: np.einsum("ijk,j,k->i", D2, u, v)
-    return normal_form.first_lyapunov_coefficient(A, B, _third_from_hessian(model.system, par))
-
-
-def hopf_criticality(model: WheelModel, p: Params, V: float) -> Criticality:
-    """Normal form of ``x = 0`` at the Hopf speed ``V`` (an end of :func:`unstable_ranges`)."""
-    _check(model, p)
-    V = check_velocity(V)
-    par0 = model.par(p.replace(k_nl=0.0), V)
-    par1 = model.par(p.replace(k_nl=1.0), V)
-    d0, d1 = _l1(model, par0), _l1(model, par1)
-    return Criticality(V=float(V), omega=float(d0.omega), l1=float(d0.l1), dl1_dk_nl=float(d1.l1 - d0.l1),
-                       residual=float(d0.residual))
 
 
 # --------------------------------------------------------------------------- cycles
@@ -496,7 +137,7 @@ class Cycles:
 def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[float, float], *,
                  ntst: int = 30, ncol: int = 4, ds_max: float = 0.2, max_steps: int = 200,
                  amplitude: float = 1e-3) -> Cycles:
-    """The cycles born at the Hopf speed ``hopf_V`` (an end of :func:`unstable_ranges`), continued in
+    """The cycles born at the Hopf speed ``hopf_V`` (an end of :func:`~shimmylib.analyses.stability.unstable_speeds`), continued in
     ``V`` within ``bounds``.
 
     The engine's pieces are chained as :func:`~shimmylib.engines.continuation.cycles_from_hopf` does,
@@ -509,9 +150,9 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     complete as far as the model reaches (the engine's :class:`ConvergenceWarning` is then not
     passed on; it is for :attr:`CycleStatus.FAILED`).
     """
-    _check(model, p)
+    check_model(model, p)
     hopf_V = check_velocity(hopf_V)
-    lo, hi = _range("bounds", bounds)
+    lo, hi = checks.interval("bounds", bounds)
     if not lo < hopf_V < hi:
         raise ValueError(f"bounds {bounds!r} must contain hopf_V = {hopf_V!r}")
     ntst, ncol = check_mesh(ntst, ncol)
@@ -546,23 +187,23 @@ def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[floa
     return Cycles(hopf_V, V, amp, per, stab, folds, ns, br.status.name, status, load, ends)
 
 
-def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[Cycles]) -> list[tuple[float, float]]:
+def bistable_ranges(unstable: IntervalSet, branches: Sequence[Cycles]) -> IntervalSet:
     """Speed intervals where a stable cycle of ``branches`` coexists with the stable straight run.
 
     Chapter 4's rule (:func:`shimmylib.analyses.limit_cycles.unsafe_ranges`) on any model: the
     stable spans of each branch out to the located folds and torus points that end them
     (:func:`~shimmylib.analyses.limit_cycles.stable_spans` on :attr:`Cycles.ends`), counting only
     the orbits within the model's validity (:attr:`Cycles.valid`), merged, with the straight run's
-    ``unstable`` ranges (:func:`unstable_ranges`) cut out of them.
+    ``unstable`` speeds (:func:`~shimmylib.analyses.stability.unstable_speeds`) cut out of them.
     """
     spans = [s for b in branches for s in stable_spans(b.V, b.stable & b.valid, dict(b.ends))]
-    return subtract_intervals(merge_intervals(spans), unstable)
+    return IntervalSet(spans) - unstable
 
 
 # --------------------------------------------------------------------------- basins
 def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, seed: int = 0) -> LIMResult:
     """Local integrity measure of ``x = 0`` at speed ``V`` (basins engine; default ``DynIn()``)."""
-    _check(model, p)
+    check_model(model, p)
     V = check_velocity(V)
     if estimator is not None and not isinstance(estimator, DynIn):
         raise TypeError(f"estimator must be a DynIn or None, got {type(estimator).__name__}")
@@ -674,7 +315,7 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
         If Newton's method does not converge from a guess (or the guess overflows, for a ``k_nl`` of
         about ``-1e-308``).
     """
-    _check(model, p)
+    check_model(model, p)
     V = check_velocity(V)
     ab = p.absorber
     if ab.k_nl >= 0:
@@ -717,7 +358,7 @@ V_RANGE: tuple[float, float] = (0.05, 200.0)
 def speed_grid(n_V: int, V_range: tuple[float, float] = V_RANGE) -> np.ndarray:
     """``n_V`` (an integer >= 2) log-spaced speeds over ``V_range`` (finite, positive, increasing)."""
     n_V = checks.integer("n_V", n_V, 2)
-    return np.geomspace(*_range("V_range", V_range, positive=True), n_V)
+    return np.geomspace(*checks.interval("V_range", V_range, True), n_V)
 
 
 def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str = "book",
@@ -731,11 +372,12 @@ def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str =
     res = _preset(quality)
     check_params(p, absorber=True)
     m, V = model(name, res["N"]), speed_grid(res["n_V"])
-    rows = [evaluate_tuning(m, p, V)] + [optimise_tuning(m, p, o, V, gamma=gamma, n_grid=res["n_grid"],
-                                                          max_evaluations=res["max_evaluations"]) for o in objectives]
+    rows = [tuning.evaluate_tuning(m, p, V)] + [
+        tuning.optimise_tuning(m, p, o, V, gamma=gamma, zeta=ZETA_BOX, n_grid=res["n_grid"],
+                               max_evaluations=res["max_evaluations"]) for o in objectives]
     ranges = np.full((len(rows), 4, 2), np.nan)
     for i, t in enumerate(rows):
-        for j, iv in enumerate(t.ranges[:4]):
+        for j, iv in enumerate(t.unstable.intervals[:4]):
             ranges[i, j] = iv
     out = {k: np.array([getattr(t, k) for t in rows]) for k in ("k_a", "c_a", "gamma", "zeta_a")}
     out.update({k: np.array([t.values[k] for t in rows]) for k in ("v_min", "v_max", "width")})
@@ -743,13 +385,14 @@ def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str =
 
 
 def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, np.ndarray]:
-    """Every Hopf point of ``x = 0`` (finite ends of :func:`unstable_ranges`) of model ``name`` for ``p``:
+    """Every Hopf point of ``x = 0`` (the ends of :func:`~shimmylib.analyses.stability.unstable_speeds`
+    above the grid's first speed) of model ``name`` for ``p`` (:func:`~shimmylib.analyses.hopf.hopf_point`):
     arrays ``V, omega, l1`` (at ``k_nl = 0``), ``dl1_dk_nl``, ``k_nl_critical``, ``residual``."""
     res = _preset(quality)
     check_params(p, absorber=True)
     m, V = model(name, res["N"]), speed_grid(res["n_V"])
-    ends = [v for iv in unstable_ranges(m, p, V) for v in iv if math.isfinite(v) and v > V[0]]
-    cs = [hopf_criticality(m, p, v) for v in ends]
+    ends = [v for v in unstable_speeds(m, p, V).intervals.ends if v > V[0]]
+    cs = [hopf.hopf_point(m, p.replace(k_nl=0.0), v) for v in ends]
     return {"V": np.array([c.V for c in cs]), "omega": np.array([c.omega for c in cs]),
             "l1": np.array([c.l1 for c in cs]), "dl1_dk_nl": np.array([c.dl1_dk_nl for c in cs]),
             "k_nl_critical": np.array([c.k_nl_critical for c in cs]), "residual": np.array([c.residual for c in cs])}
@@ -769,11 +412,11 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     """
     res = _preset(quality)
     check_params(p, absorber=True)
-    bounds = _range("bounds", bounds, positive=True)
+    bounds = checks.interval("bounds", bounds, True)
     m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
     cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable", "valid")}
     bistable, stops, limit, last, ns = [], [], [], [], []
-    unstable = unstable_ranges(m, p, Vg)  # k_nl enters only the cubic terms, not the Jacobian at x = 0
+    unstable = unstable_speeds(m, p, Vg).intervals  # k_nl enters only the cubic terms, not the Jacobian at x = 0
     for k in res["k_nl"]:
         q = p.replace(k_nl=float(k))
         ends = [v for iv in unstable for v in iv if math.isfinite(v) and bounds[0] < v < bounds[1]]
@@ -927,7 +570,7 @@ def bistable_length(bistable: np.ndarray, k_nl: float) -> float:
     disjoint interval (speeds non-dimensional); the rows whose ``k_nl`` equals the given one exactly are
     summed (0 where there is none).
     """
-    return total_length(bistable[bistable[:, 0] == k_nl, 1:])
+    return IntervalSet(bistable[bistable[:, 0] == k_nl, 1:]).measure
 
 
 #: The two halves of conclusion (5) as chapter 6 states them, the rows :func:`conclusions_table` shows
@@ -1238,7 +881,7 @@ class ModelSetup:
     Attributes
     ----------
     objectives : tuple of str
-        The objectives of :func:`optimise_tuning` re-optimised for it (``v_max``, ``v_min``, ``width``).
+        The objectives of :func:`~shimmylib.analyses.tuning.optimise_tuning` re-optimised for it (``v_max``, ``v_min``, ``width``).
     gamma : (float, float)
         The absorber's frequency-ratio box of the search (the damping ratio's is 0.01-0.5).
     criterion : str
@@ -1319,14 +962,14 @@ def orders_hold(conv: dict[str, dict[str, np.ndarray]]) -> bool:
     return all(lo < o < hi for s, (lo, hi) in ORDERS.items() for o in conv[s]["order"])
 
 
-def own_ranges(p: Params) -> dict[str, list[tuple[float, float]]]:
+def own_ranges(p: Params) -> dict[str, IntervalSet]:
     """Each model's unstable speed ranges without the absorber, by independent methods: the Hurwitz
     conditions (paper), the exact delay equation (string tyre) and the closed form (rigid wheel)."""
     check_params(p)
     bare = p.replace(absorber=None)
-    return {"paper": [tuple(map(float, iv)) for iv in stability.unstable_intervals(bare)],
+    return {"paper": stability.unstable_intervals(bare),
             "string": ds.unstable_ranges(bare, bt.BrushTyre.from_magic_formula(p), np.geomspace(*OWN_V)),
-            "rigid": [(float(rw.critical_speeds(bare, rw.RigidStrut.from_magic_formula(p))[0]), math.inf)]}
+            "rigid": IntervalSet([(float(rw.critical_speeds(bare, rw.RigidStrut.from_magic_formula(p))[0]), math.inf)])}
 
 
 def tuning_studies(p: Params, quality: str = "book") -> dict[str, dict[str, np.ndarray]]:

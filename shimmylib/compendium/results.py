@@ -28,6 +28,7 @@ import re
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+from ..engines.intervals import IntervalSet
 from ..runtime.cache import atomic_write_text
 
 __all__ = ["Claim", "Recorder", "results_dir", "claim_anchor", "load_claims", "tolerance_text"]
@@ -163,14 +164,21 @@ def _emit_anchor(anchor: str) -> None:
 
 
 def _plain(x):
-    """Convert NumPy scalars to Python numbers, and enum members to their name, for JSON.
+    """Convert NumPy scalars to Python numbers, enum members to their name and interval sets to
+    lists of ``[lo, hi]`` pairs (in dicts too), for JSON.
 
     >>> import enum, numpy as np
     >>> _plain(np.float64(0.5)), _plain(enum.Enum("Kind", "JUMP EDGE").EDGE), _plain("jump")
     (0.5, 'EDGE', 'jump')
+    >>> _plain({"0.0": IntervalSet([(1.0, 2.0)])})
+    {'0.0': [[1.0, 2.0]]}
     """
     if isinstance(x, enum.Enum):
         return x.name
+    if isinstance(x, IntervalSet):
+        return [list(piece) for piece in x]
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
     if hasattr(x, "item") and getattr(x, "shape", None) == ():
         return x.item()
     return x

@@ -39,7 +39,8 @@ from numpy.typing import ArrayLike
 from . import checks
 from .system import System
 
-__all__ = ["HOPF_RTOL", "EQUILIBRIUM_RTOL", "LyapunovData", "first_lyapunov_coefficient", "multilinear_forms", "equilibrium_tensors",
+__all__ = ["HOPF_RTOL", "EQUILIBRIUM_RTOL", "LyapunovData", "first_lyapunov_coefficient", "multilinear_forms",
+           "hessian_difference_form", "equilibrium_tensors",
            "lyapunov_coefficient", "eigenvalue_derivative", "BautinStatus", "BautinPoint", "locate_bautin"]
 
 Bilinear = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -195,6 +196,32 @@ def multilinear_forms(D2: ArrayLike, D3: ArrayLike) -> tuple[Bilinear, Trilinear
     B = lambda u, v: np.einsum("...ijk,...j,...k->...i", D2, u, v)
     C = lambda u, v, w: np.einsum("...ijkl,...j,...k,...l->...i", D3, u, v, w)
     return B, C
+
+
+def hessian_difference_form(system: System, x: ArrayLike, par: Sequence[float], h: float = 1e-4) -> Trilinear:
+    """``C(u, v, w)`` of ``system`` at ``x`` (shape ``(n,)``, one point) by a central difference of its
+    exact second-derivative tensor along ``w`` (real and imaginary parts separately).
+
+    For a large model whose third-derivative tensor would take minutes to generate; the error is
+    ``O(h**2)`` times the fourth derivatives (``h`` finite and positive, the step relative to ``|w|``).
+    """
+    x = np.asarray(x, dtype=float)
+    if x.shape != (system.n,):
+        raise ValueError(f"x must have shape ({system.n},) for {system.name}, got {x.shape}")
+    h = checks.positive("h", h)
+
+    def C(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        out = np.zeros(system.n, dtype=complex)
+        for part, scale in ((w.real, 1.0), (w.imag, 1j)):
+            size = np.linalg.norm(part)
+            if size == 0:
+                continue
+            d = h / size
+            dH = (system.hess(x + d * part, par) - system.hess(x - d * part, par)) / (2 * d)
+            out += scale * np.einsum("ijk,j,k->i", dH, u, v)
+        return out
+
+    return C
 
 
 def _batch_last_to_first(T: np.ndarray, rank: int, shape: tuple[int, ...]) -> np.ndarray:
