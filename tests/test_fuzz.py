@@ -673,7 +673,7 @@ CALLS = {
 }
 #: bad values that are valid for a particular argument (a count of 0 seeds, a sigma of 0, ...)
 VALID_EXCEPTIONS = {("tyre_study.lim", "seed", "0"), ("delay_stability.characteristic_roots", "m", "None"), ("tyre_study.lim", "seed", "1000000000000"),
-                    ("tyre_study.lim", "estimator", "None"), ("tyre_study.minimise_over_ratios", "start", "None")}
+                    ("tyre_study.lim", "estimator", "None"), ("tuning.minimise_over_ratios", "start", "None")}
 
 
 @examples(cost=1, quick=120)

@@ -605,7 +605,7 @@ class UnstableSet:
 
     def objective(self, name: str) -> float:
         """The measure ``name``, one of :data:`SET_MEASURES` (:class:`ValueError` naming it otherwise)."""
-        if name not in SET_MEASURES:
+        if not isinstance(name, str) or name not in SET_MEASURES:
             raise ValueError(f"unknown objective {name!r}; choose one of {sorted(SET_MEASURES)}")
         return float(getattr(self, name))
 

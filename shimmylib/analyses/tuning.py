@@ -119,7 +119,7 @@ _RING = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)  # probe directions a
 
 
 def _check_objective(name: str) -> str:
-    if name not in OBJECTIVES:
+    if not isinstance(name, str) or name not in OBJECTIVES:
         raise ValueError(f"unknown objective {name!r}; choose one of {sorted(OBJECTIVES)}")
     return name
 
