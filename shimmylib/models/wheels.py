@@ -7,6 +7,11 @@
 * :func:`string_model`, :func:`brush_model`: the finite-contact string tyre tied to the Magic Formula
   and the pure brush tyre, semi-discretised in ``N`` cells (:mod:`shimmylib.models.brush_tyre`).
 * :func:`rigid_model`: the rigid wheel on a lateral strut (:mod:`shimmylib.models.rigid_wheel`).
+
+In all four ``k_nl`` enters the field linearly, through the cubic spring of the absorber (times a
+function of the states in the rigid wheel's constrained equations), so the first Lyapunov coefficient
+is affine in ``k_nl`` (``l1_affine_in_k_nl``; ``tests/test_model_interface.py`` checks it from
+their tensors).
 * :func:`model`: one of them by name (:data:`MODELS`).
 """
 
@@ -76,7 +81,8 @@ def _patch_model(name: str, N: int, tyre_of: Callable[[Params], bt.BrushTyre], l
     # deflections q (tyre radii) weighted like the paper's alpha' times a relaxation length
     w = _WHEEL[0] + _ABS[0] + (1.0,) * nq
     b = _WHEEL[1] + _ABS[1] + (1.0,) * nq
-    return WheelModel(name, S, functools.partial(_patch_parameters, tyre_of), w, b, exact_d3=False)
+    return WheelModel(name, S, functools.partial(_patch_parameters, tyre_of), w, b, exact_d3=False,
+                      l1_affine_in_k_nl=True)
 
 
 def string_model(N: int, scheme: str = "upwind2") -> WheelModel:
@@ -93,7 +99,7 @@ def rigid_model() -> WheelModel:
     """The rigid wheel on a lateral strut ``k_y = C_fa / sigma0`` (5 states ``y, psi, psi_dot, phi, phi_dot``)."""
     w = (1.0,) + _WHEEL[0] + _ABS[0]
     b = (1.0,) + _WHEEL[1] + _ABS[1]
-    return WheelModel("rigid", rw.system(True), _rigid_parameters, w, b, load=_rigid_load)
+    return WheelModel("rigid", rw.system(True), _rigid_parameters, w, b, load=_rigid_load, l1_affine_in_k_nl=True)
 
 
 def model(name: str, N: int = 10) -> WheelModel:
