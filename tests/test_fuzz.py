@@ -662,6 +662,7 @@ CALLS = {
     "integrity.static_equilibria": (integrity.static_equilibria, dict(p=P_AB, V=1.0, model=PAPER_MODEL),
                                     {"model": "model", "p": "params", "V": "speed"}),
     "integrity.box_radius": (integrity.box_radius, dict(model=PAPER_MODEL), {"model": "model"}),
+    "integrity.preset": (integrity.preset, dict(quality="test"), {"quality": "quality"}),
     "integrity.lim_estimator": (integrity.lim_estimator, dict(quality="test"), {"quality": "quality"}),
     "integrity.lim_grid": (integrity.lim_grid, dict(p=P_AB, k_nl=[-0.1], V=[3.0], estimator=DynIn(), model=PAPER_MODEL),
                            {"p": "params", "model": "model", "workers": "count", "chunk": "count", "estimator": "tyre",
