@@ -1,9 +1,9 @@
 """The four built-in wheel models and the paper wheel's LIM phase space.
 
 * :func:`paper_model`: the paper's wheel (Magic Formula tyre, straight-tangent relaxation), 5 states
-  ``psi, psi_dot, alpha', phi, phi_dot``, in :data:`SHIMMY_SPACE` (the public DynIn shimmy example's
-  weights, box and large-angle stop); its Jacobian at the straight run is affine in ``V`` and
-  ``k_nl`` enters only the cubic torque ``k_nl (psi - phi)**3``.
+  ``psi, psi_dot, alpha', phi, phi_dot`` (the wheel alone: the first 3), in :data:`SHIMMY_SPACE` (the
+  public DynIn shimmy example's weights, box and large-angle stop); its Jacobian at the straight run
+  is affine in ``V`` and ``k_nl`` enters only the cubic torque ``k_nl (psi - phi)**3``.
 * :func:`string_model`, :func:`brush_model`: the finite-contact string tyre tied to the Magic Formula
   and the pure brush tyre, semi-discretised in ``N`` cells (:mod:`shimmylib.models.brush_tyre`).
 * :func:`rigid_model`: the rigid wheel on a lateral strut (:mod:`shimmylib.models.rigid_wheel`).
@@ -45,11 +45,14 @@ _ABS = (SHIMMY_WEIGHTS[3:], SHIMMY_BOX[1][3:])
 MODELS = ("paper", "string", "brush", "rigid")
 
 
-def paper_model() -> WheelModel:
-    """The paper's wheel (Magic Formula, straight-tangent relaxation), 5 states, in :data:`SHIMMY_SPACE`."""
-    S = towed_wheel.system(5)
-    return WheelModel("paper", S, functools.partial(named_parameters, S), SHIMMY_WEIGHTS, SHIMMY_BOX[1],
-                      limits=SHIMMY_LIMITS, jacobian_affine_in_V=True, l1_affine_in_k_nl=True)
+def paper_model(absorber: bool = True) -> WheelModel:
+    """The paper's wheel (Magic Formula, straight-tangent relaxation) in :data:`SHIMMY_SPACE`: 5 states,
+    or with ``absorber=False`` the wheel alone, its first 3 (``psi, psi_dot, alpha'``)."""
+    n = 5 if absorber else 3
+    S = towed_wheel.system(n)
+    return WheelModel("paper" if absorber else "paper without absorber", S, functools.partial(named_parameters, S),
+                      SHIMMY_WEIGHTS[:n], SHIMMY_BOX[1][:n], limits=SHIMMY_LIMITS[:n], jacobian_affine_in_V=True,
+                      l1_affine_in_k_nl=absorber)
 
 
 def _patch_model(name: str, N: int, tyre_of: Callable[[Params], bt.BrushTyre], leading_edge: bool,
