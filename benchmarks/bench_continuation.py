@@ -63,6 +63,7 @@ def worker(case: str) -> dict:
 
 def tyre_worker(case: str) -> dict:
     """Time the cycle branch of the 5-state wheel and of the string tyre (after a warm-up run each)."""
+    from shimmylib.analyses import limit_cycles as lc
     from shimmylib.analyses import tyre_study as ts
     from shimmylib.models import wheels
     from shimmylib.models.paper import paper_params
@@ -72,11 +73,12 @@ def tyre_worker(case: str) -> dict:
     for name, model in (("wheel", wheels.paper_model()), ("string", wheels.string_model(cfg.pop("N")))):
         lo, hi = ts.unstable_ranges(model, p, ts.speed_grid(300))[0]
         hopf_V = hi if hi < float("inf") else lo
-        ts.cycle_branch(model, p, hopf_V, (0.3, 40.0), **(cfg | dict(max_steps=3)))  # warm-up
+        lc.cycles_from_hopf(p, hopf_V, (0.3, 40.0), "test", model=model, **(cfg | dict(max_steps=3)))  # warm-up
         c0 = time.process_time()
-        b = ts.cycle_branch(model, p, hopf_V, (0.3, 40.0), **cfg)
+        b = lc.cycles_from_hopf(p, hopf_V, (0.3, 40.0), "test", model=model, **cfg)
         out |= {f"{name}_cpu": time.process_time() - c0, f"{name}_points": int(b.V.size),
-                f"{name}_states": model.n, f"{name}_folds": list(b.folds), f"{name}_status": b.status.name}
+                f"{name}_states": model.n, f"{name}_folds": [s.V for s in b.points("LPC")],
+                f"{name}_status": b.status.name}
     return out
 
 

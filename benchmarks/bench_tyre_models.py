@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 
+from shimmylib.analyses import limit_cycles as lc
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models.paper import paper_params
@@ -62,8 +63,8 @@ def costs(m: WheelModel) -> dict[str, float]:
             "linear scan": timed(lambda: ts.unstable_ranges(m, P, V_GRID)),
             "eigenvalue scan": timed(eig),
             "mode tracking": timed(lambda: ts._mode_peaks(J, V_GRID, ts.track_modes(V_GRID, lam))),
-            "cycle branch": timed(lambda: ts.cycle_branch(m, P, hopf_V, (0.3, 40.0), ntst=20, max_steps=40,
-                                                          ds_max=0.5)),
+            "cycle branch": timed(lambda: lc.cycles_from_hopf(P, hopf_V, (0.3, 40.0), "test", model=m, ntst=20,
+                                                              max_steps=40, ds_max=0.5)),
             "criticality (x10)": timed(lambda: [ts.hopf_criticality(m, P, hopf_V) for _ in range(10)]),
             "LIM batch": timed(lambda: ts.lim(m, P, V_lim, est))}
 

@@ -1,5 +1,6 @@
 """Every paper question asked of a model defined only in SymPy here, and of the string tyre, through
-the same calls of :mod:`shimmylib.analyses.tyre_study` (issue 21: one interface, every analysis once).
+the same calls of :mod:`shimmylib.analyses.tyre_study` and :mod:`shimmylib.analyses.limit_cycles`
+(issue 21: one interface, every analysis once).
 
 The SymPy model is a caster with the NLTVA on its yaw axis (``my wheel`` below): the tyre adds the
 speed-dependent negative damping ``-e V exp(-V / sigma0)`` and a Rayleigh damping
@@ -18,7 +19,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from shimmylib.analyses import tyre_study as ts
+from shimmylib.analyses import limit_cycles as lc, tyre_study as ts
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models import wheels
 from shimmylib.models.wheel_model import WheelModel
@@ -103,7 +104,7 @@ def ranges():
 
 @pytest.fixture(scope="module")
 def branch(ranges):
-    return ts.cycle_branch(MY_WHEEL, P, ranges[-1][1], (3.0, 8.0), ntst=16, max_steps=60)
+    return lc.cycles_from_hopf(P, ranges[-1][1], (3.0, 8.0), "test", model=MY_WHEEL, ntst=16, max_steps=60)
 
 
 # --------------------------------------------------------------------------- (a) the model written here
@@ -139,10 +140,10 @@ def test_the_cycle_branch_turns_at_a_fold_that_simulation_sees(ranges, branch):
     """Born unstable (l1 > 0), the cycles turn stable at a located fold; the bistable band ends there.
     Simulation: inside the band a start on the stable cycle stays on it with the branch's amplitude,
     beyond the fold it decays to the straight run."""
-    assert branch.status is ts.CycleStatus.OK and len(branch.folds) == 1
-    fold = branch.folds[0]
+    assert branch.outcome is lc.CycleStatus.COMPLETE and len(branch.points("LPC")) == 1
+    fold = branch.points("LPC")[0].V
     assert not branch.stable[1] and branch.stable[-1] and fold > ranges[0][1]
-    assert ts.bistable_ranges(ranges, [branch]) == [pytest.approx((ranges[0][1], fold), rel=1e-9)]
+    assert lc.unsafe_ranges(P, [branch], ranges) == [pytest.approx((ranges[0][1], fold), rel=1e-9)]
     on = branch.stable & (branch.V > 4.3) & (branch.V < 4.7)
     V, amplitude = float(branch.V[on][0]), float(branch.amplitude[on][0])
     assert settle(P, V, [amplitude, 0.0, 0.0, 0.0], 300.0) == pytest.approx(amplitude, rel=2e-3)
@@ -194,8 +195,9 @@ def test_string_tyre_criticality_cycles_and_lim(string_ranges):
     ev = np.linalg.eigvals(STRING.system.jac(np.zeros(STRING.n), STRING.par(P, V_h)))
     assert c.omega == pytest.approx(ev[np.argmax(ev.real)].imag.__abs__(), rel=1e-8)
     assert c.residual < 1e-8
-    b = ts.cycle_branch(STRING, P, V_h, (V_h - 1.5, V_h + 0.5), ntst=10, max_steps=30)
-    assert (c.l1 > 0) == (not b.stable[1]) and len(b.folds) == 1 and b.folds[0] < V_h
-    assert ts.bistable_ranges(string_ranges, [b]) == [pytest.approx((b.folds[0], V_h), rel=1e-9)]
+    b = lc.cycles_from_hopf(P, V_h, (V_h - 1.5, V_h + 0.5), "test", model=STRING, ntst=10, max_steps=30)
+    (fold,) = [s.V for s in b.points("LPC")]
+    assert (c.l1 > 0) == (not b.stable[1]) and fold < V_h
+    assert lc.unsafe_ranges(P, [b], string_ranges) == [pytest.approx((fold, V_h), rel=1e-9)]
     res = ts.lim(STRING, P, 5.0, DynIn(n_runs=4, t_final=50.0))
     assert 0 < res.radius < ts.box_radius(STRING) and res.lower_bound <= res.radius

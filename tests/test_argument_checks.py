@@ -118,24 +118,16 @@ def test_the_tyre_study_refuses_negative_and_string_speeds():
     RM = wheels.rigid_model()
     with pytest.raises(ValueError, match="V"):
         ts.hopf_criticality(RM, P, -1.0)
-    with pytest.raises(TypeError, match="V"):
-        ts.cycle_branch(RM, P, "1.0", (0.5, 2.0), max_steps=2)
-    with pytest.raises(ValueError, match="hopf_V"):
-        ts.cycle_branch(RM, P, 3.0, (0.5, 2.0), max_steps=2)
+    with pytest.raises(TypeError, match="hopf_point"):
+        limit_cycles.cycles_from_hopf(P, "1.0", (0.5, 2.0), "test", model=RM, max_steps=2)
+    with pytest.raises(ValueError, match="hopf_point"):
+        limit_cycles.cycles_from_hopf(P, 3.0, (0.5, 5.0), "test", model=RM, max_steps=2)
     with pytest.raises(ValueError, match="V"):
         ts.static_equilibria(RM, P, math.nan)
     with pytest.raises(TypeError, match="model"):
         ts.abscissa("rigid", P, 1.0)
     with pytest.raises(ValueError, match="p must have an absorber"):
         ts.abscissa(RM, P3, 1.0)
-
-
-@pytest.mark.parametrize("kwargs, name", [(dict(ntst=2.5), "ntst"), (dict(ncol="4"), "ncol"), (dict(ncol=99), "ncol"),
-                                          (dict(ntst=10**12), "ntst"), (dict(max_steps=True), "max_steps"),
-                                          (dict(ds_max=math.inf), "ds_max"), (dict(amplitude=-1.0), "amplitude")])
-def test_the_tyre_study_cycle_settings_are_checked(kwargs, name):
-    with pytest.raises((TypeError, ValueError), match=name):
-        ts.cycle_branch(wheels.rigid_model(), P, 1.0, (0.5, 2.0), **kwargs)
 
 
 @pytest.mark.parametrize("call, name", [

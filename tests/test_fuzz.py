@@ -395,6 +395,7 @@ from shimmylib.models import rigid_wheel as rw  # noqa: E402
 from shimmylib.models import towed_wheel as tw  # noqa: E402
 from shimmylib.models import tyre as mf  # noqa: E402
 from shimmylib.engines.basins.lim import DynIn  # noqa: E402
+from shimmylib.engines.continuation import PointKind, StopReason  # noqa: E402
 
 tyres = st.builds(bt.BrushTyre, a=positive(0.05, 1.0), sigma=nonneg(0.05, 3.0), k=positive(0.5, 50.0),
                   mu_Fz=positive(0.1, 5.0))
@@ -639,9 +640,6 @@ CALLS = {
                                     "gamma": "pair", "zeta": "pair", "n_grid": "count", "max_evaluations": "count"}),
     "tyre_study.hopf_criticality": (ts.hopf_criticality, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
                                     {"model": "model", "p": "params", "V": "speed"}),
-    "tyre_study.cycle_branch": (ts.cycle_branch, dict(model=PAPER_MODEL, p=P_AB, hopf_V=1.0, bounds=(0.5, 2.0)),
-                                {"model": "model", "p": "params", "hopf_V": "speed", "bounds": "pair", "ntst": "count",
-                                 "ncol": "count", "ds_max": "positive", "max_steps": "count", "amplitude": "positive"}),
     "tyre_study.lim": (ts.lim, dict(model=PAPER_MODEL, p=P_AB, V=3.0), {"model": "model", "p": "params", "V": "speed",
                                                                        "estimator": "tyre", "seed": "count"}),
     "tyre_study.static_equilibria": (ts.static_equilibria, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
@@ -710,7 +708,7 @@ NOT_FUZZED = {
 #: result records and enumerations the library builds (no input of a user's to check), and the model
 #: record the tyre study's functions take (built by ``wheels.model`` and its kin; ``model`` in CALLS)
 RECORDS = {"wheel_model.WheelModel", "delay_stability.HopfPoint", "delay_stability.Convergence", "tyre_study.Tuning", "tyre_study.Criticality",
-           "tyre_study.Cycles", "tyre_study.CycleStatus", "towed_wheel.SymbolicModel",
+           "towed_wheel.SymbolicModel",
            "tyre_study.ModelSetup"}
 
 
@@ -871,12 +869,16 @@ def test_bistable_length_is_the_summed_length_of_its_rows(rows, k_nl):
 @given(V=st.lists(st.floats(0.1, 50.0), min_size=2, max_size=12, unique=True),
        stable=st.lists(st.booleans(), min_size=12, max_size=12),
        unstable=st.lists(st.tuples(st.floats(0.1, 50.0), st.floats(0.0, 10.0)), max_size=3))
-def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(V, stable, unstable):
+def test_unsafe_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(V, stable, unstable):
     V = np.sort(V)
     st_ = np.array(stable[:V.size])
-    b = ts.Cycles(1.0, V, np.ones(V.size), np.ones(V.size), st_, (), (), "BOUNDS", ts.CycleStatus.OK)
+    n = V.size
+    b = limit_cycles.CycleBranch(V=V, period=np.ones(n), amplitude=np.ones(n), stable=st_, multipliers=np.ones((n, 2)),
+                                 special_points=[limit_cycles.CyclePoint(PointKind.HOPF, float(V[0]), 0.0, 1.0, np.ones(2))],
+                                 status=StopReason.BOUNDS, reason="", k_nl=0.0, states=np.zeros((n, 1)),
+                                 meshes=np.zeros((n, 2)))
     U = limit_cycles.merge_intervals([(lo, lo + w) for lo, w in unstable])
-    out = ts.bistable_ranges(U, [b])
+    out = limit_cycles.unsafe_ranges(P_AB, [b], U)
     ends = [x for iv in out for x in iv]
     assert ends == sorted(ends)
     for lo, hi in out:
@@ -888,14 +890,15 @@ def test_bistable_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(
 
 @examples(cost=500, quick=1)
 @given(k_nl=st.floats(-0.2, 0.1), which=st.sampled_from(["paper", "rigid"]))
-def test_a_tyre_study_cycle_branch_is_finite_with_a_documented_status(k_nl, which):
+def test_a_cycle_branch_of_a_model_from_a_hopf_speed_is_finite_with_a_documented_status(k_nl, which):
     p = paper_params(k_nl=k_nl)
     m = PAPER_MODEL if which == "paper" else wheel_models.rigid_model()
     ends = [x for iv in ts.unstable_ranges(m, p, ts.speed_grid(80)) for x in iv if math.isfinite(x) and x > 0.05]
     assume(ends)
-    note(f"cycle_branch({which}, k_nl={k_nl!r}, hopf_V={ends[0]!r})")
-    b = ts.cycle_branch(m, p, ends[0], (0.5 * ends[0], 2.0 * ends[0]), ntst=12, max_steps=4)
-    assert isinstance(b.status, ts.CycleStatus) and b.hopf_V == ends[0]
+    note(f"cycles_from_hopf({which}, k_nl={k_nl!r}, hopf_point={ends[0]!r})")
+    b = limit_cycles.cycles_from_hopf(p, ends[0], (0.5 * ends[0], 2.0 * ends[0]), "test", model=m, ntst=12,
+                                      max_steps=4)
+    assert isinstance(b.outcome, limit_cycles.CycleStatus) and b.hopf_V == ends[0]
     assert np.all(np.isfinite(b.V)) and np.all(np.isfinite(b.amplitude)) and np.all(np.isfinite(b.period))
     assert np.all((b.V >= 0.5 * ends[0]) & (b.V <= 2.0 * ends[0]))
 

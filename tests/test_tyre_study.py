@@ -2,7 +2,6 @@
 
 import dataclasses
 import math
-import warnings
 
 import numpy as np
 import pytest
@@ -10,7 +9,6 @@ import pytest
 from shimmylib.analyses import delay_stability as ds
 from shimmylib.analyses import hopf, stability, tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
-from shimmylib.engines.continuation import ConvergenceWarning
 from shimmylib.models import brush_tyre as bt
 from shimmylib.models import wheels
 from shimmylib.models.paper import FIG10_K_NL, FIG10_V, paper_params
@@ -81,51 +79,6 @@ def test_optimiser_finds_the_tuning_chapter_optimum_on_the_paper_model():
     assert best.gamma == pytest.approx(1.2696, rel=3e-2)
     with pytest.raises(ValueError, match="objective"):
         ts.optimise_tuning(wheels.paper_model(), P, "speed", V_GRID)
-
-
-def test_cycle_branch_starts_at_the_hopf_frequency_and_is_bistable_above_v_max():
-    m = wheels.paper_model()
-    q = P.replace(k_nl=0.0)
-    c = ts.hopf_criticality(m, q, 5.483275764871)
-    br = ts.cycle_branch(m, q, c.V, (0.3, 20.0), ntst=20, max_steps=120, ds_max=0.5)
-    assert br.status is ts.CycleStatus.OK
-    assert br.period[0] == pytest.approx(2 * math.pi / c.omega, rel=1e-3)
-    assert br.amplitude[0] < 1e-2
-    unsafe = ts.bistable_ranges(ts.unstable_ranges(m, q, V_GRID), [br])
-    assert c.l1 > 0  # subcritical: the large stable cycles outlive the straight run's loss of stability
-    assert [lo for lo, _ in unsafe if lo > 1.0][0] == pytest.approx(c.V, rel=1e-9)
-    assert unsafe[-1][1] == pytest.approx(br.folds[0], rel=1e-3)  # up to the fold of cycles (13.29)
-
-
-def test_bistable_ranges_cut_the_unstable_speeds_out_of_the_stable_cycles():
-    V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    br = ts.Cycles(1.0, V, V, V, np.array([True, True, False, True, True, True]), (), (), "BOUNDS", ts.CycleStatus.OK)
-    assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [br]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)]
-    # orbits beyond the model's validity limit (load > 1) do not count, stable or not
-    cut = dataclasses.replace(br, load=np.array([0.1, 0.2, 0.3, 0.5, 0.9, 2.0]))
-    assert ts.bistable_ranges([(0.5, 1.5), (4.5, 4.8)], [cut]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)]
-    assert cut.first_invalid == 5 and br.first_invalid is None
-
-
-def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
-    m = wheels.rigid_model()
-    q = P.replace(k_a=1.1109, c_a=0.035827, k_nl=-0.1)  # the chapter's best v_min tuning, softened
-    (hopf_V, _), = ts.unstable_ranges(m, q, V_GRID)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the engine's warning is for branches that failed, not this one
-        br = ts.cycle_branch(m, q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60, ds_max=0.5)
-    assert br.stop == "MESH_FAILURE" and br.status is ts.CycleStatus.INVALID
-    assert br.load[0] < 1e-2 and br.load[-1] > 10  # the wheel would slide long before the mesh fails
-    i = br.first_invalid
-    assert br.valid[:i].all() and 0.02 < br.amplitude[i] < 0.1
-    # subcritical (k_nl below k_nl* = -0.057): the branch turns back to lower speeds, unstable
-    assert not br.stable[1:].any() and br.V[-1] < hopf_V
-    assert ts.bistable_ranges(ts.unstable_ranges(m, q, V_GRID), [br]) == []
-    # the same branch without the friction limit is a numerical failure, and says so
-    with pytest.warns(ConvergenceWarning, match="MESH_FAILURE"):
-        bare = ts.cycle_branch(dataclasses.replace(m, load=None), q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60,
-                               ds_max=0.5)
-    assert bare.status is ts.CycleStatus.FAILED and bare.load is None and bare.valid.all()
 
 
 def test_conclusion_rules_on_synthetic_results():
@@ -380,25 +333,6 @@ def test_the_paper_wheel_lim_map_is_read_from_chapter_6s_grid(tmp_path, monkeypa
     assert np.array_equal(ours["radius"], ch6["radius"][:, Q.n_V:], equal_nan=True)
 
 
-@pytest.mark.parametrize("k_nl", [0.0, -0.05])
-def test_bistable_ranges_of_the_paper_wheel_are_chapter_4s(k_nl):
-    """The study's cycle branches of the paper's wheel, reduced by bistable_ranges, give chapter 4's
-    unsafe ranges (limit_cycles.cycles_from_hopf and unsafe_ranges at the same mesh and steps):
-    both end each stable stretch at its located fold or torus point (0.6794 and 5.7213, not the
-    nearest branch point), to the Newton tolerance of the located points."""
-    from shimmylib.analyses import limit_cycles as lc
-    m, q, bounds = wheels.paper_model(), P.replace(k_nl=k_nl), (0.3, 20.0)
-    U = ts.unstable_ranges(m, q, V_GRID)
-    branches = [ts.cycle_branch(m, q, v, bounds, ntst=30, max_steps=300, ds_max=0.4)
-                for iv in U for v in iv if bounds[0] < v < bounds[1]]
-    ours = ts.bistable_ranges(U, branches)
-    ref = lc.unsafe_ranges(q, [lc.cycles_from_hopf(q, h, bounds, "test") for h in hopf.hopf_points(q)
-                               if bounds[0] < h.V < bounds[1]])
-    assert len(ours) == len(ref) == (3 if k_nl == 0.0 else 1)
-    np.testing.assert_allclose(ours, ref, rtol=1e-7)
-    assert ours[0][0] == pytest.approx(0.67945 if k_nl == 0.0 else 5.72126, rel=1e-5)
-
-
 def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
     # the counts come from the verdicts, not from the cells' words (which here say otherwise)
     verdicts = [{"model": "a", "conclusion": ts.CONCLUSIONS[0], "verdict": Verdict.HOLDS, "cell": "x"},
@@ -411,19 +345,6 @@ def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
         f"**A wheel**: 2 of 4 conclusions hold; does not hold: *{ts.LIM_HALVES[1]}*; "
         f"not applicable: *{ts.CONCLUSIONS[3]}*.",
         f"**b**: 0 of 1 conclusions hold; undecided: *{ts.CONCLUSIONS[0]}*."]
-
-
-def test_bistable_ranges_end_at_the_located_folds_and_torus_points():
-    """A stable stretch extends to the located special points beside it (the fold between points 1
-    and 2 at V = 2.4, the torus point between 4 and 5 at 5.7), not to its last stable point."""
-    V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    stable = np.array([False, True, False, True, True, False])
-    br = ts.Cycles(1.0, V, V, V, stable, (2.4,), (5.7,), "BOUNDS", ts.CycleStatus.OK, ends=((1, 2.4), (4, 5.7)))
-    assert ts.bistable_ranges([], [br]) == [(2.0, 2.4), (4.0, 5.7)]
-    assert ts.bistable_ranges([(5.0, 5.5)], [br]) == [(2.0, 2.4), (4.0, 5.0), (5.5, 5.7)]
-    # a lone stable point with no located end has no length
-    lone = dataclasses.replace(br, ends=())
-    assert ts.bistable_ranges([], [lone]) == [(4.0, 5.0)]
 
 
 def test_undecided_runs_still_decaying_are_not_escapes_under_chapter_6s_rule():

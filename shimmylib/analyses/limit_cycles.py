@@ -1,17 +1,25 @@
-"""Limit cycles of the towed wheel (Sections 3.2 and 4.3): branches from Hopf points, folds, NS points.
+"""Limit cycles of a wheel model (Sections 3.2 and 4.3): branches from Hopf points, folds, NS points.
 
-The wheel enters the general engine of :mod:`shimmylib.engines.continuation` as the one system
-:func:`shimmylib.models.towed_wheel.system` (``par = (V, *Params values)``), unchanged; continuation
-parameters are picked from it by name (``"V"``, and ``"k_nl"`` for the two-parameter curves).
+Every function takes the wheel as a :class:`~shimmylib.models.wheel_model.WheelModel` (``model``;
+None: the paper's wheel, :func:`shimmylib.models.wheels.paper_model`, with or without its absorber
+as ``p`` has one), whose ``System`` enters the general engine of
+:mod:`shimmylib.engines.continuation` unchanged; continuation parameters are picked from it by name
+(``"V"``, and ``"k_nl"`` for the two-parameter curves). Chapter 4 (the paper's wheel) and chapter 8
+(every model) call the same functions, so the paper's wheel gets the same branches and unsafe
+ranges in both at the same settings.
 
 * :func:`cycles_from_hopf` -- the branch of limit cycles born at a Hopf point, followed in ``V`` until
   it returns to the equilibrium at another Hopf point or leaves ``V_range``; with amplitude
-  ``max |psi|``, period, Floquet multipliers, stability and the special points (LPC, NS, PD, BP,
-  Hopf) as the engine located them.
+  ``max |psi|``, period, Floquet multipliers, stability, the model's validity per cycle and the
+  special points (LPC, NS, PD, BP, Hopf) as the engine located them (:class:`CycleBranch`, ended with
+  a :class:`CycleStatus`).
+* :func:`hopf_branches` -- the branches from every Hopf point in a V range, a point that an earlier
+  branch returned to not started again.
+* :func:`unsafe_ranges` -- the V ranges where the stable equilibrium coexists with a stable cycle,
+  each stretch of stable cycles bounded by its located folds and torus points (:func:`stable_spans`);
+  :func:`locus_spans_beyond` -- the k_nl spans over which a locus lies beyond a given V.
 * :func:`fold_curve` and :func:`ns_curve` -- the loci of folds of cycles and of Neimark-Sacker points
   in the ``(V, k_nl)`` plane; :func:`crossings` locates where such a locus reaches a given V.
-* :func:`unsafe_ranges` -- the V ranges where the stable equilibrium coexists with a stable cycle;
-  :func:`locus_spans_beyond` -- the k_nl spans over which a locus lies beyond a given V.
 * :func:`paper_fold_loci` and :func:`paper_ns_locus` -- the loci of Fig. 8 with the settings every
   chapter uses, so that they share one cached computation.
 
@@ -23,8 +31,10 @@ quality are in :data:`PRESETS`.
 
 from __future__ import annotations
 
+import enum
 import math
 import numbers
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -32,20 +42,22 @@ import numpy as np
 
 from ..engines.checks import choose
 from ..runtime import cache
-from ..engines.continuation import (Collocation, FoldCurveProblem, NSCurveProblem, PeriodicOrbitProblem,
-                                    PointKind, Settings, StopReason, continuation, continue_orbits, correct,
-                                    start_from_samples)
+from ..engines.continuation import (Collocation, ConvergenceWarning, FoldCurveProblem, NSCurveProblem,
+                                    PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
+                                    continue_orbits, correct, start_from_samples)
 from ..engines import checks
+from ..engines import normal_form as nf
 from ..engines.continuation.arclength import Branch
 from ..engines.continuation.branches import check_mesh
 from ..engines.system import System
-from ..models import towed_wheel as model
+from ..models import wheels
 from ..models.parameters import Params, check_params, check_velocity
-from ..models.wheel_model import named_parameters
+from ..models.wheel_model import WheelModel
 from . import hopf, stability
 
-__all__ = ["PRESETS", "SWEEP_K_NL", "preset", "engine_parameters", "Orbit", "CyclePoint", "CycleBranch",
-           "LOCUS_KINDS", "LocusCurve", "Crossing", "cycles_from_hopf", "fold_curve", "ns_curve", "unsafe_ranges", "stable_spans", "SPAN_ENDS", "crossings",
+__all__ = ["PRESETS", "SWEEP_K_NL", "preset", "wheel_model", "engine_parameters", "Orbit", "CyclePoint",
+           "CycleStatus", "CycleBranch", "HOPF_RTOL", "LOCUS_KINDS", "LocusCurve", "Crossing", "cycles_from_hopf",
+           "hopf_branches", "fold_curve", "ns_curve", "unsafe_ranges", "stable_spans", "SPAN_ENDS", "crossings",
            "crossing", "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus", "merge_intervals",
            "subtract_intervals", "total_length", "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
            "paper_fold_loci", "paper_ns_locus"]
@@ -114,15 +126,33 @@ def _settings(quality: str, overrides: dict[str, Any]) -> dict[str, Any]:
     return cfg
 
 
-def engine_parameters(p: Params, V: float) -> tuple[System, np.ndarray]:
-    """The wheel as the engine's system and its full parameter vector ``(V, *p.values())``.
+
+def wheel_model(p: Params, model: WheelModel | None = None) -> WheelModel:
+    """``model``, or where it is None the paper's wheel for ``p``: with its absorber where ``p`` has
+    one (:func:`shimmylib.models.wheels.paper_model`), the wheel alone otherwise.
+
+    Raises
+    ------
+    TypeError
+        Naming ``p`` unless it is a :class:`Params`, naming ``model`` unless it is a WheelModel or None.
+    """
+    check_params(p)
+    if model is None:
+        return wheels.paper_model(absorber=p.absorber is not None)
+    if not isinstance(model, WheelModel):
+        raise TypeError(f"model must be a WheelModel or None, got {type(model).__name__}")
+    return model
+
+
+def engine_parameters(p: Params, V: float, model: WheelModel | None = None) -> tuple[System, np.ndarray]:
+    """The wheel as the engine's system and its full parameter vector at speed ``V`` (``model.par``;
+    for the paper's wheel ``(V, *p.values())``).
 
     The continuation parameters are chosen by name with ``system.param_index`` (e.g. ``"V"``,
     ``"k_nl"``).
     """
-    check_params(p)
-    system = model.system(p.n_states)
-    return system, np.array(named_parameters(system, p, V), dtype=float)
+    m = wheel_model(p, model)
+    return m.system, np.array(m.par(p, V), dtype=float)
 
 
 # --------------------------------------------------------------------------- results
@@ -149,16 +179,19 @@ class Orbit:
     ncol: int
     free: tuple[str, ...] = ("V",)
 
-    def collocation(self, p: Params, free: Sequence[str] | None = None) -> Collocation:
-        """The :class:`~shimmylib.engines.continuation.Collocation` of this orbit for ``p``.
+    def collocation(self, p: Params, free: Sequence[str] | None = None,
+                    model: WheelModel | None = None) -> Collocation:
+        """The :class:`~shimmylib.engines.continuation.Collocation` of this orbit for ``p`` and ``model``
+        (None: the paper's wheel, :func:`wheel_model`).
 
         ``free`` (default :attr:`free`) names the free parameters of the returned system; the fixed
         ones take their values from ``u`` where ``u`` holds them and from ``p`` otherwise.
         """
         check_params(p)
-        system, par = engine_parameters(p, np.nan)
-        n_free = len(self.free)
-        par[[system.param_index(name) for name in self.free]] = self.u[self.u.size - n_free:]
+        held = dict(zip(self.free, self.u[self.u.size - len(self.free):]))
+        system, par = engine_parameters(p, float(held["V"]), model)
+        for name, value in held.items():
+            par[system.param_index(name)] = value
         free = self.free if free is None else tuple(free)
         return Collocation(system, par, free=list(free),
                            ntst=self.mesh.size - 1, ncol=self.ncol, mesh=self.mesh)
@@ -185,8 +218,8 @@ class CyclePoint:
     V_bracket : (float, float)
         V at the branch points ``index`` and ``index + 1`` (equal for the Hopf point of origin).
     orbit : Orbit or None
-        The engine's orbit there (None for the Hopf point of origin, which is the exact point of
-        :func:`shimmylib.analyses.hopf.hopf_points`, not a computed cycle).
+        The engine's orbit there (None for the Hopf point of origin, which is the exact Hopf point
+        the branch started from, not a computed cycle).
     """
 
     kind: PointKind
@@ -198,6 +231,25 @@ class CyclePoint:
     located: bool = True
     V_bracket: tuple[float, float] = (math.nan, math.nan)
     orbit: Orbit | None = field(default=None, repr=False, compare=False)
+
+
+class CycleStatus(enum.Enum):
+    """How a cycle branch ended, for the analyses (:attr:`CycleBranch.outcome`); the value is the message.
+
+    ``COMPLETE``: the engine ended it as planned (at a Hopf point, at the ends of the V range);
+    ``BEYOND_VALIDITY``: the engine could not continue it and its last cycle lies beyond the model's
+    validity limit (:attr:`~shimmylib.models.wheel_model.WheelModel.load` above 1): it is complete
+    as far as the model describes the wheel; ``FAILED``: it stopped early for numerical reasons.
+    """
+
+    COMPLETE = "complete"
+    BEYOND_VALIDITY = "ended beyond the model's validity limit"
+    FAILED = "stopped early"
+
+    @property
+    def complete(self) -> bool:
+        """Whether the branch is complete as far as the model reaches (not ``FAILED``)."""
+        return self is not CycleStatus.FAILED
 
 
 @dataclass
@@ -230,6 +282,9 @@ class CycleBranch:
         The collocation mesh of each cycle (it moves when the mesh is adapted).
     ncol : int
         Collocation points per mesh interval.
+    load : ndarray (K,) or None
+        The model's :attr:`~shimmylib.models.wheel_model.WheelModel.load` on each cycle (the model
+        holds where it is at most 1); None for a model without a validity limit.
     """
 
     V: np.ndarray
@@ -244,11 +299,36 @@ class CycleBranch:
     states: np.ndarray = field(repr=False)
     meshes: np.ndarray = field(repr=False)
     ncol: int = 4
+    load: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
         """Whether the branch ended as planned (``status.ok``)."""
         return self.status.ok
+
+    @property
+    def outcome(self) -> CycleStatus:
+        """How the branch ended for the analyses (:class:`CycleStatus`)."""
+        if self.status.ok:
+            return CycleStatus.COMPLETE
+        beyond = self.load is not None and self.load.size and self.load[-1] > 1.0
+        return CycleStatus.BEYOND_VALIDITY if beyond else CycleStatus.FAILED
+
+    @property
+    def hopf_V(self) -> float:
+        """V of the Hopf point the branch started from."""
+        return self.special_points[0].V
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Per cycle: whether it lies within the model's validity (``load <= 1``; all for a model without one)."""
+        return np.ones(self.V.size, dtype=bool) if self.load is None else self.load <= 1.0
+
+    @property
+    def first_invalid(self) -> int | None:
+        """Index of the first cycle beyond the validity limit (None if there is none)."""
+        out = np.flatnonzero(~self.valid)
+        return int(out[0]) if out.size else None
 
     def points(self, kind: str) -> list[CyclePoint]:
         """The special points of one kind."""
@@ -271,39 +351,83 @@ def _cycle_point(kind, obs: dict, u: np.ndarray, V: float, index: int, located: 
                       (float(V_bracket[0]), float(V_bracket[1])), Orbit(u.copy(), np.asarray(mesh).copy(), ncol))
 
 
-def _start_samples(p: Params, hp: hopf.HopfPoint, amplitude: float, dV_max: float, n_points: int = 101):
-    """Normal-form cycle near ``hp``: ``(tau, x, period, V, amplitude)``.
+#: Largest ``|Re lambda| / |lambda|`` of the critical pair at a speed given to :func:`cycles_from_hopf`
+#: as a Hopf point (the speeds of :func:`shimmylib.analyses.hopf.hopf_points` and of Brent's method
+#: on the spectral abscissa are Hopf points to about 1e-10).
+HOPF_RTOL = 1e-6
 
-    The cycle has ``max |psi| = amplitude``, reduced where needed so that the normal form puts it
-    within ``dV_max`` of ``hp.V`` (a weak transversality makes small cycles move far in V). Where the
-    first Lyapunov coefficient vanishes (a Bautin point) the normal form has no amplitude law; the
-    linear cycle at ``hp.V`` is used instead (the corrector finds V).
+
+@dataclass(frozen=True)
+class _HopfStart:
+    """A Hopf point of a model as the first cycle needs it: speed, frequency, critical eigenvector
+    ``q`` (n,), first Lyapunov coefficient (0 where not computed: the linear cycle is the start) and
+    transversality ``d Re(lambda) / dV``."""
+
+    V: float
+    omega: float
+    q: np.ndarray
+    l1: float
+    dRe_dV: float
+
+
+def _hopf_start(model: WheelModel, p: Params, hopf_point: hopf.HopfPoint | float) -> _HopfStart:
+    """The Hopf point at ``hopf_point`` (a HopfPoint or its speed) of ``model`` for ``p``, from the engine.
+
+    The critical pair is the one with positive imaginary part nearest the imaginary axis; the normal
+    form (:func:`shimmylib.engines.normal_form.lyapunov_coefficient`) is computed where the model
+    has its exact third derivatives (:attr:`WheelModel.exact_d3`).
+
+    Raises
+    ------
+    TypeError
+        Naming ``hopf_point`` unless it is a HopfPoint or a real number.
+    ValueError
+        If the speed is not a Hopf point of ``p`` (no complex pair within :data:`HOPF_RTOL` of the
+        imaginary axis), or a HopfPoint whose frequency or ``l1`` are not those of ``p`` there.
     """
-    z = amplitude / (2.0 * abs(hp.q[0]))
-    dV = -z**2 * hp.omega * hp.l1 / hp.dRe_dV
+    given = isinstance(hopf_point, hopf.HopfPoint)
+    if not given and not isinstance(hopf_point, numbers.Real):
+        raise TypeError(f"hopf_point must be a HopfPoint or a speed, got {type(hopf_point).__name__}")
+    V = check_velocity(hopf_point.V if given else hopf_point)
+    S, x = model.system, model.equilibrium
+    par = model.par(p, V)
+    lam, vec = np.linalg.eig(np.asarray(S.jac(x, par), dtype=float))
+    upper = np.flatnonzero(lam.imag > 0)
+    k = int(upper[np.argmin(np.abs(lam[upper].real))]) if upper.size else -1
+    if k < 0 or abs(lam[k].real) > HOPF_RTOL * abs(lam[k]):
+        nearest = f"the complex pair nearest the imaginary axis there is {lam[k]:.6g}" if k >= 0 else "no complex pair"
+        raise ValueError(f"hopf_point: V = {V:.10g} is not a Hopf point of p for the model {model.name!r} ({nearest}); "
+                         "pass an end of its unstable speed ranges")
+    if model.exact_d3:
+        L = nf.lyapunov_coefficient(S, x, par, omega=lam[k].imag)
+        dlam = nf.eigenvalue_derivative(S, x, par, "V", L)
+        start = _HopfStart(V, float(L.omega), np.asarray(L.q), float(L.l1), float(np.real(dlam)))
+    else:
+        start = _HopfStart(V, float(lam[k].imag), vec[:, k], 0.0, math.nan)
+    if given and not (math.isclose(hopf_point.omega, start.omega, rel_tol=1e-6)
+                      and (not model.exact_d3 or math.isclose(hopf_point.l1, start.l1, rel_tol=1e-6, abs_tol=1e-300))):
+        raise ValueError(f"hopf_point (V = {V:.6g}, omega = {hopf_point.omega:.6g}, l1 = {hopf_point.l1:.4g}) is not a "
+                         f"Hopf point of p, which has omega = {start.omega:.6g}, l1 = {start.l1:.4g} there: pass one "
+                         "of hopf.hopf_points(p) for the same parameters")
+    return start
+
+
+def _start_samples(start: _HopfStart, i_psi: int, amplitude: float, dV_max: float, n_points: int = 101):
+    """Normal-form cycle near the Hopf point ``start``: ``(tau, x, period, V, amplitude)``.
+
+    ``x = 2 |z| Re(q exp(2 pi i tau))`` has ``max |psi| = amplitude`` (``psi`` the state ``i_psi``),
+    reduced where needed so that the normal form ``|z|^2 = -dRe_dV (V - V_H) / (omega l1)`` puts it
+    within ``dV_max`` of the Hopf speed (a weak transversality makes small cycles move far in V).
+    Where ``l1`` is zero (a Bautin point, or not computed) the normal form has no amplitude law: the
+    linear cycle at the Hopf speed is the start (the corrector finds V).
+    """
+    z = amplitude / (2.0 * abs(start.q[i_psi]))
+    dV = -z**2 * start.omega * start.l1 / start.dRe_dV if start.l1 != 0 else 0.0
     if abs(dV) > dV_max:
         z, dV = z * np.sqrt(dV_max / abs(dV)), dV_max * np.sign(dV)
-    if hp.l1 != 0 and hp.V + dV > 0:
-        t, x, period = hopf.predicted_cycle(p, hp, hp.V + dV, n_points)
-    else:
-        period = 2 * np.pi / hp.omega
-        t = np.linspace(0.0, period, n_points)
-        x = 2.0 * z * np.real(hp.q[:, None] * np.exp(1j * hp.omega * t))
-    return t / period, x, period, check_velocity(hp.V + dV), float(2 * z * abs(hp.q[0]))
-
-
-def _check_hopf_point(p: Params, hopf_point: hopf.HopfPoint) -> list[hopf.HopfPoint]:
-    """The Hopf points of ``p``; :class:`ValueError` if ``hopf_point`` is not one of them."""
-    if not isinstance(hopf_point, hopf.HopfPoint):
-        raise TypeError(f"hopf_point must be a HopfPoint from hopf.hopf_points(p), got {type(hopf_point).__name__}")
-    points = hopf.hopf_points(p)
-    same = [h for h in points if all(math.isclose(getattr(h, a), getattr(hopf_point, a), rel_tol=1e-9, abs_tol=1e-300)
-                                     for a in ("V", "omega", "l1"))]
-    if not same:
-        raise ValueError(f"hopf_point (V = {hopf_point.V:.6g}, l1 = {hopf_point.l1:.4g}) is not a Hopf point of p, "
-                         f"whose Hopf points are at V = {[round(h.V, 6) for h in points]}: pass one of "
-                         f"hopf.hopf_points(p) for the same parameters")
-    return points
+    tau = np.linspace(0.0, 1.0, n_points)
+    x = 2.0 * z * np.real(start.q[:, None] * np.exp(2j * np.pi * tau))
+    return tau, x, 2 * np.pi / start.omega, check_velocity(start.V + dV), float(2 * z * abs(start.q[i_psi]))
 
 
 def _check_range(name: str, bounds: Sequence[float]) -> tuple[float, float]:
@@ -316,68 +440,135 @@ def _check_range(name: str, bounds: Sequence[float]) -> tuple[float, float]:
     return lo, hi
 
 
-def cycles_from_hopf(p: Params, hopf_point: hopf.HopfPoint, V_range: tuple[float, float] = (0.05, 150.0),
-                     quality: str = "book", progress: bool = False, **overrides) -> CycleBranch:
+def cycles_from_hopf(p: Params, hopf_point: hopf.HopfPoint | float, V_range: tuple[float, float] = (0.05, 150.0),
+                     quality: str = "book", progress: bool = False, *, model: WheelModel | None = None,
+                     others: Sequence[float] | None = None, **overrides) -> CycleBranch:
     """Continue the limit cycles born at ``hopf_point`` in V.
 
     Parameters
     ----------
     p : Params
         Wheel (and absorber) parameters; ``k_nl`` is taken from ``p``.
-    hopf_point : HopfPoint
-        One of :func:`shimmylib.analyses.hopf.hopf_points` of the same ``p``.
+    hopf_point : HopfPoint or float
+        A Hopf point of ``p``: one of :func:`shimmylib.analyses.hopf.hopf_points` (the paper's
+        wheel), or its speed (any model: an end of its unstable speed ranges).
     V_range : (float, float)
-        Positive, containing ``hopf_point.V``; only cycles inside it are returned (the first cycle is
+        Positive, containing the Hopf point; only cycles inside it are returned (the first cycle is
         placed inside it, and the branch ends when V leaves it).
     quality : str
         Key of :data:`PRESETS`; ``overrides`` replace single settings (e.g. ``ntst=80``).
     progress : bool
         Show a progress bar.
+    model : WheelModel or None
+        The wheel (None: the paper's, :func:`wheel_model`).
+    others : sequence of float or None
+        The model's other Hopf speeds: the first cycle stays within 2 % of the distance to the
+        nearest (a speed within ``HOPF_RTOL`` times ``V`` of the Hopf point is that point itself).
+        None: for the paper's wheel (``model`` None) those of
+        :func:`~shimmylib.analyses.hopf.hopf_points`, for another model none.
 
     Returns
     -------
     CycleBranch
         Ends at another Hopf point (``status`` REACHED_EQUILIBRIUM; the cycle shrinks to the
         equilibrium), at the ends of ``V_range`` (BOUNDS), after ``max_steps`` (MAX_STEPS), or with a
-        failure (``ok`` False, a warning from the engine).
+        failure (``ok`` False; a :class:`ConvergenceWarning` from the engine unless the branch ended
+        beyond the model's validity limit, :attr:`CycleStatus.BEYOND_VALIDITY`). The first cycle
+        comes from the normal form where the model has exact third derivatives, from the linear
+        cycle otherwise.
 
     Raises
     ------
     TypeError
-        An unknown override (e.g. a misspelt ``ntsst=80``), an integer setting given a non-integer.
+        An unknown override (e.g. a misspelt ``ntsst=80``), an integer setting given a non-integer,
+        a ``model`` that is no WheelModel.
     ValueError
-        A ``hopf_point`` of other parameters, a ``V_range`` not containing it, a setting out of range
-        (see :data:`PRESETS`; ``ds``, ``ds_max``, ``amplitude0`` positive and finite).
+        A ``hopf_point`` that is not one of ``p`` (:data:`HOPF_RTOL`), a ``V_range`` not containing
+        it, a setting out of range (see :data:`PRESETS`; ``ds``, ``ds_max``, ``amplitude0``
+        positive and finite).
     """
-    check_params(p)
+    m = wheel_model(p, model)
     lo, hi = _check_range("V_range", V_range)
     cfg = _settings(quality, overrides)
-    points = _check_hopf_point(p, hopf_point)
-    if not 0 < lo < hopf_point.V < hi:
-        raise ValueError(f"V_range {V_range} must be positive and contain the Hopf point V = {hopf_point.V:.6g}")
-    system, par = engine_parameters(p, hopf_point.V)
-    coll = Collocation(system, par, free=["V"], ntst=cfg["ntst"], ncol=cfg["ncol"])
-    gap = min([abs(h.V - hopf_point.V) for h in points if h.V != hopf_point.V] + [hopf_point.V])
-    dV_max = min(0.02 * gap, 0.5 * (hopf_point.V - lo), 0.5 * (hi - hopf_point.V))
-    tau, x, T, V0, amp0 = _start_samples(p, hopf_point, cfg["amplitude0"], dV_max)
+    start = _hopf_start(m, p, hopf_point)
+    if not 0 < lo < start.V < hi:
+        raise ValueError(f"V_range {V_range} must be positive and contain the Hopf point V = {start.V:.6g}")
+    if others is None:
+        others = [h.V for h in hopf.hopf_points(p)] if model is None else []
+    gaps = [abs(checks.real("others", v) - start.V) for v in others]
+    gap = min([g for g in gaps if g > HOPF_RTOL * start.V] + [start.V])  # closer: the same Hopf point
+    dV_max = min(0.02 * gap, 0.5 * (start.V - lo), 0.5 * (hi - start.V))
+    S = m.system
+    tau, x, T, V0, amp0 = _start_samples(start, S.states.index("psi"), cfg["amplitude0"], dV_max)
+    par = np.asarray(m.par(p, start.V), dtype=float)
+    coll = Collocation(S, par, free=["V"], ntst=cfg["ntst"], ncol=cfg["ncol"])
     problem = PeriodicOrbitProblem(coll, component="psi", min_amplitude=0.5 * amp0)
     settings = Settings(ds=cfg["ds"], ds_max=cfg["ds_max"], max_steps=cfg["max_steps"], bounds=(lo, hi),
                         adapt_every=cfg["adapt_every"], progress=progress)
-    par[system.param_index("V")] = V0
-    u0, direction = start_from_samples(problem, tau, x, T, par, np.zeros(p.n_states), settings)
-    br = continue_orbits(problem, u0, direction, settings)
-    return _to_cycle_branch(p, hopf_point, br, coll, (lo, hi))
+    par[S.param_index("V")] = V0
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        u0, direction = start_from_samples(problem, tau, x, T, par, m.equilibrium, settings)
+        br = continue_orbits(problem, u0, direction, settings)
+    branch = _to_cycle_branch(m, p, start, br, coll, (lo, hi))
+    for w in caught:  # a branch that ended beyond the model's validity is no numerical failure
+        if branch.outcome is not CycleStatus.BEYOND_VALIDITY or not issubclass(w.category, ConvergenceWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return branch
 
 
-def _hopf_origin(p: Params, hp: hopf.HopfPoint) -> CyclePoint:
-    """The Hopf point of origin as the zero-amplitude orbit: multipliers ``exp(T lambda)`` at ``hp.V``."""
-    T = 2 * np.pi / hp.omega
-    mu = np.exp(T * stability.eigenvalues(p, hp.V))
-    return CyclePoint(PointKind.HOPF, hp.V, 0.0, T, mu[np.argsort(-np.abs(mu), kind="stable")], 0, True,
-                      (hp.V, hp.V))
+def hopf_branches(p: Params, hopf_speeds: Sequence[float], V_range: tuple[float, float], quality: str = "book",
+                  *, model: WheelModel | None = None, **overrides) -> list[CycleBranch]:
+    """The cycle branches from the Hopf points of ``p`` in ``V_range``, one per connected branch.
+
+    :func:`cycles_from_hopf` from each of ``hopf_speeds`` inside ``V_range``, in increasing order;
+    where a branch returns to the equilibrium (:meth:`CycleBranch.arrival`), the Hopf speed nearest
+    its arrival is not started again (its branch is this one, traversed the other way).
+
+    Parameters
+    ----------
+    p : Params
+    hopf_speeds : sequence of float
+        Every Hopf speed of ``p`` (the finite ends of its unstable speed ranges); those outside
+        ``V_range`` only keep the first cycles away from them (``others`` of :func:`cycles_from_hopf`).
+    V_range : (float, float)
+    quality : str
+        Key of :data:`PRESETS`; ``overrides`` as :func:`cycles_from_hopf`.
+    model : WheelModel or None
+        As :func:`cycles_from_hopf`.
+
+    Returns
+    -------
+    list of CycleBranch
+        In the order of their Hopf points of origin.
+    """
+    check_params(p)
+    lo, hi = _check_range("V_range", V_range)
+    every = [checks.real("hopf_speeds", v) for v in hopf_speeds]
+    inside = sorted(v for v in every if lo < v < hi)
+    out: list[CycleBranch] = []
+    reached: set[float] = set()
+    for v in inside:
+        if v in reached:
+            continue
+        b = cycles_from_hopf(p, v, V_range, quality, model=model, others=[w for w in every if w != v], **overrides)
+        end = b.arrival()
+        if end is not None:
+            reached.add(min(inside, key=lambda w: abs(w - end.V)))
+        out.append(b)
+    return out
 
 
-def _to_cycle_branch(p: Params, hp: hopf.HopfPoint, br: Branch, coll: Collocation,
+def _hopf_origin(model: WheelModel, p: Params, start: _HopfStart) -> CyclePoint:
+    """The Hopf point of origin as the zero-amplitude orbit: multipliers ``exp(T lambda)`` at its speed."""
+    T = 2 * np.pi / start.omega
+    J = np.asarray(model.system.jac(model.equilibrium, model.par(p, start.V)), dtype=float)
+    mu = np.exp(T * np.linalg.eigvals(J))
+    return CyclePoint(PointKind.HOPF, start.V, 0.0, T, mu[np.argsort(-np.abs(mu), kind="stable")], 0, True,
+                      (start.V, start.V))
+
+
+def _to_cycle_branch(model: WheelModel, p: Params, start: _HopfStart, br: Branch, coll: Collocation,
                      V_range: tuple[float, float]) -> CycleBranch:
     """Plain arrays from the engine's branch: cut at the Hopf arrival and at the ends of ``V_range``."""
     iV, ncol = coll.coordinates["V"], coll.ncol
@@ -400,33 +591,48 @@ def _to_cycle_branch(p: Params, hp: hopf.HopfPoint, br: Branch, coll: Collocatio
     if outside.size:
         end, arrival = int(outside[0]), None
     inside = lambda s: s.index < end and V_range[0] <= s.u[iV] <= V_range[1]
-    out = [_hopf_origin(p, hp)]
+    out = [_hopf_origin(model, p, start)]
     out += [_cycle_point(s.kind, s.observation, s.u, s.u[iV], s.index, s.located, s.parameter_bracket,
                          br.meshes[s.index], ncol) for s in specials if inside(s)]
     out += [arrival] if arrival is not None else []
     obs = br.observations[:end]
-    n_unknowns = coll.n_unknowns
+    points = br.points[:end]
+    load = None if model.load is None else \
+        np.array([model.load(p, coll.split(u)[0].T, float(u[iV])) for u in points], dtype=float)
     return CycleBranch(V=V_all[:end], period=np.array([o["period"] for o in obs]),
                        amplitude=np.array([o["amplitude"] for o in obs]),
                        stable=np.array([o["stable"] for o in obs], dtype=bool),
-                       multipliers=np.array([o["multipliers"] for o in obs]).reshape(end, p.n_states),
+                       multipliers=np.array([o["multipliers"] for o in obs]).reshape(end, model.n),
                        special_points=out, status=br.status, reason=br.reason,
                        k_nl=p.absorber.k_nl if p.absorber is not None else math.nan,
-                       states=np.array(br.points[:end]).reshape(end, n_unknowns),
-                       meshes=np.array(br.meshes[:end]).reshape(end, coll.ntst + 1), ncol=ncol)
+                       states=np.array(points).reshape(end, coll.n_unknowns),
+                       meshes=np.array(br.meshes[:end]).reshape(end, coll.ntst + 1), ncol=ncol, load=load)
 
 
-def unsafe_ranges(p: Params, branches: list[CycleBranch]) -> list[tuple[float, float]]:
+def unsafe_ranges(p: Params, branches: Sequence[CycleBranch],
+                  unstable: Sequence[tuple[float, float]] | None = None) -> list[tuple[float, float]]:
     """V intervals where the equilibrium is stable and a stable cycle of ``branches`` exists.
 
     The stable spans of each branch (:func:`stable_spans`, bounded by its located LPC, NS, PD or BP
-    points) less the parts where the equilibrium is unstable
-    (:func:`shimmylib.analyses.stability.unstable_intervals`), merged and sorted.
+    points), counting only the cycles within the model's validity (:attr:`CycleBranch.valid`), less
+    the parts where the equilibrium is unstable, merged and sorted.
+
+    Parameters
+    ----------
+    p : Params
+    branches : sequence of CycleBranch
+        E.g. :func:`hopf_branches`.
+    unstable : sequence of (float, float) or None
+        The V intervals where the equilibrium is unstable; None: the paper's wheel's, exact
+        (:func:`shimmylib.analyses.stability.unstable_intervals` of ``p``).
     """
     check_params(p)
+    if unstable is None:
+        unstable = stability.unstable_intervals(p)
     pieces = [s for b in branches
-              for s in stable_spans(b.V, b.stable, {s.index: s.V for s in b.special_points if s.kind in SPAN_ENDS})]
-    return subtract_intervals(merge_intervals(pieces), stability.unstable_intervals(p))
+              for s in stable_spans(b.V, b.stable & b.valid, {s.index: s.V for s in b.special_points
+                                                               if s.kind in SPAN_ENDS})]
+    return subtract_intervals(merge_intervals(pieces), [tuple(iv) for iv in unstable])
 
 
 #: The special points that end a stretch of stable cycles (:func:`stable_spans`).
@@ -507,7 +713,6 @@ class LocusCurve:
     ----------
     kind : PointKind
         ``LPC`` (folds of cycles) or ``NS`` (Neimark-Sacker points).
-        'LPC' (folds of cycles) or 'NS' (Neimark-Sacker points).
     V, k_nl, amplitude, period : ndarray (K,)
         Along the curve; amplitude is max ``|psi|`` of the cycle (rad), period in s.
     turns : list of (float, float)
@@ -522,6 +727,8 @@ class LocusCurve:
         ``(X, T, V)`` on an NS curve (its k_nl is ``k_nl[k]``), all on the fixed ``mesh``.
     mesh : ndarray (ntst + 1,)
     ncol : int
+    model : WheelModel or None
+        The wheel (None: the paper's, :func:`wheel_model`).
     """
 
     kind: PointKind
@@ -536,6 +743,7 @@ class LocusCurve:
     orbits: np.ndarray = field(repr=False)
     mesh: np.ndarray = field(repr=False)
     ncol: int = 4
+    model: WheelModel | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         check_params(self.params, "params")
@@ -570,7 +778,8 @@ class _NSCurve(NSCurveProblem):
         return super().observe(u, t) | {"orbit": self.orbit(u)[0].copy()}
 
 
-def _locus(kind: PointKind, br: Branch, p: Params, coll: Collocation, iV: int, ik: int) -> LocusCurve:
+def _locus(kind: PointKind, br: Branch, p: Params, coll: Collocation, iV: int, ik: int,
+           model: WheelModel | None) -> LocusCurve:
     obs = br.observations
     orbits = [o["orbit"] for o in obs] if kind is PointKind.NS else br.points
     size = coll.n_unknowns
@@ -579,7 +788,8 @@ def _locus(kind: PointKind, br: Branch, p: Params, coll: Collocation, iV: int, i
                       period=np.array([o["period"] for o in obs]),
                       turns=[(float(s.u[iV]), float(s.u[ik])) for s in br.special if s.kind == PointKind.TURN],
                       status=br.status, reason=br.reason, params=p,
-                      orbits=np.array(orbits).reshape(len(orbits), size), mesh=coll.mesh.copy(), ncol=coll.ncol)
+                      orbits=np.array(orbits).reshape(len(orbits), size), mesh=coll.mesh.copy(), ncol=coll.ncol,
+                      model=model)
 
 
 def _direction(direction: int) -> int:
@@ -589,7 +799,8 @@ def _direction(direction: int) -> int:
 
 
 def fold_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], direction: int = -1,
-               quality: str = "book", progress: bool = False, **overrides) -> LocusCurve:
+               quality: str = "book", progress: bool = False, *, model: WheelModel | None = None,
+               **overrides) -> LocusCurve:
     """Continue a fold of cycles (an 'LPC' point of :func:`cycles_from_hopf`) in (V, k_nl).
 
     Parameters
@@ -604,6 +815,8 @@ def fold_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], di
         Initial direction in k_nl.
     quality : str
         Key of :data:`PRESETS`; ``overrides`` replace single settings.
+    model : WheelModel or None
+        The wheel the branch was computed for (None: the paper's, :func:`wheel_model`).
 
     Returns
     -------
@@ -618,7 +831,7 @@ def fold_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], di
     seed = _seed(point, PointKind.LPC)
     cfg = _settings(quality, overrides)
     bounds = _check_range("k_nl_range", k_nl_range)
-    coll = seed.collocation(p, free=("V", "k_nl"))
+    coll = seed.collocation(p, free=("V", "k_nl"), model=model)
     problem = FoldCurveProblem(coll, component="psi", min_amplitude=cfg["amplitude0"] * 5)
     z0 = np.append(seed.u, p.absorber.k_nl)
     problem.initialise(z0)
@@ -627,11 +840,12 @@ def fold_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], di
     axis = np.zeros_like(z0)
     axis[coll.coordinates["k_nl"]] = float(_direction(direction))
     br = continuation(problem, z0, axis, settings)
-    return _locus(PointKind.LPC, br, p, coll, coll.coordinates["V"], coll.coordinates["k_nl"])
+    return _locus(PointKind.LPC, br, p, coll, coll.coordinates["V"], coll.coordinates["k_nl"], model)
 
 
 def ns_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], direction: int = +1,
-             quality: str = "book", progress: bool = False, **overrides) -> LocusCurve:
+             quality: str = "book", progress: bool = False, *, model: WheelModel | None = None,
+             **overrides) -> LocusCurve:
     """Continue a Neimark-Sacker point (an 'NS' point of :func:`cycles_from_hopf`) in (V, k_nl).
 
     Same parameters as :func:`fold_curve`; the curve is the zero set of ``|m|^2 - 1`` for the complex
@@ -643,13 +857,13 @@ def ns_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], dire
     seed = _seed(point, PointKind.NS)
     cfg = _settings(quality, overrides)
     bounds = _check_range("k_nl_range", k_nl_range)
-    coll = seed.collocation(p)
+    coll = seed.collocation(p, model=model)
     problem = _NSCurve(coll, seed.u, nu="k_nl", scale=(1.0, 0.01))
     settings = Settings(ds=cfg["ds"], ds_max=cfg["ds_max"], max_steps=cfg["max_steps"], bounds=bounds,
                         progress=progress)
     br = continuation(problem, np.array([point.V, p.absorber.k_nl]),
                       np.array([0.0, float(_direction(direction))]), settings)
-    return _locus(PointKind.NS, br, p, coll, 0, 1)
+    return _locus(PointKind.NS, br, p, coll, 0, 1, model)
 
 
 @dataclass(frozen=True)
@@ -690,7 +904,7 @@ def _locate_crossing(curve: LocusCurve, V: float, i: int) -> Crossing:
     w = d[i] / (d[i] - d[i + 1]) if d[i] != d[i + 1] else 0.0
     k_lin = float(curve.k_nl[i] + w * (curve.k_nl[i + 1] - curve.k_nl[i]))
     start = curve.orbit(i if w < 0.5 else i + 1)
-    coll = start.collocation(curve.params.replace(k_nl=k_lin))
+    coll = start.collocation(curve.params.replace(k_nl=k_lin), model=curve.model)
     failed = Crossing(V, k_lin, math.nan, math.nan, False, (i, i + 1))
     if curve.kind is PointKind.LPC:
         problem = FoldCurveProblem(coll)
@@ -789,11 +1003,12 @@ def _points_arrays(points: list[CyclePoint], n: int, size: int, ntst: int) -> di
             "sp_has_orbit": has, "sp_orbits": orbits, "sp_meshes": meshes}
 
 
-def _branch_arrays(b: CycleBranch, p: Params) -> dict[str, np.ndarray]:
+def _branch_arrays(b: CycleBranch) -> dict[str, np.ndarray]:
     size, ntst = b.states.shape[1], b.meshes.shape[1] - 1
     return {**{k: getattr(b, k) for k in _BRANCH_ARRAYS}, "k_nl": np.array(b.k_nl),
             "status": np.array(b.status.value), "reason": np.array(b.reason), "ncol": np.array(b.ncol),
-            **_points_arrays(b.special_points, p.n_states, size, ntst)}
+            "has_load": np.array(b.load is not None), "load": np.zeros(0) if b.load is None else b.load,
+            **_points_arrays(b.special_points, b.multipliers.shape[1], size, ntst)}
 
 
 def _branch_from_arrays(d: dict[str, np.ndarray]) -> CycleBranch:
@@ -805,7 +1020,7 @@ def _branch_from_arrays(d: dict[str, np.ndarray]) -> CycleBranch:
               d["sp_located"], d["sp_V_bracket"], d["sp_has_orbit"], d["sp_orbits"], d["sp_meshes"])]
     return CycleBranch(**{k: d[k] for k in _BRANCH_ARRAYS}, special_points=sp,
                        status=StopReason(str(d["status"])), reason=str(d["reason"]), k_nl=float(d["k_nl"]),
-                       ncol=ncol)
+                       ncol=ncol, load=d["load"] if bool(d["has_load"]) else None)
 
 
 def _hopf_point(p: Params, hopf_index: int) -> hopf.HopfPoint:
@@ -821,7 +1036,8 @@ def _hopf_point(p: Params, hopf_index: int) -> hopf.HopfPoint:
 
 def cached_branch(p: Params, hopf_index: int, V_range: tuple[float, float], quality: str = "book",
                   **overrides) -> CycleBranch:
-    """:func:`cycles_from_hopf` from the ``hopf_index``-th Hopf point, cached on disk.
+    """:func:`cycles_from_hopf` of the paper's wheel from the ``hopf_index``-th Hopf point of
+    :func:`~shimmylib.analyses.hopf.hopf_points`, cached on disk.
 
     The cached branch is complete: its arrays, its special points with their multipliers and the
     engine's orbits (so a cached LPC or NS point seeds :func:`fold_curve` and :func:`ns_curve`).
@@ -835,7 +1051,7 @@ def cached_branch(p: Params, hopf_index: int, V_range: tuple[float, float], qual
     hp = _hopf_point(p, hopf_index)
     cfg = _settings(quality, overrides)
     description = {"p": p, "hopf_index": hopf_index, "V_range": V_range, "settings": cfg}
-    compute = lambda: _branch_arrays(cycles_from_hopf(p, hp, V_range, quality, **overrides), p)
+    compute = lambda: _branch_arrays(cycles_from_hopf(p, hp, V_range, quality, **overrides))
     return _branch_from_arrays(cache.cached_arrays("limit_cycle_branch", description, compute))
 
 

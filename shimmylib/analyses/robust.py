@@ -12,7 +12,7 @@
    ``k_nl`` for which every Hopf point of ``x = 0`` over the box's sampled wheels is supercritical
    (``l1`` is affine in ``k_nl``: :func:`~shimmylib.analyses.tyre_study.hopf_criticality`), and for
    each candidate softening the bistable speed length at the worst-case wheels
-   (:func:`~shimmylib.analyses.tyre_study.cycle_branch`, :func:`~shimmylib.analyses.tyre_study.bistable_ranges`);
+   (:func:`~shimmylib.analyses.limit_cycles.hopf_branches`, :func:`~shimmylib.analyses.limit_cycles.unsafe_ranges`);
 3. where ``problem.lim`` is given, the integrity constraint (:func:`lim_check`, the LIM of
    :func:`~shimmylib.analyses.tyre_study.lim` at the worst-case wheel and the box's vertices): the
    robust tuning is the best of the outer grid's tunings, in order of their worst case, that
@@ -39,6 +39,7 @@ from ..models.parameters import Params
 from . import integrity
 from . import tyre_study as ts
 from .tuning import UnstableSet
+from . import limit_cycles as lc
 from .limit_cycles import total_length
 from .robust_problem import (OTHER_MODELS, PRESETS, V_FLOOR, DesignProblem, LIMConstraint, Resolution, objective_value,
                              speed_grid)
@@ -48,7 +49,7 @@ from .robust_store import cached
 __all__ = ["NonlinearStatus", "NonlinearStudy", "nonlinear_study", "LIMCheck", "lim_check", "Design",
            "DesignStatus", "FrontPoint", "RobustDesign", "solve", "worst_case_chart", "LIM_CANDIDATES", "PRESETS",
            "OTHER_MODELS", "Resolution", "DesignProblem", "LIMConstraint", "summary", "EDGE_FRACTION", "MIN_REFINE",
-           "on_edge", "hurwitz_worst", "HURWITZ_TOLERANCE"]
+           "on_edge", "hurwitz_worst", "HURWITZ_TOLERANCE", "CYCLE_STEPS"]
 
 #: An optimum within this fraction of a searched ratio range from its end lies "on the edge": a better
 #: tuning may lie beyond the searched box.
@@ -63,6 +64,10 @@ HURWITZ_TOLERANCE = 1e-6
 
 #: Budget of outer-grid tunings tried in turn when the best one fails the LIM constraint.
 LIM_CANDIDATES = 4
+
+#: Step control of the nonlinear study's cycle branches (:func:`shimmylib.analyses.limit_cycles.hopf_branches`;
+#: their mesh and steps are the :class:`Resolution`'s): arclength steps and the first cycle's amplitude.
+CYCLE_STEPS = {"ds": 0.01, "ds_max": 0.5, "amplitude0": 1e-3, "adapt_every": 3}
 
 
 class NonlinearStatus(enum.Enum):
@@ -142,10 +147,10 @@ def nonlinear_study(problem: DesignProblem, k_a: float, c_a: float, wheels: np.n
         for theta in cycle_wheels:
             q = problem.tuned(k_a, c_a, theta).replace(k_nl=k)
             ranges, speeds = _hopf_speeds(problem, q, V)
-            branches = [ts.cycle_branch(problem.model, q, v, (V_FLOOR, problem.V_max), ntst=res.ntst,
-                                        max_steps=res.cycle_steps, ds_max=0.5) for v in speeds]
-            failed |= any(b.status is ts.CycleStatus.FAILED for b in branches)
-            worst = max(worst, total_length(ts.bistable_ranges(ranges, branches)))
+            branches = lc.hopf_branches(q, speeds, (V_FLOOR, problem.V_max), "test", model=problem.model,
+                                        ntst=res.ntst, max_steps=res.cycle_steps, **CYCLE_STEPS)
+            failed |= any(not b.outcome.complete for b in branches)
+            worst = max(worst, total_length(lc.unsafe_ranges(q, branches, ranges)))
         bistable.append(worst)
     sup = tuple(bool(lo < k < hi) for k in problem.k_nl)
     status = NonlinearStatus.NO_HOPF if n == 0 else NonlinearStatus.HOPF_ONLY if not len(cycle_wheels) else \

@@ -16,9 +16,6 @@ semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and th
   ranges and, since ``k_nl`` enters the field only through the cubic torque ``k_nl (psi - phi)**3``
   (so only the third-derivative tensor, linearly), ``l1`` is affine in ``k_nl`` and the softening
   that makes the point supercritical is ``k_nl* = -l1(0) / (l1(1) - l1(0))``.
-* Cycles: :func:`cycle_branch` (the continuation engine's periodic orbits from a Hopf point),
-  reduced to speeds, amplitudes and stability; :func:`bistable_ranges`, the speeds where a stable cycle coexists with the stable
-  straight run.
 * Basins: :func:`lim`, the local integrity measure of ``x = 0`` with the basins engine;
   :func:`lim_map` over ``(k_nl, V)`` and :func:`lim_study` (Fig. 10's maps, the paper's wheel read
   from chapter 6's grid); :func:`static_equilibria`, the equilibria a softening absorber adds, with
@@ -29,16 +26,16 @@ semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and th
 * Chapter 8's drivers: :data:`SETUPS` (what the chapter asks of each model) and the cached studies
   :func:`convergence_study`, :func:`tuning_studies`, :func:`criticality_studies`,
   :func:`cycle_studies`, :func:`quasi_studies`, :func:`lim_studies` (each result with the wall time
-  it took, ``seconds``), :func:`static_studies` and :func:`chapter_checks`.
+  it took, ``seconds``), :func:`static_studies` and :func:`chapter_checks`. The cycle branches and
+  their bistable ranges are chapter 4's calls (:func:`shimmylib.analyses.limit_cycles.hopf_branches`,
+  :func:`~shimmylib.analyses.limit_cycles.unsafe_ranges`) on each model.
 """
 
 from __future__ import annotations
 
-import enum
 import functools
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -51,12 +48,8 @@ from ..engines.checks import choose
 from ..engines import checks, normal_form
 from ..engines.basins import lim as basins
 from ..engines.basins.lim import DynIn, LIMResult, Problem
-from ..engines.continuation import (Collocation, ConvergenceWarning, PeriodicOrbitProblem, Settings, continue_orbits,
-                                     hopf_guess, start_from_samples)
 from ..engines.continuation.arclength import correct_at
-from ..engines.continuation.branches import check_mesh
 from ..engines.continuation.equilibria import EquilibriumProblem
-from ..engines.continuation.events import PointKind
 from ..engines.system import System
 from ..models import brush_tyre as bt
 from ..models import rigid_wheel as rw
@@ -68,13 +61,14 @@ from ..models.wheels import model
 from ..runtime.cache import cached_arrays
 from . import delay_stability as ds
 from . import hopf, integrity, stability, tuning
-from .limit_cycles import SPAN_ENDS, merge_intervals, stable_spans, subtract_intervals, total_length
+from . import limit_cycles as lc
+from .limit_cycles import total_length
 from .quasi import quasi_study
 from .verdict import Verdict
 
 __all__ = ["abscissa",
            "unstable_ranges", "tuning_objectives", "Tuning", "tuned_absorber", "minimise_over_ratios", "optimise_tuning", "Criticality",
-           "hopf_criticality", "CycleStatus", "Cycles", "cycle_branch", "bistable_ranges", "lim", "evaluate_tuning",
+           "hopf_criticality", "lim", "evaluate_tuning",
            "PRESETS", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
            "CONCLUSIONS", "LIM_HALVES", "conclusions", "conclusions_table", "bistable_length", "track_modes", "lim_map", "static_equilibria", "static_study",
            "box_radius", "LIM_V", "lim_estimator", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
@@ -447,118 +441,6 @@ def hopf_criticality(model: WheelModel, p: Params, V: float) -> Criticality:
                        residual=float(d0.residual))
 
 
-# --------------------------------------------------------------------------- cycles
-class CycleStatus(enum.Enum):
-    """How a cycle branch computation ended."""
-
-    OK = "ok"
-    FAILED = "cycle continuation stopped early"
-    INVALID = "cycle continuation stopped beyond the model's validity limit"
-
-
-@dataclass(frozen=True)
-class Cycles:
-    """A branch of periodic orbits born at a Hopf point, reduced to what the study needs.
-
-    ``V``, ``amplitude`` (max ``|psi|``, rad), ``period`` and ``stable`` (all Floquet multipliers but
-    the trivial one inside the unit circle) per branch point; ``folds`` the speeds of the located
-    folds (LPC) and ``ns`` those of Neimark-Sacker points; ``stop`` the engine's stop reason;
-    ``load`` the model's :attr:`WheelModel.load` per point (None for a model without one); ``ends``
-    the special points that end a stretch of stable cycles
-    (:data:`shimmylib.analyses.limit_cycles.SPAN_ENDS`), as ``(index, V)`` with ``index`` the
-    branch point just before each.
-    """
-
-    hopf_V: float
-    V: np.ndarray
-    amplitude: np.ndarray
-    period: np.ndarray
-    stable: np.ndarray
-    folds: tuple[float, ...]
-    ns: tuple[float, ...]
-    stop: str
-    status: CycleStatus
-    load: np.ndarray | None = None
-    ends: tuple[tuple[int, float], ...] = ()
-
-    @property
-    def valid(self) -> np.ndarray:
-        """Per point: whether the orbit stays within the model's validity (``load <= 1``)."""
-        return np.ones(self.V.size, dtype=bool) if self.load is None else self.load <= 1.0
-
-    @property
-    def first_invalid(self) -> int | None:
-        """Index of the first point beyond the validity limit (None if there is none)."""
-        out = np.flatnonzero(~self.valid)
-        return int(out[0]) if out.size else None
-
-
-def cycle_branch(model: WheelModel, p: Params, hopf_V: float, bounds: tuple[float, float], *,
-                 ntst: int = 30, ncol: int = 4, ds_max: float = 0.2, max_steps: int = 200,
-                 amplitude: float = 1e-3) -> Cycles:
-    """The cycles born at the Hopf speed ``hopf_V`` (an end of :func:`unstable_ranges`), continued in
-    ``V`` within ``bounds``.
-
-    The engine's pieces are chained as :func:`~shimmylib.engines.continuation.cycles_from_hopf` does,
-    but from the Hopf point solved here: the straight run is ``x = 0`` at every speed, so no
-    equilibrium branch is needed.
-
-    Where the model has a :attr:`WheelModel.load`, it is evaluated on every orbit; a branch that
-    the engine could not continue and whose last orbit is beyond the limit (``load > 1``) ends with
-    :attr:`CycleStatus.INVALID`: it ended where the model no longer describes the wheel, and is
-    complete as far as the model reaches (the engine's :class:`ConvergenceWarning` is then not
-    passed on; it is for :attr:`CycleStatus.FAILED`).
-    """
-    _check(model, p)
-    hopf_V = check_velocity(hopf_V)
-    lo, hi = _range("bounds", bounds)
-    if not lo < hopf_V < hi:
-        raise ValueError(f"bounds {bounds!r} must contain hopf_V = {hopf_V!r}")
-    ntst, ncol = check_mesh(ntst, ncol)
-    ds_max = checks.positive("ds_max", ds_max)
-    max_steps = checks.integer("max_steps", max_steps, 1)
-    amplitude = checks.positive("amplitude", amplitude)
-    S = model.system
-    par = np.asarray(model.par(p, hopf_V), dtype=float)
-    coll = Collocation(S, par, ["V"], ntst=ntst, ncol=ncol)
-    orbits = PeriodicOrbitProblem(coll, min_amplitude=amplitude / 2)
-    tau, xs, T = hopf_guess(S, np.zeros(S.n), par, amplitude)
-    u0, direction = start_from_samples(orbits, tau, xs, T, par, np.zeros(S.n))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ConvergenceWarning)
-        br = continue_orbits(orbits, u0, direction, Settings(ds=0.01, ds_max=ds_max, max_steps=max_steps,
-                                                               bounds=bounds, adapt_every=3))
-    ipsi, iu = S.states.index("psi"), coll.coordinates["V"]
-    V = br["V"] if br.points else np.zeros(0)
-    amp = np.array([np.max(np.abs(coll.split(u)[0][:, ipsi])) for u in br.points])
-    per = np.array([o["period"] for o in br.observations])
-    stab = np.array([bool(o["stable"]) for o in br.observations], dtype=bool)
-    folds = tuple(float(s.u[iu]) for s in br.special if s.kind is PointKind.LPC)
-    ns = tuple(float(s.u[iu]) for s in br.special if s.kind is PointKind.NS)
-    load = None if model.load is None else \
-        np.array([model.load(p, coll.split(u)[0].T, float(u[iu])) for u in br.points])
-    status = CycleStatus.OK if br.ok else \
-        CycleStatus.INVALID if load is not None and load.size and load[-1] > 1.0 else CycleStatus.FAILED
-    for w in caught:
-        if status is not CycleStatus.INVALID or not issubclass(w.category, ConvergenceWarning):
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    ends = tuple((int(s.index), float(s.u[iu])) for s in br.special if s.kind in SPAN_ENDS)
-    return Cycles(hopf_V, V, amp, per, stab, folds, ns, br.status.name, status, load, ends)
-
-
-def bistable_ranges(unstable: Sequence[tuple[float, float]], branches: Sequence[Cycles]) -> list[tuple[float, float]]:
-    """Speed intervals where a stable cycle of ``branches`` coexists with the stable straight run.
-
-    Chapter 4's rule (:func:`shimmylib.analyses.limit_cycles.unsafe_ranges`) on any model: the
-    stable spans of each branch out to the located folds and torus points that end them
-    (:func:`~shimmylib.analyses.limit_cycles.stable_spans` on :attr:`Cycles.ends`), counting only
-    the orbits within the model's validity (:attr:`Cycles.valid`), merged, with the straight run's
-    ``unstable`` ranges (:func:`unstable_ranges`) cut out of them.
-    """
-    spans = [s for b in branches for s in stable_spans(b.V, b.stable & b.valid, dict(b.ends))]
-    return subtract_intervals(merge_intervals(spans), unstable)
-
-
 # --------------------------------------------------------------------------- basins
 def lim(model: WheelModel, p: Params, V: float, estimator: DynIn | None = None, seed: int = 0) -> LIMResult:
     """Local integrity measure of ``x = 0`` at speed ``V`` (basins engine; default ``DynIn()``)."""
@@ -699,15 +581,16 @@ def static_equilibria(model: WheelModel, p: Params, V: float) -> tuple[np.ndarra
 # --------------------------------------------------------------------------- the study, per model
 #: Resolutions for the chapter's ``quality``: cells ``N`` of the semi-discretised tyre (second-order
 #: upwind) and the cell counts of its convergence study, speeds of the linear scans, tuning grid and evaluations, the k_nl grid of the cycle study,
-#: continuation steps and mesh, and the LIM map's speeds and softenings for the string tyre and the
-#: rigid wheel (the estimator, and the paper's wheel's map, are chapter 6's: :func:`lim_study`).
+#: and the LIM map's speeds and softenings for the string tyre and the rigid wheel (the cycle
+#: branches' mesh and steps are chapter 4's, :data:`shimmylib.analyses.limit_cycles.PRESETS`; the
+#: estimator, and the paper's wheel's map, are chapter 6's: :func:`lim_study`).
 PRESETS: dict[str, dict] = {
-    "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "max_evaluations": 80, "k_nl": (0.0, -0.1), "cycle_steps": 40,
-             "ntst": 16, "lim_V": 2, "lim_k_nl": 5},
+    "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "max_evaluations": 80, "k_nl": (0.0, -0.1),
+             "lim_V": 2, "lim_k_nl": 5},
     "book": {"N": 10, "convergence_N": (5, 10, 20, 40, 80), "n_V": 300, "n_grid": 8, "max_evaluations": 100, "k_nl": (0.0, -0.05, -0.1),
-             "cycle_steps": 120, "ntst": 40, "lim_V": 9, "lim_k_nl": 5},
+             "lim_V": 9, "lim_k_nl": 5},
     "paper": {"N": 20, "convergence_N": (5, 10, 20, 40, 80, 160), "n_V": 600, "n_grid": 12, "max_evaluations": 200, "k_nl": tuple(np.linspace(0.1, -0.2, 13)),
-              "cycle_steps": 200, "ntst": 30, "lim_V": 15, "lim_k_nl": 21},
+              "lim_V": 15, "lim_k_nl": 21},
 }
 
 #: The speeds of the study's linear scans (non-dimensional): :func:`speed_grid`'s range.
@@ -755,14 +638,22 @@ def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, 
             "k_nl_critical": np.array([c.k_nl_critical for c in cs]), "residual": np.array([c.residual for c in cs])}
 
 
-def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str = "book") -> dict[str, np.ndarray]:
-    """Cycle branches from every Hopf point for each ``k_nl`` of the preset, and the bistable ranges.
+def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str = "book",
+                k_nl: Sequence[float] | None = None) -> dict[str, np.ndarray]:
+    """Cycle branches from the Hopf points for each softening, and the bistable ranges.
+
+    For each ``k_nl`` (default ``PRESETS[quality]["k_nl"]``) the branches of
+    :func:`shimmylib.analyses.limit_cycles.hopf_branches` (chapter 4's settings,
+    :data:`shimmylib.analyses.limit_cycles.PRESETS`) from the ends of the straight run's unstable
+    ranges (:func:`unstable_ranges`) inside ``bounds``, reduced to bistable ranges by
+    :func:`~shimmylib.analyses.limit_cycles.unsafe_ranges`: each stretch of stable cycles within the
+    model's validity out to its located folds and torus points, less the unstable ranges.
 
     Returns the branch points stacked (``k_nl, hopf_V, V, amplitude, stable, valid``, one entry per
-    point; ``valid``: within the model's validity limit, :attr:`Cycles.valid`), the bistable
-    intervals (``bistable``, shape ``(m, 3)``: ``k_nl, lo, hi``), the stop reasons (``stops``:
-    ``k_nl, hopf_V, ok``, ``ok`` = 1 for a branch complete within the model's validity:
-    :attr:`CycleStatus.OK` or :attr:`CycleStatus.INVALID`), the first orbit of each branch beyond
+    point; ``valid``: within the model's validity limit, :attr:`~shimmylib.analyses.limit_cycles.CycleBranch.valid`),
+    the bistable intervals (``bistable``, shape ``(m, 3)``: ``k_nl, lo, hi``), the stop reasons
+    (``stops``: ``k_nl, hopf_V, ok``, ``ok`` = 1 for a branch complete within the model's validity,
+    :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.complete`), the first orbit of each branch beyond
     the validity limit (``limit``: ``k_nl, hopf_V, V, amplitude``), the last orbit of each branch
     (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit), the
     Neimark-Sacker points (``ns``: ``k_nl, V``).
@@ -770,26 +661,26 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     res = _preset(quality)
     check_params(p, absorber=True)
     bounds = _range("bounds", bounds, positive=True)
+    softenings = res["k_nl"] if k_nl is None else [checks.real("k_nl", k) for k in k_nl]
     m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
     cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable", "valid")}
     bistable, stops, limit, last, ns = [], [], [], [], []
     unstable = unstable_ranges(m, p, Vg)  # k_nl enters only the cubic terms, not the Jacobian at x = 0
-    for k in res["k_nl"]:
+    speeds = [v for iv in unstable for v in iv if math.isfinite(v) and v > Vg[0]]
+    for k in softenings:
         q = p.replace(k_nl=float(k))
-        ends = [v for iv in unstable for v in iv if math.isfinite(v) and bounds[0] < v < bounds[1]]
-        branches = [cycle_branch(m, q, v, bounds, ntst=res["ntst"], max_steps=res["cycle_steps"], ds_max=0.5)
-                    for v in ends]
+        branches = lc.hopf_branches(q, speeds, bounds, quality, model=m)
         for b in branches:
             for key, val in (("k_nl", np.full(b.V.size, k)), ("hopf_V", np.full(b.V.size, b.hopf_V)), ("V", b.V),
                              ("amplitude", b.amplitude), ("stable", b.stable), ("valid", b.valid)):
                 cols[key].append(val)
-            stops.append((k, b.hopf_V, float(b.status is not CycleStatus.FAILED)))
+            stops.append((k, b.hopf_V, float(b.outcome.complete)))
             if b.V.size:
                 last.append((k, b.hopf_V, b.V[-1], b.amplitude[-1], math.nan if b.load is None else b.load[-1]))
             if b.first_invalid is not None:
                 limit.append((k, b.hopf_V, b.V[b.first_invalid], b.amplitude[b.first_invalid]))
-            ns += [(k, v) for v in b.ns]
-        bistable += [(k, lo, hi) for lo, hi in bistable_ranges(unstable, branches)]
+            ns += [(k, s.V) for s in b.points("NS")]
+        bistable += [(k, lo, hi) for lo, hi in lc.unsafe_ranges(q, branches, unstable)]
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
     return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
                   "limit": np.array(limit).reshape(-1, 4), "ends": np.array(last).reshape(-1, 5),
@@ -1102,7 +993,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     remains, as the numbers say); (2) the
     bistable length at ``k_nl = 0`` is at least a quarter of the unstable width (undecided when it is
     not and a branch at ``k_nl = 0`` ended early: the missing part could hold more; a branch that
-    ended beyond the model's validity limit, :attr:`CycleStatus.INVALID`, is complete as far as the
+    ended beyond the model's validity limit,
+    :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.BEYOND_VALIDITY`, is complete as far as the
     model reaches, and only its orbits within the limit count); (3) some softening of the grid
     leaves no bistable range and the largest stable-cycle amplitude (within the validity limit) at
     the softest ``k_nl`` is below that at 0; not applicable where no ``k_nl`` of the grid has a
@@ -1370,7 +1262,8 @@ def criticality_studies(design: dict[str, Params], quality: str = "book") -> dic
 def cycle_studies(design: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
     """:func:`cycle_study` of each model at its design tuning in its window (cached, with ``seconds``)."""
     res = _preset(quality)
-    return {m: _cached(f"cycles_{m}", {"p": q, "bounds": SETUPS[m].bounds, "k_nl": res["k_nl"], "quality": quality},
+    return {m: _cached(f"cycles_{m}", {"p": q, "bounds": SETUPS[m].bounds, "k_nl": res["k_nl"], "quality": quality,
+                                       "settings": lc.preset(quality)},
                        functools.partial(cycle_study, m, q, SETUPS[m].bounds, quality)) for m, q in design.items()}
 
 
