@@ -693,7 +693,7 @@ NOT_FUZZED = {
     "tyre_study.criticality_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.cycle_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.quasi_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
-    "tyre_study.lim_tunings": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
+    "tyre_study.nonlinear_tunings": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.lim_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.static_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.chapter_checks": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",

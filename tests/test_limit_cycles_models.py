@@ -115,3 +115,20 @@ def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
         bare = lc.cycles_from_hopf(q, hopf_V, (0.1, 10.0), "test", model=dataclasses.replace(m, load=None), **settings)
     assert bare.outcome is lc.CycleStatus.FAILED and bare.load is None and bare.valid.all()
 
+
+def test_the_paper_wheels_bistable_ranges_are_the_same_in_chapters_4_and_8():
+    """Chapter 4's call (continuation_study.unsafe_sweep: the branch from the lowest of
+    hopf.hopf_points, the exact Hurwitz intervals, chapter 4's V range) and chapter 8's
+    (tyre_study.cycle_study of the paper model at the paper's tuning: the Hopf speeds of its
+    eigenvalue scan, every connected branch, its own window) at the same quality give the same
+    ranges, each stretch ending at its located fold (0.6794, not the nearest branch point) or at a
+    Hopf point; the thin unstable interval splits the right one."""
+    p = ts.nonlinear_tunings(P, {})["paper"]
+    ch4 = study.unsafe_sweep(p, [0.0], {}, {}, lc.BRANCH_V_RANGE, "test")[0.0]
+    ch8 = ts.cycle_study("paper", p, ts.SETUPS["paper"].bounds, "test", k_nl=[0.0])
+    assert ch8["bistable"][:, 0].tolist() == [0.0] * len(ch4) == [0.0] * 3
+    np.testing.assert_allclose(ch8["bistable"][:, 1:], ch4, rtol=1e-8)
+    V_H = [h.V for h in hopf.hopf_points(p)]
+    assert ch4[0][0] == pytest.approx(0.67945, rel=1e-4) and ch4[0][1] == pytest.approx(V_H[0], rel=1e-9)
+    assert [ch4[1][0], ch4[1][1], ch4[2][0]] == pytest.approx(V_H[1:], rel=1e-9)
+    np.testing.assert_allclose(ch8["unstable"], [tuple(iv) for iv in stability.unstable_intervals(p)], rtol=1e-9)

@@ -86,7 +86,8 @@ def test_conclusion_rules_on_synthetic_results():
     tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
     cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
                  "k_nl": np.array([0.0, 0.0, -0.1, -0.1]), "amplitude": np.array([0.1, 0.8, 0.1, 0.3]),
-                 "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2))}}
+                 "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2)),
+                 "unstable": np.array([[1.0, 5.0]])}}
     lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.array([[0.1, 0.2], [0.3, 0.4]]),
                   "stable": np.ones((2, 2), bool)}}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])
@@ -129,7 +130,8 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
     tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
     cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
                  "k_nl": np.array([0.0, -0.1]), "amplitude": np.array([0.8, 0.3]),
-                 "stable": np.array([True, True]), "ns": np.zeros((0, 2))}}
+                 "stable": np.array([True, True]), "ns": np.zeros((0, 2)),
+                 "unstable": np.array([[1.0, 5.0]])}}
     k = np.array([0.05, 0.0, -0.05, -0.1])
     L = {"k_nl": k, "radius": np.array([[0.1, 0.1], [0.1, 0.2], [0.3, 0.4], [0.05, 0.06]]),
          "stable": np.ones((4, 2), bool), "n_undecided": np.zeros((4, 2)), "runs": np.array(10)}
@@ -174,7 +176,8 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
 def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown():
     own = {"x": [(0.448, math.inf)]}
     cyc = {"x": {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]), "k_nl": np.zeros(1),
-                 "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2))}}
+                 "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2)),
+                 "unstable": np.array([[4.75, np.inf]])}}
     lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.ones((2, 1)), "stable": np.ones((2, 1), bool)}}
     tunes = {"x": {"v_max": np.array([math.inf, math.inf]), "v_min": np.array([0.5, 4.75])}}
     quasi = {"x": (Verdict.NOT_APPLICABLE, "no Neimark-Sacker point on the branches computed at k_nl = 0")}

@@ -28,7 +28,9 @@ semi-discretised finite-contact tyre (:mod:`shimmylib.models.brush_tyre`) and th
   :func:`cycle_studies`, :func:`quasi_studies`, :func:`lim_studies` (each result with the wall time
   it took, ``seconds``), :func:`static_studies` and :func:`chapter_checks`. The cycle branches and
   their bistable ranges are chapter 4's calls (:func:`shimmylib.analyses.limit_cycles.hopf_branches`,
-  :func:`~shimmylib.analyses.limit_cycles.unsafe_ranges`) on each model.
+  :func:`~shimmylib.analyses.limit_cycles.unsafe_ranges`) on each model; the nonlinear studies take
+  the paper's wheel at the paper's tuning (:func:`nonlinear_tunings`), so chapters 4 to 8 give it the
+  same numbers.
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ __all__ = ["abscissa",
            "box_radius", "LIM_V", "lim_estimator", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
            "OWN_V", "EXACT_V", "ORDERS", "convergence_study", "convergence_order", "study_error", "orders_hold",
            "own_ranges", "tuning_studies", "design_tunings", "tuning_distance", "criticality_studies",
-           "cycle_studies", "quasi_studies", "escaping_undecided", "lim_tunings", "lim_studies", "static_studies", "chapter_checks"]
+           "cycle_studies", "quasi_studies", "escaping_undecided", "nonlinear_tunings", "lim_studies", "static_studies", "chapter_checks"]
 
 
 def _check(model: WheelModel, p: Params) -> None:
@@ -656,7 +658,8 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.complete`), the first orbit of each branch beyond
     the validity limit (``limit``: ``k_nl, hopf_V, V, amplitude``), the last orbit of each branch
     (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit), the
-    Neimark-Sacker points (``ns``: ``k_nl, V``).
+    Neimark-Sacker points (``ns``: ``k_nl, V``) and the straight run's unstable ranges
+    (``unstable``, shape ``(r, 2)``; ``k_nl`` does not change them).
     """
     res = _preset(quality)
     check_params(p, absorber=True)
@@ -684,7 +687,7 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
     return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
                   "limit": np.array(limit).reshape(-1, 4), "ends": np.array(last).reshape(-1, 5),
-                  "ns": np.array(ns).reshape(-1, 2)}
+                  "ns": np.array(ns).reshape(-1, 2), "unstable": np.array(unstable, dtype=float).reshape(-1, 2)}
 
 
 #: Speed ranges of the LIM maps of the other models: above the string tyre's v_max (Fig. 10's right
@@ -967,7 +970,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     tunes : dict
         By model name: :func:`tuning_study` results (row 1 is the design tuning used below).
     cycles : dict
-        By model name: :func:`cycle_study` results at the design tuning for the softenings ``k_nl``.
+        By model name: :func:`cycle_study` results (at :func:`nonlinear_tunings`) for the softenings
+        ``k_nl``.
     lims : dict
         By model name: :func:`lim_study` results.
     statics : dict or None
@@ -991,11 +995,11 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     unstable for good above its onset with and without the absorber (``v_max`` inf), the absorber at
     least doubles the onset (the stable speeds are those below it; the high-speed instability
     remains, as the numbers say); (2) the
-    bistable length at ``k_nl = 0`` is at least a quarter of the unstable width (undecided when it is
-    not and a branch at ``k_nl = 0`` ended early: the missing part could hold more; a branch that
-    ended beyond the model's validity limit,
-    :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.BEYOND_VALIDITY`, is complete as far as the
-    model reaches, and only its orbits within the limit count); (3) some softening of the grid
+    bistable length at ``k_nl = 0`` is at least a quarter of the unstable width at the tuning of the
+    cycle branches (``cycles[m]["unstable"]``; undecided when it is not and a branch at ``k_nl = 0``
+    ended early: the missing part could hold more; a branch that ended beyond the model's validity
+    limit, :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.BEYOND_VALIDITY`, is complete as far
+    as the model reaches, and only its orbits within the limit count); (3) some softening of the grid
     leaves no bistable range and the largest stable-cycle amplitude (within the validity limit) at
     the softest ``k_nl`` is below that at 0; not applicable where no ``k_nl`` of the grid has a
     bistable range and every branch is complete (nothing to remove), undecided where there is none at
@@ -1018,7 +1022,8 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     for m in tunes:
         t, c, L = tunes[m], cycles[m], lims[m]
         v_own, v_opt = own[m][-1][1], float(t["v_max"][1])
-        w = float(t["v_max"][1] - t["v_min"][1])
+        U = c["unstable"]
+        w = float(U[-1, 1] - U[0, 0]) if len(U) else 0.0  # sup - inf of the unstable set the cycles met
         rows = []
         on_own, on_opt = own[m][0][0], float(t["v_min"][1])
         if math.isfinite(v_opt):  # stable for good above v_max: the unstable range shrinks to at most half
@@ -1259,31 +1264,39 @@ def criticality_studies(design: dict[str, Params], quality: str = "book") -> dic
                        functools.partial(criticality_study, m, q, quality)) for m, q in design.items()}
 
 
-def cycle_studies(design: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
-    """:func:`cycle_study` of each model at its design tuning in its window (cached, with ``seconds``)."""
+def nonlinear_tunings(p: Params, design: dict[str, Params]) -> dict[str, Params]:
+    """The tuning of each model's nonlinear studies (cycle branches, quasiperiodic motion, LIM map):
+    the paper's for the paper model, the design tuning otherwise.
+
+    The paper model's optimum differs from the paper's tuning by under :data:`TUNING_REL` (its
+    slightly higher damping closes the thin unstable interval), so the paper's wheel is studied as
+    chapters 4 to 6 study it, and its branches, bistable ranges and LIM map are theirs.
+    """
+    check_params(p)
+    return design | {"paper": p}
+
+
+def cycle_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+    """:func:`cycle_study` of each model at its tuning (:func:`nonlinear_tunings`) in its window
+    (cached, with ``seconds``)."""
     res = _preset(quality)
     return {m: _cached(f"cycles_{m}", {"p": q, "bounds": SETUPS[m].bounds, "k_nl": res["k_nl"], "quality": quality,
                                        "settings": lc.preset(quality)},
-                       functools.partial(cycle_study, m, q, SETUPS[m].bounds, quality)) for m, q in design.items()}
+                       functools.partial(cycle_study, m, q, SETUPS[m].bounds, quality)) for m, q in tunings.items()}
 
 
-def quasi_studies(design: dict[str, Params], cycles: dict, tunes: dict, quality: str = "book") -> dict[str, dict]:
-    """:func:`shimmylib.analyses.quasi.quasi_study` near each model's Neimark-Sacker points at its design
-    tuning, with ``seconds`` (its wall time here)."""
+def quasi_studies(tunings: dict[str, Params], cycles: dict, quality: str = "book") -> dict[str, dict]:
+    """:func:`shimmylib.analyses.quasi.quasi_study` near each model's Neimark-Sacker points at the tuning
+    of its cycle branches (``cycles``, :func:`cycle_studies` of the same ``tunings``), with ``seconds``
+    (its wall time here)."""
     out = {}
-    for m, q in design.items():
+    for m, q in tunings.items():
         start = time.perf_counter()
         r = quasi_study(functools.partial(model, m, _preset(quality)["N"]), q, cycles[m]["ns"],
-                              tunes[m]["ranges"][1], SETUPS[m].bounds, quality, k_nl=_preset(quality)["k_nl"])
+                        [tuple(iv) for iv in cycles[m]["unstable"]], SETUPS[m].bounds, quality,
+                        k_nl=_preset(quality)["k_nl"])
         out[m] = dict(r) | {"seconds": np.array(time.perf_counter() - start)}
     return out
-
-
-def lim_tunings(p: Params, design: dict[str, Params]) -> dict[str, Params]:
-    """The tuning of each model's LIM map: the paper's for the paper model (chapter 6's map, which
-    the paper-model optimum differs from by under :data:`TUNING_REL`), the design tuning otherwise."""
-    check_params(p)
-    return design | {"paper": p}
 
 
 def lim_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
