@@ -53,6 +53,16 @@ def test_bistable_table_reads_each_softening():
     assert table.loc[("x", -0.1), "branches complete"] == "0/1"
 
 
+def test_rigid_ends_table_pairs_each_branch_with_its_first_orbit_beyond_the_limit_and_its_stop():
+    c = {"ends": np.array([[0.0, 4.75, 0.13, 1.57, 14000.0], [-0.1, 4.75, 0.25, 1.5, 185.0]]),
+         "stop_reasons": np.array(["max_steps", "mesh_failure"]),
+         "limit": np.array([[-0.1, 4.75, 4.72, 0.047], [0.0, 4.75, 4.78, 0.036]])}
+    table = tt.rigid_ends_table(c)
+    assert table.loc[0.0, "friction limit at V"] == 4.78 and table.loc[-0.1, "max |psi| there"] == 0.047
+    assert table["stopped by"].tolist() == ["max steps", "mesh failure"]
+    assert table.loc[-0.1, "force / limit at end"] == 185.0
+
+
 def test_convergence_table_and_study_error():
     conv = {s: {"exact": np.array([2.0, 10.0]), "N": np.array([5, 10]),
                 "error": np.array([[0.2, 0.5], [0.02, 0.3]]) * (1 if s == "upwind2" else 2),

@@ -236,7 +236,9 @@ class CyclePoint:
 class CycleStatus(enum.Enum):
     """How a cycle branch ended, for the analyses (:attr:`CycleBranch.outcome`); the value is the message.
 
-    ``COMPLETE``: the engine ended it as planned (at a Hopf point, at the ends of the V range);
+    ``COMPLETE``: the engine ended it as planned (:attr:`StopReason.ok
+    <shimmylib.engines.continuation.StopReason.ok>`: at a Hopf point, at the ends of the V range, at
+    the step budget);
     ``BEYOND_VALIDITY``: the engine could not continue it and its last cycle lies beyond the model's
     validity limit (:attr:`~shimmylib.models.wheel_model.WheelModel.load` above 1): it is complete
     as far as the model describes the wheel; ``FAILED``: it stopped early for numerical reasons.

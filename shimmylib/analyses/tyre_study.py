@@ -657,7 +657,9 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     (``stops``: ``k_nl, hopf_V, ok``, ``ok`` = 1 for a branch complete within the model's validity,
     :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.complete`), the first orbit of each branch beyond
     the validity limit (``limit``: ``k_nl, hopf_V, V, amplitude``), the last orbit of each branch
-    (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit), the
+    (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit) and
+    why the engine stopped there (``stop_reasons``, the values of its
+    :class:`~shimmylib.engines.continuation.StopReason`, one per row of ``ends``), the
     Neimark-Sacker points (``ns``: ``k_nl, V``) and the straight run's unstable ranges
     (``unstable``, shape ``(r, 2)``; ``k_nl`` does not change them).
     """
@@ -667,7 +669,7 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     softenings = res["k_nl"] if k_nl is None else [checks.real("k_nl", k) for k in k_nl]
     m, Vg = model(name, res["N"]), speed_grid(res["n_V"])
     cols = {k: [] for k in ("k_nl", "hopf_V", "V", "amplitude", "stable", "valid")}
-    bistable, stops, limit, last, ns = [], [], [], [], []
+    bistable, stops, limit, last, reasons, ns = [], [], [], [], [], []
     unstable = unstable_ranges(m, p, Vg)  # k_nl enters only the cubic terms, not the Jacobian at x = 0
     speeds = [v for iv in unstable for v in iv if math.isfinite(v) and v > Vg[0]]
     for k in softenings:
@@ -680,6 +682,7 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
             stops.append((k, b.hopf_V, float(b.outcome.complete)))
             if b.V.size:
                 last.append((k, b.hopf_V, b.V[-1], b.amplitude[-1], math.nan if b.load is None else b.load[-1]))
+                reasons.append(b.status.value)
             if b.first_invalid is not None:
                 limit.append((k, b.hopf_V, b.V[b.first_invalid], b.amplitude[b.first_invalid]))
             ns += [(k, s.V) for s in b.points("NS")]
@@ -687,7 +690,7 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
     return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
                   "limit": np.array(limit).reshape(-1, 4), "ends": np.array(last).reshape(-1, 5),
-                  "ns": np.array(ns).reshape(-1, 2), "unstable": np.array(unstable, dtype=float).reshape(-1, 2)}
+                  "stop_reasons": np.array(reasons, dtype=str), "ns": np.array(ns).reshape(-1, 2), "unstable": np.array(unstable, dtype=float).reshape(-1, 2)}
 
 
 #: Speed ranges of the LIM maps of the other models: above the string tyre's v_max (Fig. 10's right

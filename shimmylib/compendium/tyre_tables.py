@@ -19,11 +19,12 @@ from ..analyses import tyre_study as ts
 from ..models import brush_tyre as bt
 from ..analyses.quasi import QUASI_THRESHOLD
 from ..analyses.verdict import Verdict
+from ..engines.continuation import StopReason
 from ..models.paper import FIG10_K_NL, TUNING_V_MAX
 
 __all__ = ["names", "ranges_text", "convergence_table", "own_table", "tuning_table", "loss_table",
            "criticality_table", "bistable_table", "rigid_ends_table", "quasi_table", "lim_table", "cost_table",
-           "cost_ratio_text", "resolution_text", "claim_rows", "conclusions_frame", "answer_markdown", "hopf_speeds", "numbers", "TUNING_COLUMNS",
+           "cost_ratio_text", "resolution_text", "claim_rows", "stop_words", "conclusions_frame", "answer_markdown", "hopf_speeds", "numbers", "TUNING_COLUMNS",
            "LIM_COLUMNS"]
 
 #: The columns of the tuning table: absorber, ratios and the three objectives.
@@ -103,15 +104,22 @@ def bistable_table(cycles: Mapping[str, Mapping[str, np.ndarray]], k_nl: Sequenc
     return pd.DataFrame(rows).set_index(["model", "k_nl"])
 
 
+def stop_words(reason: str) -> str:
+    """A :class:`~shimmylib.engines.continuation.StopReason` value in words (``"max_steps"`` -> ``"max steps"``)."""
+    return StopReason(reason).value.replace("_", " ")
+
+
 def rigid_ends_table(c: Mapping[str, np.ndarray]) -> pd.DataFrame:
     """Per branch of the rigid wheel: where its contact force first exceeds the friction limit and
-    where the branch ends, with the amplitudes there (rad) and the force over the limit at the end."""
+    where the branch ends, with the amplitudes there (rad), the force over the limit at the end and
+    why the continuation stopped there."""
     rows = []
-    for k, h, v, a, load in c["ends"]:
+    for (k, h, v, a, load), reason in zip(c["ends"], c["stop_reasons"]):
         cut = c["limit"][(c["limit"][:, 0] == k) & (c["limit"][:, 1] == h)]
         rows.append({"k_nl": k, "friction limit at V": cut[0, 2] if len(cut) else np.nan,
                      "max |psi| there": cut[0, 3] if len(cut) else np.nan,
-                     "branch ends at V": v, "max |psi| at end": a, "force / limit at end": load})
+                     "branch ends at V": v, "max |psi| at end": a, "force / limit at end": load,
+                     "stopped by": stop_words(reason)})
     return pd.DataFrame(rows).set_index("k_nl")
 
 
@@ -176,7 +184,7 @@ def numbers(p, conv, own, tunes, crit, cycles, statics, verdicts, N: int, box: f
     N_conv = list(conv["upwind2"]["N"])
     worst = ts.study_error(conv, N)
     first = float((conv["upwind1"]["error"][-1] / conv["upwind1"]["exact"]).max())
-    rigid_cut = cycles["rigid"]["limit"]
+    rigid_cut, rigid_end = cycles["rigid"]["limit"], cycles["rigid"]["ends"]
     thin = [iv for iv in tunes["paper"]["ranges"][0] if np.isfinite(iv[0]) and iv[0] > tunes["paper"]["v_max"][1]]
     text = {(c["model"], c["conclusion"]): f"{c['verdict'].value}: {c['numbers']}" for c in verdicts}
     out = {
@@ -190,6 +198,8 @@ def numbers(p, conv, own, tunes, crit, cycles, statics, verdicts, N: int, box: f
                            f"({np.degrees(rigid_cut[:, 3].max()):.1f} degrees)",
         "rigid_limit_dV": f"{np.max(np.abs(rigid_cut[:, 2] - rigid_cut[:, 1])):.2g}",
         "rigid_hopf": ", ".join(f"V = {v:.4g}" for v in np.unique(rigid_cut[:, 1])),
+        "rigid_end_load": "-".join(f"{x:,.0f}" for x in sorted({rigid_end[:, 4].min(), rigid_end[:, 4].max()})),
+        "rigid_end_stop": ", ".join(sorted({stop_words(r) for r in cycles["rigid"]["stop_reasons"]})),
         "thin_paper": "the paper's tuning" + "".join(f", less its thin unstable interval {lo:.4g} < V < {hi:.4g}"
                                                     for lo, hi in thin),
         "vmax_paper": f"{tunes['paper']['v_max'][1]:.4f}", "vmax_string": f"{tunes['string']['v_max'][1]:.4f}",
