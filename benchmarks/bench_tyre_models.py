@@ -34,6 +34,7 @@ import time
 import numpy as np
 
 from shimmylib.analyses import abscissa, hopf, integrity
+from shimmylib.analyses import limit_cycles as lc
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.engines.basins.lim import DynIn
 from shimmylib.models.paper import paper_params
@@ -64,8 +65,8 @@ def costs(m: WheelModel) -> dict[str, float]:
             "linear scan": timed(lambda: abscissa.unstable_on_grid(m, P, V_GRID)),
             "eigenvalue scan": timed(eig),
             "mode tracking": timed(lambda: abscissa.mode_peaks(J, V_GRID, abscissa.track_modes(V_GRID, lam))),
-            "cycle branch": timed(lambda: ts.cycle_branch(m, P, hopf_V, (0.3, 40.0), ntst=20, max_steps=40,
-                                                          ds_max=0.5)),
+            "cycle branch": timed(lambda: lc.cycles_from_hopf(P, hopf_V, (0.3, 40.0), "test", model=m, ntst=20,
+                                                              max_steps=40, ds_max=0.5)),
             "criticality (x10)": timed(lambda: [hopf.hopf_point(m, P, hopf_V) for _ in range(10)]),
             "LIM batch": timed(lambda: integrity.local_integrity_measure(P, V_lim, est, model=m))}
 

@@ -2,7 +2,7 @@
 the same calls (issue 21: one interface, every analysis once): stability
 (:func:`~shimmylib.analyses.stability.unstable_speeds`), Hopf criticality
 (:func:`~shimmylib.analyses.hopf.hopf_point`), tuning (:func:`~shimmylib.analyses.tuning.optimise_tuning`),
-cycles (:mod:`shimmylib.analyses.tyre_study`) and the LIM (:mod:`shimmylib.analyses.integrity`).
+cycles (:mod:`shimmylib.analyses.limit_cycles`) and the LIM (:mod:`shimmylib.analyses.integrity`).
 
 The SymPy model is a caster with the NLTVA on its yaw axis (``my wheel`` below): the tyre adds the
 speed-dependent negative damping ``-e V exp(-V / sigma0)`` and a Rayleigh damping
@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from shimmylib.analyses import hopf, integrity, tuning
-from shimmylib.analyses import tyre_study as ts
+from shimmylib.analyses import limit_cycles as lc, tyre_study as ts
 from shimmylib.analyses.stability import StabilityMethod, UnstableSet, unstable_speeds
 from shimmylib.engines.intervals import IntervalSet
 from shimmylib.engines.basins.lim import DynIn
@@ -111,7 +111,7 @@ def ranges():
 
 @pytest.fixture(scope="module")
 def branch(ranges):
-    return ts.cycle_branch(MY_WHEEL, P, ranges[-1][1], (3.0, 8.0), ntst=16, max_steps=60)
+    return lc.cycles_from_hopf(P, ranges[-1][1], (3.0, 8.0), "test", model=MY_WHEEL, ntst=16, max_steps=60)
 
 
 # --------------------------------------------------------------------------- (a) the model written here
@@ -148,10 +148,10 @@ def test_the_cycle_branch_turns_at_a_fold_that_simulation_sees(ranges, branch):
     """Born unstable (l1 > 0), the cycles turn stable at a located fold; the bistable band ends there.
     Simulation: inside the band a start on the stable cycle stays on it with the branch's amplitude,
     beyond the fold it decays to the straight run."""
-    assert branch.status is ts.CycleStatus.OK and len(branch.folds) == 1
-    fold = branch.folds[0]
+    assert branch.outcome is lc.CycleStatus.COMPLETE and len(branch.points("LPC")) == 1
+    fold = branch.points("LPC")[0].V
     assert not branch.stable[1] and branch.stable[-1] and fold > ranges[0][1]
-    assert list(ts.bistable_ranges(ranges, [branch])) == [pytest.approx((ranges[0][1], fold), rel=1e-9)]
+    assert list(lc.unsafe_ranges(P, [branch], ranges)) == [pytest.approx((ranges[0][1], fold), rel=1e-9)]
     on = branch.stable & (branch.V > 4.3) & (branch.V < 4.7)
     V, amplitude = float(branch.V[on][0]), float(branch.amplitude[on][0])
     assert settle(P, V, [amplitude, 0.0, 0.0, 0.0], 300.0) == pytest.approx(amplitude, rel=2e-3)
@@ -204,8 +204,9 @@ def test_string_tyre_criticality_cycles_and_lim(string_ranges):
     ev = np.linalg.eigvals(STRING.system.jac(np.zeros(STRING.n), STRING.par(P, V_h)))
     assert c.omega == pytest.approx(ev[np.argmax(ev.real)].imag.__abs__(), rel=1e-8)
     assert c.residual < 1e-8
-    b = ts.cycle_branch(STRING, P, V_h, (V_h - 1.5, V_h + 0.5), ntst=10, max_steps=30)
-    assert (c.l1 > 0) == (not b.stable[1]) and len(b.folds) == 1 and b.folds[0] < V_h
-    assert list(ts.bistable_ranges(string_ranges, [b])) == [pytest.approx((b.folds[0], V_h), rel=1e-9)]
+    b = lc.cycles_from_hopf(P, V_h, (V_h - 1.5, V_h + 0.5), "test", model=STRING, ntst=10, max_steps=30)
+    (fold,) = [s.V for s in b.points("LPC")]
+    assert (c.l1 > 0) == (not b.stable[1]) and fold < V_h
+    assert list(lc.unsafe_ranges(P, [b], string_ranges)) == [pytest.approx((fold, V_h), rel=1e-9)]
     res = integrity.local_integrity_measure(P, 5.0, DynIn(n_runs=4, t_final=50.0), model=STRING)
     assert 0 < res.radius < integrity.box_radius(STRING) and res.lower_bound <= res.radius

@@ -2,68 +2,17 @@
 implementations and formulations (its linear questions: tests/test_stability_models.py,
 tests/test_hopf_point.py and tests/test_tuning.py)."""
 
-import dataclasses
 import math
-import warnings
 
 import numpy as np
 import pytest
 
-from shimmylib.analyses import hopf, tyre_study as ts
-from shimmylib.analyses.stability import unstable_speeds
+from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
-from shimmylib.engines.continuation import ConvergenceWarning
-from shimmylib.engines.intervals import IntervalSet
 from shimmylib.models import wheels
 from shimmylib.models.paper import paper_params
 
 P = paper_params()
-V_GRID = ts.speed_grid(300)
-
-
-def test_cycle_branch_starts_at_the_hopf_frequency_and_is_bistable_above_v_max():
-    m = wheels.paper_model()
-    q = P.replace(k_nl=0.0)
-    c = hopf.hopf_point(m, q, 5.483275764871)
-    br = ts.cycle_branch(m, q, c.V, (0.3, 20.0), ntst=20, max_steps=120, ds_max=0.5)
-    assert br.status is ts.CycleStatus.OK
-    assert br.period[0] == pytest.approx(2 * math.pi / c.omega, rel=1e-3)
-    assert br.amplitude[0] < 1e-2
-    unsafe = ts.bistable_ranges(unstable_speeds(m, q, V_GRID).intervals, [br])
-    assert c.l1 > 0  # subcritical: the large stable cycles outlive the straight run's loss of stability
-    assert [lo for lo, _ in unsafe if lo > 1.0][0] == pytest.approx(c.V, rel=1e-9)
-    assert unsafe[-1][1] == pytest.approx(br.folds[0], rel=1e-3)  # up to the fold of cycles (13.29)
-
-
-def test_bistable_ranges_cut_the_unstable_speeds_out_of_the_stable_cycles():
-    V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    br = ts.Cycles(1.0, V, V, V, np.array([True, True, False, True, True, True]), (), (), "BOUNDS", ts.CycleStatus.OK)
-    assert ts.bistable_ranges(IntervalSet([(0.5, 1.5), (4.5, 4.8)]), [br]) == IntervalSet([(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)])
-    # orbits beyond the model's validity limit (load > 1) do not count, stable or not
-    cut = dataclasses.replace(br, load=np.array([0.1, 0.2, 0.3, 0.5, 0.9, 2.0]))
-    assert ts.bistable_ranges(IntervalSet([(0.5, 1.5), (4.5, 4.8)]), [cut]) == IntervalSet([(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)])
-    assert cut.first_invalid == 5 and br.first_invalid is None
-
-
-def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
-    m = wheels.rigid_model()
-    q = P.replace(k_a=1.1109, c_a=0.035827, k_nl=-0.1)  # the chapter's best v_min tuning, softened
-    (hopf_V, _), = unstable_speeds(m, q, V_GRID).intervals
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the engine's warning is for branches that failed, not this one
-        br = ts.cycle_branch(m, q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60, ds_max=0.5)
-    assert br.stop == "MESH_FAILURE" and br.status is ts.CycleStatus.INVALID
-    assert br.load[0] < 1e-2 and br.load[-1] > 10  # the wheel would slide long before the mesh fails
-    i = br.first_invalid
-    assert br.valid[:i].all() and 0.02 < br.amplitude[i] < 0.1
-    # subcritical (k_nl below k_nl* = -0.057): the branch turns back to lower speeds, unstable
-    assert not br.stable[1:].any() and br.V[-1] < hopf_V
-    assert ts.bistable_ranges(unstable_speeds(m, q, V_GRID).intervals, [br]) == IntervalSet()
-    # the same branch without the friction limit is a numerical failure, and says so
-    with pytest.warns(ConvergenceWarning, match="MESH_FAILURE"):
-        bare = ts.cycle_branch(dataclasses.replace(m, load=None), q, hopf_V, (0.1, 10.0), ntst=16, max_steps=60,
-                               ds_max=0.5)
-    assert bare.status is ts.CycleStatus.FAILED and bare.load is None and bare.valid.all()
 
 
 def test_conclusion_rules_on_synthetic_results():
@@ -71,7 +20,8 @@ def test_conclusion_rules_on_synthetic_results():
     tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
     cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
                  "k_nl": np.array([0.0, 0.0, -0.1, -0.1]), "amplitude": np.array([0.1, 0.8, 0.1, 0.3]),
-                 "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2))}}
+                 "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2)),
+                 "unstable": np.array([[1.0, 5.0]])}}
     lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.array([[0.1, 0.2], [0.3, 0.4]]),
                   "stable": np.ones((2, 2), bool)}}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])
@@ -114,7 +64,8 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
     tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
     cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
                  "k_nl": np.array([0.0, -0.1]), "amplitude": np.array([0.8, 0.3]),
-                 "stable": np.array([True, True]), "ns": np.zeros((0, 2))}}
+                 "stable": np.array([True, True]), "ns": np.zeros((0, 2)),
+                 "unstable": np.array([[1.0, 5.0]])}}
     k = np.array([0.05, 0.0, -0.05, -0.1])
     L = {"k_nl": k, "radius": np.array([[0.1, 0.1], [0.1, 0.2], [0.3, 0.4], [0.05, 0.06]]),
          "stable": np.ones((4, 2), bool), "n_undecided": np.zeros((4, 2)), "runs": np.array(10)}
@@ -159,7 +110,8 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
 def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown():
     own = {"x": [(0.448, math.inf)]}
     cyc = {"x": {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]), "k_nl": np.zeros(1),
-                 "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2))}}
+                 "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2)),
+                 "unstable": np.array([[4.75, np.inf]])}}
     lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.ones((2, 1)), "stable": np.ones((2, 1), bool)}}
     tunes = {"x": {"v_max": np.array([math.inf, math.inf]), "v_min": np.array([0.5, 4.75])}}
     quasi = {"x": (Verdict.NOT_APPLICABLE, "no Neimark-Sacker point on the branches computed at k_nl = 0")}
@@ -216,25 +168,6 @@ def test_the_paper_wheels_lim_is_one_number_through_chapter_6s_call_and_chapter_
     np.testing.assert_array_equal(ts.lim_study("paper", P, "test", workers=1)["radius"], chapter_6)
 
 
-@pytest.mark.parametrize("k_nl", [0.0, -0.05])
-def test_bistable_ranges_of_the_paper_wheel_are_chapter_4s(k_nl):
-    """The study's cycle branches of the paper's wheel, reduced by bistable_ranges, give chapter 4's
-    unsafe ranges (limit_cycles.cycles_from_hopf and unsafe_ranges at the same mesh and steps):
-    both end each stable stretch at its located fold or torus point (0.6794 and 5.7213, not the
-    nearest branch point), to the Newton tolerance of the located points."""
-    from shimmylib.analyses import limit_cycles as lc
-    m, q, bounds = wheels.paper_model(), P.replace(k_nl=k_nl), (0.3, 20.0)
-    U = unstable_speeds(m, q, V_GRID).intervals
-    branches = [ts.cycle_branch(m, q, v, bounds, ntst=30, max_steps=300, ds_max=0.4)
-                for iv in U for v in iv if bounds[0] < v < bounds[1]]
-    ours = ts.bistable_ranges(U, branches)
-    ref = lc.unsafe_ranges(q, [lc.cycles_from_hopf(q, h, bounds, "test") for h in hopf.hopf_points(q)
-                               if bounds[0] < h.V < bounds[1]])
-    assert len(ours) == len(ref) == (3 if k_nl == 0.0 else 1)
-    np.testing.assert_allclose(ours, ref, rtol=1e-7)
-    assert ours[0][0] == pytest.approx(0.67945 if k_nl == 0.0 else 5.72126, rel=1e-5)
-
-
 def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
     # the counts come from the verdicts, not from the cells' words (which here say otherwise)
     verdicts = [{"model": "a", "conclusion": ts.CONCLUSIONS[0], "verdict": Verdict.HOLDS, "cell": "x"},
@@ -247,19 +180,6 @@ def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
         f"**A wheel**: 2 of 4 conclusions hold; does not hold: *{ts.LIM_HALVES[1]}*; "
         f"not applicable: *{ts.CONCLUSIONS[3]}*.",
         f"**b**: 0 of 1 conclusions hold; undecided: *{ts.CONCLUSIONS[0]}*."]
-
-
-def test_bistable_ranges_end_at_the_located_folds_and_torus_points():
-    """A stable stretch extends to the located special points beside it (the fold between points 1
-    and 2 at V = 2.4, the torus point between 4 and 5 at 5.7), not to its last stable point."""
-    V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    stable = np.array([False, True, False, True, True, False])
-    br = ts.Cycles(1.0, V, V, V, stable, (2.4,), (5.7,), "BOUNDS", ts.CycleStatus.OK, ends=((1, 2.4), (4, 5.7)))
-    assert ts.bistable_ranges(IntervalSet(), [br]) == IntervalSet([(2.0, 2.4), (4.0, 5.7)])
-    assert ts.bistable_ranges(IntervalSet([(5.0, 5.5)]), [br]) == IntervalSet([(2.0, 2.4), (4.0, 5.0), (5.5, 5.7)])
-    # a lone stable point with no located end has no length
-    lone = dataclasses.replace(br, ends=())
-    assert ts.bistable_ranges(IntervalSet(), [lone]) == IntervalSet([(4.0, 5.0)])
 
 
 def test_undecided_runs_still_decaying_are_not_escapes_under_chapter_6s_rule():
