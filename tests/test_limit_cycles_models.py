@@ -14,7 +14,9 @@ import pytest
 
 from shimmylib.analyses import continuation_study as study
 from shimmylib.analyses import hopf, limit_cycles as lc, stability, tyre_study as ts
+from shimmylib.analyses.stability import unstable_speeds
 from shimmylib.engines.continuation import ConvergenceWarning, PointKind, StopReason
+from shimmylib.engines.intervals import IntervalSet
 from shimmylib.models import wheels
 from shimmylib.models.paper import paper_params
 
@@ -36,10 +38,11 @@ def synthetic(V, stable, ends=(), load=None):
 def test_unsafe_ranges_cut_the_unstable_speeds_out_of_the_stable_cycles_within_the_validity_limit():
     V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     br = synthetic(V, [True, True, False, True, True, True])
-    assert lc.unsafe_ranges(P, [br], [(0.5, 1.5), (4.5, 4.8)]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)]
+    U = IntervalSet([(0.5, 1.5), (4.5, 4.8)])
+    assert lc.unsafe_ranges(P, [br], U) == IntervalSet([(1.5, 2.0), (4.0, 4.5), (4.8, 6.0)])
     # cycles beyond the model's validity limit (load > 1) do not count, stable or not
     cut = dataclasses.replace(br, load=np.array([0.1, 0.2, 0.3, 0.5, 0.9, 2.0]))
-    assert lc.unsafe_ranges(P, [cut], [(0.5, 1.5), (4.5, 4.8)]) == [(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)]
+    assert lc.unsafe_ranges(P, [cut], U) == IntervalSet([(1.5, 2.0), (4.0, 4.5), (4.8, 5.0)])
     assert cut.first_invalid == 5 and br.first_invalid is None and br.valid.all()
 
 
@@ -49,19 +52,19 @@ def test_unsafe_ranges_end_at_the_located_folds_and_torus_points():
     V = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     stable = [False, True, False, True, True, False]
     br = synthetic(V, stable, [("LPC", 1, 2.4), ("NS", 4, 5.7)])
-    assert lc.unsafe_ranges(P, [br], []) == [(2.0, 2.4), (4.0, 5.7)]
-    assert lc.unsafe_ranges(P, [br], [(5.0, 5.5)]) == [(2.0, 2.4), (4.0, 5.0), (5.5, 5.7)]
+    assert lc.unsafe_ranges(P, [br], IntervalSet()) == IntervalSet([(2.0, 2.4), (4.0, 5.7)])
+    assert lc.unsafe_ranges(P, [br], IntervalSet([(5.0, 5.5)])) == IntervalSet([(2.0, 2.4), (4.0, 5.0), (5.5, 5.7)])
     # a lone stable point with no special point beside it has no length
-    assert lc.unsafe_ranges(P, [synthetic(V, stable)], []) == [(4.0, 5.0)]
+    assert lc.unsafe_ranges(P, [synthetic(V, stable)], IntervalSet()) == IntervalSet([(4.0, 5.0)])
 
 
 def test_a_branch_from_a_hopf_speed_of_the_paper_model_is_the_branch_from_its_hopf_point():
-    """The speed alone (an end of the eigenvalue scan's unstable ranges) and the model passed
+    """The speed alone (an end of the model's unstable speeds, stability.unstable_speeds) and the model passed
     explicitly give the branch of the exact Hopf point: the normal form is the engine's on the
     model's System, so the first cycle, the folds and the arrival agree."""
     q = P.replace(k_nl=0.0)
     hp = hopf.hopf_points(q)[1]
-    V_h = [v for iv in ts.unstable_ranges(wheels.paper_model(), q, V_GRID) for v in iv][1]
+    V_h = unstable_speeds(wheels.paper_model(), q, V_GRID).intervals.ends[1]
     assert V_h == pytest.approx(hp.V, rel=1e-9)
     ref = lc.cycles_from_hopf(q, hp, (0.3, 20.0), "test")
     ours = lc.cycles_from_hopf(q, V_h, (0.3, 20.0), "test", model=wheels.paper_model(),
@@ -96,7 +99,8 @@ def test_a_speed_that_is_no_hopf_point_is_refused_naming_it():
 def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
     m = wheels.rigid_model()
     q = P.replace(k_a=1.1109, c_a=0.035827, k_nl=-0.1)  # the chapter's best v_min tuning, softened
-    (hopf_V, _), = ts.unstable_ranges(m, q, V_GRID)
+    U = unstable_speeds(m, q, V_GRID).intervals
+    (hopf_V, _), = U
     settings = dict(ntst=16, max_steps=60, ds_max=0.5)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the engine's warning is for branches that failed, not this one
@@ -109,7 +113,7 @@ def test_rigid_cycle_branch_ends_beyond_the_friction_limit():
     assert br.valid[:i].all() and 0.02 < br.amplitude[i] < 0.1
     # subcritical (k_nl below k_nl* = -0.057): the branch turns back to lower speeds, unstable
     assert not br.stable[1:].any() and br.V[-1] < hopf_V
-    assert lc.unsafe_ranges(q, [br], ts.unstable_ranges(m, q, V_GRID)) == []
+    assert lc.unsafe_ranges(q, [br], U) == IntervalSet()
     # the same branch without the friction limit is a numerical failure, and says so
     with pytest.warns(ConvergenceWarning, match="MESH_FAILURE"):
         bare = lc.cycles_from_hopf(q, hopf_V, (0.1, 10.0), "test", model=dataclasses.replace(m, load=None), **settings)
@@ -120,7 +124,7 @@ def test_the_paper_wheels_bistable_ranges_are_the_same_in_chapters_4_and_8():
     """Chapter 4's call (continuation_study.unsafe_sweep: the branch from the lowest of
     hopf.hopf_points, the exact Hurwitz intervals, chapter 4's V range) and chapter 8's
     (tyre_study.cycle_study of the paper model at the paper's tuning: the Hopf speeds of its
-    eigenvalue scan, every connected branch, its own window) at the same quality give the same
+    stability.unstable_speeds, every connected branch, its own window) at the same quality give the same
     ranges, each stretch ending at its located fold (0.6794, not the nearest branch point) or at a
     Hopf point; the thin unstable interval splits the right one."""
     p = ts.nonlinear_tunings(P, {})["paper"]
@@ -131,4 +135,4 @@ def test_the_paper_wheels_bistable_ranges_are_the_same_in_chapters_4_and_8():
     V_H = [h.V for h in hopf.hopf_points(p)]
     assert ch4[0][0] == pytest.approx(0.67945, rel=1e-4) and ch4[0][1] == pytest.approx(V_H[0], rel=1e-9)
     assert [ch4[1][0], ch4[1][1], ch4[2][0]] == pytest.approx(V_H[1:], rel=1e-9)
-    np.testing.assert_allclose(ch8["unstable"], [tuple(iv) for iv in stability.unstable_intervals(p)], rtol=1e-9)
+    np.testing.assert_allclose(ch8["unstable"], np.array(stability.unstable_intervals(p)), rtol=1e-9)

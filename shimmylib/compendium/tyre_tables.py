@@ -246,7 +246,7 @@ def resolution_text(quality: str = "book") -> str:
     res, Q, P = ts.PRESETS[quality], integrity.QUALITY[quality], integrity.QUALITY["paper"]
     cyc = lc.preset(quality)
     return (f"linear scans on {res['n_V']} speeds (ends solved by Brent's method); cycle branches by collocation on "
-            f"{cyc['ntst']} mesh intervals of {cyc['ncol']} points (chapter 4's); LIM maps with the DynIn-compatible estimator, {Q.n_runs} runs "
+            f"{cyc.ntst} mesh intervals of {cyc.ncol} points (chapter 4's); LIM maps with the DynIn-compatible estimator, {Q.n_runs} runs "
             f"per cell, final time {Q.t_final:g}, slow transients returning, the string tyre's and the "
             f"rigid wheel's on {res['lim_V']} × {res['lim_k_nl']} cells (the paper's wheel on chapter 6's "
             f"{Q.n_V} × {Q.n_k_nl} per panel; {P.n_V} × {P.n_k_nl} at paper quality)")
