@@ -1,23 +1,21 @@
-"""Chapter 8: the paper's questions asked of every wheel model, and the cycles and LIM by System.
+"""Chapter 8: the paper's questions asked of every wheel model, through the one analysis of each.
 
 Every function takes a :class:`~shimmylib.models.wheel_model.WheelModel` -- a
 :class:`~shimmylib.engines.system.System` whose straight run is the equilibrium ``x = 0``, with a map
 from the wheel's :class:`Params` and the towing speed ``V`` to its parameter vector (the built-in
-models are in :mod:`shimmylib.models.wheels`) -- and uses the engines only (continuation, basins),
-so the paper's tyre (:mod:`shimmylib.models.towed_wheel`), the semi-discretised finite-contact tyre
+models are in :mod:`shimmylib.models.wheels`), so the paper's tyre
+(:mod:`shimmylib.models.towed_wheel`), the semi-discretised finite-contact tyre
 (:mod:`shimmylib.models.brush_tyre`) and the rigid wheel (:mod:`shimmylib.models.rigid_wheel`) go
-through the same code. The linear questions are asked of every model once, elsewhere: the unstable
+through the same code. Every question is asked of every model once, elsewhere: the unstable
 speeds by :func:`shimmylib.analyses.stability.unstable_speeds` (exact Hurwitz boundaries for the
 paper wheel, the eigenvalue abscissa for the others), the absorber tuning by
-:func:`shimmylib.analyses.tuning.optimise_tuning` and the criticality of the Hopf points by
+:func:`shimmylib.analyses.tuning.optimise_tuning`, the criticality of the Hopf points by
 :func:`shimmylib.analyses.hopf.hopf_point` (``l1`` affine in ``k_nl``, so the softening that makes
-a point supercritical is exact).
+a point supercritical is exact), the cycle branches by :mod:`shimmylib.analyses.limit_cycles`
+(chapter 4's) and the LIM and static equilibria by :mod:`shimmylib.analyses.integrity` (chapter 6's).
 
-* Basins: the LIM and the static equilibria of any model are :mod:`shimmylib.analyses.integrity`'s
-  (chapter 6's); :func:`lim_study` maps each model with it (the paper's wheel on chapter 6's grid, read
-  from its cache) and :func:`static_study` follows the static equilibria against the softening. The
-  paper's wheel's bistable ranges follow chapter 4's rule
-  (:func:`shimmylib.analyses.limit_cycles.stable_spans`), so the chapters give it the same numbers.
+* Basins: :func:`lim_study` maps each model's LIM (the paper's wheel on chapter 6's grid, read
+  from its cache) and :func:`static_study` follows the static equilibria against the softening.
 * Chapter 8's drivers: :data:`SETUPS` (what the chapter asks of each model) and the cached studies
   :func:`convergence_study`, :func:`tuning_studies`, :func:`criticality_studies`,
   :func:`cycle_studies`, :func:`quasi_studies`, :func:`lim_studies` (each result with the wall time
