@@ -23,6 +23,7 @@ import sympy as sp
 from shimmylib.engines.continuation import (Collocation, FoldCurveProblem, NSCurveProblem, PDCurveProblem,
                                             PeriodicOrbitProblem, PointKind, Settings, StopReason,
                                             TorusCurveProblem, continuation, continue_orbits, start_from_samples)
+from shimmylib.engines.continuation.corrector import TIGHT_TOL, TOL
 from shimmylib.engines.system import from_sympy
 
 u, v, y1, y2, a, b = sp.symbols("u v y1 y2 a b")
@@ -70,12 +71,15 @@ def _check_parabola(locus):
     return b_
 
 
-def test_period_doubling_curve_is_the_parabola_of_the_closed_form():
+@pytest.mark.parametrize("tol, off", [(TOL, 20 * TOL), (TIGHT_TOL, 1e-8)])
+def test_period_doubling_curve_is_the_parabola_of_the_closed_form(tol, off):
     """From the PD point of the branch in a (a = 1, b = 0), the PD curve in (a, b) is a = 1 - b^2 with
-    T = 2 pi / (1 + b), to 1e-9, both ways; one multiplier is -1 along it."""
+    T = 2 pi / (1 + b), to 1e-9, both ways; one multiplier is -1 along it, to ``off``: the
+    multipliers are read off the last Newton matrix, one update (below the tolerance ``tol``)
+    before the point, and move with it (up to about 5 times the tolerance here)."""
     system = _pd_system()
     problem, pd = _branch(system, PointKind.PD)
-    settings = Settings(ds=0.05, ds_max=0.1, bounds=(-0.3, 0.4), max_steps=60)
+    settings = Settings(ds=0.05, ds_max=0.1, bounds=(-0.3, 0.4), max_steps=60, tol=tol)
     reached = []
     for sign in (1, -1):
         curve, z0, t0 = PDCurveProblem.from_point(problem, pd, "b")
@@ -83,7 +87,7 @@ def test_period_doubling_curve_is_the_parabola_of_the_closed_form():
         assert locus.status is StopReason.BOUNDS
         b_ = _check_parabola(locus)
         reached.append(b_[-1])
-        assert all(np.min(np.abs(o["multipliers"] + 1)) < 1e-8 for o in locus.observations)
+        assert all(np.min(np.abs(o["multipliers"] + 1)) < off for o in locus.observations)
         assert locus.special == []  # no turn in b, no spurious branch point
     assert reached[0] > 0.4 and reached[1] < -0.3
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from shimmylib.engines.continuation.corrector import TIGHT_TOL, TOL
 from shimmylib.engines.continuation import (Collocation, ConvergenceWarning, EquilibriumProblem, Field, FoldCurve,
                                             FoldCurveProblem, HopfCurve, PeriodicOrbitProblem, PointKind, Settings,
                                             StopReason, VectorField, continuation, continue_orbits, correct, correct_at,
@@ -57,13 +58,18 @@ def circle(r: float, K: int = 64):
     return tau, r * np.stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau)])
 
 
-@pytest.fixture(scope="module")
-def nf_branch():
+def nf_cycles(tol: float = TOL):
+    """The normal form's branch of cycles from its Hopf point, Newton tolerance ``tol``."""
     coll = Collocation(normal_form(), [0.0], ["mu"], ntst=20, ncol=4)
     problem = PeriodicOrbitProblem(coll)
     tau, x = circle(0.05)
     u0, d = start_from_samples(problem, tau, x, 2 * np.pi, np.array([0.0]), np.zeros(2))
-    return continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5))), coll
+    return continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5), tol=tol)), coll
+
+
+@pytest.fixture(scope="module")
+def nf_branch():
+    return nf_cycles()
 
 
 def test_branch_from_hopf_point_follows_the_exact_cycles(nf_branch):
@@ -85,12 +91,17 @@ def test_fold_of_cycles_at_minus_one_quarter(nf_branch):
     assert folds[0].observation["amplitude"] ** 2 == pytest.approx(0.5, abs=1e-8)
 
 
-def test_floquet_multipliers_and_stability_match_the_radial_equation(nf_branch):
-    branch, _ = nf_branch
+@pytest.mark.parametrize("tol, rel", [(TIGHT_TOL, 1e-8), (TOL, 100 * TOL)])
+def test_floquet_multipliers_and_stability_match_the_radial_equation(tol, rel):
+    """The multipliers are read off the last Newton matrix, one update (below ``tol``, relative)
+    before the point: at the tight tolerance they carry the discretisation error alone, at the
+    default one also that update times their sensitivity (the exponent ``T lambda`` is about 6
+    times ``lambda``, which moves with the orbit's radius: a factor below 100)."""
+    branch, _ = nf_cycles(tol)
     for obs in branch.observations[::3]:
         m = nontrivial(obs["multipliers"])
         exact = exact_multiplier(obs["amplitude"])
-        assert m[0].real == pytest.approx(exact, rel=1e-8)
+        assert m[0].real == pytest.approx(exact, rel=rel)
         assert obs["stable"] == (exact < 1)
     assert {o["stable"] for o in branch.observations} == {True, False}
 

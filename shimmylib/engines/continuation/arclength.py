@@ -40,7 +40,7 @@ import numpy as np
 from tqdm import tqdm
 
 from . import events as _events
-from .corrector import SolveFailure, correct, correct_with_factors, tangent
+from .corrector import TIGHT_TOL, TOL, SolveFailure, correct, correct_with_factors, tangent
 from .events import UserEvent
 from .problem import (AdaptsMesh, ContinuationProblem, Discretised, LimitsStep, StopsBranch, check_problem, implements,
                       names_of)
@@ -96,7 +96,16 @@ class Settings:
     max_steps : int
         Number of continuation steps before the branch ends with :attr:`StopReason.MAX_STEPS`.
     tol : float
-        Newton tolerance on the update (relative to ``1 + |u|_inf``) and on the residual.
+        Newton tolerance on the update (relative to ``1 + |u|_inf``) of an ordinary step
+        (:data:`.corrector.TOL`, as AUTO-07p's EPSU: the point then solves the system to about
+        its square; its tangent and the values read off its Newton matrix are accurate to about it).
+        The step control counts iterations as a corrector to ``TIGHT_TOL`` would have taken them, so
+        the steps do not depend on it.
+    locate_tol : float
+        The same for the trial points that locate a special point (:data:`.corrector.TIGHT_TOL`):
+        a test function read off the Newton matrix (Floquet multipliers) is then accurate to it, so
+        that a Neimark-Sacker or period-doubling point is placed to it (a fold, an extremum of the
+        parameter, is insensitive to it). The tighter of the two is used.
     max_iter : int
         Newton iterations per corrector; more means a failed step.
     bounds : (float, float)
@@ -117,7 +126,8 @@ class Settings:
     ds_min: float = 1e-7
     ds_max: float = 0.2
     max_steps: int = 400
-    tol: float = 1e-10
+    tol: float = TOL
+    locate_tol: float = TIGHT_TOL
     max_iter: int = 8
     bounds: tuple[float, float] = (-np.inf, np.inf)
     min_cos: float = 0.9
@@ -126,7 +136,7 @@ class Settings:
     events: tuple[UserEvent, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("ds", "ds_min", "ds_max", "tol", "min_cos"):
+        for name in ("ds", "ds_min", "ds_max", "tol", "locate_tol", "min_cos"):
             value = getattr(self, name)
             if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value):
                 raise TypeError(f"{name} must be a finite real number, got {value!r}")
@@ -142,8 +152,9 @@ class Settings:
             raise ValueError(f"ds_min ({self.ds_min}) must not exceed ds_max ({self.ds_max})")
         if not self.ds_min <= self.ds <= self.ds_max:
             raise ValueError(f"ds must lie in [ds_min, ds_max] = [{self.ds_min}, {self.ds_max}], got {self.ds}")
-        if not self.tol > 0:
-            raise ValueError(f"tol must be positive, got {self.tol}")
+        for name in ("tol", "locate_tol"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not -1 < self.min_cos <= 1:
             raise ValueError(f"min_cos must lie in (-1, 1], got {self.min_cos}")
         lo, hi = self.bounds
@@ -257,7 +268,7 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
     try:
         for step in range(1, settings.max_steps + 1):
             while True:
-                u_new, iters, why, lu = correct_with_factors(problem, u + ds * t, t, settings)
+                u_new, iters, why, lu, update = correct_with_factors(problem, u + ds * t, t, settings)
                 if u_new is not None:
                     try:
                         t_new, lu = tangent(problem, u_new, t, lu)
@@ -293,12 +304,21 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
             stop = problem.stop(u, obs) if implements(problem, StopsBranch) else None
             if stop is not None:
                 return _end(branch, *stop)
-            ds = min(settings.ds_max, ds * (1.5 if iters <= 3 else 1.0 if iters <= 5 else 0.6))
+            effort = _effort(iters, update)
+            ds = min(settings.ds_max, ds * (1.5 if effort <= 3 else 1.0 if effort <= 5 else 0.6))
             if implements(problem, LimitsStep):
                 ds = max(settings.ds_min, min(ds, problem.max_step(obs, t)))
         return _end(branch, StopReason.MAX_STEPS, f"max_steps ({settings.max_steps}) reached")
     finally:
         bar.close()
+
+
+def _effort(iterations: int, update: float) -> int:
+    """The iterations a corrector to :data:`.corrector.TIGHT_TOL` would have taken, which the step
+    control counts (so that the steps do not depend on :attr:`Settings.tol`): one more than
+    ``iterations`` where the last ``update`` (relative) was above it, one more Newton iteration
+    taking such an update below it (quadratic convergence)."""
+    return iterations + (update > TIGHT_TOL)
 
 
 def _stop_event(found: list, settings: Settings):

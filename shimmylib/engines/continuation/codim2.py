@@ -41,7 +41,7 @@ import numpy as np
 
 from . import floquet
 from .arclength import Settings, StopReason
-from .corrector import SolveFailure, correct
+from .corrector import TIGHT_TOL, SolveFailure, correct
 from .collocation import Collocation
 from .events import PointKind, SpecialPoint
 from .field import parameter_position, second_derivatives, state_position
@@ -302,11 +302,14 @@ class NSCurveProblem:
     fixes both parameters and corrects the orbit. The continuation parameter is ``nu``
     (:attr:`parameter`). ``scale`` gives the
     typical size of a unit step in each parameter (the arclength uses
-    ``(d mu / scale_0)^2 + (d nu / scale_1)^2``). :meth:`from_point` starts it at an ``NS`` point.
+    ``(d mu / scale_0)^2 + (d nu / scale_1)^2``). ``settings``: the Newton settings of the orbit's
+    corrections (tight by default: its multipliers, read off the last Newton matrix, are differenced
+    for the Jacobian). :meth:`from_point` starts it at an ``NS`` point.
     """
 
     def __init__(self, coll: Collocation, z: np.ndarray, nu: str, component: str | None = None,
-                 scale: tuple[float, float] = (1.0, 1.0), settings: Settings = Settings(max_iter=12)):
+                 scale: tuple[float, float] = (1.0, 1.0),
+                 settings: Settings = Settings(max_iter=12, tol=TIGHT_TOL)):
         if len(coll.free) != 1:
             raise ValueError("the NS curve needs a Collocation with one free parameter")
         self._nu = parameter_position(coll.field, nu, "nu")

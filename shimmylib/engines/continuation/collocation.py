@@ -448,10 +448,11 @@ class Collocation:
             copies[:, :, i:i + n, i:i + n] = J
         return CondensedLU.from_jacobian(copies, T, self._Dh, self.L, C, B)
 
-    def condensed(self, u: Array, rtol: float = 1e-9) -> "CondensedLU":
+    def condensed(self, u: Array, rtol: float = 1e-6) -> "CondensedLU":
         """The condensation at ``u``, for its local maps: the last :meth:`factor` if it was made at
         these parameters and mesh and at ``u`` to within ``rtol`` (relative to ``1 + |u|_inf``: the
-        last Newton step of a converged corrector), otherwise a fresh one."""
+        last Newton matrix of a corrector that converged to ``u``, one update below its tolerance
+        away, :data:`.corrector.TOL` by default), otherwise a fresh one."""
         u = np.asarray(u, dtype=float)
         if self._last_factor is not None:
             u_last, par, lu = self._last_factor

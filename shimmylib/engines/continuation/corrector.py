@@ -20,14 +20,25 @@ import scipy.sparse.linalg as spla
 
 from .problem import FactorsJacobian, implements
 
-__all__ = ["NewtonSettings", "SolveFailure", "bordered_factors", "correct", "correct_with_factors",
+__all__ = ["NewtonSettings", "SolveFailure", "TIGHT_TOL", "TOL", "bordered_factors", "correct", "correct_with_factors",
            "permutation_parity", "tangent"]
+
+#: Newton tolerance on the update of an ordinary continuation step (relative to ``1 + |u|_inf``), as
+#: AUTO-07p's EPSU and EPSL. Newton's method converges quadratically with an exact Jacobian, so the
+#: point the last update reaches solves the system to about the square of this; what is read off the
+#: last Newton matrix (the tangent, Floquet multipliers, a branch point's determinant) is that of
+#: the iterate one update before, accurate to about this.
+TOL = 1e-7
+#: The tolerance where those matrix-derived values must be accurate beyond :data:`TOL`: the trial
+#: points that locate a special point (:attr:`.arclength.Settings.locate_tol`), and inner solves whose
+#: results are differentiated by finite differences.
+TIGHT_TOL = 1e-10
 
 
 class NewtonSettings(Protocol):
     """What the corrector reads of its settings (:class:`.arclength.Settings` has both)."""
 
-    #: Newton tolerance on the update (relative to ``1 + |u|_inf``) and on the residual.
+    #: Newton tolerance on the update (relative to ``1 + |u|_inf``).
     tol: float
     #: Newton iterations before the corrector gives up.
     max_iter: int
@@ -108,15 +119,19 @@ def correct(problem, u_pred: np.ndarray, direction: np.ndarray, settings: Newton
             ) -> tuple[np.ndarray | None, int, str]:
     """Newton's method on ``G(u) = 0, <direction, u - u_pred>_w = 0``.
 
-    Returns ``(u, iterations, "")`` on convergence and ``(None, iterations, reason)`` otherwise.
+    Converged once an update is below ``settings.tol`` (relative to ``1 + |u|_inf``, as AUTO-07p's
+    EPSU): the point it reaches is returned without another evaluation of the residual (with an
+    exact Jacobian its error is about the square of that update). Returns ``(u, iterations, "")`` on
+    convergence and ``(None, iterations, reason)`` otherwise.
     """
     return correct_with_factors(problem, u_pred, direction, settings)[:3]
 
 
 def correct_with_factors(problem, u_pred: np.ndarray, direction: np.ndarray, settings: NewtonSettings
-                         ) -> tuple[np.ndarray | None, int, str, Any]:
+                         ) -> tuple[np.ndarray | None, int, str, Any, float]:
     """:func:`correct`, also returning the factors of the last Newton matrix ``[G_u; w direction^T]``
-    (None on failure), for :func:`tangent` to reuse: ``(u, iterations, reason, lu)``."""
+    (None on failure), for :func:`tangent` to reuse, and the last update's size relative to
+    ``1 + |u|_inf`` (infinite on failure): ``(u, iterations, reason, lu, update)``."""
     row = problem.weights * direction
     u = u_pred.copy()
     with np.errstate(over="ignore", invalid="ignore"):  # divergent iterates are caught below
@@ -128,20 +143,19 @@ def _newton(problem, u, u_pred, row, settings):
         try:
             G = np.append(problem.residual(u), row @ (u - u_pred))
         except (ValueError, SolveFailure) as err:  # the field refuses the iterate (outside its domain)
-            return None, it, f"residual could not be evaluated: {err}", None
+            return None, it, f"residual could not be evaluated: {err}", None, math.inf
         if not np.all(np.isfinite(G)):
-            return None, it, "residual not finite", None
+            return None, it, "residual not finite", None, math.inf
         try:
             lu = bordered_factors(problem, u, row)
             du = lu.solve(-G)
         except (RuntimeError, SolveFailure) as err:  # exactly singular matrix, failed inner solve
-            return None, it, f"Jacobian failed ({err})", None
+            return None, it, f"Jacobian failed ({err})", None, math.inf
         u = u + du
-        if np.max(np.abs(du)) <= settings.tol * (1 + np.max(np.abs(u))):
-            res = np.max(np.abs(problem.residual(u)))
-            if res <= max(settings.tol * 1e3, 1e-8):
-                return u, it, "", lu
-    return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations", None
+        update = np.max(np.abs(du)) / (1 + np.max(np.abs(u)))
+        if update <= settings.tol:  # False for a NaN update
+            return u, it, "", lu, float(update)
+    return None, settings.max_iter, f"Newton did not converge in {settings.max_iter} iterations", None, math.inf
 
 
 def tangent(problem, u: np.ndarray, previous: np.ndarray, lu: Any = None) -> tuple[np.ndarray, Any]:

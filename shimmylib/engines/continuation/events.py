@@ -45,6 +45,7 @@ ends of the current bracket, whose error shrinks with the bracket.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import numbers
@@ -289,16 +290,20 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
     """Locate every test-function zero between ``u0`` (``s = 0``) and ``u1`` (``s = ds``).
 
     ``obs0`` and ``obs1`` are the observations at the two points (from :func:`observe`, with
-    ``"det_sign"`` and the user events of ``settings.events``). Returns the classified special points
+    ``"det_sign"`` and the user events of ``settings.events``). The trial points are corrected to
+    ``settings.locate_tol`` (or ``settings.tol`` if tighter). Returns the classified special points
     (possibly none) in the order of their arclength; a zero that cannot be bracketed to ``xtol * ds``
     within ``max_iter`` trials (or whose trial points do not converge) is still returned with
     ``located=False``, its ``residual`` telling how well.
     """
     before, after = _values(problem, obs0, t0), _values(problem, obs1, t1)
+    changed = sign_changes(before, after)
+    if changed and settings.locate_tol < settings.tol:
+        settings = dataclasses.replace(settings, tol=settings.locate_tol)
     mesh = problem.mesh_state() if implements(problem, Discretised) else None
     mu = problem.mu_index
     found = []
-    for name in sign_changes(before, after):
+    for name in changed:
         u, t, obs, res, located, s = _bracket(problem, name, u0, t0, before[name], u1, t1, obs1, after[name],
                                               ds, settings, xtol, max_iter)
         label = name[len(_USER):] if name.startswith(_USER) else ""
@@ -334,7 +339,7 @@ def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, ma
             s = trial
             interpolated = ua + (s - a) / (b - a) * (ub - ua)
             for guess in (u0 + s * t0, interpolated):  # both on the hyperplane <t0, u - u0> = s
-                u, _it, _why, lu = correct_with_factors(problem, guess, t0, settings)
+                u, _it, _why, lu, _ = correct_with_factors(problem, guess, t0, settings)
                 if u is not None:
                     break
             if u is not None:

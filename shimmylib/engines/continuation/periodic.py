@@ -218,7 +218,7 @@ class PeriodicOrbitProblem:
         u_new = coll.remesh(u, coll.adapted_mesh(u))
         t_new = np.concatenate([coll.interpolate(t[:k].reshape(coll.n_nodes, coll.n), old).ravel(), t[k:]])
         coll.set_reference(u_new)  # the phase reference on the new mesh's collocation points
-        u_fix, _, _, lu = correct_with_factors(self, u_new, t_new, Settings())
+        u_fix, _, _, lu, _ = correct_with_factors(self, u_new, t_new, Settings())
         if u_fix is None:
             coll.set_mesh(old)
             coll.set_reference(u)
