@@ -122,6 +122,27 @@ def test_collocation_and_variational_monodromy_agree():
     assert np.sort(np.abs(m_coll))[0] == pytest.approx(exact_multiplier(1.0, c), rel=1e-5)
 
 
+def test_an_adapted_branch_stores_every_point_with_the_mesh_it_solves():
+    """Mesh adaptation moves the point and its tangent onto the new mesh by interpolation, without a
+    correction (the next step corrects): every stored point still solves the collocation and
+    periodicity equations of the mesh stored with it, the meshes do move (the orbit's speed varies,
+    c = 0.8), and the branch follows the exact cycles."""
+    c = 0.8
+    coll = Collocation(normal_form(c), [0.0], ["mu"], ntst=20, ncol=4)
+    problem = PeriodicOrbitProblem(coll)
+    tau, x = circle(0.05)
+    u0, d = start_from_samples(problem, tau, x, 2 * np.pi, np.array([0.0]), np.zeros(2))
+    branch = continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5), adapt_every=2))
+    assert branch.status is StopReason.BOUNDS
+    assert len({tuple(m) for m in branch.meshes}) > len(branch.points) // 3
+    for u, mesh in zip(branch.points, branch.meshes):
+        assert np.max(np.abs(problem.on_mesh(mesh).residual(u)[:-1])) < 1e-9  # the phase row aside
+    r = branch.observed("amplitude")
+    mu = branch["mu"]
+    assert max(min(abs(rk - e) for e in exact_radii(m)) for m, rk in zip(mu, r)) < 1e-6
+    assert np.allclose(branch.observed("period"), 2 * np.pi / np.sqrt(1 - c**2 * r**2), rtol=1e-6)
+
+
 def _orbit_at_fixed_parameter(problem, tau, x, T):
     """Correct a guess with the parameter held fixed (the direction is the parameter axis)."""
     coll = problem.coll

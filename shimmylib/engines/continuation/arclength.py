@@ -293,9 +293,9 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
             branch.special += found
             u, t, obs = u_new, t_new, obs_new
             problem.accept(u, t)
+            _append(problem, branch, u, t, obs)  # with the mesh it solves, before any adaptation
             if settings.adapt_every and step % settings.adapt_every == 0 and implements(problem, AdaptsMesh):
-                u, t = problem.adapt(u, t)
-            _append(problem, branch, u, t, obs)
+                u, t = problem.adapt(u, t)  # interpolated onto the new mesh: the next step corrects it
             bar.update(1)
             bar.set_postfix(par=f"{u[problem.mu_index]:.5g}")
             mu = u[problem.mu_index]

@@ -24,7 +24,7 @@ import numpy as np
 
 from . import floquet
 from .arclength import Branch, Settings, StopReason, continuation
-from .corrector import correct, correct_with_factors, tangent
+from .corrector import correct
 from .collocation import Collocation
 from .events import signed_smallest_factor
 from .events import PointKind, SpecialPoint
@@ -209,8 +209,10 @@ class PeriodicOrbitProblem:
     def adapt(self, u, t):
         """Move the point and its tangent onto a mesh that equidistributes the error estimate.
 
-        The moved point is corrected on the new mesh (phase reference: the moved point itself) and
-        the tangent recomputed there; if the correction fails the old mesh is kept.
+        Both are interpolated from the old mesh's piecewise polynomials, without a correction (as
+        AUTO-07p adapts): the moved point solves the new mesh's equations to the discretisation
+        error, and the next step's corrector brings the branch onto them. The moved point becomes the
+        phase reference; the tangent keeps unit length.
         """
         coll = self.coll
         old = coll.mesh.copy()
@@ -218,14 +220,7 @@ class PeriodicOrbitProblem:
         u_new = coll.remesh(u, coll.adapted_mesh(u))
         t_new = np.concatenate([coll.interpolate(t[:k].reshape(coll.n_nodes, coll.n), old).ravel(), t[k:]])
         coll.set_reference(u_new)  # the phase reference on the new mesh's collocation points
-        u_fix, _, _, lu, _ = correct_with_factors(self, u_new, t_new, Settings())
-        if u_fix is None:
-            coll.set_mesh(old)
-            coll.set_reference(u)
-            return u, t
-        t_fix = tangent(self, u_fix, t_new, lu)[0]  # the corrector's last factors, as on the branch
-        coll.set_reference(u_fix)
-        return u_fix, t_fix
+        return u_new, t_new / math.sqrt(coll.weights @ t_new**2)
 
 
 def _component(field: Field, component) -> int | Callable[[np.ndarray], float]:
