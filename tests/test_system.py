@@ -256,6 +256,8 @@ def test_a_system_without_a_builder_says_how_to_make_one():
 
 
 def test_the_wheel_in_a_fresh_process_with_its_code_on_disk_imports_no_sympy(tmp_path):
+    """Nor Numba, SciPy's statistics or the LIM before a continuation needs its kernels: the imports
+    of the cycle continuations and the Hopf points (the start of a branch of cycles) included."""
     import subprocess
     import sys
 
@@ -263,13 +265,14 @@ def test_the_wheel_in_a_fresh_process_with_its_code_on_disk_imports_no_sympy(tmp
             "from shimmylib.models.paper import paper_params; s = towed_wheel.system(5); "
             "par = [2.0, *paper_params().values().values()]; x = [0.1, 0.2, 0.05, 0.0, 0.1]; "
             "s.f(x, par); s.jac(x, par); s.dpar(x, par, 'V'); brush_tyre.system(4).key; rigid_wheel.system().key; "
-            "from shimmylib.analyses import stability; stability.characteristic_polynomial(paper_params()); "
-            "print('sympy' in sys.modules)")
+            "from shimmylib.analyses import stability, hopf, limit_cycles; "
+            "stability.characteristic_polynomial(paper_params()); hopf.hopf_points(paper_params()); "
+            "print(*(m in sys.modules for m in ('numba', 'scipy.stats', 'shimmylib.engines.basins.lim', 'sympy')))")
     env = {**__import__("os").environ, "SHIMMYLIB_CACHE": str(tmp_path)}
     env.pop(system_module.VERIFY_ENV, None)
     run = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
            for _ in range(2)]
-    assert [r.stdout.split()[-1] for r in run] == ["True", "False"]
+    assert [r.stdout.split()[-4:] for r in run] == [["False"] * 3 + ["True"], ["False"] * 4]
 
 
 def test_editing_a_model_module_changes_its_entry(tmp_path, monkeypatch):

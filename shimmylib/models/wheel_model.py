@@ -22,16 +22,19 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
 from ..engines import checks
-from ..engines.basins.lim import PhaseSpace
 from ..engines.system import System, from_sympy
 from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params
+
+if TYPE_CHECKING:  # imported where used: a model's process needs neither SymPy nor the LIM (nor Numba)
+    import sympy as sp
+
+    from ..engines.basins.lim import PhaseSpace
 
 __all__ = ["WheelModel", "named_parameters", "PARAMETER_NAMES"]
 
@@ -160,6 +163,8 @@ class WheelModel:
     @property
     def space(self) -> PhaseSpace:
         """The phase space of the model's LIM: its weights, its box and its escape limits."""
+        from ..engines.basins.lim import PhaseSpace
+
         box = np.asarray(self.box)
         return PhaseSpace(weights=self.weights, lower=-box, upper=box,
                           limits=tuple(2 * box) if self.limits is None else self.limits)
@@ -194,6 +199,8 @@ class WheelModel:
             Naming ``params`` for a missing ``V`` or a name that is no field of ``Params``, naming
             ``exprs`` where ``x = 0`` is not an equilibrium (and as :func:`~shimmylib.engines.system.from_sympy`).
         """
+        import sympy as sp
+
         names = [getattr(s, "name", s) for s in params]
         if "V" not in names:
             raise ValueError(f"params must include the towing speed V, got {names}")
@@ -220,6 +227,8 @@ class WheelModel:
 
 def _homogeneous_cubic(expr: sp.Expr, x: Sequence[sp.Symbol]) -> bool:
     """Whether ``expr`` is a polynomial in ``x`` whose terms all have degree 3 (zero included)."""
+    import sympy as sp
+
     expr = sp.expand(expr)
     if expr == 0:
         return True
