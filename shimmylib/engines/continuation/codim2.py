@@ -45,10 +45,17 @@ from .corrector import TIGHT_TOL, SolveFailure, correct
 from .collocation import Collocation
 from .events import PointKind, SpecialPoint
 from .field import parameter_position, second_derivatives, state_position
+from .memo import LastPoint
 from .periodic import PeriodicOrbitProblem
 
-__all__ = ["FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "checked_component", "pairing_gradient",
+__all__ = ["BORDER_RTOL", "FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "checked_component", "pairing_gradient",
            "two_parameter_start"]
+
+
+#: A minimally augmented curve takes its new borders at an accepted point from the last bordered
+#: solve if that was made within this distance of the point (relative to ``1 + |z|_inf``: the
+#: corrector's last iterate, one update below its tolerance away), else it solves at the point.
+BORDER_RTOL = 1e-6
 
 
 def checked_component(coll: Collocation, component: str | None) -> str | None:
@@ -136,7 +143,7 @@ class _MinimallyAugmentedCurve:
         self.parameter, self.coordinates = coll.free[1], coll.coordinates
         self.mu_index = self.coordinates[self.parameter]
         self.b = self.c = None
-        self._last: tuple[bytes, tuple[np.ndarray, np.ndarray, float]] | None = None  # _bordered at one z
+        self._last = LastPoint()  # the bordered solves' (v, w, g) at the last z
 
     @classmethod
     def from_point(cls, problem: PeriodicOrbitProblem, point: SpecialPoint, nu: str,
@@ -163,14 +170,14 @@ class _MinimallyAugmentedCurve:
     def _bordered(self, z):
         """``(v, w, g)`` of the bordered system at ``z`` (kept for the last ``z``: the residual and the
         Jacobian of a Newton step share it)."""
-        key = np.asarray(z, dtype=float).tobytes() + self.coll.par.tobytes()
-        if self._last is None or self._last[0] != key:
+        last = self._last.at(z, self.coll.par)
+        if last is None:
             lu = self._bordered_factor(z)
             rhs = np.zeros(self.n_null + 1)
             rhs[-1] = 1.0
             vg, wg = lu.solve(rhs), lu.solve(rhs, trans="T")
-            self._last = (key, (vg[:-1], wg[:-1], vg[-1]))
-        return self._last[1]
+            last = self._last.keep(z, self.coll.par, (vg[:-1], wg[:-1], vg[-1]))
+        return last
 
     def residual(self, z) -> np.ndarray:
         return np.append(self.coll.residual(z), self._bordered(z)[2])
@@ -194,10 +201,14 @@ class _MinimallyAugmentedCurve:
         return -pairing_gradient(coll, self.hess, self.jac_dpar, z, vc, wc, self._period_part(v))
 
     def accept(self, z, t) -> None:
+        """The phase reference moves to ``z``; the borders become the null vectors of the last
+        bordered solve, that of the corrector's last iterate (one update, below its tolerance, from
+        ``z``: borders need only not be orthogonal to the null vectors), else those at ``z``."""
         self.coll.set_reference(z)
-        v, w, _ = self._bordered(z)
+        near = self._last.near(z, self.coll.par, BORDER_RTOL)
+        v, w, _ = self._bordered(z) if near is None else near
         self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
-        self._last = None
+        self._last.clear()
 
     def observe(self, z, t) -> dict:
         mu = floquet.multipliers(floquet.monodromy_collocation(self.coll, z))
@@ -239,7 +250,7 @@ class FoldCurveProblem(_MinimallyAugmentedCurve):
         w = lu.solve(r, trans="T")
         w = lu.solve(w / np.linalg.norm(w), trans="T")
         self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
-        self._last = None
+        self._last.clear()
 
     def _bordered_factor(self, z):
         return self.coll.factor(z, rows=np.append(self.c, 0.0)[None, :], columns=self.b[:, None],
@@ -279,10 +290,10 @@ class PDCurveProblem(_MinimallyAugmentedCurve):
         rng = np.random.default_rng(0)
         self.c, self.b = rng.standard_normal(self.n_null), rng.standard_normal(self.n_null)
         for _ in range(rounds):
-            self._last = None
+            self._last.clear()
             v, w, _ = self._bordered(z)
             self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
-        self._last = None
+        self._last.clear()
 
     def _bordered_factor(self, z):
         eye = np.eye(self.coll.n)

@@ -47,6 +47,7 @@ import scipy.sparse as sps
 
 from .condensation import CondensedLU
 from .field import Field, VectorField, parameter_position, state_position
+from .memo import LastPoint
 
 __all__ = ["VectorField", "Collocation", "CondensedLU", "lagrange_matrices"]
 
@@ -177,9 +178,8 @@ class Collocation:
         self.weights = np.concatenate([np.full(self.n * self.n_nodes, 1.0 / self.n_nodes),
                                        np.ones(1 + len(self.free))])
         self._Dh = np.ascontiguousarray(self.D[None] / self.h[:, None, None])  # (ntst, ncol, ncol + 1)
-        self._last_factor: tuple[Array, Array, CondensedLU] | None = None  # (u, par, factors)
-        self._last_f: tuple[bytes, Array] | None = None  # (key, f at the Gauss points)
-        self._last_linearisation: tuple[bytes, tuple[Array, float, Array, Array]] | None = None
+        #: at the last (u, par): the factors, the field at the Gauss points, the linearisation
+        self._factors, self._f, self._linearisation = LastPoint(), LastPoint(), LastPoint()
         self._last_phase_row: tuple[Array, Array, Array] | None = None  # (reference, mesh, row)
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
@@ -229,17 +229,17 @@ class Collocation:
         """The ``n_unknowns - len(free)`` equations: collocation, periodicity, phase."""
         X, T, par = self.split(u)
         xc, dxc = self.at_gauss(X)
-        fc = self._f_at(xc, par)
+        fc = self._f_at(u, xc, par)
         phase = np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self._ref()) - self._phase_offset
         return np.concatenate([(dxc - T * fc).ravel(), X[0] - X[-1] + self.rotation, [phase]])
 
-    def _f_at(self, xc: Array, par: Array) -> Array:
-        """The field at the collocation points ``xc`` (``(ntst, ncol, n)``), kept for the last
-        arguments: a Newton step evaluates the residual and the Jacobian blocks at the same point."""
-        key = xc.tobytes() + par.tobytes()
-        if self._last_f is None or self._last_f[0] != key:
-            self._last_f = (key, self.field.f(xc.reshape(-1, self.n).T, par).T.reshape(xc.shape))
-        return self._last_f[1]
+    def _f_at(self, u: Array, xc: Array, par: Array) -> Array:
+        """The field at the collocation points ``xc`` (``(ntst, ncol, n)``) of ``u``, kept for the
+        last ``u``: a Newton step evaluates the residual and the Jacobian blocks at the same point."""
+        fc = self._f.at(u, self.par)
+        if fc is None:
+            fc = self._f.keep(u, self.par, self.field.f(xc.reshape(-1, self.n).T, par).T.reshape(xc.shape))
+        return fc
 
     def _ref(self) -> Array:
         if self.reference is None:
@@ -262,20 +262,21 @@ class Collocation:
         if not (isinstance(n_par, (int, np.integer)) and 0 <= n_par <= len(self.free)):
             raise ValueError(f"n_par must be an integer from 0 to {len(self.free)} (the free parameters), "
                              f"got {n_par!r}")
-        X, T, par = self.split(u)
-        key = np.asarray(u, dtype=float).tobytes() + par.tobytes()
-        last = self._last_linearisation
-        if last is not None and last[0] == key and last[1][3].shape[0] >= n_par:
-            J, T, dT, dp = last[1]
+        last = self._linearisation.at(u, self.par)
+        if last is not None and last[3].shape[0] >= n_par:
+            J, T, dT, dp = last
             return J, T, dT, dp[:n_par]
+        X, T, par = self.split(u)
         xc = self.at_gauss(X)[0]
         flat = xc.reshape(-1, self.n).T
-        J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
-        dT = -self._f_at(xc, par)
-        dp = np.stack([-T * self.field.dpar(flat, par, k).T.reshape(xc.shape) for k in self.free[:n_par]]) \
-            if n_par else np.zeros((0,) + xc.shape)
-        self._last_linearisation = (key, (J, T, dT, dp))
-        return J, T, dT, dp
+        if last is None:
+            J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
+            dT, dp = -self._f_at(u, xc, par), np.zeros((0,) + xc.shape)
+        else:  # the same point, more parameter columns
+            J, _, dT, dp = last
+        dp = np.concatenate([dp] + [-T * self.field.dpar(flat, par, k).T.reshape((1,) + xc.shape)
+                                    for k in self.free[dp.shape[0]:n_par]])
+        return self._linearisation.keep(u, self.par, (J, T, dT, dp))
 
     def blocks(self, u: Array) -> tuple[Array, Array, Array]:
         """Per-interval derivative blocks of the collocation rows.
@@ -391,13 +392,12 @@ class Collocation:
         B[n, : n * M] = self._phase_row()
         B[: n + 1, n * M + 1 + n_par:] = columns[n * N * m:]
         B[n + 1:] = rows
-        last = self._last_factor
-        if last is not None and np.array_equal(last[0], u) and np.array_equal(last[1], self.par):
-            lu = last[2].rebordered(C, B)  # same blocks, other borders (a fold curve's two systems)
+        last = self._factors.at(u, self.par)
+        if last is not None:
+            lu = last.rebordered(C, B)  # same blocks, other borders (a fold curve's two systems)
         else:
             lu = CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B)
-        self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)
-        return lu
+        return self._factors.keep(u, self.par, lu)
 
     def floquet_factor(self, u: Array, boundary: tuple[Array, Array], columns: Array, rows: Array
                        ) -> "CondensedLU":
@@ -435,14 +435,12 @@ class Collocation:
         B[:cn, :cn], B[:cn, cn * (M - 1): cn * M] = P0, P1
         B[:cn, cn * M:] = columns[cn * N * m:]
         B[cn:] = rows
-        last = self._last_factor
-        if cn == n and last is not None and np.array_equal(last[0], u) and np.array_equal(last[1], self.par):
-            return last[2].rebordered(C, B)  # the same collocation blocks
+        last = self._factors.at(u, self.par) if cn == n else None
+        if last is not None:
+            return last.rebordered(C, B)  # the same collocation blocks
         J, T, _, _ = self.linearisation(u, 0)
-        if cn == n:
-            lu = CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B)
-            self._last_factor = (np.array(u, dtype=float), self.par.copy(), lu)  # its blocks serve factor()
-            return lu
+        if cn == n:  # its blocks serve factor()
+            return self._factors.keep(u, self.par, CondensedLU.from_jacobian(J, T, self._Dh, self.L, C, B))
         copies = np.zeros(J.shape[:2] + (cn, cn))
         for i in range(0, cn, n):
             copies[:, :, i:i + n, i:i + n] = J
@@ -453,12 +451,9 @@ class Collocation:
         these parameters and mesh and at ``u`` to within ``rtol`` (relative to ``1 + |u|_inf``: the
         last Newton matrix of a corrector that converged to ``u``, one update below its tolerance
         away, :data:`.corrector.TOL` by default), otherwise a fresh one."""
-        u = np.asarray(u, dtype=float)
-        if self._last_factor is not None:
-            u_last, par, lu = self._last_factor
-            if (np.array_equal(par, self.par)
-                    and np.max(np.abs(u - u_last)) <= rtol * (1 + np.max(np.abs(u)))):
-                return lu
+        lu = self._factors.near(u, self.par, rtol)
+        if lu is not None:
+            return lu
         J, T, dT, _ = self.linearisation(u, 0)
         return CondensedLU.from_jacobian(J, T, self._Dh, self.L, dT.reshape(self.ntst, -1, 1), None)
 

@@ -38,10 +38,11 @@ import itertools
 import numpy as np
 
 from . import floquet
-from .codim2 import checked_component, pairing_gradient, two_parameter_start
+from .codim2 import BORDER_RTOL, checked_component, pairing_gradient, two_parameter_start
 from .collocation import Collocation
 from .events import PointKind, SpecialPoint
 from .field import second_derivatives
+from .memo import LastPoint
 from .periodic import PeriodicOrbitProblem
 
 __all__ = ["TorusCurveProblem"]
@@ -84,7 +85,7 @@ class TorusCurveProblem:
         self.n_null = 2 * coll.n * coll.n_nodes
         self.B = self.C = None
         self.entries: tuple[tuple[int, int], tuple[int, int]] = ((0, 0), (1, 1))
-        self._last: tuple[bytes, tuple[Array, Array, Array]] | None = None
+        self._last = LastPoint()  # the bordered solves' (V, W, G) at the last z
 
     @classmethod
     def from_point(cls, problem: PeriodicOrbitProblem, point: SpecialPoint, nu: str,
@@ -115,16 +116,16 @@ class TorusCurveProblem:
         """``(V, W, G)`` at ``z``: ``V[:, j]`` (``(n_null,)``) and ``G[:, j]`` solve the bordered system
         for the ``j``-th unit right-hand side of the border rows, ``W[:, i]`` the transposed system for
         the ``i``-th (its border part dropped); kept for the last ``z``."""
-        key = np.asarray(z, dtype=float).tobytes() + self.coll.par.tobytes()
-        if self._last is None or self._last[0] != key:
+        last = self._last.at(z, self.coll.par)
+        if last is None:
             lu = self.coll.floquet_factor(z[:-1], self._boundary(z[-1]), self.B,
                                           np.hstack([self.C, np.zeros((2, 2))]))
             E = np.zeros((self.n_null + 2, 2))
             E[-2:] = np.eye(2)
             S = np.column_stack([lu.solve(E[:, j]) for j in range(2)])
             R = np.column_stack([lu.solve(E[:, i], trans="T") for i in range(2)])
-            self._last = (key, (S[:-2], R[:-2], S[-2:]))
-        return self._last[1]
+            last = self._last.keep(z, self.coll.par, (S[:-2], R[:-2], S[-2:]))
+        return last
 
     def _entry_gradient(self, z, V: Array, W: Array, i: int, j: int) -> Array:
         """``d G_ij / d(X, T, mu, nu, kappa) = -W_i^T A_z V_j``, exact; shape ``(n_unknowns,)``."""
@@ -175,10 +176,13 @@ class TorusCurveProblem:
             self._refresh(z)
         self._choose_entries(z)
 
-    def _refresh(self, z) -> None:
-        V, W, _ = self._bordered(z)
+    def _refresh(self, z, near: bool = False) -> None:
+        """New borders from the bordered solves at ``z`` (``near``: those of the last solve if it was
+        made within :data:`.codim2.BORDER_RTOL` of ``z``, the corrector's last iterate)."""
+        last = self._last.near(z, self.coll.par, BORDER_RTOL) if near else None
+        V, W, _ = self._bordered(z) if last is None else last
         self.C, self.B = _orthonormal(V).T, _orthonormal(W)
-        self._last = None
+        self._last.clear()
 
     def residual(self, z) -> Array:
         G = self._bordered(z)[2]
@@ -194,7 +198,7 @@ class TorusCurveProblem:
 
     def accept(self, z, t) -> None:
         self.coll.set_reference(z[:-1])
-        self._refresh(z)
+        self._refresh(z, near=True)
 
     def observe(self, z, t) -> dict:
         mu = floquet.multipliers(floquet.monodromy_collocation(self.coll, z[:-1]))
