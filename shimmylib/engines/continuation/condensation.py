@@ -77,34 +77,52 @@ class CondensedLU:
             raise ValueError(f"A must have shape (ntst, ncol * n, (ncol + 1) * n), got {A.shape}")
         if not np.all(np.isfinite(A)):
             raise RuntimeError("matrix not finite")
-        self._setup(N, n, mn // n, C, B)
-        self._K = np.empty((N, mn, mn))
-        self._piv = np.empty((N, mn), dtype=np.int64)
-        #: K_i^{-1} [A0_i, C_i]: the interval's nodes 1..m in terms of its first node and y
-        self._F = np.empty((N, mn, n + self.q))
+        self._allocate(N, n, mn // n, C, B)
         A = np.ascontiguousarray(A, dtype=float)
         if mn >= LAPACK_SIZE:
             self._sign_K = _lapack_condense(A, self._C, self._K, self._piv, self._F)
             return
-        status, self._sign_K = _kernels().condense(A, self._C, self._K, self._piv, self._F)
-        if status:
-            raise RuntimeError("Factor is exactly singular")
+        self._condensed(*_kernels().condense(A, self._C, self._K, self._piv, self._F))
 
     @classmethod
     def from_jacobian(cls, J: Array, T: float, Dh: Array, L: Array, C: Array, B: Array | None) -> "CondensedLU":
         """The factors of the collocation matrix whose blocks ``A[i, c, :, j, :] = Dh[i, c, j] I -
-        T J[i, c] L[c, j]`` are assembled in compiled code (:func:`.kernels.collocation_blocks`).
+        T J[i, c] L[c, j]`` are written, interval by interval, into the condensation in compiled code
+        (:func:`.kernels.condense_jacobian`; blocks of :data:`LAPACK_SIZE` rows or more are assembled
+        by :func:`.kernels.collocation_blocks` for LAPACK).
 
         ``J`` (ntst, ncol, n, n): the field's Jacobian at the Gauss points; ``T``: the period; ``Dh``
         (ntst, ncol, ncol + 1): the Lagrange polynomials' derivatives at the Gauss points over the
-        interval lengths; ``L`` (ncol, ncol + 1): their values; ``C`` and ``B`` as for the class.
+        interval lengths (finite); ``L`` (ncol, ncol + 1): their values; ``C`` and ``B`` as for the
+        class. The blocks are finite where ``J`` and ``T`` are (:class:`RuntimeError` otherwise).
         """
         N, m, n = J.shape[:3]
         if J.shape != (N, m, n, n) or Dh.shape != (N, m, m + 1) or L.shape != (m, m + 1):
             raise ValueError(f"inconsistent shapes J {J.shape}, Dh {Dh.shape}, L {L.shape}")
-        A = _kernels().collocation_blocks(np.ascontiguousarray(J, dtype=float), float(T),
-                                          np.ascontiguousarray(Dh, dtype=float), np.ascontiguousarray(L, dtype=float))
-        return cls(A, C, B)
+        if not (np.isfinite(T) and np.all(np.isfinite(J))):
+            raise RuntimeError("matrix not finite")
+        args = (np.ascontiguousarray(J, dtype=float), float(T), np.ascontiguousarray(Dh, dtype=float),
+                np.ascontiguousarray(L, dtype=float))
+        if m * n >= LAPACK_SIZE:
+            return cls(_kernels().collocation_blocks(*args), C, B)
+        lu = cls.__new__(cls)
+        lu._allocate(N, n, m, C, B)
+        lu._condensed(*_kernels().condense_jacobian(*args, lu._C, lu._K, lu._piv, lu._F))
+        return lu
+
+    def _allocate(self, N: int, n: int, m: int, C: Array, B: Array | None) -> None:
+        """:meth:`_setup`, then the arrays the condensation fills: the factors ``K``, ``piv`` and
+        ``F = K_i^{-1} [A0_i, C_i]`` (the interval's nodes 1..m in terms of its first node and y)."""
+        self._setup(N, n, m, C, B)
+        mn = m * n
+        self._K, self._piv = np.empty((N, mn, mn)), np.empty((N, mn), dtype=np.int64)
+        self._F = np.empty((N, mn, n + self.q))
+
+    def _condensed(self, status: int, sign: float) -> None:
+        """The compiled condensation's result: :class:`RuntimeError` for a singular block, else its sign."""
+        if status:
+            raise RuntimeError("Factor is exactly singular")
+        self._sign_K = sign
 
     def rebordered(self, C: Array, B: Array | None) -> "CondensedLU":
         """The factors of the matrix with the same collocation blocks and other scalar columns ``C``

@@ -16,10 +16,20 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["collocation_blocks", "condense", "eliminate", "rebordered", "solve", "solve_transposed",
+__all__ = ["collocation_blocks", "condense", "condense_jacobian", "eliminate", "rebordered", "solve", "solve_transposed",
            "transfer_product"]
 
 _jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def _pivot(M, c, rows):
+    """The row ``p >= c`` (below ``rows``) of the largest ``|M[p, c]|`` and that modulus."""
+    p, big = c, abs(M[c, c])
+    for a in range(c + 1, rows):
+        if abs(M[a, c]) > big:
+            p, big = a, abs(M[a, c])
+    return p, big
 
 
 @_jit
@@ -34,10 +44,7 @@ def _eliminate_columns(M, columns, piv):
     rows, width = M.shape
     sign = 1.0
     for c in range(columns):
-        p, big = c, abs(M[c, c])
-        for a in range(c + 1, rows):
-            if abs(M[a, c]) > big:
-                p, big = a, abs(M[a, c])
+        p, big = _pivot(M, c, rows)
         piv[c] = p
         if not (big > 0.0 and math.isfinite(big)):  # zero, or a NaN or infinite pivot
             return 1, 0.0
@@ -98,27 +105,42 @@ def _lu_solve_transposed_vector(LU, piv, b):
 
 
 @_jit
-def _condense_interval(M, Ki, piv, Fi):
-    """LU factors, with partial pivoting, of the augmented ``M = [K_i, A0_i, C_i]`` (mn, mn + n + q)
-    in place, then ``F_i = K_i^{-1} [A0_i, C_i]``; out: ``Ki`` (the factors), ``piv`` and ``Fi``.
-    Returns ``(status, sign of det K_i)``."""
-    mn, width = M.shape
-    status, sign = _eliminate_columns(M, mn, piv)
-    if status:
-        return status, 0.0
+def _condense_interval(Ki, Fi, piv):
+    """LU factors, with partial pivoting, of ``K_i`` (mn, mn) in place (as :func:`_eliminate_columns`),
+    the same row operations on ``Fi`` (mn, n + q), then ``Fi <- K_i^{-1} Fi``: in, ``Fi`` holds
+    ``[A0_i, C_i]``; out, ``F_i``. Returns ``(status, sign of det K_i)``."""
+    mn, width = Ki.shape[0], Fi.shape[1]
+    sign = 1.0
+    for c in range(mn):
+        p, big = _pivot(Ki, c, mn)
+        piv[c] = p
+        if not (big > 0.0 and math.isfinite(big)):  # zero, or a NaN or infinite pivot
+            return 1, 0.0
+        if p != c:
+            sign = -sign
+            for b in range(mn):
+                Ki[c, b], Ki[p, b] = Ki[p, b], Ki[c, b]
+            for b in range(width):
+                Fi[c, b], Fi[p, b] = Fi[p, b], Fi[c, b]
+        if Ki[c, c] < 0.0:
+            sign = -sign
+        inv = 1.0 / Ki[c, c]
+        for a in range(c + 1, mn):
+            lac = Ki[a, c] * inv
+            Ki[a, c] = lac
+            if lac != 0.0:
+                for b in range(c + 1, mn):
+                    Ki[a, b] -= lac * Ki[c, b]
+                for b in range(width):
+                    Fi[a, b] -= lac * Fi[c, b]
     for c in range(mn - 1, -1, -1):  # back substitution in the columns of [A0_i, C_i]
-        inv = 1.0 / M[c, c]
-        for b in range(mn, width):
-            M[c, b] *= inv
+        inv = 1.0 / Ki[c, c]
+        for b in range(width):
+            Fi[c, b] *= inv
         for a in range(c):
-            uac = M[a, c]
-            for b in range(mn, width):
-                M[a, b] -= uac * M[c, b]
-    for a in range(mn):
-        for b in range(mn):
-            Ki[a, b] = M[a, b]
-        for b in range(width - mn):
-            Fi[a, b] = M[a, mn + b]
+            uac = Ki[a, c]
+            for b in range(width):
+                Fi[a, b] -= uac * Fi[c, b]
     return 0, sign
 
 
@@ -133,21 +155,33 @@ def condense(A, C, K, piv, F):
     N, mn, width = A.shape
     n = width - mn
     q = C.shape[2]
-    M = np.empty((mn, mn + n + q))
     sign = 1.0
     for i in range(N):
+        Ki, Fi = K[i], F[i]
         for a in range(mn):
             for b in range(mn):
-                M[a, b] = A[i, a, n + b]
+                Ki[a, b] = A[i, a, n + b]
             for b in range(n):
-                M[a, mn + b] = A[i, a, b]
+                Fi[a, b] = A[i, a, b]
             for b in range(q):
-                M[a, mn + n + b] = C[i, a, b]
-        status, s = _condense_interval(M, K[i], piv[i], F[i])
+                Fi[a, n + b] = C[i, a, b]
+        status, s = _condense_interval(Ki, Fi, piv[i])
         if status:
             return status, 0.0
         sign *= s
     return 0, sign
+
+
+@_jit
+def _block(J, T, Dh, L, i, c, j, out, r0, c0):
+    """The block of Gauss point ``c`` of interval ``i`` and node ``j``, ``Dh[i, c, j] I - T J[i, c]
+    L[c, j]`` (n, n), written to ``out[r0:r0 + n, c0:c0 + n]``."""
+    n = J.shape[2]
+    tl = T * L[c, j]
+    for a in range(n):
+        for b in range(n):
+            out[r0 + a, c0 + b] = -tl * J[i, c, a, b]
+        out[r0 + a, c0 + a] += Dh[i, c, j]
 
 
 @_jit
@@ -163,14 +197,32 @@ def collocation_blocks(J, T, Dh, L):
     A = np.empty((N, m * n, (m + 1) * n))
     for i in range(N):
         for c in range(m):
-            for a in range(n):
-                row = c * n + a
-                for j in range(m + 1):
-                    tl = T * L[c, j]
-                    for b in range(n):
-                        A[i, row, j * n + b] = -tl * J[i, c, a, b]
-                    A[i, row, j * n + a] += Dh[i, c, j]
+            for j in range(m + 1):
+                _block(J, T, Dh, L, i, c, j, A[i], c * n, j * n)
     return A
+
+
+@_jit
+def condense_jacobian(J, T, Dh, L, C, K, piv, F):
+    """:func:`condense` of the blocks of :func:`collocation_blocks`, each interval's written straight
+    into its ``K_i`` and ``F_i`` (no array of all blocks); the same outputs, bit for bit."""
+    N, m, n = J.shape[0], J.shape[1], J.shape[2]
+    q = C.shape[2]
+    sign = 1.0
+    for i in range(N):
+        Ki, Fi = K[i], F[i]
+        for c in range(m):
+            _block(J, T, Dh, L, i, c, 0, Fi, c * n, 0)
+            for j in range(1, m + 1):
+                _block(J, T, Dh, L, i, c, j, Ki, c * n, (j - 1) * n)
+            for a in range(n):
+                for b in range(q):
+                    Fi[c * n + a, n + b] = C[i, c * n + a, b]
+        status, s = _condense_interval(Ki, Fi, piv[i])
+        if status:
+            return status, 0.0
+        sign *= s
+    return 0, sign
 
 
 @_jit
