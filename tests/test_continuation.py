@@ -185,6 +185,34 @@ def test_mesh_adaptation_reduces_the_error_of_a_nonuniform_orbit():
     assert adapted < 0.2 * uniform
 
 
+def test_a_corrector_that_leaves_the_branch_is_a_failed_step(monkeypatch):
+    """A corrector that lands farther from its prediction than the step (another solution on the same
+    hyperplane: a cycle branch next to its fold can converge onto the equilibrium's constant orbit)
+    does not give the next point: the step is halved and tried again."""
+    from shimmylib.engines.continuation import arclength
+
+    line = VectorField(1, lambda x, p: x - p[0], lambda x, p: np.ones((1, 1) + x.shape[1:]),
+                       lambda x, p, name: -np.ones_like(x), params=("a",))
+    real, tries = arclength.correct_with_factors, []
+
+    def elsewhere_once(problem, u_pred, direction, settings):
+        out = real(problem, u_pred, direction, settings)
+        tries.append(u_pred)
+        if len(tries) == 2:  # the second step's first try: a solution far along the hyperplane
+            far = out[0] + 10.0 * np.array([1.0, -1.0]) / np.sqrt(2)
+            return (far, *out[1:])
+        return out
+
+    monkeypatch.setattr(arclength, "correct_with_factors", elsewhere_once)
+    ds = 0.1
+    br = continuation(EquilibriumProblem(line, [0.0], "a"), np.zeros(2), np.ones(2) / np.sqrt(2),
+                      Settings(ds=ds, ds_max=ds, max_steps=3))
+    steps = np.linalg.norm(np.diff(np.array(br.points), axis=0), axis=1)
+    assert np.allclose([u[0] - u[1] for u in br.points], 0.0, atol=1e-12)  # every point on x = a
+    assert steps[:2] == pytest.approx([ds, ds / 2])
+    assert [np.linalg.norm(tries[k] - br.points[1]) for k in (1, 2)] == pytest.approx([ds, ds / 2])
+
+
 def test_equilibrium_fold_and_branch_point_are_located():
     """x' = mu - x^2 folds at mu = 0; x' = mu x - x^2 has a branch point at mu = 0."""
     fold = VectorField(1, lambda x, p: p[0] - x**2, lambda x, p: -2 * x[None], lambda x, p, name: np.ones_like(x),

@@ -17,7 +17,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from shimmylib import Params
-from shimmylib.analyses import hopf, stability
+from shimmylib.analyses import hopf, stability, tuning
 from shimmylib.analyses import limit_cycles as lc
 from shimmylib.engines.continuation import (Collocation, FoldCurveProblem, PointKind, Settings, StopReason, correct,
                                             multipliers, nontrivial)
@@ -277,6 +277,22 @@ def test_wheel_without_absorber_has_one_stable_branch_between_its_hopf_points():
     _check_arrival(p, b, hps[-1])
     assert np.all(b.stable) and not b.points("LPC")
     assert b.amplitude[b.V < 5].max() > 5 * b.amplitude[b.V > 50].max()
+
+
+def test_a_branch_next_to_its_fold_does_not_fall_onto_the_equilibrium():
+    """Chapter 7's 1 % absorber (the v_max optimum of its book-quality grid, I_a = I_z / 100): the
+    cycles of its Hopf point at V = 14.93 grow up to a fold of cycles at V = 40.66 and return to its
+    lowest Hopf point. Next to the fold a step's corrector converges onto the constant orbit of the
+    equilibrium at V = 40.23; that is a failed step (the corrector moved farther than the step), not
+    the end of the branch."""
+    wheel = Params()
+    p = tuning.with_absorber(wheel, 0.08770177277009462, 0.0012231804427023985, 0.01 * wheel.I_z)
+    hps = hopf.hopf_points(p)
+    b = lc.cycles_from_hopf(p, hps[1], V_range=(0.05, 150.0), quality="book")
+    assert [s.kind for s in b.special_points] == ["Hopf", "LPC", "Hopf"]
+    assert b.special_points[1].located and b.special_points[1].V == pytest.approx(40.66, abs=0.01)
+    _check_arrival(p, b, hps[0])
+    assert np.all(b.amplitude > 0.5 * lc.preset("book").amplitude0)
 
 
 def test_cached_branch_keeps_its_orbits_and_seeds_a_locus_without_recomputing(linear_absorber, right_fold_curve,

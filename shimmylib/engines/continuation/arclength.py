@@ -11,7 +11,11 @@ orbit's profile enters with quadrature-like weights, its period and parameter wi
 tangent solves ``[G_u; w t_k^T] t = [0; 1]``; normalising it keeps the orientation, so the parameter
 component of ``t`` changes sign exactly at a fold. The step grows after quick convergence and is halved
 after a failed corrector or a too sharp turn; below ``ds_min`` the branch ends with
-:attr:`StopReason.STEP_TOO_SMALL`.
+:attr:`StopReason.STEP_TOO_SMALL`. A corrector that moved farther than the step from its prediction
+counts as failed: it has left the branch for another solution on the same hyperplane (e.g. a cycle
+branch next to its fold converging onto the constant orbit of the equilibrium). On a smooth branch the
+correction is about the step times half the turn between consecutive tangents, which ``min_cos``
+bounds (below half the step on every branch of the test suite).
 
 A problem implements the protocols of :mod:`.problem`: :class:`~.problem.ContinuationProblem`
 (``weights``, ``mu_index``, ``coordinates``, ``parameter``, ``residual``, ``accept``, ``observe``,
@@ -268,7 +272,10 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
     try:
         for step in range(1, settings.max_steps + 1):
             while True:
-                u_new, iters, why, lu, update = correct_with_factors(problem, u + ds * t, t, settings)
+                u_pred = u + ds * t
+                u_new, iters, why, lu, update = correct_with_factors(problem, u_pred, t, settings)
+                if u_new is not None and math.sqrt(problem.weights @ (u_new - u_pred) ** 2) > ds:
+                    u_new, why = None, "the corrector left the branch (it moved farther than the step)"
                 if u_new is not None:
                     try:
                         t_new, lu = tangent(problem, u_new, t, lu)
