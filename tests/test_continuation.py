@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from shimmylib.engines.continuation.corrector import TIGHT_TOL, TOL
 from shimmylib.engines.continuation import (Collocation, ConvergenceWarning, EquilibriumProblem, Field, FoldCurve,
                                             FoldCurveProblem, HopfCurve, PeriodicOrbitProblem, PointKind, Settings,
                                             StopReason, VectorField, continuation, continue_orbits, correct, correct_at,
@@ -57,13 +58,18 @@ def circle(r: float, K: int = 64):
     return tau, r * np.stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau)])
 
 
-@pytest.fixture(scope="module")
-def nf_branch():
+def nf_cycles(tol: float = TOL):
+    """The normal form's branch of cycles from its Hopf point, Newton tolerance ``tol``."""
     coll = Collocation(normal_form(), [0.0], ["mu"], ntst=20, ncol=4)
     problem = PeriodicOrbitProblem(coll)
     tau, x = circle(0.05)
     u0, d = start_from_samples(problem, tau, x, 2 * np.pi, np.array([0.0]), np.zeros(2))
-    return continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5))), coll
+    return continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5), tol=tol)), coll
+
+
+@pytest.fixture(scope="module")
+def nf_branch():
+    return nf_cycles()
 
 
 def test_branch_from_hopf_point_follows_the_exact_cycles(nf_branch):
@@ -85,12 +91,17 @@ def test_fold_of_cycles_at_minus_one_quarter(nf_branch):
     assert folds[0].observation["amplitude"] ** 2 == pytest.approx(0.5, abs=1e-8)
 
 
-def test_floquet_multipliers_and_stability_match_the_radial_equation(nf_branch):
-    branch, _ = nf_branch
+@pytest.mark.parametrize("tol, rel", [(TIGHT_TOL, 1e-8), (TOL, 100 * TOL)])
+def test_floquet_multipliers_and_stability_match_the_radial_equation(tol, rel):
+    """The multipliers are read off the last Newton matrix, one update (below ``tol``, relative)
+    before the point: at the tight tolerance they carry the discretisation error alone, at the
+    default one also that update times their sensitivity (the exponent ``T lambda`` is about 6
+    times ``lambda``, which moves with the orbit's radius: a factor below 100)."""
+    branch, _ = nf_cycles(tol)
     for obs in branch.observations[::3]:
         m = nontrivial(obs["multipliers"])
         exact = exact_multiplier(obs["amplitude"])
-        assert m[0].real == pytest.approx(exact, rel=1e-8)
+        assert m[0].real == pytest.approx(exact, rel=rel)
         assert obs["stable"] == (exact < 1)
     assert {o["stable"] for o in branch.observations} == {True, False}
 
@@ -109,6 +120,27 @@ def test_collocation_and_variational_monodromy_agree():
     m_var = multipliers(monodromy_variational(field, X[0], T_num, par))
     assert np.allclose(m_coll, m_var, atol=1e-7)
     assert np.sort(np.abs(m_coll))[0] == pytest.approx(exact_multiplier(1.0, c), rel=1e-5)
+
+
+def test_an_adapted_branch_stores_every_point_with_the_mesh_it_solves():
+    """Mesh adaptation moves the point and its tangent onto the new mesh by interpolation, without a
+    correction (the next step corrects): every stored point still solves the collocation and
+    periodicity equations of the mesh stored with it, the meshes do move (the orbit's speed varies,
+    c = 0.8), and the branch follows the exact cycles."""
+    c = 0.8
+    coll = Collocation(normal_form(c), [0.0], ["mu"], ntst=20, ncol=4)
+    problem = PeriodicOrbitProblem(coll)
+    tau, x = circle(0.05)
+    u0, d = start_from_samples(problem, tau, x, 2 * np.pi, np.array([0.0]), np.zeros(2))
+    branch = continue_orbits(problem, u0, d, Settings(ds=0.02, ds_max=0.1, bounds=(-1.0, 0.5), adapt_every=2))
+    assert branch.status is StopReason.BOUNDS
+    assert len({tuple(m) for m in branch.meshes}) > len(branch.points) // 3
+    for u, mesh in zip(branch.points, branch.meshes):
+        assert np.max(np.abs(problem.on_mesh(mesh).residual(u)[:-1])) < 1e-9  # the phase row aside
+    r = branch.observed("amplitude")
+    mu = branch["mu"]
+    assert max(min(abs(rk - e) for e in exact_radii(m)) for m, rk in zip(mu, r)) < 1e-6
+    assert np.allclose(branch.observed("period"), 2 * np.pi / np.sqrt(1 - c**2 * r**2), rtol=1e-6)
 
 
 def _orbit_at_fixed_parameter(problem, tau, x, T):
@@ -151,6 +183,34 @@ def test_mesh_adaptation_reduces_the_error_of_a_nonuniform_orbit():
     c = 0.95
     uniform, adapted = _period_error(16, 3, c), _period_error(16, 3, c, adapt=True)
     assert adapted < 0.2 * uniform
+
+
+def test_a_corrector_that_leaves_the_branch_is_a_failed_step(monkeypatch):
+    """A corrector that lands farther from its prediction than the step (another solution on the same
+    hyperplane: a cycle branch next to its fold can converge onto the equilibrium's constant orbit)
+    does not give the next point: the step is halved and tried again."""
+    from shimmylib.engines.continuation import arclength
+
+    line = VectorField(1, lambda x, p: x - p[0], lambda x, p: np.ones((1, 1) + x.shape[1:]),
+                       lambda x, p, name: -np.ones_like(x), params=("a",))
+    real, tries = arclength.correct_with_factors, []
+
+    def elsewhere_once(problem, u_pred, direction, settings):
+        out = real(problem, u_pred, direction, settings)
+        tries.append(u_pred)
+        if len(tries) == 2:  # the second step's first try: a solution far along the hyperplane
+            far = out[0] + 10.0 * np.array([1.0, -1.0]) / np.sqrt(2)
+            return (far, *out[1:])
+        return out
+
+    monkeypatch.setattr(arclength, "correct_with_factors", elsewhere_once)
+    ds = 0.1
+    br = continuation(EquilibriumProblem(line, [0.0], "a"), np.zeros(2), np.ones(2) / np.sqrt(2),
+                      Settings(ds=ds, ds_max=ds, max_steps=3))
+    steps = np.linalg.norm(np.diff(np.array(br.points), axis=0), axis=1)
+    assert np.allclose([u[0] - u[1] for u in br.points], 0.0, atol=1e-12)  # every point on x = a
+    assert steps[:2] == pytest.approx([ds, ds / 2])
+    assert [np.linalg.norm(tries[k] - br.points[1]) for k in (1, 2)] == pytest.approx([ds, ds / 2])
 
 
 def test_equilibrium_fold_and_branch_point_are_located():

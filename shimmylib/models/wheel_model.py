@@ -23,16 +23,19 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike
 
 from ..engines import checks
-from ..engines.basins.lim import PhaseSpace
 from ..engines.system import System, from_sympy
 from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params
+
+if TYPE_CHECKING:  # imported where used: a model's process needs neither SymPy nor the LIM (nor Numba)
+    import sympy as sp
+
+    from ..engines.basins.lim import PhaseSpace
 
 __all__ = ["WheelModel", "named_parameters", "check_model", "PARAMETER_NAMES"]
 
@@ -161,6 +164,8 @@ class WheelModel:
     @property
     def space(self) -> PhaseSpace:
         """The phase space of the model's LIM: its weights, its box and its escape limits."""
+        from ..engines.basins.lim import PhaseSpace
+
         box = np.asarray(self.box)
         return PhaseSpace(weights=self.weights, lower=-box, upper=box,
                           limits=tuple(2 * box) if self.limits is None else self.limits)
@@ -195,6 +200,8 @@ class WheelModel:
             Naming ``params`` for a missing ``V`` or a name that is no field of ``Params``, naming
             ``exprs`` where ``x = 0`` is not an equilibrium (and as :func:`~shimmylib.engines.system.from_sympy`).
         """
+        import sympy as sp
+
         names = [getattr(s, "name", s) for s in params]
         if "V" not in names:
             raise ValueError(f"params must include the towing speed V, got {names}")
@@ -221,6 +228,8 @@ class WheelModel:
 
 def _third_order(expr: sp.Expr, x: Sequence[sp.Symbol]) -> bool:
     """Whether ``expr`` vanishes at ``x = 0`` with its first and second derivatives in ``x`` (zero included)."""
+    import sympy as sp
+
     at_rest = {s: 0 for s in x}
     orders = [expr] + [sp.diff(expr, a) for a in x] + [sp.diff(expr, a, b) for i, a in enumerate(x) for b in x[i:]]
     return all(sp.simplify(e.subs(at_rest)) == 0 for e in orders)
