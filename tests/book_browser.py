@@ -499,6 +499,7 @@ def page_problems(dom: str, page: Path, root: Path) -> list[str]:
             if hit:
                 snippet = text[hit.start(): hit.end() + 50].replace("\n", " ")
                 problems.append(f"{label} in an output (in #{_nearest_id(out)}): {snippet.strip()}...")
+    own_ids = None  # the page's own anchors, from its DOM (scripts may add some), gathered once
     for el, attr in [(a, "href") for a in soup.find_all("a", href=True)] + \
                     [(s, "src") for s in soup.find_all("script", src=True)] + \
                     [(ln, "href") for ln in soup.find_all("link", href=True)]:
@@ -510,7 +511,9 @@ def page_problems(dom: str, page: Path, root: Path) -> list[str]:
         if not file.is_file():
             problems.append(f"broken link: {ref} (no file {file.relative_to(root) if file.is_relative_to(root) else file})")
         elif fragment and file.suffix == ".html":
-            ids = _anchors(file) if file != page else frozenset(e["id"] for e in soup.find_all(id=True))
+            if file == page and own_ids is None:
+                own_ids = frozenset(e["id"] for e in soup.find_all(id=True))
+            ids = own_ids if file == page else _anchors(file)
             if fragment not in ids:
                 problems.append(f"broken link: {ref} (no anchor #{fragment} in {file.name})")
     errors = soup.select(".output.traceback") or \
