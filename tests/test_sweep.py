@@ -271,6 +271,26 @@ def _run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                           text=True, timeout=600)
 
 
+def _usage_error(capsys, *args: str) -> tuple[int, str]:
+    """Exit status and stderr of ``python -m shimmylib *args``, run in this process.
+
+    For the usage errors, which stop before anything runs: a fresh process would spend seconds
+    importing the library for each (the process's own exit status is checked by the tests above and
+    by :func:`test_cli_missing_notebook_and_non_sweep_folder_exit_2`). The SIGTERM handler that
+    ``main`` installs is put back.
+    """
+    from shimmylib.__main__ import main
+
+    handler = signal.getsignal(signal.SIGTERM)
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    finally:
+        signal.signal(signal.SIGTERM, handler)
+    return code, capsys.readouterr().err
+
+
 def _values(out: Path, name: str) -> dict:
     table = sweep.results_table(out)
     rows = table[(table.kind == "value") & (table.name == name)]
@@ -469,11 +489,11 @@ def test_a_lock_held_by_a_killed_sweep_is_released_with_it(tmp_path, notebook):
 
 
 @pytest.mark.parametrize("value", ["(0.0, 1.0", "[1, 2,,]", " (a, b)", "[0.0, nan]"])
-def test_cli_a_value_starting_with_a_bracket_that_is_not_a_literal_exits_2(tmp_path, notebook, value):
-    result = _run_cli("sweep", str(notebook), "-p", "pair", "(0.0, 2.0)", value, "--out", str(tmp_path / "o"),
-                      cwd=tmp_path)
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
-    assert f"-p pair: {value!r} starts with '(' or '[' but is not a Python literal" in result.stderr
+def test_cli_a_value_starting_with_a_bracket_that_is_not_a_literal_exits_2(tmp_path, capsys, notebook, value):
+    code, err = _usage_error(capsys, "sweep", str(notebook), "-p", "pair", "(0.0, 2.0)", value,
+                             "--out", str(tmp_path / "o"))
+    assert code == 2, err
+    assert f"-p pair: {value!r} starts with '(' or '[' but is not a Python literal" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -509,20 +529,18 @@ def test_a_sweep_in_which_no_point_recorded_anything_warns_and_exits_1(tmp_path,
 
 
 # --------------------------------------------------------------------------- the command line (issue 14)
-def test_cli_out_pointing_at_a_file_is_a_usage_error(tmp_path, notebook):
+def test_cli_out_pointing_at_a_file_is_a_usage_error(tmp_path, capsys, notebook):
     (tmp_path / "afile").write_text("x")
-    result = _run_cli("sweep", str(notebook), "-p", "x", "1", "--out", str(tmp_path / "afile"), cwd=tmp_path)
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert f"output folder {tmp_path / 'afile'} exists and is not a folder" in result.stderr
+    code, err = _usage_error(capsys, "sweep", str(notebook), "-p", "x", "1", "--out", str(tmp_path / "afile"))
+    assert code == 2 and f"output folder {tmp_path / 'afile'} exists and is not a folder" in err
 
 
 @pytest.mark.parametrize("content", [b"", b"not json", b'{"a": 1}', b"\xff\xfe\x00"])
-def test_cli_a_file_that_is_not_a_notebook_is_named(tmp_path, content):
+def test_cli_a_file_that_is_not_a_notebook_is_named(tmp_path, capsys, content):
     bad = tmp_path / "bad.ipynb"
     bad.write_bytes(content)
-    result = _run_cli("sweep", str(bad), "-p", "x", "1", "--out", str(tmp_path / "o"), cwd=tmp_path)
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert f"{bad} is not a Jupyter notebook" in result.stderr
+    code, err = _usage_error(capsys, "sweep", str(bad), "-p", "x", "1", "--out", str(tmp_path / "o"))
+    assert code == 2 and f"{bad} is not a Jupyter notebook" in err
 
 
 @pytest.mark.parametrize("args, message", [
@@ -532,9 +550,9 @@ def test_cli_a_file_that_is_not_a_notebook_is_named(tmp_path, content):
     (["-p", "x"], "needs at least one value"),
     (["-p", "x", "1", "--bogus"], "unrecognized arguments"),
 ])
-def test_cli_bad_input_exits_2_naming_it(tmp_path, notebook, args, message):
-    result = _run_cli("sweep", str(notebook), *args, "--out", str(tmp_path / "o"), cwd=tmp_path)
-    assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+def test_cli_bad_input_exits_2_naming_it(tmp_path, capsys, notebook, args, message):
+    code, err = _usage_error(capsys, "sweep", str(notebook), *args, "--out", str(tmp_path / "o"))
+    assert code == 2 and message in err, err
     assert not (tmp_path / "o" / "points").exists()
 
 
