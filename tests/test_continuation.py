@@ -632,6 +632,27 @@ def test_lapack_and_kernel_condensations_agree(monkeypatch):
     np.testing.assert_allclose(lapack.maps, kernel.maps, rtol=1e-12, atol=1e-12)
 
 
+def test_the_periodic_spline_is_scipys():
+    """The start's interpolation (Collocation.from_samples) is SciPy's periodic cubic spline, on
+    uneven knots and beyond one period too; too few knots or a decreasing one are refused."""
+    from scipy.interpolate import CubicSpline
+
+    from shimmylib.engines.continuation.collocation import _periodic_spline
+
+    rng = np.random.default_rng(3)
+    for K in (3, 7, 64):
+        tau = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 1.0, K - 1)), [1.0]])
+        y = rng.standard_normal((3, K + 1))
+        y[:, -1] = y[:, 0]
+        t = np.linspace(-0.3, 1.4, 301)
+        np.testing.assert_allclose(_periodic_spline(tau, y, t), CubicSpline(tau, y, axis=1, bc_type="periodic")(t),
+                                   rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="tau"):
+        _periodic_spline(np.array([0.0, 1.0]), np.zeros((1, 2)), np.zeros(1))
+    with pytest.raises(ValueError, match="tau"):
+        _periodic_spline(np.array([0.0, 0.6, 0.5, 1.0]), np.zeros((1, 4)), np.zeros(1))
+
+
 def test_linearisation_refuses_more_parameter_columns_than_free_parameters():
     coll = Collocation(normal_form(0.8), [0.1], ["mu"], ntst=4, ncol=3)
     tau, x = circle(1.0)

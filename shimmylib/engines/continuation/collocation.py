@@ -88,6 +88,38 @@ def _basis(ncol: int, s: Array, derivative: int) -> Array:
     return S @ C
 
 
+def _periodic_spline(tau: Array, y: Array, t: Array) -> Array:
+    """The periodic cubic spline through the samples ``y`` (``(n, K + 1)``, ``y[:, K] = y[:, 0]``) at
+    the increasing knots ``tau`` (``(K + 1,)``), evaluated at ``t`` (any reals: the period is
+    ``tau[K] - tau[0]``); shape ``(n, len(t))``.
+
+    The spline with continuous first and second derivatives, also across the period (SciPy's
+    ``CubicSpline(..., bc_type="periodic")``, without importing ``scipy.interpolate``, which costs a
+    fresh process 0.4 s): its second derivatives ``m`` at the knots solve the cyclic tridiagonal
+    system ``h_{i-1} m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_i m_{i+1} = 6 (d_i - d_{i-1})``, ``h`` the
+    knot spacings and ``d`` the slopes of the chords.
+    """
+    tau, y, t = np.asarray(tau, dtype=float), np.asarray(y, dtype=float), np.asarray(t, dtype=float)
+    K = tau.size - 1
+    if K < 2 or y.shape[-1] != K + 1 or np.any(np.diff(tau) <= 0):
+        raise ValueError(f"tau must increase, with at least 3 knots and one per sample, got {tau.size} knots "
+                         f"for samples of shape {y.shape}")
+    h = np.diff(tau)
+    d = np.diff(y, axis=-1) / h  # (n, K)
+    A = np.zeros((K, K))
+    i = np.arange(K)
+    A[i, i] = 2.0 * (np.roll(h, 1) + h)
+    A[i, (i + 1) % K] += h
+    A[i, (i - 1) % K] += np.roll(h, 1)
+    m = np.linalg.solve(A, 6.0 * (d - np.roll(d, 1, axis=-1)).T).T  # (n, K)
+    m = np.concatenate([m, m[:, :1]], axis=-1)
+    t = tau[0] + np.mod(t - tau[0], tau[K] - tau[0])
+    k = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, K - 1)
+    s, hk = t - tau[k], h[k]
+    slope = d[:, k] - hk * (2.0 * m[:, k] + m[:, k + 1]) / 6.0
+    return y[:, k] + s * (slope + s * (m[:, k] / 2.0 + s * (m[:, k + 1] - m[:, k]) / (6.0 * hk)))
+
+
 def _rotation_vector(field: Field, rotations: Mapping[str, float] | None) -> Array:
     """``x(1) - x(0)`` per state, shape ``(n,)``, from ``{state name: rho}``."""
     rho = np.zeros(field.n)
@@ -514,8 +546,6 @@ class Collocation:
         rotating states' samples are continuous (not wrapped), their ramp ``rho tau`` is taken out for
         the interpolation and put back.
         """
-        from scipy.interpolate import CubicSpline
-
         tau, x = np.asarray(tau, dtype=float), np.asarray(x, dtype=float)
         if x.shape != (self.n, tau.size):
             raise ValueError(f"samples must have shape (n, len(tau)) = ({self.n}, {tau.size})")
@@ -523,7 +553,7 @@ class Collocation:
         if tau[-1] < 1.0:
             tau, x = np.append(tau, 1.0), np.concatenate([x, x[:, :1]], axis=1)
         x[:, -1] = x[:, 0]
-        X = CubicSpline(tau, x, axis=1, bc_type="periodic")(self.times).T + self.rotation * self.times[:, None]
+        X = _periodic_spline(tau, x, self.times).T + self.rotation * self.times[:, None]
         return self.join(X, T, par)
 
     def monitor(self, u: Array) -> Array:
