@@ -2,7 +2,8 @@
 structured elimination of the system left in the mesh-point values (as AUTO-07p solves it).
 
 :class:`CondensedLU` factorises the matrix of :meth:`.collocation.Collocation.factor`; the work is done
-by the compiled kernels of :mod:`shimmylib.engines.continuation.kernels` (loaded, with Numba, on the first factorisation).
+by the compiled kernels of :mod:`shimmylib.engines.continuation.kernels` (loaded on the first factorisation,
+built ahead of time where :mod:`.compiled` could: :func:`.compiled.kernels`).
 
 References
 ----------
@@ -29,12 +30,12 @@ Array = np.ndarray
 LAPACK_SIZE = 48
 
 
-@functools.cache
 def _kernels():
-    """The compiled kernels (imported on first use: Numba's import costs a fresh process 0.3 s)."""
-    from . import kernels
+    """The compiled kernels, chosen on first use (:func:`.compiled.kernels`: the module built ahead of
+    time where there is one, which loads without Numba, else Numba's)."""
+    from .compiled import kernels
 
-    return kernels
+    return kernels()
 
 
 class CondensedLU:

@@ -2,7 +2,10 @@
 structured elimination of the condensed system, with the forward and transposed solves.
 
 Numba functions, compiled once and cached on disk (``cache=True``; ``NUMBA_CACHE_DIR`` moves the
-cache). Numba's cache does not follow callees into other files, so every helper lives in this file.
+cache), and also built ahead of time into a native module that loads without Numba
+(:mod:`.compiled`, whose :func:`~.compiled.kernels` chooses between the two; the exported kernels and
+their signatures are :data:`.compiled.SIGNATURES`). Numba's cache does not follow callees into other
+files, so every helper lives in this file.
 All arrays are float64 (int64 for pivots), C-contiguous; shapes use ``N`` mesh intervals, ``n``
 states, ``m`` collocation points per interval, ``k = (m - 1) n`` interior unknowns per interval, ``q``
 scalar unknowns and ``r = n + q`` bottom rows (see :class:`.condensation.CondensedLU` for the
