@@ -36,15 +36,17 @@ def _pivot(M, c, rows):
 
 
 @_jit
-def _eliminate_columns(M, columns, piv):
+def _eliminate(M, columns, piv, R):
     """Gaussian elimination with partial pivoting of the first ``columns`` columns of ``M`` in place
-    (the row operations act on every column; row ``c`` is swapped with ``piv[c]``, whole rows, as
-    LAPACK's ``getrf`` does): the pivot rows hold ``U`` and the multipliers are stored below it.
+    (the row operations act on every column of ``M`` and of ``R``, which has as many rows; row ``c``
+    is swapped with ``piv[c]``, whole rows, as LAPACK's ``getrf`` does): the pivot rows hold ``U``
+    and the multipliers are stored below it.
 
     Returns ``(status, sign)``: status 1 if a pivot is exactly zero, NaN or infinite; ``sign`` is that of the
     determinant of the eliminated columns' square part (``det M`` for a square ``M``).
     """
     rows, width = M.shape
+    extra = R.shape[1]
     sign = 1.0
     for c in range(columns):
         p, big = _pivot(M, c, rows)
@@ -55,6 +57,8 @@ def _eliminate_columns(M, columns, piv):
             sign = -sign
             for b in range(width):
                 M[c, b], M[p, b] = M[p, b], M[c, b]
+            for b in range(extra):
+                R[c, b], R[p, b] = R[p, b], R[c, b]
         if M[c, c] < 0.0:
             sign = -sign
         inv = 1.0 / M[c, c]
@@ -64,7 +68,15 @@ def _eliminate_columns(M, columns, piv):
             if lac != 0.0:
                 for b in range(c + 1, width):
                     M[a, b] -= lac * M[c, b]
+                for b in range(extra):
+                    R[a, b] -= lac * R[c, b]
     return 0, sign
+
+
+@_jit
+def _eliminate_columns(M, columns, piv):
+    """:func:`_eliminate` of ``M`` alone."""
+    return _eliminate(M, columns, piv, np.empty((M.shape[0], 0)))
 
 
 @_jit
@@ -109,33 +121,13 @@ def _lu_solve_transposed_vector(LU, piv, b):
 
 @_jit
 def _condense_interval(Ki, Fi, piv):
-    """LU factors, with partial pivoting, of ``K_i`` (mn, mn) in place (as :func:`_eliminate_columns`),
-    the same row operations on ``Fi`` (mn, n + q), then ``Fi <- K_i^{-1} Fi``: in, ``Fi`` holds
+    """LU factors, with partial pivoting, of ``K_i`` (mn, mn) in place (:func:`_eliminate`), the same
+    row operations on ``Fi`` (mn, n + q), then ``Fi <- K_i^{-1} Fi``: in, ``Fi`` holds
     ``[A0_i, C_i]``; out, ``F_i``. Returns ``(status, sign of det K_i)``."""
     mn, width = Ki.shape[0], Fi.shape[1]
-    sign = 1.0
-    for c in range(mn):
-        p, big = _pivot(Ki, c, mn)
-        piv[c] = p
-        if not (big > 0.0 and math.isfinite(big)):  # zero, or a NaN or infinite pivot
-            return 1, 0.0
-        if p != c:
-            sign = -sign
-            for b in range(mn):
-                Ki[c, b], Ki[p, b] = Ki[p, b], Ki[c, b]
-            for b in range(width):
-                Fi[c, b], Fi[p, b] = Fi[p, b], Fi[c, b]
-        if Ki[c, c] < 0.0:
-            sign = -sign
-        inv = 1.0 / Ki[c, c]
-        for a in range(c + 1, mn):
-            lac = Ki[a, c] * inv
-            Ki[a, c] = lac
-            if lac != 0.0:
-                for b in range(c + 1, mn):
-                    Ki[a, b] -= lac * Ki[c, b]
-                for b in range(width):
-                    Fi[a, b] -= lac * Fi[c, b]
+    status, sign = _eliminate(Ki, mn, piv, Fi)
+    if status:
+        return status, 0.0
     for c in range(mn - 1, -1, -1):  # back substitution in the columns of [A0_i, C_i]
         inv = 1.0 / Ki[c, c]
         for b in range(width):
@@ -286,6 +278,7 @@ def eliminate(F, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
                     for b in range(q):
                         Bcy[a, b] -= bij * F[i, j, n + b]
     R = np.empty((n, 2 * n + q))  # running equation: columns x_i, x_0, y
+    none = np.empty((2 * n, 0))  # (the windows carry no other columns)
     Bb = np.empty((r, 2 * n + q))  # bottom rows: columns x_i, x_0, y
     for a in range(n):
         for b in range(n):
@@ -313,7 +306,7 @@ def eliminate(F, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
             for b in range(q):
                 Wi[a, 3 * n + b] = R[a, 2 * n + b]
                 Wi[n + a, 3 * n + b] = F[i, k + a, n + b]
-        status, s = _eliminate_columns(Wi, n, ipiv[i])
+        status, s = _eliminate(Wi, n, ipiv[i], none)
         if status:
             return status, 0.0
         sign *= s
