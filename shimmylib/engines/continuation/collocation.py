@@ -210,8 +210,10 @@ class Collocation:
         self.weights = np.concatenate([np.full(self.n * self.n_nodes, 1.0 / self.n_nodes),
                                        np.ones(1 + len(self.free))])
         self._Dh = np.ascontiguousarray(self.D[None] / self.h[:, None, None])  # (ntst, ncol, ncol + 1)
-        #: at the last (u, par): the factors, the field at the Gauss points, the linearisation
+        #: at the last (u, par): the factors, the field at the Gauss points, the linearisation, the
+        #: orbit at the Gauss points and its dense samples
         self._factors, self._f, self._linearisation = LastPoint(), LastPoint(), LastPoint()
+        self._gauss, self._dense = LastPoint(), LastPoint()
         self._last_phase_row: tuple[Array, Array, Array] | None = None  # (reference, mesh, row)
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
@@ -240,6 +242,12 @@ class Collocation:
         Y = self._on_intervals(self._LD, X)
         return Y[:, : self.ncol], Y[:, self.ncol:] / self.h[:, None, None]
 
+    def gauss_values(self, u: Array) -> tuple[Array, Array]:
+        """:meth:`at_gauss` of the orbit in ``u``, kept for the last ``u`` (the residual, the Jacobian
+        and the observation of a point share it); the arrays are shared, not to be changed."""
+        kept = self._gauss.at(u, self.par)
+        return kept if kept is not None else self._gauss.keep(u, self.par, self.at_gauss(self.split(u)[0]))
+
     # ------------------------------------------------------------------ equations
     @property
     def rotations(self) -> dict[str, float]:
@@ -248,7 +256,7 @@ class Collocation:
 
     def set_reference(self, u: Array) -> None:
         """Use the orbit in ``u`` as phase reference (its tau-derivative at the Gauss points)."""
-        xc, self.reference = self.at_gauss(self.split(u)[0])
+        xc, self.reference = self.gauss_values(u)
         if np.any(self.rotation):
             self._phase_offset = float(np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self.reference))
 
@@ -260,7 +268,7 @@ class Collocation:
     def residual(self, u: Array) -> Array:
         """The ``n_unknowns - len(free)`` equations: collocation, periodicity, phase."""
         X, T, par = self.split(u)
-        xc, dxc = self.at_gauss(X)
+        xc, dxc = self.gauss_values(u)
         fc = self._f_at(u, xc, par)
         phase = np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self._ref()) - self._phase_offset
         return np.concatenate([(dxc - T * fc).ravel(), X[0] - X[-1] + self.rotation, [phase]])
@@ -298,8 +306,8 @@ class Collocation:
         if last is not None and last[3].shape[0] >= n_par:
             J, T, dT, dp = last
             return J, T, dT, dp[:n_par]
-        X, T, par = self.split(u)
-        xc = self.at_gauss(X)[0]
+        _, T, par = self.split(u)
+        xc = self.gauss_values(u)[0]
         flat = xc.reshape(-1, self.n).T
         if last is None:
             J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
@@ -503,7 +511,15 @@ class Collocation:
         return np.einsum("kj,kjn->nk", B, X[nodes])
 
     def dense(self, u: Array, per_interval: int = 8) -> tuple[Array, Array]:
-        """``(tau, x)`` sampled ``per_interval`` times per mesh interval, ``x`` of shape ``(n, K)``."""
+        """``(tau, x)`` sampled ``per_interval`` times per mesh interval, ``x`` of shape ``(n, K)``; kept
+        for the last ``u`` (the arrays are shared, not to be changed)."""
+        kept = self._dense.at(u, self.par)
+        if kept is not None and kept[0] == per_interval:
+            return kept[1]
+        return self._dense.keep(u, self.par, (per_interval, self._sampled(u, per_interval)))[1]
+
+    def _sampled(self, u: Array, per_interval: int) -> tuple[Array, Array]:
+        """:meth:`dense`, computed."""
         s = np.arange(per_interval) / per_interval
         tau = np.append((self.mesh[:-1, None] + self.h[:, None] * s).ravel(), 1.0)
         X = self.split(u)[0]

@@ -129,14 +129,13 @@ class PeriodicOrbitProblem:
         stability and RMS size."""
         coll = self.coll
         mu = floquet.multipliers(floquet.monodromy_collocation(coll, u))
-        X = coll.split(u)[0]
         x = coll.dense(u)[1]
         if callable(self._state):
-            means = np.einsum("i,c,icn->n", coll.h, coll.gw, coll.at_gauss(X)[0])
-            amplitude = float(self._state(x))
+            means = np.einsum("i,c,icn->n", coll.h, coll.gw, coll.gauss_values(u)[0])
+            amplitude = float(self._state(x.copy()))  # the samples are shared
             deviation = float(np.max(np.abs(x - means[:, None])))
         else:
-            mean = np.einsum("i,c,ic->", coll.h, coll.gw, coll.at_gauss(X)[0][:, :, self._state])
+            mean = np.einsum("i,c,ic->", coll.h, coll.gw, coll.gauss_values(u)[0][:, :, self._state])
             amplitude = coll.maximum(u, self.component)
             deviation = float(np.max(np.abs(x[self._state] - mean)))
         return {"multipliers": mu, "amplitude": amplitude, "deviation": deviation,
