@@ -91,6 +91,25 @@ def test_fold_of_cycles_at_minus_one_quarter(nf_branch):
     assert folds[0].observation["amplitude"] ** 2 == pytest.approx(0.5, abs=1e-8)
 
 
+def test_the_trial_points_that_locate_a_special_point_are_corrected_to_locate_tol(monkeypatch):
+    """The steps of a branch are corrected to ``tol``, the trial points of the bracketing to the tighter
+    ``locate_tol`` (what is read off their Newton matrices, such as multipliers, is accurate to it)."""
+    from shimmylib.engines.continuation import events
+
+    real, tols = events.correct_with_factors, []
+
+    def recorded(problem, u_pred, direction, settings):
+        tols.append(settings.tol)
+        return real(problem, u_pred, direction, settings)
+
+    monkeypatch.setattr(events, "correct_with_factors", recorded)
+    fold = VectorField(1, lambda x, p: p[0] - x**2, lambda x, p: -2 * x[None], lambda x, p, name: np.ones_like(x),
+                       params=("mu",))
+    br = continuation(EquilibriumProblem(fold, [1.0], "mu"), np.array([1.0, 1.0]), np.array([-1.0, -1.0]),
+                      Settings(ds=0.1, ds_max=0.2, bounds=(-0.5, 2.0), max_steps=100, tol=1e-6, locate_tol=1e-11))
+    assert [s.kind for s in br.special] == [PointKind.LP] and tols and set(tols) == {1e-11}
+
+
 @pytest.mark.parametrize("tol, rel", [(TIGHT_TOL, 1e-8), (TOL, 100 * TOL)])
 def test_floquet_multipliers_and_stability_match_the_radial_equation(tol, rel):
     """The multipliers are read off the last Newton matrix, one update (below ``tol``, relative)
@@ -280,6 +299,7 @@ def test_bad_input_raises():
     (dict(max_steps=10.5), TypeError, "max_steps"), (dict(max_steps=0), ValueError, "max_steps"),
     (dict(max_iter=True), TypeError, "max_iter"), (dict(adapt_every=-1), ValueError, "adapt_every"),
     (dict(tol=0.0), ValueError, "tol"), (dict(ds=float("nan")), TypeError, "ds"),
+    (dict(locate_tol=-1e-10), ValueError, "locate_tol"), (dict(locate_tol="tight"), TypeError, "locate_tol"),
     (dict(bounds=(1.0, 0.0)), ValueError, "bounds"), (dict(bounds=(0.0, float("nan"))), ValueError, "bounds"),
     (dict(min_cos=1.5), ValueError, "min_cos"), (dict(progress=1), TypeError, "progress")])
 def test_settings_are_validated(bad, error, name):
