@@ -152,7 +152,8 @@ def auto_problem(V_start: float) -> tuple[str, dict[str, int], int]:
     lines += ["SUBROUTINE STPNT(NDIM, U, PAR, T)", "  IMPLICIT NONE", "  INTEGER NDIM",
               "  DOUBLE PRECISION U(NDIM), PAR(*), T", "  U = 0d0"]
     lines += [f"  PAR({index[name]}) = {float(v)!r}d0" for name, v in zip(system.params, par)]
-    lines += ["END SUBROUTINE STPNT", ""] + [f"SUBROUTINE {s}\nEND SUBROUTINE {s}\n" for s in ("BCND", "ICND", "FOPT", "PVLS")]
+    lines += ["END SUBROUTINE STPNT", ""]
+    lines += [f"SUBROUTINE {s}\nEND SUBROUTINE {s}\n" for s in ("BCND", "ICND", "FOPT", "PVLS")]
     return "\n".join(lines) + "\n", index, max(index.values())
 
 
@@ -167,7 +168,8 @@ def auto_files(work: Path, hopf_V: float, points: int, fold_points: int) -> None
     mesh = f"NTST= {NTST}, NCOL= {NCOL}, IAD= {ADAPT_EVERY}"
     k_nl = index["k_nl"]
     (work / "c.wheel.eq").write_text(common + f"IPS= 1, IRS= 0, ILP= 0, ISP= 1, ISW= 1, ICP= [1], {mesh}\n"
-                                     f"NMX= 200, DS= 0.01, DSMIN= 1e-05, DSMAX= {DS_MAX}\nUZSTOP= {{1: {hopf_V + 0.2}}}\n")
+                                     f"NMX= 200, DS= 0.01, DSMIN= 1e-05, DSMAX= {DS_MAX}\n"
+                                     f"UZSTOP= {{1: {hopf_V + 0.2}}}\n")
     (work / "c.wheel.po").write_text(common + f"IPS= 2, ILP= 1, ISP= 2, ISW= 1, ICP= [1, 11], {mesh}\n"
                                      f"NMX= {points}, DS= {DS}, DSMIN= 1e-07, DSMAX= {DS_MAX}\n"
                                      f"UZSTOP= {{1: {list(V_RANGE)}}}\n")
@@ -229,10 +231,12 @@ def table(ours: list[dict], auto: list[dict] | None) -> list[str]:
                  f"({ours[0]['points']} points) | {o_ms / hi:.2f}-{o_ms / lo:.2f} |",
                  f"| cycle branch, whole process | {rec['branch_s']:.2f} s | {best['whole_s']:.2f} s | "
                  f"{best['whole_s'] / rec['branch_s']:.2f} |",
-                 f"| fold curve, CPU | {rec['fold_cpu']:.2f} s ({rec['fold_points']} points, {a_fold_ms:.1f} ms each) | "
+                 f"| fold curve, CPU | {rec['fold_cpu']:.2f} s ({rec['fold_points']} points, "
+                 f"{a_fold_ms:.1f} ms each) | "
                  f"{best['fold_cpu']:.2f} s ({ours[0]['fold_points']} points, {o_fold_ms:.1f} ms each) | "
                  f"{best['fold_cpu'] / rec['fold_cpu']:.2f} ({o_fold_ms / a_fold_ms:.2f} per point) |",
-                 f"| one-off before the first point | {rec['one_off_s'][0]:.2f}-{rec['one_off_s'][1]:.2f} s (compile, link) | "
+                 f"| one-off before the first point | {rec['one_off_s'][0]:.2f}-{rec['one_off_s'][1]:.2f} s "
+                 f"(compile, link) | "
                  f"{best['one_off_s']:.2f} s (beyond NumPy and SciPy) | |"]
         return rows
     a = {k: min(r[k] for r in auto) for k in ("branch_cpu", "fold_cpu", "branch_s", "one_off_s")}
@@ -243,7 +247,8 @@ def table(ours: list[dict], auto: list[dict] | None) -> list[str]:
              f"{statistics.median(o['whole_s'] / x['branch_s'] for o, x in zip(ours, auto)):.2f} |",
              f"| fold curve, CPU | {a['fold_cpu']:.2f} s ({auto[0]['fold_points']} points, {a_fold_ms:.1f} ms each) | "
              f"{best['fold_cpu']:.2f} s ({ours[0]['fold_points']} points, {o_fold_ms:.1f} ms each) | "
-             f"{_ratios(ours, auto, 'fold_cpu'):.2f} ({_ratios(ours, auto, 'fold_cpu', 'fold_points'):.2f} per point) |",
+             f"{_ratios(ours, auto, 'fold_cpu'):.2f} "
+             f"({_ratios(ours, auto, 'fold_cpu', 'fold_points'):.2f} per point) |",
              f"| one-off before the first point | {a['one_off_s']:.2f} s (compile, link, equilibria) | "
              f"{best['one_off_s']:.2f} s (beyond NumPy and SciPy) | {_ratios(ours, auto, 'one_off_s'):.2f} |"]
     return rows

@@ -48,8 +48,8 @@ from .field import parameter_position, second_derivatives, state_position
 from .memo import LastPoint
 from .periodic import PeriodicOrbitProblem
 
-__all__ = ["BORDER_RTOL", "FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "checked_component", "pairing_gradient",
-           "two_parameter_start"]
+__all__ = ["BORDER_RTOL", "FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "checked_component",
+           "pairing_gradient", "two_parameter_start"]
 
 
 #: A minimally augmented curve takes its new borders at an accepted point from the last bordered

@@ -20,8 +20,8 @@ import scipy.sparse.linalg as spla
 
 from .problem import FactorsJacobian, implements
 
-__all__ = ["NewtonSettings", "SolveFailure", "TIGHT_TOL", "TOL", "bordered_factors", "correct", "correct_with_factors",
-           "permutation_parity", "tangent"]
+__all__ = ["NewtonSettings", "SolveFailure", "TIGHT_TOL", "TOL", "bordered_factors", "correct",
+           "correct_with_factors", "permutation_parity", "tangent"]
 
 #: Newton tolerance on the update of an ordinary continuation step (relative to ``1 + |u|_inf``), as
 #: AUTO-07p's EPSU and EPSL. Newton's method converges quadratically with an exact Jacobian, so the

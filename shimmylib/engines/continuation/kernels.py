@@ -19,8 +19,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["collocation_blocks", "condense", "condense_jacobian", "eliminate", "rebordered", "solve", "solve_transposed",
-           "transfer_product"]
+__all__ = ["collocation_blocks", "condense", "condense_jacobian", "eliminate", "rebordered", "solve",
+           "solve_transposed", "transfer_product"]
 
 _jit = numba.njit(cache=True, nogil=True)
 
