@@ -94,7 +94,8 @@ def _load(path: Path) -> ModuleType:
 def build(path: Path | None = None) -> Path:
     """Build the ahead-of-time module at ``path`` (default :func:`module_path`): compiled in a
     temporary folder beside it and renamed into place, so that a process never loads a half-written
-    one (processes building at once each rename a whole module). Returns the path."""
+    one (processes building at once each rename a whole module); the modules of other digests in
+    that folder (an edited source, another Numba) are removed. Returns the path."""
     path = module_path() if path is None else Path(path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # numba.pycc's pending deprecation
@@ -113,6 +114,9 @@ def build(path: Path | None = None) -> Path:
             warnings.simplefilter("ignore")
             cc.compile()
         os.replace(Path(tmp) / path.name, path)
+    for stale in path.parent.glob("kernels_aot_*"):
+        if stale.is_file() and stale.name.split(".")[0] != name:
+            stale.unlink(missing_ok=True)
     return path
 
 
