@@ -88,6 +88,38 @@ def _basis(ncol: int, s: Array, derivative: int) -> Array:
     return S @ C
 
 
+def _periodic_spline(tau: Array, y: Array, t: Array) -> Array:
+    """The periodic cubic spline through the samples ``y`` (``(n, K + 1)``, ``y[:, K] = y[:, 0]``) at
+    the increasing knots ``tau`` (``(K + 1,)``), evaluated at ``t`` (any reals: the period is
+    ``tau[K] - tau[0]``); shape ``(n, len(t))``.
+
+    The spline with continuous first and second derivatives, also across the period (SciPy's
+    ``CubicSpline(..., bc_type="periodic")``, without importing ``scipy.interpolate``, which costs a
+    fresh process 0.4 s): its second derivatives ``m`` at the knots solve the cyclic tridiagonal
+    system ``h_{i-1} m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_i m_{i+1} = 6 (d_i - d_{i-1})``, ``h`` the
+    knot spacings and ``d`` the slopes of the chords.
+    """
+    tau, y, t = np.asarray(tau, dtype=float), np.asarray(y, dtype=float), np.asarray(t, dtype=float)
+    K = tau.size - 1
+    if K < 2 or y.shape[-1] != K + 1 or np.any(np.diff(tau) <= 0):
+        raise ValueError(f"tau must increase, with at least 3 knots and one per sample, got {tau.size} knots "
+                         f"for samples of shape {y.shape}")
+    h = np.diff(tau)
+    d = np.diff(y, axis=-1) / h  # (n, K)
+    A = np.zeros((K, K))
+    i = np.arange(K)
+    A[i, i] = 2.0 * (np.roll(h, 1) + h)
+    A[i, (i + 1) % K] += h
+    A[i, (i - 1) % K] += np.roll(h, 1)
+    m = np.linalg.solve(A, 6.0 * (d - np.roll(d, 1, axis=-1)).T).T  # (n, K)
+    m = np.concatenate([m, m[:, :1]], axis=-1)
+    t = tau[0] + np.mod(t - tau[0], tau[K] - tau[0])
+    k = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, K - 1)
+    s, hk = t - tau[k], h[k]
+    slope = d[:, k] - hk * (2.0 * m[:, k] + m[:, k + 1]) / 6.0
+    return y[:, k] + s * (slope + s * (m[:, k] / 2.0 + s * (m[:, k + 1] - m[:, k]) / (6.0 * hk)))
+
+
 def _rotation_vector(field: Field, rotations: Mapping[str, float] | None) -> Array:
     """``x(1) - x(0)`` per state, shape ``(n,)``, from ``{state name: rho}``."""
     rho = np.zeros(field.n)
@@ -178,8 +210,10 @@ class Collocation:
         self.weights = np.concatenate([np.full(self.n * self.n_nodes, 1.0 / self.n_nodes),
                                        np.ones(1 + len(self.free))])
         self._Dh = np.ascontiguousarray(self.D[None] / self.h[:, None, None])  # (ntst, ncol, ncol + 1)
-        #: at the last (u, par): the factors, the field at the Gauss points, the linearisation
+        #: at the last (u, par): the factors, the field at the Gauss points, the linearisation, the
+        #: orbit at the Gauss points and its dense samples
         self._factors, self._f, self._linearisation = LastPoint(), LastPoint(), LastPoint()
+        self._gauss, self._dense = LastPoint(), LastPoint()
         self._last_phase_row: tuple[Array, Array, Array] | None = None  # (reference, mesh, row)
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
@@ -208,6 +242,12 @@ class Collocation:
         Y = self._on_intervals(self._LD, X)
         return Y[:, : self.ncol], Y[:, self.ncol:] / self.h[:, None, None]
 
+    def gauss_values(self, u: Array) -> tuple[Array, Array]:
+        """:meth:`at_gauss` of the orbit in ``u``, kept for the last ``u`` (the residual, the Jacobian
+        and the observation of a point share it); the arrays are shared, not to be changed."""
+        kept = self._gauss.at(u, self.par)
+        return kept if kept is not None else self._gauss.keep(u, self.par, self.at_gauss(self.split(u)[0]))
+
     # ------------------------------------------------------------------ equations
     @property
     def rotations(self) -> dict[str, float]:
@@ -216,7 +256,7 @@ class Collocation:
 
     def set_reference(self, u: Array) -> None:
         """Use the orbit in ``u`` as phase reference (its tau-derivative at the Gauss points)."""
-        xc, self.reference = self.at_gauss(self.split(u)[0])
+        xc, self.reference = self.gauss_values(u)
         if np.any(self.rotation):
             self._phase_offset = float(np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self.reference))
 
@@ -228,7 +268,7 @@ class Collocation:
     def residual(self, u: Array) -> Array:
         """The ``n_unknowns - len(free)`` equations: collocation, periodicity, phase."""
         X, T, par = self.split(u)
-        xc, dxc = self.at_gauss(X)
+        xc, dxc = self.gauss_values(u)
         fc = self._f_at(u, xc, par)
         phase = np.sum((self.h[:, None] * self.gw)[:, :, None] * xc * self._ref()) - self._phase_offset
         return np.concatenate([(dxc - T * fc).ravel(), X[0] - X[-1] + self.rotation, [phase]])
@@ -266,8 +306,8 @@ class Collocation:
         if last is not None and last[3].shape[0] >= n_par:
             J, T, dT, dp = last
             return J, T, dT, dp[:n_par]
-        X, T, par = self.split(u)
-        xc = self.at_gauss(X)[0]
+        _, T, par = self.split(u)
+        xc = self.gauss_values(u)[0]
         flat = xc.reshape(-1, self.n).T
         if last is None:
             J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
@@ -471,7 +511,15 @@ class Collocation:
         return np.einsum("kj,kjn->nk", B, X[nodes])
 
     def dense(self, u: Array, per_interval: int = 8) -> tuple[Array, Array]:
-        """``(tau, x)`` sampled ``per_interval`` times per mesh interval, ``x`` of shape ``(n, K)``."""
+        """``(tau, x)`` sampled ``per_interval`` times per mesh interval, ``x`` of shape ``(n, K)``; kept
+        for the last ``u`` (the arrays are shared, not to be changed)."""
+        kept = self._dense.at(u, self.par)
+        if kept is not None and kept[0] == per_interval:
+            return kept[1]
+        return self._dense.keep(u, self.par, (per_interval, self._sampled(u, per_interval)))[1]
+
+    def _sampled(self, u: Array, per_interval: int) -> tuple[Array, Array]:
+        """:meth:`dense`, computed."""
         s = np.arange(per_interval) / per_interval
         tau = np.append((self.mesh[:-1, None] + self.h[:, None] * s).ravel(), 1.0)
         X = self.split(u)[0]
@@ -514,8 +562,6 @@ class Collocation:
         rotating states' samples are continuous (not wrapped), their ramp ``rho tau`` is taken out for
         the interpolation and put back.
         """
-        from scipy.interpolate import CubicSpline
-
         tau, x = np.asarray(tau, dtype=float), np.asarray(x, dtype=float)
         if x.shape != (self.n, tau.size):
             raise ValueError(f"samples must have shape (n, len(tau)) = ({self.n}, {tau.size})")
@@ -523,7 +569,7 @@ class Collocation:
         if tau[-1] < 1.0:
             tau, x = np.append(tau, 1.0), np.concatenate([x, x[:, :1]], axis=1)
         x[:, -1] = x[:, 0]
-        X = CubicSpline(tau, x, axis=1, bc_type="periodic")(self.times).T + self.rotation * self.times[:, None]
+        X = _periodic_spline(tau, x, self.times).T + self.rotation * self.times[:, None]
         return self.join(X, T, par)
 
     def monitor(self, u: Array) -> Array:
