@@ -19,7 +19,12 @@ $(STAMP): environment.txt pyproject.toml
 	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $@
 
-# Unit tests, doctests, then every notebook (fast `quality=test` configuration) under nbval.
+# Unit tests, doctests and every chapter notebook (fast `quality=test` configuration) under nbval, on
+# TEST_JOBS processes (pytest-xdist; each test file, and each notebook's cells, stay on one process,
+# the longest files first: tests/conftest.py), then the reproduction page, which reads the claims that
+# all the chapters recorded. `make test TEST_JOBS=0` runs everything in one process.
+TEST_JOBS ?= 2
+XDIST := $(if $(filter-out 0,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder)
 test: $(STAMP)
 	rm -rf _build/nbtest && mkdir -p _build/nbtest
 	for nb in $(NOTEBOOKS); do \
@@ -27,7 +32,10 @@ test: $(STAMP)
 	done
 	$(PY) -m shimmylib.compendium.nbrun prepare notebooks/reproduction.ipynb _build/nbtest/reproduction.ipynb
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
-	  $(PY) -m pytest tests shimmylib --nbval-lax _build/nbtest -p no:cacheprovider $(PYTEST_ARGS)
+	  $(PY) -m pytest tests shimmylib --nbval-lax $(addprefix _build/nbtest/,$(notdir $(NOTEBOOKS))) \
+	    -p no:cacheprovider $(XDIST) $(PYTEST_ARGS)
+	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
+	  $(PY) -m pytest --nbval-lax _build/nbtest/reproduction.ipynb -p no:cacheprovider
 
 # Execute every notebook with its default (book-quality) parameters into _build/book-run, copying each
 # back over notebooks/ only when it ran to the end (a failing notebook never replaces the committed

@@ -1,4 +1,10 @@
-"""Test-run wide hooks: a banner when the book's layout could not be checked (issue 25, item 10).
+"""Test-run wide hooks: the longest files first under pytest-xdist, and a banner when the book's
+layout could not be checked (issue 25, item 10).
+
+``make test`` runs on two processes (pytest-xdist, ``--dist loadfile``: a file, or a notebook's
+cells, stays on one process, and files are handed out in collection order). The run cannot end
+before its longest file does, so the files of :data:`LONGEST_FIRST` are collected first, in that
+order; the rest keep theirs. A serial run is left in its own order.
 
 The layout tests of ``tests/test_book_browser.py`` need headless Chromium and chromedriver
 (``make browser-deps`` apt-installs them when it can). Where they are missing those tests skip, and
@@ -8,10 +14,29 @@ checked, why, and how to get the browser.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 #: The test module whose skipped tests are the layout checks.
 BROWSER_TESTS = "test_book_browser.py"
+
+#: Test files and notebooks (file names) that take longest, longest first, as measured on the
+#: 2-core machine (the small book's build and browser check alone take minutes).
+LONGEST_FIRST = (BROWSER_TESTS, "08_tyre_models.ipynb", "05_quasiperiodicity.ipynb", "test_sweep.py",
+                 "06_integrity.ipynb", "07_design_sweeps.ipynb", "test_readme.py", "09_robust_design.ipynb")
+
+
+def longest_first(items: list, order: tuple[str, ...] = LONGEST_FIRST) -> list:
+    """``items`` (pytest items) with those of the files named in ``order`` first, in that order; a
+    stable sort, so each file's items, and the other files, keep their order."""
+    rank = {name: i for i, name in enumerate(order)}
+    return sorted(items, key=lambda item: rank.get(Path(item.nodeid.split("::")[0]).name, len(order)))
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    """Under pytest-xdist (a worker's collection), put the longest files first."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        items[:] = longest_first(items)
 
 
 def layout_skips(terminalreporter) -> list:

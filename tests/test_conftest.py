@@ -40,3 +40,20 @@ def test_a_skipped_layout_test_ends_the_run_with_a_banner(tmp_path):
                                    "def test_layout():\n    pass\n"])
 def test_no_banner_when_the_layout_tests_ran(tmp_path, tests):
     assert "NOT CHECKED" not in _run(tmp_path, tests)
+
+
+def test_longest_files_come_first_in_the_given_order_and_the_rest_keep_theirs():
+    sys.path.insert(0, str(HERE))
+    from conftest import longest_first
+
+    class Item:
+        def __init__(self, nodeid):
+            self.nodeid = nodeid
+
+    ids = ["tests/test_a.py::t1", "_build/nbtest/08_x.ipynb::Cell 0", "tests/test_b.py::t1",
+           "tests/test_heavy.py::t1", "tests/test_a.py::t2", "tests/test_heavy.py::t2",
+           "_build/nbtest/08_x.ipynb::Cell 1", "shimmylib/x.py::shimmylib.x.f"]
+    out = [i.nodeid for i in longest_first([Item(i) for i in ids], ("test_heavy.py", "08_x.ipynb"))]
+    assert out == ["tests/test_heavy.py::t1", "tests/test_heavy.py::t2", "_build/nbtest/08_x.ipynb::Cell 0",
+                   "_build/nbtest/08_x.ipynb::Cell 1", "tests/test_a.py::t1", "tests/test_b.py::t1",
+                   "tests/test_a.py::t2", "shimmylib/x.py::shimmylib.x.f"]
