@@ -37,20 +37,34 @@ test: $(STAMP)
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
 	  $(PY) -m pytest --nbval-lax _build/nbtest/reproduction.ipynb -p no:cacheprovider
 
-# Execute every notebook with its default (book-quality) parameters into _build/book-run, copying each
-# back over notebooks/ only when it ran to the end (a failing notebook never replaces the committed
-# one, and stops the build), then build the HTML from notebooks/ (book/notebooks links to it). The
-# committed notebooks carry these outputs, so `jupyter-book build book/` alone publishes the same book.
+# Execute every notebook with its default (book-quality) parameters into _build/book-run, BOOK_JOBS
+# at a time (make's own -j, below), copying each back over notebooks/ only when it ran to the end (a
+# failing notebook never replaces the committed one, and stops the build: no other notebook starts,
+# those running finish, the HTML is not built), then build the HTML from notebooks/ (book/notebooks
+# links to it). The committed notebooks carry these outputs, so `jupyter-book build book/` alone
+# publishes the same book. `make book BOOK_JOBS=1` runs them one at a time, with progress bars.
 BOOK_RUN := _build/book-run
+BOOK_JOBS ?= 2
+BOOK_NOTEBOOKS := $(addprefix $(BOOK_RUN)/,$(notdir $(NOTEBOOKS)))
 book: $(STAMP)
 	rm -rf $(BOOK_RUN) _build/results && mkdir -p $(BOOK_RUN)
-	for nb in $(NOTEBOOKS) notebooks/reproduction.ipynb; do \
-	  SHIMMYLIB_RESULTS=$(CURDIR)/_build/results $(PY) -m papermill --cwd notebooks --progress-bar \
-	    $$nb $(BOOK_RUN)/$$(basename $$nb) || exit 1; \
-	  cp $(BOOK_RUN)/$$(basename $$nb) $$nb; \
-	done
+	$(MAKE) --no-print-directory -j $(BOOK_JOBS) $(BOOK_RUN)/reproduction.ipynb
 	$(VENV)/bin/jupyter-book build book -W -n --keep-going
 	@echo "book: open _build/html/index.html"
+
+# One notebook of the book run. Chapters that read results another chapter caches at the same
+# settings run after it, not beside it (they would compute them twice): chapters 5, 6 and 8 reuse
+# chapter 4's cycle branches, chapter 8 chapter 6's LIM grid. The reproduction page reads the
+# claims every chapter recorded, so it runs last.
+$(BOOK_RUN)/%.ipynb:
+	@echo "book: executing $*"
+	SHIMMYLIB_RESULTS=$(CURDIR)/_build/results $(PY) -m papermill --cwd notebooks \
+	  $(if $(filter 1,$(BOOK_JOBS)),--progress-bar,--no-progress-bar) notebooks/$*.ipynb $@
+	cp $@ notebooks/$*.ipynb
+	@echo "book: $* done"
+$(addprefix $(BOOK_RUN)/,05_quasiperiodicity.ipynb 06_integrity.ipynb): $(BOOK_RUN)/04_continuation.ipynb
+$(BOOK_RUN)/08_tyre_models.ipynb: $(BOOK_RUN)/04_continuation.ipynb $(BOOK_RUN)/06_integrity.ipynb
+$(BOOK_RUN)/reproduction.ipynb: $(BOOK_NOTEBOOKS)
 
 benchmarks: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
