@@ -53,9 +53,9 @@ book: $(STAMP)
 	@echo "book: open _build/html/index.html"
 
 # One notebook of the book run. Chapters that read results another chapter caches at the same
-# settings run after it, not beside it (they would compute them twice): chapters 5, 6 and 8 reuse
-# chapter 4's cycle branches, chapter 8 chapter 6's LIM grid. The reproduction page reads the
-# claims every chapter recorded, so it runs last.
+# settings run after it, not beside it (they would compute them twice): chapter 5 reuses chapter 4's
+# cycle branches and NS locus, chapter 6 its fold-of-cycles loci, chapter 8 chapter 6's LIM grid. The
+# reproduction page reads the claims every chapter recorded, so it runs last.
 $(BOOK_RUN)/%.ipynb:
 	@echo "book: executing $*"
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/results $(PY) -m papermill --cwd notebooks \
@@ -63,7 +63,7 @@ $(BOOK_RUN)/%.ipynb:
 	cp $@ notebooks/$*.ipynb
 	@echo "book: $* done"
 $(addprefix $(BOOK_RUN)/,05_quasiperiodicity.ipynb 06_integrity.ipynb): $(BOOK_RUN)/04_continuation.ipynb
-$(BOOK_RUN)/08_tyre_models.ipynb: $(BOOK_RUN)/04_continuation.ipynb $(BOOK_RUN)/06_integrity.ipynb
+$(BOOK_RUN)/08_tyre_models.ipynb: $(BOOK_RUN)/06_integrity.ipynb
 $(BOOK_RUN)/reproduction.ipynb: $(BOOK_NOTEBOOKS)
 
 benchmarks: $(STAMP)
