@@ -19,7 +19,12 @@ $(STAMP): environment.txt pyproject.toml
 	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $@
 
-# Unit tests, doctests, then every notebook (fast `quality=test` configuration) under nbval.
+# Unit tests, doctests and every chapter notebook (fast `quality=test` configuration) under nbval, on
+# TEST_JOBS processes (pytest-xdist; each test file, and each notebook's cells, stay on one process,
+# the longest files first: tests/conftest.py), then the reproduction page, which reads the claims that
+# all the chapters recorded. `make test TEST_JOBS=0` runs everything in one process.
+TEST_JOBS ?= 2
+XDIST := $(if $(filter-out 0,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder)
 test: $(STAMP)
 	rm -rf _build/nbtest && mkdir -p _build/nbtest
 	for nb in $(NOTEBOOKS); do \
@@ -27,22 +32,39 @@ test: $(STAMP)
 	done
 	$(PY) -m shimmylib.compendium.nbrun prepare notebooks/reproduction.ipynb _build/nbtest/reproduction.ipynb
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
-	  $(PY) -m pytest tests shimmylib --nbval-lax _build/nbtest -p no:cacheprovider $(PYTEST_ARGS)
+	  $(PY) -m pytest tests shimmylib --nbval-lax $(addprefix _build/nbtest/,$(notdir $(NOTEBOOKS))) \
+	    -p no:cacheprovider $(XDIST) $(PYTEST_ARGS)
+	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
+	  $(PY) -m pytest --nbval-lax _build/nbtest/reproduction.ipynb -p no:cacheprovider
 
-# Execute every notebook with its default (book-quality) parameters into _build/book-run, copying each
-# back over notebooks/ only when it ran to the end (a failing notebook never replaces the committed
-# one, and stops the build), then build the HTML from notebooks/ (book/notebooks links to it). The
-# committed notebooks carry these outputs, so `jupyter-book build book/` alone publishes the same book.
+# Execute every notebook with its default (book-quality) parameters into _build/book-run, BOOK_JOBS
+# at a time (make's own -j, below), copying each back over notebooks/ only when it ran to the end (a
+# failing notebook never replaces the committed one, and stops the build: no other notebook starts,
+# those running finish, the HTML is not built), then build the HTML from notebooks/ (book/notebooks
+# links to it). The committed notebooks carry these outputs, so `jupyter-book build book/` alone
+# publishes the same book. `make book BOOK_JOBS=1` runs them one at a time, with progress bars.
 BOOK_RUN := _build/book-run
+BOOK_JOBS ?= 2
+BOOK_NOTEBOOKS := $(addprefix $(BOOK_RUN)/,$(notdir $(NOTEBOOKS)))
 book: $(STAMP)
 	rm -rf $(BOOK_RUN) _build/results && mkdir -p $(BOOK_RUN)
-	for nb in $(NOTEBOOKS) notebooks/reproduction.ipynb; do \
-	  SHIMMYLIB_RESULTS=$(CURDIR)/_build/results $(PY) -m papermill --cwd notebooks --progress-bar \
-	    $$nb $(BOOK_RUN)/$$(basename $$nb) || exit 1; \
-	  cp $(BOOK_RUN)/$$(basename $$nb) $$nb; \
-	done
+	$(MAKE) --no-print-directory -j $(BOOK_JOBS) $(BOOK_RUN)/reproduction.ipynb
 	$(VENV)/bin/jupyter-book build book -W -n --keep-going
 	@echo "book: open _build/html/index.html"
+
+# One notebook of the book run. Chapters that read results another chapter caches at the same
+# settings run after it, not beside it (they would compute them twice): chapter 5 reuses chapter 4's
+# cycle branches and NS locus, chapter 6 its fold-of-cycles loci, chapter 8 chapter 6's LIM grid. The
+# reproduction page reads the claims every chapter recorded, so it runs last.
+$(BOOK_RUN)/%.ipynb:
+	@echo "book: executing $*"
+	SHIMMYLIB_RESULTS=$(CURDIR)/_build/results $(PY) -m papermill --cwd notebooks \
+	  $(if $(filter 1,$(BOOK_JOBS)),--progress-bar,--no-progress-bar) notebooks/$*.ipynb $@
+	cp $@ notebooks/$*.ipynb
+	@echo "book: $* done"
+$(addprefix $(BOOK_RUN)/,05_quasiperiodicity.ipynb 06_integrity.ipynb): $(BOOK_RUN)/04_continuation.ipynb
+$(BOOK_RUN)/08_tyre_models.ipynb: $(BOOK_RUN)/06_integrity.ipynb
+$(BOOK_RUN)/reproduction.ipynb: $(BOOK_NOTEBOOKS)
 
 benchmarks: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
