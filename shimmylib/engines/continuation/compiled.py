@@ -1,23 +1,24 @@
 """The continuation kernels as a native module built ahead of time, so that a fresh process loads them
 without Numba.
 
-:mod:`.kernels` holds the kernels as Numba functions. Run just in time, they cost a fresh process
-about 0.5 s before its first factorisation even with Numba's disk cache warm (Numba's import and
-its target initialisation), more than all the rest of the way to a branch's first point. Built
-ahead of time with ``numba.pycc`` (the same LLVM code for this machine's processor, so the same
-results, bit for bit), they are an extension module that imports in a millisecond and needs neither
-Numba nor its initialisation.
+:mod:`~shimmylib.engines.continuation.kernels` holds the kernels as Numba functions. Run just in
+time, they cost a fresh process about 0.5 s before its first factorisation even with Numba's disk
+cache warm (Numba's import and its target initialisation), more than all the rest of the way to a
+branch's first point. Built ahead of time with ``numba.pycc`` (the same LLVM code for this machine's
+processor, so the same results, bit for bit), they are an extension module that imports in a
+millisecond and needs neither Numba nor its initialisation.
 
 :func:`kernels` returns the module that :class:`.condensation.CondensedLU` calls, with the
 functions of :data:`SIGNATURES`:
 
 * the ahead-of-time module, if it was built for this source, Numba version, Python and processor
-  (``__pycache__/kernels_aot_<digest>.*`` beside :mod:`.kernels`, where Numba keeps its own cache);
+  (``__pycache__/kernels_aot_<digest>.*`` beside :mod:`~shimmylib.engines.continuation.kernels`,
+  where Numba keeps its own cache);
 * otherwise, where Numba's cache holds no compiled kernels either (a fresh clone: the first process
   would compile them, about 25 s), the ahead-of-time module is built now instead, in about the same
   time;
 * otherwise, or where the build fails (no C compiler, no ``numba.pycc``), the Numba functions of
-  :mod:`.kernels` themselves.
+  :mod:`~shimmylib.engines.continuation.kernels` themselves.
 
 ``python -m shimmylib.engines.continuation.compiled`` builds the module where Numba's cache is warm.
 ``SHIMMYLIB_KERNELS=jit`` always takes the Numba functions (``aot``: always the built module, built
@@ -121,7 +122,8 @@ def build(path: Path | None = None) -> Path:
 
 
 def _jit_cache_warm() -> bool:
-    """Whether Numba's cache holds compiled kernels of :mod:`.kernels` (its index files)."""
+    """Whether Numba's cache holds compiled kernels of
+    :mod:`~shimmylib.engines.continuation.kernels` (its index files)."""
     pattern = "kernels.condense_jacobian-*.nbi"
     folder = os.environ.get("NUMBA_CACHE_DIR")
     if folder:
