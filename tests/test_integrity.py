@@ -294,3 +294,11 @@ def test_the_linear_regime_stop_leaves_every_wheel_series_unchanged():
             assert (f"{b.n_predicted} run(s) stopped in the linear regime" in b.reason) is bool(b.n_predicted)
             assert np.all(a.status[predicted] == batched.CONVERGED)
             assert np.all(b.t_end[predicted] < a.t_end[predicted])
+
+
+def test_a_softening_so_small_that_the_field_overflows_at_its_equilibria_is_no_static_equilibrium():
+    """k_nl = -3.7e-94 puts the equilibria at phi ~ 1e47, where the field overflows: no equilibrium is
+    returned with an infinite residual (found by the fuzz campaign), the documented error is raised."""
+    q = paper_params().replace(c_psi=1.0, k_psi=1.0).replace(k_a=math.e, c_a=1.0, I_a=1.0, k_nl=-3.6603189970259563e-94)
+    with pytest.raises(RuntimeError, match="no static equilibrium"):
+        integrity.static_equilibria(q, 1.0)

@@ -3,7 +3,7 @@
 The estimators are generic (:mod:`shimmylib.engines.basins.lim`); this module poses a wheel model's
 problem and asks the paper's questions of it. Every function takes a
 :class:`~shimmylib.models.wheel_model.WheelModel` as ``model`` (default: the paper's wheel,
-:func:`shimmylib.models.wheels.paper_model`, in :data:`~shimmylib.models.wheels.SHIMMY_SPACE`, the public
+:func:`shimmylib.models.wheels.paper_model`, in ``wheels.SHIMMY_SPACE``, the public
 DynIn example's weights, box and large-angle stop), whose phase space and weights pose the problem:
 
 * :func:`shimmy_problem`, the model's straight run at one towing speed in its phase space;
@@ -376,8 +376,8 @@ def static_equilibria(p: Params, V: float, model: WheelModel | None = None) -> t
         If ``p`` has no absorber, ``V`` is not a finite positive number, or the model has no state
         named ``phi`` (the absorber's angle).
     RuntimeError
-        If Newton's method does not converge from a guess (or the guess overflows, for a ``k_nl`` of
-        about ``-1e-308``).
+        If Newton's method does not converge from a guess, or the guess or the field there overflows
+        (a ``k_nl`` of about ``-1e-90`` or closer to zero).
     """
     check_params(p, absorber=True)
     model, V = _model(model), check_velocity(V)
@@ -398,6 +398,10 @@ def static_equilibria(p: Params, V: float, model: WheelModel | None = None) -> t
         u, _, reason = correct_at(problem, problem.point(guess), V)
         if u is None:
             raise RuntimeError(f"{model.name}: no static equilibrium found near phi = {-sign * d:.4g}: {reason}")
-        xs.append(problem.split(u)[0])
+        x = problem.split(u)[0]
+        if not np.all(np.isfinite(S.f(x, model.par(p, V)))):  # a state so large that the field overflows
+            raise RuntimeError(f"{model.name}: no static equilibrium found near phi = {-sign * d:.4g}: "
+                               f"the field overflows there (k_nl = {ab.k_nl!r})")
+        xs.append(x)
     x = np.array(xs)
     return x, np.sqrt(np.sum(np.asarray(model.weights) * (x - model.equilibrium) ** 2, axis=1))

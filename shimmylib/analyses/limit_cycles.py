@@ -53,7 +53,6 @@ from ..engines.continuation.branches import MAX_NCOL, MAX_NTST
 from ..engines.intervals import IntervalSet
 from ..engines.presets import POSITIVE, Checked, integer, positive, setting
 from ..engines.system import System
-from ..models import wheels
 from ..models.parameters import Params, check_params, check_velocity
 from ..models.wheel_model import WheelModel
 from . import hopf, stability
@@ -161,6 +160,8 @@ def wheel_model(p: Params, model: WheelModel | None = None) -> WheelModel:
     """
     check_params(p)
     if model is None:
+        from ..models import wheels  # imported where used: it imports the LIM's engine (and Numba)
+
         return wheels.paper_model(absorber=p.absorber is not None)
     if not isinstance(model, WheelModel):
         raise TypeError(f"model must be a WheelModel or None, got {type(model).__name__}")

@@ -1,7 +1,7 @@
 """The four built-in wheel models and the paper wheel's LIM phase space.
 
 * :func:`paper_model`: the paper's wheel (Magic Formula tyre, straight-tangent relaxation), 5 states
-  ``psi, psi_dot, alpha', phi, phi_dot`` (the wheel alone: the first 3), in :data:`SHIMMY_SPACE` (the
+  ``psi, psi_dot, alpha', phi, phi_dot`` (the wheel alone: the first 3), in ``SHIMMY_SPACE`` (the
   public DynIn shimmy example's weights, box and large-angle stop); its Jacobian at the straight run
   is affine in ``V`` and ``k_nl`` enters only the cubic torque ``k_nl (psi - phi)**3``.
 * :func:`string_model`, :func:`brush_model`: the finite-contact string tyre tied to the Magic Formula
@@ -24,14 +24,13 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..engines.basins.lim import PhaseSpace
 from . import brush_tyre as bt
 from . import rigid_wheel as rw
 from . import towed_wheel
 from .parameters import Params
 from .wheel_model import WheelModel, named_parameters
 
-__all__ = ["SHIMMY_WEIGHTS", "SHIMMY_BOX", "SHIMMY_LIMITS", "SHIMMY_SPACE", "MODELS", "model", "paper_model",
+__all__ = ["SHIMMY_WEIGHTS", "SHIMMY_BOX", "SHIMMY_LIMITS", "MODELS", "model", "paper_model",
            "string_model", "brush_model", "rigid_model"]
 
 #: Weights of the distance on (psi, psi_dot, alpha', phi, phi_dot) in the DynIn shimmy example.
@@ -42,8 +41,17 @@ SHIMMY_BOX: tuple[tuple[float, ...], tuple[float, ...]] = (
     (math.pi / 4, 1.25 * math.pi, math.pi / 4, 10.0, 10.0))
 #: Large-angle stop of the example's ODE solver: |psi|, |alpha'| > pi/2, |phi|, |phi_dot| > 100.
 SHIMMY_LIMITS: tuple[float, ...] = (math.pi / 2, math.inf, math.pi / 2, 100.0, 100.0)
-#: The three together: where the wheel's LIM is measured.
-SHIMMY_SPACE = PhaseSpace(weights=SHIMMY_WEIGHTS, lower=SHIMMY_BOX[0], upper=SHIMMY_BOX[1], limits=SHIMMY_LIMITS)
+
+
+def __getattr__(name: str) -> object:
+    """``SHIMMY_SPACE``: the three together, where the wheel's LIM is measured, as a
+    :class:`~shimmylib.engines.basins.lim.PhaseSpace` built on first use (the LIM's engine, and with it
+    Numba, is imported only where a LIM is measured, not by every analysis that takes a model)."""
+    if name == "SHIMMY_SPACE":
+        from ..engines.basins.lim import PhaseSpace
+
+        return PhaseSpace(weights=SHIMMY_WEIGHTS, lower=SHIMMY_BOX[0], upper=SHIMMY_BOX[1], limits=SHIMMY_LIMITS)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 # the DynIn weights and box on (psi, psi_dot) and on (phi, phi_dot) (its alpha' entry is the paper tyre's)
 _WHEEL = (SHIMMY_WEIGHTS[:2], SHIMMY_BOX[1][:2])
@@ -54,7 +62,7 @@ MODELS = ("paper", "string", "brush", "rigid")
 
 
 def paper_model(absorber: bool = True) -> WheelModel:
-    """The paper's wheel (Magic Formula, straight-tangent relaxation) in :data:`SHIMMY_SPACE`: 5 states,
+    """The paper's wheel (Magic Formula, straight-tangent relaxation) in ``SHIMMY_SPACE``: 5 states,
     or with ``absorber=False`` the wheel alone, its first 3 (``psi, psi_dot, alpha'``)."""
     n = 5 if absorber else 3
     S = towed_wheel.system(n)
