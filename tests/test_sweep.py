@@ -47,6 +47,8 @@ if die:  # killed in the middle of writing a results file
         fh.write('{"notebook": "sweep_po')
         fh.flush()
         os.kill(os.getpid(), signal.SIGKILL)
+if os.environ.get("SWEEP_TEST_SLEEPING"):  # a folder: each point says there that it starts to sleep
+    open(os.path.join(os.environ["SWEEP_TEST_SLEEPING"], f"x={x}"), "w").close()
 time.sleep(delay)
 rec = Recorder("sweep_point")
 rec.value("x_squared", x**2)
@@ -133,16 +135,18 @@ def _cli(notebook: Path, out: Path, *extra: str) -> list[str]:
 
 
 def test_two_point_sweep_interrupted_resumes_and_collects(tmp_path, notebook):
-    out = tmp_path / "sweep"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out, sleeping = tmp_path / "sweep", tmp_path / "sleeping"
+    sleeping.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "SWEEP_TEST_SLEEPING": str(sleeping)}
     proc = subprocess.Popen(_cli(notebook, out), cwd=tmp_path, env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     first = out / "points" / sweep.point_name({"x": 1, "delay": 3.0})
     second = out / "points" / sweep.point_name({"x": 2, "delay": 3.0})
     deadline = time.monotonic() + 120
-    while not (first / "point.json").exists():
+    # the second point's kernel can take seconds to start on a loaded machine: wait until it sleeps
+    while not ((first / "point.json").exists() and (sleeping / "x=2").exists()):
         assert proc.poll() is None, proc.stdout.read()
-        assert time.monotonic() < deadline, "the first point did not finish in 120 s"
+        assert time.monotonic() < deadline, "the second point did not start sleeping in 120 s"
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C while the second point sleeps
     output, _ = proc.communicate(timeout=60)
