@@ -134,12 +134,21 @@ def _cli(notebook: Path, out: Path, *extra: str) -> list[str]:
             "-p", "delay", "3.0", "--out", str(out), "--jobs", "1", *extra]
 
 
+def _ctrl_c_as_in_a_terminal() -> None:
+    """Run in the child before exec: SIGINT with its default action and not blocked, as a shell gives
+    it. Both are inherited, and a pytest-xdist worker can hold SIGINT ignored (a Python child then
+    never raises KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def test_two_point_sweep_interrupted_resumes_and_collects(tmp_path, notebook):
     out, sleeping = tmp_path / "sweep", tmp_path / "sleeping"
     sleeping.mkdir()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "SWEEP_TEST_SLEEPING": str(sleeping)}
     proc = subprocess.Popen(_cli(notebook, out), cwd=tmp_path, env=env, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=_ctrl_c_as_in_a_terminal)
     first = out / "points" / sweep.point_name({"x": 1, "delay": 3.0})
     second = out / "points" / sweep.point_name({"x": 2, "delay": 3.0})
     deadline = time.monotonic() + 120
