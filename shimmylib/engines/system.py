@@ -352,6 +352,8 @@ class System:
             return sp.Array(list(self.exprs))
         if what == "jac":
             return sp.Array(self._jacobian_matrix)
+        if what == "fjac":  # both, their common subexpressions shared
+            return sp.Array(list(self.exprs) + list(self._jacobian_matrix))
         if what == "hess":
             return self._hess_array
         if what == "d3":
@@ -426,6 +428,13 @@ class System:
     def jac(self, x: ArrayLike, par: Sequence[ArrayLike]) -> np.ndarray:
         """The Jacobian ``df_i/dx_j``; shape ``(n, n, ...)``."""
         return self._eval("jac", x, par)
+
+    def f_jac(self, x: ArrayLike, par: Sequence[ArrayLike]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`f` and :meth:`jac` in one generated function, their common subexpressions evaluated
+        once (a Newton step of collocation needs both at the same points): shapes ``(n, ...)`` and
+        ``(n, n, ...)``."""
+        both = self._eval("fjac", x, par)
+        return both[: self.n], both[self.n:].reshape((self.n, self.n) + both.shape[1:])
 
     def dpar(self, x: ArrayLike, par: Sequence[ArrayLike], name: str) -> np.ndarray:
         """``df_i/dpar_k`` for the parameter ``par_k`` called ``name``; shape ``(n, ...)``.

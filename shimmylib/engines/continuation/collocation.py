@@ -213,7 +213,7 @@ class Collocation:
         #: at the last (u, par): the factors, the field at the Gauss points, the linearisation, the
         #: orbit at the Gauss points and its dense samples
         self._factors, self._f, self._linearisation = LastPoint(), LastPoint(), LastPoint()
-        self._gauss, self._dense = LastPoint(), LastPoint()
+        self._gauss, self._dense, self._jac = LastPoint(), LastPoint(), LastPoint()
         self._last_phase_row: tuple[Array, Array, Array] | None = None  # (reference, mesh, row)
 
     def split(self, u: Array) -> tuple[Array, float, Array]:
@@ -275,11 +275,24 @@ class Collocation:
 
     def _f_at(self, u: Array, xc: Array, par: Array) -> Array:
         """The field at the collocation points ``xc`` (``(ntst, ncol, n)``) of ``u``, kept for the
-        last ``u``: a Newton step evaluates the residual and the Jacobian blocks at the same point."""
+        last ``u``: a Newton step evaluates the residual and the Jacobian blocks at the same point. A
+        field with ``f_jac`` (a :class:`~shimmylib.engines.system.System`) gives its Jacobian there
+        in the same call, kept for :meth:`linearisation`."""
         fc = self._f.at(u, self.par)
         if fc is None:
-            fc = self._f.keep(u, self.par, self.field.f(xc.reshape(-1, self.n).T, par).T.reshape(xc.shape))
+            flat = xc.reshape(-1, self.n).T
+            f_jac = getattr(self.field, "f_jac", None)
+            if callable(f_jac):
+                f, J = f_jac(flat, par)
+                self._jac.keep(u, self.par, self._by_point(J))
+            else:
+                f = self.field.f(flat, par)
+            fc = self._f.keep(u, self.par, f.T.reshape(xc.shape))
         return fc
+
+    def _by_point(self, J: Array) -> Array:
+        """A Jacobian at the collocation points, ``(n, n, ntst * ncol)``, as ``(ntst, ncol, n, n)``."""
+        return np.moveaxis(J, -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
 
     def _ref(self) -> Array:
         if self.reference is None:
@@ -310,8 +323,10 @@ class Collocation:
         xc = self.gauss_values(u)[0]
         flat = xc.reshape(-1, self.n).T
         if last is None:
-            J = np.moveaxis(self.field.jac(flat, par), -1, 0).reshape(self.ntst, self.ncol, self.n, self.n)
             dT, dp = -self._f_at(u, xc, par), np.zeros((0,) + xc.shape)
+            J = self._jac.at(u, self.par)
+            if J is None:
+                J = self._by_point(self.field.jac(flat, par))
         else:  # the same point, more parameter columns
             J, _, dT, dp = last
         dp = np.concatenate([dp] + [-T * self.field.dpar(flat, par, k).T.reshape((1,) + xc.shape)

@@ -35,7 +35,7 @@ class Field(Protocol):
     ``jac``, ``dpar``. The two-parameter problems (curves of folds and Hopf
     points of equilibria, folds of cycles) also need ``hess(x, par) -> (n, n, n, K)`` and
     ``jac_dpar(x, par, name) -> (n, n, K)``; :func:`second_derivatives` returns them or says which is
-    missing. Parameters are always given to the field by name (one of ``params``), never by position.
+    missing. Collocation uses ``f_jac(x, par) -> (f, jac)`` where a field has it (both in one call). Parameters are always given to the field by name (one of ``params``), never by position.
     """
 
     @property
