@@ -97,3 +97,19 @@ def test_a_fresh_process_reaches_a_branchs_first_point_without_numba(aot, tmp_pa
     runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
             for _ in range(2)]
     assert [r.stdout.split()[-3:] for r in runs] == [["2", "False", "True"], ["2", "False", "False"]]
+
+
+def test_numbas_cache_counts_as_warm_only_when_written_after_the_source(monkeypatch, tmp_path):
+    """Where Numba's cache holds kernels compiled from the current source the first process uses
+    them; an index older than the source (the kernels were edited since) is cold, and then the
+    module is built instead."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not compiled._jit_cache_warm()
+    index = tmp_path / "deep" / "kernels.condense_jacobian-200.py311.nbi"
+    index.parent.mkdir()
+    index.write_text("")
+    edited = compiled._source().stat().st_mtime
+    os.utime(index, (edited - 10, edited - 10))
+    assert not compiled._jit_cache_warm()
+    os.utime(index, (edited + 10, edited + 10))
+    assert compiled._jit_cache_warm()

@@ -121,12 +121,13 @@ def build(path: Path | None = None) -> Path:
 
 
 def _jit_cache_warm() -> bool:
-    """Whether Numba's cache holds compiled kernels of :mod:`.kernels` (its index files)."""
+    """Whether Numba's cache holds compiled kernels of the current :mod:`.kernels` (an index file
+    written after the source was last changed)."""
     pattern = "kernels.condense_jacobian-*.nbi"
     folder = os.environ.get("NUMBA_CACHE_DIR")
-    if folder:
-        return any(Path(folder).rglob(pattern))
-    return any((_source().parent / "__pycache__").glob(pattern))
+    found = Path(folder).rglob(pattern) if folder else (_source().parent / "__pycache__").glob(pattern)
+    edited = _source().stat().st_mtime
+    return any(index.stat().st_mtime >= edited for index in found)
 
 
 @functools.cache
