@@ -58,7 +58,8 @@ def _run(module, J, T, Dh, L, C, B, b) -> list[np.ndarray]:
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_built_kernels_are_numbas_bit_for_bit(aot, seed):
-    assert sorted(name for name in compiled.SIGNATURES if hasattr(aot, name)) == sorted(compiled.SIGNATURES)
+    assert sorted(compiled.SIGNATURES) == sorted(jit.__all__)  # every public kernel is built
+    assert all(hasattr(aot, name) for name in compiled.SIGNATURES)
     for ours, numbas in zip(_run(aot, *_case(seed)), _run(jit, *_case(seed))):
         assert np.array_equal(ours, numbas)
 
