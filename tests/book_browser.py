@@ -265,7 +265,11 @@ class Browser:
         return self.driver.execute_async_script(_WAIT_JS, self.page_load_s * 1000 / 2)
 
     def _viewport(self, width: int, height: int) -> None:
-        """Size the window so that the page area (not the window frame) is ``width`` x ``height``."""
+        """Size the window so that the page area (not the window frame) is ``width`` x ``height``
+        (resizing takes a noticeable time: nothing is done if it has that size already)."""
+        inner = self.driver.execute_script("return [window.innerWidth, window.innerHeight]")
+        if inner == [width, height]:
+            return
         self.driver.set_window_size(width, height)
         inner = self.driver.execute_script("return [window.innerWidth, window.innerHeight]")
         if inner != [width, height]:
@@ -445,10 +449,15 @@ def _local_target(ref: str, page: Path) -> tuple[Path, str] | None:
     parts = urlsplit(ref)
     if parts.scheme or parts.netloc or ref.startswith(("mailto:", "javascript:", "data:")):
         return None
-    target = page if not parts.path else (page.parent / unquote(parts.path)).resolve()
-    if target.is_dir():
-        target = target / "index.html"
-    return target, unquote(parts.fragment)
+    return _file_at(page.parent, unquote(parts.path)) if parts.path else page, unquote(parts.fragment)
+
+
+@lru_cache(maxsize=None)
+def _file_at(folder: Path, path: str) -> Path:
+    """The file ``path`` names relative to ``folder`` (a folder's ``index.html``), resolved once: every
+    page links to every chapter from its navigation bar."""
+    target = (folder / path).resolve()
+    return target / "index.html" if target.is_dir() else target
 
 
 def _visible_text(soup: BeautifulSoup) -> str:
@@ -567,13 +576,18 @@ def check_book(root: Path, screenshots: Path | None = None, widths: tuple[int, .
     if not pages:
         raise FileNotFoundError(f"no built book at {root}")
     smallest, dpi = style_smallest_font_pt(style), style_dpi(style)
-    report = {}
+    report: dict[str, list[str]] = {str(page.relative_to(root)): [] for page in pages}
+    broken: set[str] = set()  # pages that could not be rendered at some width: not loaded again
+    all_widths = sorted(set(widths) | ({SCREENSHOT_WIDTH} if screenshots else set()))
     with Browser() as browser:
-        for page in pages:
-            rel = str(page.relative_to(root))
-            problems: list[str] = []
-            try:
-                for width in sorted(set(widths) | ({SCREENSHOT_WIDTH} if screenshots else set())):
+        # every page at one width, then the next: the window is resized once per width, not per page
+        for width in all_widths:
+            for page in pages:
+                rel = str(page.relative_to(root))
+                if rel in broken:
+                    continue
+                problems = report[rel]
+                try:
                     math = browser.load(page, width)
                     if math.startswith("MathJax"):
                         problems.append(f"[{width} px] {math}")
@@ -581,10 +595,11 @@ def check_book(root: Path, screenshots: Path | None = None, widths: tuple[int, .
                         problems += layout_problems(browser.measure(), page, width, smallest, dpi)
                     if width == SCREENSHOT_WIDTH and screenshots is not None:
                         browser.screenshot(Path(screenshots) / f"{page.stem}.png")
-                problems[:0] = page_problems(browser.dom(), page, root)
-            except Exception as exc:  # selenium's errors have no common base besides Exception
-                problems.append(f"could not render: {type(exc).__name__}: {exc}")
-            report[rel] = problems
+                    if width == all_widths[-1]:  # the problems of the DOM come first
+                        problems[:0] = page_problems(browser.dom(), page, root)
+                except Exception as exc:  # selenium's errors have no common base besides Exception
+                    problems.append(f"could not render: {type(exc).__name__}: {exc}")
+                    broken.add(rel)
     return report
 
 
