@@ -27,10 +27,9 @@ TEST_JOBS ?= 2
 XDIST := $(if $(filter-out 0,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder)
 test: $(STAMP)
 	rm -rf _build/nbtest && mkdir -p _build/nbtest
-	for nb in $(NOTEBOOKS); do \
-	  $(PY) -m shimmylib.compendium.nbrun prepare $$nb _build/nbtest/$$(basename $$nb) -p quality test || exit 1; \
-	done
-	$(PY) -m shimmylib.compendium.nbrun prepare notebooks/reproduction.ipynb _build/nbtest/reproduction.ipynb
+	$(PY) -c 'import sys; from shimmylib.compendium.nbrun import prepare; \
+	  [prepare(nb, "_build/nbtest/" + nb.rsplit("/", 1)[-1], {"quality": "test"}) for nb in sys.argv[1:]]; \
+	  prepare("notebooks/reproduction.ipynb", "_build/nbtest/reproduction.ipynb", {})' $(NOTEBOOKS)
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
 	  $(PY) -m pytest tests shimmylib --nbval-lax $(addprefix _build/nbtest/,$(notdir $(NOTEBOOKS))) \
 	    -p no:cacheprovider $(XDIST) $(PYTEST_ARGS)
