@@ -122,8 +122,9 @@ def build(path: Path | None = None) -> Path:
 
 
 def _jit_cache_warm() -> bool:
-    """Whether Numba's cache holds compiled kernels of the current :mod:`~shimmylib.engines.continuation.kernels` (an index file
-    written after the source was last changed)."""
+    """Whether Numba's cache holds compiled kernels of the current
+    :mod:`~shimmylib.engines.continuation.kernels` (an index file written after the source was last
+    changed)."""
     pattern = "kernels.condense_jacobian-*.nbi"
     folder = os.environ.get("NUMBA_CACHE_DIR")
     found = Path(folder).rglob(pattern) if folder else (_source().parent / "__pycache__").glob(pattern)
