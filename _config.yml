@@ -42,6 +42,12 @@ sphinx:
     nb_render_markdown_format: myst   # Markdown outputs (tables, glued text) render $math$
     nb_output_stderr: remove   # progress bars and kernel chatter stay out of the book
 
+    html_theme_options:   # replaces Jupyter Book's own dict, so its html: keys are repeated here
+      collapse_navbar: true   # the sidebar opens only the current page's branch (Sphinx built all 123 per page)
+      home_page_in_navbar: true
+      use_repository_button: false
+      use_issues_button: false
+
 html:
   use_repository_button: false
   use_issues_button: false
