@@ -42,13 +42,8 @@ sphinx:
     nb_render_markdown_format: myst   # Markdown outputs (tables, glued text) render $math$
     nb_output_stderr: remove   # progress bars and kernel chatter stay out of the book
 
-    html_theme_options:   # replaces Jupyter Book's own dict, so its html: keys are repeated here
-      collapse_navbar: true   # the sidebar opens only the current page's branch (Sphinx built all 123 per page)
-      home_page_in_navbar: true
+    html_theme_options:   # Sphinx's own, replacing Jupyter Book's html: section
+      collapse_navbar: true   # a page's sidebar opens only its own branch, not all 123 pages (half the build)
+      home_page_in_toc: true
       use_repository_button: false
       use_issues_button: false
-
-html:
-  use_repository_button: false
-  use_issues_button: false
-  home_page_in_navbar: true

@@ -297,18 +297,18 @@ def _wheels(problem: DesignProblem, theta: tuple[float, ...], n_inner: int) -> t
 def _evaluate(problem: DesignProblem, k_a: float, c_a: float, res: Resolution, quality: str, key: dict) -> Design:
     """A :class:`Design` for the tuning (each part cached under ``key`` and the tuning)."""
     tag = key | {"k_a": k_a, "c_a": c_a}
-    w = cached("worst", tag, WorstCase, lambda: worst_case(problem, k_a, c_a, res.n_V, res.n_inner, res.n_local))
-    cert = cached("certificate", tag, Certificate,
+    w = cached("worst", tag, lambda: worst_case(problem, k_a, c_a, res.n_V, res.n_inner, res.n_local))
+    cert = cached("certificate", tag,
                   lambda: certify(problem, k_a, c_a, w, res.n_V, res.n_inner, res.refine))
     V = speed_grid(problem.V_max, res.n_V)
     nominal = problem.nominal.replace(I_a=problem.I_a, k_a=k_a, c_a=c_a)
     value = objective_value(problem.objective, problem.unstable(nominal, V), problem.V_max)
     hopf_wheels, corners = _wheels(problem, w.theta, res.n_inner)
     nl = None if problem.k_nl is None else cached(
-        "nonlinear", tag, NonlinearStudy,
+        "nonlinear", tag,
         lambda: nonlinear_study(problem, k_a, c_a, hopf_wheels, corners[:res.cycle_wheels], res))
     lim = None if problem.lim is None else cached(
-        "lim", tag | {"quality": quality}, LIMCheck, lambda: lim_check(problem, k_a, c_a, corners, quality))
+        "lim", tag | {"quality": quality}, lambda: lim_check(problem, k_a, c_a, corners, quality))
     return Design(k_a, c_a, w, cert, value, nl, lim)
 
 
@@ -327,7 +327,7 @@ def _front(problem: DesignProblem, res: Resolution, key: dict, progress: bool, o
             c = certify(sub, o.k_a, o.c_a, o.worst, res.n_V, res.n_inner, res.refine)
             return FrontPoint(I_a, o.k_a, o.c_a, o.worst.value, c.fine_worst, c.violation, c.status)
 
-        out.append(cached("front", key | {"I_a": I_a}, FrontPoint, compute))
+        out.append(cached("front", key | {"I_a": I_a}, compute))
     return tuple(out)
 
 
@@ -361,7 +361,7 @@ def solve(problem: DesignProblem, quality: str = "book", *, resolution: Resoluti
             o = optimise_worst_case(problem, res.n_V, res.n_inner, res.n_local, res.n_grid, res.max_evaluations, bar)
         return {"best": np.array([o.k_a, o.c_a, o.gamma, o.zeta_a]), **o.grid}
 
-    opt = cached("optimum", key, dict, optimise)
+    opt = cached("optimum", key, optimise)
     grid = {k: v for k, v in opt.items() if k != "best"}
     k_a, c_a, gamma, zeta_a = map(float, opt["best"])
     design = lambda k, c: _evaluate(problem, k, c, res, quality, key)

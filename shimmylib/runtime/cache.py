@@ -45,9 +45,10 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 from ..engines.storage import atomic_write_bytes, atomic_write_text, cache_dir
+from . import records
 
 __all__ = ["CacheWarning", "cache_dir", "cache_key", "cache_path", "code_fingerprint", "atomic_write_text",
-           "atomic_write_bytes", "cached_arrays", "STALE_TEMPORARY_S"]
+           "atomic_write_bytes", "cached_arrays", "cached_result", "STALE_TEMPORARY_S"]
 
 _MANIFEST = "__manifest__"
 _IDENTITY = "__identity__"
@@ -320,6 +321,40 @@ def cached_arrays(name: str, description: Any, compute: Callable[[], dict[str, n
             warnings.warn(f"cache entry {path} could not be written ({exc}); the result is not cached",
                           CacheWarning, stacklevel=2)
     return result
+
+
+def cached_result(name: str, description: Any, compute: Callable[[], Any], directory: Path | str | None = None, *,
+                  code: Iterable[Callable[..., Any] | types.ModuleType | str] | None = None,
+                  keep: Callable[[Any], bool] | None = None) -> Any:
+    """Return ``compute()``'s typed result (a frozen dataclass, say), from the cache if this exact
+    computation ran before.
+
+    As :func:`cached_arrays`, for any value that :func:`.records.encode` stores as arrays (no pickles):
+    the result computed by this call is returned as it is; one read back from an entry is rebuilt by
+    :func:`.records.decode`, through the dataclasses' constructors. An entry that cannot be rebuilt
+    (for example a class whose fields changed without a change of the code fingerprint) is unreadable:
+    a :class:`CacheWarning`, removed, recomputed (and returned uncached where it cannot be removed). ``keep`` is called with the typed result.
+    """
+    code = [compute] if code is None else list(code)
+    made: list[Any] = []
+
+    def arrays() -> dict[str, np.ndarray]:
+        made.append(compute())
+        return records.encode(made[0])
+
+    kept = None if keep is None else (lambda _: keep(made[0]))
+    stored = cached_arrays(name, description, arrays, directory, code=code, keep=kept)
+    if made:
+        return made[0]
+    try:
+        return records.decode(stored)
+    except Exception as exc:  # an entry of an older shape of the result's classes
+        path = cache_path(name, description, code, directory)
+        warnings.warn(f"cache entry {path} cannot be rebuilt ({type(exc).__name__}: {exc}); "
+                      f"{_remove(path)}, recomputing", CacheWarning, stacklevel=2)
+        if path.exists():  # not removed (a read-only cache): the result is not cached
+            return compute()
+        return cached_result(name, description, compute, directory, code=code, keep=keep)
 
 
 def _remove(path: Path) -> str:
