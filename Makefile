@@ -22,7 +22,8 @@ $(STAMP): environment.txt pyproject.toml
 # Unit tests, doctests and every chapter notebook (fast `quality=test` configuration) under nbval, on
 # TEST_JOBS processes (pytest-xdist; each test file, and each notebook's cells, stay on one process,
 # the longest files first: tests/conftest.py), then the reproduction page, which reads the claims that
-# all the chapters recorded. `make test TEST_JOBS=0` runs everything in one process.
+# all the chapters recorded; the 20 slowest tests are listed (issue 24's profile). `make test TEST_JOBS=0`
+# runs everything in one process.
 TEST_JOBS ?= 2
 XDIST := $(if $(filter-out 0,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder)
 test: $(STAMP)
@@ -32,7 +33,7 @@ test: $(STAMP)
 	  prepare("notebooks/reproduction.ipynb", "_build/nbtest/reproduction.ipynb", {})' $(NOTEBOOKS)
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
 	  $(PY) -m pytest tests shimmylib --nbval-lax $(addprefix _build/nbtest/,$(notdir $(NOTEBOOKS))) \
-	    -p no:cacheprovider $(XDIST) $(PYTEST_ARGS)
+	    -p no:cacheprovider --durations=20 $(XDIST) $(PYTEST_ARGS)
 	SHIMMYLIB_RESULTS=$(CURDIR)/_build/nbtest/results \
 	  $(PY) -m pytest --nbval-lax _build/nbtest/reproduction.ipynb -p no:cacheprovider
 
