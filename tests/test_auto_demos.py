@@ -83,7 +83,7 @@ def test_ab_structure(demos):
     assert len(runs.special(to_bt, PointKind.BT)) == 1 and runs.special(to_bt, PointKind.BT)[0].located
     _, in_p1 = b["hopf"][("p2", "p1")]
     assert in_p1.status is StopReason.BOUNDS
-    assert np.all(np.array([o["kappa"] for o in in_p1.observations]) > 0)  # Hopf points all along
+    assert np.all(np.array([o.kappa for o in in_p1.records]) > 0)  # Hopf points all along
     assert b["cycles"][1].status is StopReason.BOUNDS
 
 
@@ -108,7 +108,7 @@ def test_plp_structure(demos):
     folds = runs.special(cycles, PointKind.LPC)
     assert len(folds) == 2 and all(s.located for s in folds)
     for s in folds:  # a fold of cycles: a second multiplier at 1
-        assert np.min(np.abs(nontrivial(s.observation["multipliers"]) - 1.0)) < 1e-4
+        assert np.min(np.abs(nontrivial(s.record.multipliers) - 1.0)) < 1e-4
     assert all(locus.status is StopReason.BOUNDS for _, locus in b["hopf"].values())
     assert all(locus.status is StopReason.BOUNDS for _, _, locus in b["fold_of_cycles"].values())
 
@@ -131,8 +131,8 @@ def test_tor_structure(demos):
     assert b["switched"].status is StopReason.BOUNDS
     ns, pd = [s for s in b["switched"].special if s.kind in (PointKind.NS, PointKind.PD)]
     assert (ns.kind, pd.kind) == (PointKind.NS, PointKind.PD) and ns.located and pd.located
-    assert len([m for m in ns.observation["multipliers"] if m.imag > 0]) == 1
-    assert len([m for m in nontrivial(pd.observation["multipliers"]) if abs(m + 1) > 1e-3]) == 1
+    assert len([m for m in ns.record.multipliers if m.imag > 0]) == 1
+    assert len([m for m in nontrivial(pd.record.multipliers) if abs(m + 1) > 1e-3]) == 1
     assert b["torus"][2].status is StopReason.BOUNDS
 
 

@@ -67,7 +67,7 @@ def _branch(system, kind):
 def _check_parabola(locus):
     a_, b_ = locus["a"], locus["b"]
     assert np.allclose(a_, 1 - b_**2, atol=1e-9)
-    assert np.allclose([o["period"] for o in locus.observations], 2 * np.pi / (1 + b_), atol=1e-9)
+    assert np.allclose([o.period for o in locus.records], 2 * np.pi / (1 + b_), atol=1e-9)
     return b_
 
 
@@ -87,7 +87,7 @@ def test_period_doubling_curve_is_the_parabola_of_the_closed_form(tol, off):
         assert locus.status is StopReason.BOUNDS
         b_ = _check_parabola(locus)
         reached.append(b_[-1])
-        assert all(np.min(np.abs(o["multipliers"] + 1)) < off for o in locus.observations)
+        assert all(np.min(np.abs(o.multipliers + 1)) < off for o in locus.records)
         assert locus.special == []  # no turn in b, no spurious branch point
     assert reached[0] > 0.4 and reached[1] < -0.3
 
@@ -133,9 +133,9 @@ def test_torus_curve_is_the_parabola_of_the_closed_form():
     a_, b_ = locus["a"], locus["b"]
     assert np.allclose(a_, 1 - b_**2, atol=1e-8)
     T = 2 * np.pi / (1 + b_)
-    assert np.allclose([o["period"] for o in locus.observations], T, atol=1e-9)
-    for o, Tk in zip(locus.observations, T):
-        m = o["multipliers"][np.argmin(np.abs(o["multipliers"] - np.exp(0.3j * Tk)))]
+    assert np.allclose([o.period for o in locus.records], T, atol=1e-9)
+    for o, Tk in zip(locus.records, T):
+        m = o.multipliers[np.argmin(np.abs(o.multipliers - np.exp(0.3j * Tk)))]
         assert abs(m - np.exp(0.3j * Tk)) < 1e-8
 
 
@@ -259,4 +259,4 @@ def test_fold_of_cycles_curve_from_a_point_ends_at_the_bautin_point():
     assert locus.status is StopReason.BAUTIN
     mu_, nu_ = locus["mu"], locus["nu"]
     assert np.allclose(mu_, -nu_**2 / 4, atol=1e-9) and 0 < nu_[-1] < 2 * 0.05**2
-    assert np.allclose([o["amplitude"] ** 2 for o in locus.observations], nu_ / 2, atol=1e-9)
+    assert np.allclose([o.amplitude ** 2 for o in locus.records], nu_ / 2, atol=1e-9)

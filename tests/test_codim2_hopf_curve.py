@@ -41,10 +41,10 @@ def test_bautin_point_where_the_cubic_coefficient_vanishes():
     curve, locus = _curve(system)
     assert locus.status is StopReason.BOUNDS
     nus = locus["nu"]
-    assert np.allclose([o["l1"] for o in locus.observations], 2 * (nus - 0.3), atol=1e-10)
+    assert np.allclose([o.l1 for o in locus.records], 2 * (nus - 0.3), atol=1e-10)
     gh = _only(locus, PointKind.GH)
     assert [gh["mu"], gh["nu"]] == pytest.approx([0.09, 0.3], abs=1e-10)
-    assert abs(gh.observation["l1"]) < 1e-10 and gh.observation["omega"] == pytest.approx(1.0, abs=1e-10)
+    assert abs(gh.record.l1) < 1e-10 and gh.record.omega == pytest.approx(1.0, abs=1e-10)
     assert not [s for s in locus.special if s.kind in (PointKind.ZH, PointKind.HH, PointKind.BT)]
 
 
@@ -57,7 +57,7 @@ def test_zero_hopf_point_where_the_real_eigenvalue_crosses_zero():
     _, locus = _curve(system)
     zh = _only(locus, PointKind.ZH)
     assert [zh["mu"], zh["nu"]] == pytest.approx([0.25, 0.5], abs=1e-10)
-    assert abs(zh.observation["lambda_0"]) < 1e-10
+    assert abs(zh.record.lambda_0) < 1e-10
     assert not [s for s in locus.special if s.kind == PointKind.GH]
 
 
@@ -76,16 +76,16 @@ def test_double_hopf_point_and_switching_onto_the_other_hopf_curve():
     curve, locus = _curve(system)
     hh = _only(locus, PointKind.HH)
     assert [hh["mu"], hh["nu"]] == pytest.approx([0.25, 0.5], abs=1e-10)
-    assert hh.observation["omega_2"] == pytest.approx(np.sqrt(2), abs=1e-9)
+    assert hh.record.omega_2 == pytest.approx(np.sqrt(2), abs=1e-9)
     other = HopfCurve(system, curve.split(hh.u)[2], ("mu", "nu"))
-    z0, t0 = other.start(curve.split(hh.u)[0], omega=hh.observation["omega_2"])
+    z0, t0 = other.start(curve.split(hh.u)[0], omega=hh.record.omega_2)
     second = continuation(other, z0, -t0, SETTINGS)
     assert second.status is StopReason.BOUNDS and second["nu"][-1] < -0.9
     assert np.allclose(second["mu"], 0.25, atol=1e-10)
-    assert np.allclose([o["kappa"] for o in second.observations], 2.0, atol=1e-10)
+    assert np.allclose([o.kappa for o in second.records], 2.0, atol=1e-10)
     crossings = [s for s in second.special if s.kind == PointKind.HH and s["nu"] < 0]
     assert len(crossings) == 1 and crossings[0]["nu"] == pytest.approx(-0.5, abs=1e-10)
-    assert crossings[0].observation["omega_2"] == pytest.approx(1.0, abs=1e-9)
+    assert crossings[0].record.omega_2 == pytest.approx(1.0, abs=1e-9)
 
 
 def test_bogdanov_takens_point_of_the_takens_bogdanov_normal_form():
@@ -98,7 +98,7 @@ def test_bogdanov_takens_point_of_the_takens_bogdanov_normal_form():
     locus = continuation(curve, z0, t0, Settings(ds=0.05, ds_max=0.2, bounds=(-2.0, 1.0)))
     assert locus.status is StopReason.BOGDANOV_TAKENS
     bt = _only(locus, PointKind.BT)
-    assert np.allclose([bt["b1"], bt["b2"]], 0.0, atol=1e-10) and abs(bt.observation["kappa"]) < 1e-10
+    assert np.allclose([bt["b1"], bt["b2"]], 0.0, atol=1e-10) and abs(bt.record.kappa) < 1e-10
     assert [s.kind for s in locus.special] == [PointKind.BT]
 
 
@@ -125,7 +125,7 @@ def test_bautin_point_on_the_hopf_curve_of_auto_demo_ab():
     assert direct.status is BautinStatus.LOCATED
     assert [gh["p1"], gh["p2"]] == pytest.approx([direct["p1"], direct["p2"]], rel=1e-9)
     assert curve.split(gh.u)[0] == pytest.approx(direct.x, abs=1e-9)
-    assert gh.observation["omega"] == pytest.approx(direct.omega, rel=1e-9)
+    assert gh.record.omega == pytest.approx(direct.omega, rel=1e-9)
 
 
 def test_bautin_points_of_the_paper_wheel_on_its_hopf_curve_in_the_trail_plane():
@@ -150,7 +150,7 @@ def test_bautin_points_of_the_paper_wheel_on_its_hopf_curve_in_the_trail_plane()
     for gh in found:
         V, e = gh["V"], gh["e"]
         assert min(abs(V - r[0]) + abs(e - r[1]) for r in reference) < 1e-8
-        assert abs(gh.observation["l1"]) < 1e-12
+        assert abs(gh.record.l1) < 1e-12
 
 
 def test_a_hopf_curve_start_refuses_a_frequency_that_is_not_positive():

@@ -76,7 +76,7 @@ def test_branch_from_hopf_point_follows_the_exact_cycles(nf_branch):
     branch, coll = nf_branch
     assert branch.status is StopReason.BOUNDS and branch.ok
     mu = branch["mu"]
-    r = np.array([o["amplitude"] for o in branch.observations])
+    r = np.array([o.amplitude for o in branch.records])
     err = [min(abs(rk - e) for e in exact_radii(m)) for m, rk in zip(mu, r)]
     assert max(err) < 1e-9
     assert np.allclose(branch.observed("period"), 2 * np.pi, rtol=0, atol=1e-9)
@@ -88,7 +88,7 @@ def test_fold_of_cycles_at_minus_one_quarter(nf_branch):
     assert len(folds) == 1 and folds[0].kind is PointKind.LPC and folds[0].located
     assert folds[0].bracket == (folds[0].index, folds[0].index + 1)
     assert folds[0]["mu"] == pytest.approx(-0.25, abs=1e-8)
-    assert folds[0].observation["amplitude"] ** 2 == pytest.approx(0.5, abs=1e-8)
+    assert folds[0].record.amplitude ** 2 == pytest.approx(0.5, abs=1e-8)
 
 
 def test_the_trial_points_that_locate_a_special_point_are_corrected_to_locate_tol(monkeypatch):
@@ -117,12 +117,12 @@ def test_floquet_multipliers_and_stability_match_the_radial_equation(tol, rel):
     default one also that update times their sensitivity (the exponent ``T lambda`` is about 6
     times ``lambda``, which moves with the orbit's radius: a factor below 100)."""
     branch, _ = nf_cycles(tol)
-    for obs in branch.observations[::3]:
-        m = nontrivial(obs["multipliers"])
-        exact = exact_multiplier(obs["amplitude"])
+    for obs in branch.records[::3]:
+        m = nontrivial(obs.multipliers)
+        exact = exact_multiplier(obs.amplitude)
         assert m[0].real == pytest.approx(exact, rel=rel)
-        assert obs["stable"] == (exact < 1)
-    assert {o["stable"] for o in branch.observations} == {True, False}
+        assert obs.stable == (exact < 1)
+    assert {o.stable for o in branch.records} == {True, False}
 
 
 def test_collocation_and_variational_monodromy_agree():
@@ -429,11 +429,11 @@ def test_neimark_sacker_point_of_an_exact_torus_bifurcation():
     coll, br = _branch_of_unit_cycle(torus_system())
     ns = [s for s in br.special if s.kind == "NS"]
     assert len(ns) == 1 and ns[0]["mu"] == pytest.approx(0.0, abs=1e-9)
-    for u, obs in zip(br.points, br.observations):
+    for u, obs in zip(br.points, br.records):
         mu = u[coll.coordinates["mu"]]
-        pair = np.sort_complex(obs["multipliers"][np.abs(obs["multipliers"].imag) > 1e-6])
+        pair = np.sort_complex(obs.multipliers[np.abs(obs.multipliers.imag) > 1e-6])
         assert np.allclose(pair, np.exp(2 * np.pi * (mu + np.array([-0.3j, 0.3j]))), atol=1e-9)
-        assert obs["stable"] == (mu < 0)
+        assert obs.stable == (mu < 0)
 
 
 def flip_system() -> VectorField:
@@ -468,8 +468,8 @@ def test_period_doubling_of_an_exact_flip_is_located():
     coll, br = _branch_of_unit_cycle(flip_system())
     pd = [s for s in br.special if s.kind == "PD"]
     assert len(pd) == 1 and pd[0]["mu"] == pytest.approx(0.0, abs=1e-9)
-    for mu, obs in zip(br["mu"], br.observations):
-        flip = obs["multipliers"][np.argmin(np.abs(obs["multipliers"] + np.exp(2 * np.pi * mu)))]
+    for mu, obs in zip(br["mu"], br.records):
+        flip = obs.multipliers[np.argmin(np.abs(obs.multipliers + np.exp(2 * np.pi * mu)))]
         assert flip == pytest.approx(-np.exp(2 * np.pi * mu), rel=1e-8)
 
 

@@ -112,7 +112,7 @@ def test_cycles_report_the_amplitude_of_a_named_state_and_refuse_a_position():
     assert amplitude.size > 5 and np.allclose(amplitude**2, cycles["mu"], rtol=1e-8, atol=1e-12)
     assert np.allclose(cycles.observed("period"), 2 * np.pi, atol=1e-9)
     assert orbits.coll.maximum(cycles.points[-1], "u") == pytest.approx(np.sqrt(cycles["mu"][-1]), rel=1e-8)
-    with pytest.raises(ValueError, match="key: 'kappa' is not observed"):
+    with pytest.raises(ValueError, match="name: 'kappa' is not a field of this branch's records"):
         cycles.observed("kappa")
     with pytest.raises(TypeError, match="component must be a state name"):
         PeriodicOrbitProblem(orbits.coll, component=1)

@@ -7,28 +7,7 @@ import pytest
 from shimmylib.engines.continuation import (ContinuationProblem, EquilibriumProblem, PeriodicOrbitProblem, PointKind,
                                             Settings, StopReason, check_problem, continuation)
 from shimmylib.engines.continuation import problem as protocols
-
-
-class Parabola:
-    """G(x, mu) = x^2 + mu: the branch x = +-sqrt(-mu), a fold at (0, 0). The required members only."""
-
-    weights = np.ones(2)
-    mu_index = 1
-
-    def residual(self, u):
-        return np.array([u[0] ** 2 + u[1]])
-
-    def jacobian(self, u):
-        return np.array([[2.0 * u[0], 1.0]])
-
-    def accept(self, u, t):
-        return None
-
-    def observe(self, u, t):
-        return {}
-
-    def tests(self, obs, t):
-        return {PointKind.LP: float(t[self.mu_index])}
+from toy_models import Parabola
 
 
 class StoppingParabola(Parabola):

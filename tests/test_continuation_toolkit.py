@@ -127,11 +127,11 @@ def test_cycles_from_hopf_do_not_stop_on_a_weakly_seen_state():
     orbits, cycles = cycles_from_hopf(system, problem, hopf, (-0.5, 0.3), ds=0.02, ds_max=0.05, component="s")
     assert cycles.status is StopReason.BOUNDS and len(cycles.points) > 5
     mu = cycles["mu"]
-    s_amp = np.array([o["amplitude"] for o in cycles.observations])  # s = eps r cos(t - pi/4) / sqrt(2)
+    s_amp = np.array([o.amplitude for o in cycles.records])  # s = eps r cos(t - pi/4) / sqrt(2)
     assert np.allclose(s_amp[1:], 0.01 * np.sqrt(mu[1:] / 2), rtol=1e-6)
     _, radius = cycles_from_hopf(system, problem, hopf, (-0.5, 0.1), ds=0.02, ds_max=0.05,
                                  component=lambda x: float(np.max(np.hypot(x[1], x[2]))))
-    assert np.allclose([o["amplitude"] ** 2 for o in radius.observations][1:],
+    assert np.allclose([o.amplitude ** 2 for o in radius.records][1:],
                        radius["mu"][1:], rtol=1e-8)
     with pytest.raises(ValueError, match="component"):
         cycles_from_hopf(system, problem, hopf, (-0.5, 0.3), component="w")
@@ -166,7 +166,7 @@ def test_a_cycle_branch_stops_at_a_given_period(bautin_hopf):
     assert np.array_equal(br.points[-1], event[0].u)  # the event point ends the branch
     assert event[0].u[orbits.coll.period_index] == pytest.approx(period, abs=1e-10)
     assert event[0]["mu"] == pytest.approx(r2**2 - r2, abs=1e-8)  # mu = r^4 - r^2
-    assert event[0].observation["amplitude"] ** 2 == pytest.approx(r2, abs=1e-8)
+    assert event[0].record.amplitude ** 2 == pytest.approx(r2, abs=1e-8)
     assert not any(s.kind == PointKind.LPC for s in br.special)  # stopped before the fold
 
 
@@ -178,7 +178,7 @@ def test_user_points_at_a_parameter_value_on_cycles_equilibria_and_a_fold_curve(
     marks = [s for s in br.special if s.kind == PointKind.USER]
     assert [s.label for s in marks] == ["mu=-0.1", "mu=-0.1"] and all(s.located for s in marks)
     assert np.allclose([s["mu"] for s in marks], -0.1, atol=1e-12)
-    radii2 = sorted(s.observation["amplitude"] ** 2 for s in marks)
+    radii2 = sorted(s.record.amplitude ** 2 for s in marks)
     assert np.allclose(radii2, [(1 - np.sqrt(0.6)) / 2, (1 + np.sqrt(0.6)) / 2], atol=1e-8)
 
     fold = from_sympy([x], [a], [a - x**2], name="fold_parabola")

@@ -401,7 +401,7 @@ from shimmylib.models import towed_wheel as tw  # noqa: E402
 from shimmylib.models import tyre as mf  # noqa: E402
 from shimmylib.models.wheel_model import check_model  # noqa: E402
 from shimmylib.engines.basins.lim import DynIn  # noqa: E402
-from shimmylib.engines.continuation import PointKind, StopReason  # noqa: E402
+from shimmylib.engines.continuation import CycleRecord, PointKind, StopReason  # noqa: E402
 
 tyres = st.builds(bt.BrushTyre, a=positive(0.05, 1.0), sigma=nonneg(0.05, 3.0), k=positive(0.5, 50.0),
                   mu_Fz=positive(0.1, 5.0))
@@ -903,7 +903,8 @@ def test_unsafe_ranges_are_stable_valid_stretches_outside_the_unstable_ranges(V,
     st_ = np.array(stable[:V.size])
     n = V.size
     b = limit_cycles.CycleBranch(V=V, period=np.ones(n), amplitude=np.ones(n), stable=st_, multipliers=np.ones((n, 2)),
-                                 special_points=[limit_cycles.CyclePoint(PointKind.HOPF, float(V[0]), 0.0, 1.0, np.ones(2))],
+                                 special_points=[limit_cycles.CyclePoint(PointKind.HOPF, float(V[0]),
+                                                                  CycleRecord(np.ones(2), 0.0, 1.0, 0.0, False, 0.0))],
                                  status=StopReason.BOUNDS, reason="", k_nl=0.0, states=np.zeros((n, 1)),
                                  meshes=np.zeros((n, 2)))
     U = IntervalSet((lo, lo + w) for lo, w in unstable)

@@ -10,6 +10,7 @@ numbers are not used here (they are the notebook's claims).
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 
 import numpy as np
@@ -19,8 +20,8 @@ from scipy.integrate import solve_ivp
 from shimmylib import Params
 from shimmylib.analyses import hopf, stability, tuning
 from shimmylib.analyses import limit_cycles as lc
-from shimmylib.engines.continuation import (Collocation, FoldCurveProblem, PointKind, Settings, StopReason, correct,
-                                            multipliers, nontrivial)
+from shimmylib.engines.continuation import (Collocation, CycleRecord, FoldCurveProblem, PointKind, Settings, StopReason,
+                                            correct, multipliers, nontrivial)
 from shimmylib.engines.dynamics import monodromy_variational
 from shimmylib.models import towed_wheel as model
 from shimmylib.models.paper import paper_params
@@ -318,6 +319,31 @@ def test_cached_branch_keeps_its_orbits_and_seeds_a_locus_without_recomputing(li
     assert np.allclose(curve.V, right_fold_curve.V, rtol=1e-10)
     assert np.allclose(curve.turns, right_fold_curve.turns, rtol=1e-10)
     assert np.allclose(curve.orbits, right_fold_curve.orbits, rtol=1e-8, atol=1e-10)
+
+
+def _same(a, b) -> bool:
+    """Whether two results hold the same values of the same types, field by field (arrays exactly)."""
+    if dataclasses.is_dataclass(a):
+        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
+                                          for f in dataclasses.fields(a))
+    if isinstance(a, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+    return type(a) is type(b) and (a == b or (a != a and b != b))
+
+
+def test_the_cached_form_of_a_branch_round_trips_exactly(linear_absorber):
+    """Through the arrays the cache writes (an ``.npz`` without pickles) and back: every array, every
+    special point with its engine record and orbit, the same values and types."""
+    _, fresh = linear_absorber
+    buffer = io.BytesIO()
+    np.savez(buffer, **lc._branch_arrays(fresh))
+    buffer.seek(0)
+    with np.load(buffer, allow_pickle=False) as data:
+        back = lc._branch_from_arrays({k: data[k] for k in data.files})
+    assert _same(back, fresh)
+    assert all(isinstance(s.record, CycleRecord) for s in back.special_points)
 
 
 def test_cycles_stay_inside_a_narrow_V_range(linear_absorber):

@@ -15,7 +15,7 @@ import pytest
 from shimmylib.analyses import continuation_study as study
 from shimmylib.analyses import hopf, limit_cycles as lc, stability, tyre_study as ts
 from shimmylib.analyses.stability import unstable_speeds
-from shimmylib.engines.continuation import ConvergenceWarning, PointKind, StopReason
+from shimmylib.engines.continuation import ConvergenceWarning, CycleRecord, PointKind, StopReason
 from shimmylib.engines.intervals import IntervalSet
 from shimmylib.models import wheels
 from shimmylib.models.paper import paper_params
@@ -28,8 +28,9 @@ def synthetic(V, stable, ends=(), load=None):
     """A branch over speeds ``V`` with its Hopf point of origin and the special points ``ends``
     ``(kind, index, V)``; only what the unsafe-range rule reads is filled in."""
     n = V.size
-    points = [lc.CyclePoint(PointKind.HOPF, float(V[0]), 0.0, 1.0, np.ones(2))]
-    points += [lc.CyclePoint(PointKind(kind), v, 0.1, 1.0, np.ones(2), i) for kind, i, v in ends]
+    cycle = lambda amplitude: CycleRecord(np.ones(2), amplitude, 1.0, amplitude, False, amplitude)
+    points = [lc.CyclePoint(PointKind.HOPF, float(V[0]), cycle(0.0))]
+    points += [lc.CyclePoint(PointKind(kind), v, cycle(0.1), i) for kind, i, v in ends]
     return lc.CycleBranch(V=V, period=np.ones(n), amplitude=np.ones(n), stable=np.asarray(stable), multipliers=np.ones((n, 2)),
                           special_points=points, status=StopReason.BOUNDS, reason="", k_nl=0.0,
                           states=np.zeros((n, 1)), meshes=np.zeros((n, 2)), load=load)

@@ -7,14 +7,15 @@ import mpmath
 import numpy as np
 import pytest
 
-from shimmylib.engines.continuation import PeriodicOrbitProblem, PointKind
+from shimmylib.engines.continuation import CycleRecord, PeriodicOrbitProblem, PointKind
 from shimmylib.engines.continuation.events import signed_smallest_factor
 
 
 def _tests(multipliers) -> dict:
     """NS and PD test values of a branch point with these Floquet multipliers (the trivial one included)."""
     problem = SimpleNamespace(mu_index=0)  # tests() reads only the tangent's parameter component
-    return PeriodicOrbitProblem.tests(problem, {"multipliers": np.asarray(multipliers, complex)}, np.array([0.5]))
+    record = CycleRecord(np.asarray(multipliers, complex), 1.0, 1.0, 1.0, False, 1.0)
+    return PeriodicOrbitProblem.tests(problem, record, np.array([0.5]))
 
 
 def _exact(multipliers) -> tuple[mpmath.mpf, mpmath.mpf, mpmath.mpf, mpmath.mpf]:

@@ -101,10 +101,11 @@ def test_stable_and_unstable_pieces_share_their_junction_points():
 def _branch(points):
     """A synthetic cycle branch over 1 <= V <= 10 with special points ``(kind, V, located)``."""
     from shimmylib.analyses.limit_cycles import CycleBranch, CyclePoint
-    from shimmylib.engines.continuation import PointKind, StopReason
+    from shimmylib.engines.continuation import CycleRecord, PointKind, StopReason
 
     V = np.linspace(1.0, 10.0, 10)
-    special = [CyclePoint(PointKind(kind), v, 0.1, 1.0, np.ones(3), int(v) - 1, located) for kind, v, located in points]
+    cycle = CycleRecord(np.ones(3), 0.1, 1.0, 0.1, False, 0.1)
+    special = [CyclePoint(PointKind(kind), v, cycle, int(v) - 1, located) for kind, v, located in points]
     return CycleBranch(V=V, period=np.ones(10), amplitude=0.1 * np.ones(10), stable=V < 5,
                        multipliers=np.ones((10, 3)), special_points=special, status=StopReason.REACHED_EQUILIBRIUM,
                        reason="", k_nl=0.0, states=np.zeros((10, 1)), meshes=np.zeros((10, 2)))

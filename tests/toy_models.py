@@ -1,13 +1,38 @@
-"""Toy models with known tori for the quasiperiodicity tests (ModelLike: ``name``, ``system``, ``par``)."""
+"""Toy models with known answers: tori for the quasiperiodicity tests (ModelLike: ``name``, ``system``,
+``par``), and a continuation problem with the required members only."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
 
+import numpy as np
 import sympy as sp
 
+from shimmylib.engines.continuation import PointKind
 from shimmylib.engines.system import from_sympy
+
+
+class Parabola:
+    """G(x, mu) = x^2 + mu: the branch x = +-sqrt(-mu), a fold at (0, 0). The required members only."""
+
+    weights = np.ones(2)
+    mu_index = 1
+
+    def residual(self, u):
+        return np.array([u[0] ** 2 + u[1]])
+
+    def jacobian(self, u):
+        return np.array([[2.0 * u[0], 1.0]])
+
+    def accept(self, u, t):
+        return None
+
+    def observe(self, u, t):
+        return {}
+
+    def tests(self, obs, t):
+        return {PointKind.LP: float(t[self.mu_index])}
 
 
 @dataclass(frozen=True)

@@ -43,9 +43,10 @@ import numpy as np
 
 from ..engines.checks import choose
 from ..runtime import cache
-from ..engines.continuation import (Collocation, ConvergenceWarning, FoldCurveProblem, NSCurveProblem,
+from ..engines.continuation import (Collocation, ConvergenceWarning, CycleRecord, FoldCurveProblem, NSCurveProblem,
                                     PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
-                                    continue_orbits, correct, start_from_samples)
+                                    continue_orbits, correct, is_stable, start_from_samples)
+from ..engines.continuation import records
 from ..engines import checks
 from ..engines import normal_form as nf
 from ..engines.continuation.arclength import Branch
@@ -225,14 +226,20 @@ class Orbit:
 class CyclePoint:
     """A special point of a cycle branch: ``kind`` a :class:`~shimmylib.engines.continuation.PointKind`.
 
+    Its cycle's data is the engine's record (:attr:`record`); :attr:`amplitude`, :attr:`period`,
+    :attr:`multipliers` and :attr:`stable` read it.
+
     Attributes
     ----------
     kind : PointKind
         LPC, NS, PD, BP or HOPF (compares equal to the strings 'LPC', 'NS', ...).
-    V, amplitude, period : float
-        Towing velocity, ``max |psi|`` (rad) and period (s) of the cycle there.
-    multipliers : ndarray complex (n,)
-        Floquet multipliers of that cycle, by decreasing modulus.
+    V : float
+        Towing velocity there.
+    record : CycleRecord
+        The engine's record of the cycle there
+        (:class:`~shimmylib.engines.continuation.records.CycleRecord`: multipliers by decreasing
+        modulus, ``max |psi|`` (rad) as amplitude, period (s), deviation, stability, RMS size); the
+        Hopf point of origin's is the zero-amplitude orbit, multipliers ``exp(T lambda)``.
     index : int
         The branch point just before it (it lies between ``index`` and ``index + 1``).
     located : bool
@@ -248,13 +255,31 @@ class CyclePoint:
 
     kind: PointKind
     V: float
-    amplitude: float
-    period: float
-    multipliers: np.ndarray = field(repr=False)
+    record: CycleRecord = field(repr=False, compare=False)
     index: int = 0
     located: bool = True
     V_bracket: tuple[float, float] = (math.nan, math.nan)
     orbit: Orbit | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def amplitude(self) -> float:
+        """``max |psi|`` over the cycle (rad)."""
+        return self.record.amplitude
+
+    @property
+    def period(self) -> float:
+        """The cycle's period (s)."""
+        return self.record.period
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """Floquet multipliers of the cycle, by decreasing modulus; complex, shape ``(n,)``."""
+        return self.record.multipliers
+
+    @property
+    def stable(self) -> bool:
+        """All nontrivial multipliers inside the unit circle."""
+        return self.record.stable
 
 
 class CycleStatus(enum.Enum):
@@ -370,10 +395,10 @@ class CycleBranch:
         return Orbit(self.states[k], self.meshes[k], self.ncol)
 
 
-def _cycle_point(kind, obs: dict, u: np.ndarray, V: float, index: int, located: bool,
+def _cycle_point(kind, record: CycleRecord, u: np.ndarray, iV: int, index: int, located: bool,
                  V_bracket: tuple[float, float], mesh: np.ndarray, ncol: int) -> CyclePoint:
-    return CyclePoint(PointKind(kind), float(V), float(obs["amplitude"]), float(obs["period"]),
-                      np.asarray(obs["multipliers"]), int(index), bool(located),
+    """The engine's cycle ``u`` (speed ``u[iV]``, on ``mesh``) with its record, as a CyclePoint."""
+    return CyclePoint(PointKind(kind), float(u[iV]), record, int(index), bool(located),
                       (float(V_bracket[0]), float(V_bracket[1])), Orbit(u.copy(), np.asarray(mesh).copy(), ncol))
 
 
@@ -590,7 +615,8 @@ def _hopf_origin(model: WheelModel, p: Params, start: _HopfStart) -> CyclePoint:
     T = 2 * np.pi / start.omega
     J = np.asarray(model.system.jac(model.equilibrium, model.par(p, start.V)), dtype=float)
     mu = np.exp(T * np.linalg.eigvals(J))
-    return CyclePoint(PointKind.HOPF, start.V, 0.0, T, mu[np.argsort(-np.abs(mu), kind="stable")], 0, True,
+    mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+    return CyclePoint(PointKind.HOPF, start.V, CycleRecord(mu, 0.0, T, 0.0, is_stable(mu), 0.0), 0, True,
                       (start.V, start.V))
 
 
@@ -606,29 +632,28 @@ def _to_cycle_branch(model: WheelModel, p: Params, start: _HopfStart, br: Branch
         end = arrival_engine.index + 1
         specials = specials[:specials.index(arrival_engine)]
         s = arrival_engine
-        arrival = _cycle_point(s.kind, s.observation, s.u, s.u[iV], s.index, s.located, s.parameter_bracket,
+        arrival = _cycle_point(s.kind, s.record, s.u, iV, s.index, s.located, s.parameter_bracket,
                                br.meshes[s.index], ncol)
     elif br.status is StopReason.REACHED_EQUILIBRIUM and end >= 2:
         # the last point is below the amplitude threshold: the equilibrium itself, detected, not located
         end -= 1
-        arrival = _cycle_point(PointKind.HOPF, br.observations[end], br.points[end], V_all[end], end - 1, False,
+        arrival = _cycle_point(PointKind.HOPF, br.records[end], br.points[end], iV, end - 1, False,
                                (V_all[end - 1], V_all[end]), br.meshes[end], ncol)
     outside = np.flatnonzero((V_all[:end] < V_range[0]) | (V_all[:end] > V_range[1]))
     if outside.size:
         end, arrival = int(outside[0]), None
     inside = lambda s: s.index < end and V_range[0] <= s.u[iV] <= V_range[1]
     out = [_hopf_origin(model, p, start)]
-    out += [_cycle_point(s.kind, s.observation, s.u, s.u[iV], s.index, s.located, s.parameter_bracket,
+    out += [_cycle_point(s.kind, s.record, s.u, iV, s.index, s.located, s.parameter_bracket,
                          br.meshes[s.index], ncol) for s in specials if inside(s)]
     out += [arrival] if arrival is not None else []
-    obs = br.observations[:end]
     points = br.points[:end]
     load = None if model.load is None else \
         np.array([model.load(p, coll.split(u)[0].T, float(u[iV])) for u in points], dtype=float)
-    return CycleBranch(V=V_all[:end], period=np.array([o["period"] for o in obs]),
-                       amplitude=np.array([o["amplitude"] for o in obs]),
-                       stable=np.array([o["stable"] for o in obs], dtype=bool),
-                       multipliers=np.array([o["multipliers"] for o in obs]).reshape(end, model.n),
+    column = lambda name: br.observed(name)[:end]
+    return CycleBranch(V=V_all[:end], period=column("period"),
+                       amplitude=column("amplitude"), stable=column("stable").astype(bool),
+                       multipliers=column("multipliers").reshape(end, model.n),
                        special_points=out, status=br.status, reason=br.reason,
                        k_nl=p.absorber.k_nl if p.absorber is not None else math.nan,
                        states=np.array(points).reshape(end, coll.n_unknowns),
@@ -773,24 +798,17 @@ def _seed(point: CyclePoint, kind: PointKind) -> Orbit:
     return point.orbit
 
 
-class _NSCurve(NSCurveProblem):
-    """The engine's NS curve, recording the corrected orbit of every point in its observation."""
-
-    def observe(self, u, t) -> dict:
-        return super().observe(u, t) | {"orbit": self.orbit(u)[0].copy()}
-
-
 def _locus(kind: PointKind, br: Branch, p: Params, coll: Collocation, iV: int, ik: int,
            model: WheelModel | None) -> LocusCurve:
-    obs = br.observations
-    orbits = [o["orbit"] for o in obs] if kind is PointKind.NS else br.points
+    """The engine's curve as a LocusCurve; an NS curve's orbits are its records' (its points are the
+    two parameters only)."""
+    orbits = br.observed("orbit") if kind is PointKind.NS else np.array(br.points)
     size = coll.n_unknowns
     return LocusCurve(kind=kind, V=br["V"], k_nl=br["k_nl"],
-                      amplitude=np.array([o["amplitude"] for o in obs]),
-                      period=np.array([o["period"] for o in obs]),
+                      amplitude=br.observed("amplitude"), period=br.observed("period"),
                       turns=[(float(s.u[iV]), float(s.u[ik])) for s in br.special if s.kind == PointKind.TURN],
                       status=br.status, reason=br.reason, params=p,
-                      orbits=np.array(orbits).reshape(len(orbits), size), mesh=coll.mesh.copy(), ncol=coll.ncol,
+                      orbits=orbits.reshape(len(orbits), size), mesh=coll.mesh.copy(), ncol=coll.ncol,
                       model=model)
 
 
@@ -860,7 +878,7 @@ def ns_curve(p: Params, point: CyclePoint, k_nl_range: tuple[float, float], dire
     cfg = _settings(quality, overrides)
     bounds = _check_range("k_nl_range", k_nl_range)
     coll = seed.collocation(p, model=model)
-    problem = _NSCurve(coll, seed.u, nu="k_nl", scale=(1.0, 0.01))
+    problem = NSCurveProblem(coll, seed.u, nu="k_nl", scale=(1.0, 0.01))
     settings = Settings(ds=cfg.ds, ds_max=cfg.ds_max, max_steps=cfg.max_steps, bounds=bounds,
                         progress=progress)
     br = continuation(problem, np.array([point.V, p.absorber.k_nl]),
@@ -924,8 +942,8 @@ def _locate_crossing(curve: LocusCurve, V: float, i: int) -> Crossing:
     u, _, _ = correct(problem, np.array([V, k_lin]), np.array([1.0, 0.0]), Settings(max_iter=30))
     if u is None:
         return failed
-    obs = problem.observe(u, None)
-    return Crossing(float(u[0]), float(u[1]), obs["amplitude"], obs["period"], True, (i, i + 1))
+    record = problem.observe(u, None)
+    return Crossing(float(u[0]), float(u[1]), record.amplitude, record.period, True, (i, i + 1))
 
 
 def crossing(curve: LocusCurve, V: float) -> Crossing | None:
@@ -988,8 +1006,9 @@ def locus_spans_beyond(locus: LocusCurve, V: float) -> list[tuple[float | None, 
 _BRANCH_ARRAYS = ("V", "period", "amplitude", "stable", "multipliers", "states", "meshes")
 
 
-def _points_arrays(points: list[CyclePoint], n: int, size: int, ntst: int) -> dict[str, np.ndarray]:
-    """Special points as arrays; the orbit of the Hopf point of origin is absent (``sp_has_orbit``)."""
+def _points_arrays(points: list[CyclePoint], size: int, ntst: int) -> dict[str, np.ndarray]:
+    """Special points as arrays, their records by field (``sp_rec_<field>``); the orbit of the Hopf
+    point of origin is absent (``sp_has_orbit``)."""
     has = np.array([s.orbit is not None for s in points], dtype=bool)
     orbits = np.full((len(points), size), np.nan)
     meshes = np.full((len(points), ntst + 1), np.nan)
@@ -997,11 +1016,10 @@ def _points_arrays(points: list[CyclePoint], n: int, size: int, ntst: int) -> di
         if s.orbit is not None:
             orbits[j], meshes[j] = s.orbit.u, s.orbit.mesh
     return {"sp_kind": np.array([str(s.kind) for s in points]), "sp_V": np.array([s.V for s in points]),
-            "sp_amplitude": np.array([s.amplitude for s in points]),
-            "sp_period": np.array([s.period for s in points]), "sp_index": np.array([s.index for s in points]),
+            "sp_index": np.array([s.index for s in points]),
             "sp_located": np.array([s.located for s in points], dtype=bool),
             "sp_V_bracket": np.array([s.V_bracket for s in points], dtype=float).reshape(-1, 2),
-            "sp_multipliers": np.array([s.multipliers for s in points], dtype=complex).reshape(-1, n),
+            **records.columns([s.record for s in points], CycleRecord, "sp_rec_"),
             "sp_has_orbit": has, "sp_orbits": orbits, "sp_meshes": meshes}
 
 
@@ -1010,15 +1028,15 @@ def _branch_arrays(b: CycleBranch) -> dict[str, np.ndarray]:
     return {**{k: getattr(b, k) for k in _BRANCH_ARRAYS}, "k_nl": np.array(b.k_nl),
             "status": np.array(b.status.value), "reason": np.array(b.reason), "ncol": np.array(b.ncol),
             "has_load": np.array(b.load is not None), "load": np.zeros(0) if b.load is None else b.load,
-            **_points_arrays(b.special_points, b.multipliers.shape[1], size, ntst)}
+            **_points_arrays(b.special_points, size, ntst)}
 
 
 def _branch_from_arrays(d: dict[str, np.ndarray]) -> CycleBranch:
     ncol = int(d["ncol"])
-    sp = [CyclePoint(PointKind(str(k)), float(V), float(a), float(T), m, int(i), bool(loc), (float(br[0]), float(br[1])),
+    sp = [CyclePoint(PointKind(str(k)), float(V), rec, int(i), bool(loc), (float(br[0]), float(br[1])),
                      Orbit(u, mesh, ncol) if has else None)
-          for k, V, a, T, m, i, loc, br, has, u, mesh in
-          zip(d["sp_kind"], d["sp_V"], d["sp_amplitude"], d["sp_period"], d["sp_multipliers"], d["sp_index"],
+          for k, V, rec, i, loc, br, has, u, mesh in
+          zip(d["sp_kind"], d["sp_V"], records.from_columns(CycleRecord, d, "sp_rec_"), d["sp_index"],
               d["sp_located"], d["sp_V_bracket"], d["sp_has_orbit"], d["sp_orbits"], d["sp_meshes"])]
     return CycleBranch(**{k: d[k] for k in _BRANCH_ARRAYS}, special_points=sp,
                        status=StopReason(str(d["status"])), reason=str(d["reason"]), k_nl=float(d["k_nl"]),

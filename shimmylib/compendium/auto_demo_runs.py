@@ -360,13 +360,13 @@ def _tor(run: DemoRun) -> list[Row]:
             _row("tor", "BP rn (equilibria)", "tor.BP", special(b["equilibria"], PointKind.BP)[0]["rn"]),
             _row("tor", "LPC rn", "tor.r2.LP", lpc["rn"]),
             _row("tor", "LPC period", "tor.r2.LP.T", lpc.u[k], PERIOD_RTOL),
-            _row("tor", "LPC unstable multiplier", "tor.r2.LP.mu", np.max(np.abs(lpc.observation["multipliers"])),
+            _row("tor", "LPC unstable multiplier", "tor.r2.LP.mu", np.max(np.abs(lpc.record.multipliers)),
                  MULTIPLIER_RTOL),
             _row("tor", "BP of cycles rn", "tor.r2.BP", bp["rn"])]
     if b["switched"] is not None:
         ns, pd = special(b["switched"], PointKind.NS)[0], special(b["switched"], PointKind.PD)[0]
-        pair = [m for m in ns.observation["multipliers"] if m.imag > 0][0]
-        other = [m for m in nontrivial(pd.observation["multipliers"]) if abs(m + 1) > 1e-3][0]
+        pair = [m for m in ns.record.multipliers if m.imag > 0][0]
+        other = [m for m in nontrivial(pd.record.multipliers) if abs(m + 1) > 1e-3][0]
         rows += [_row("tor", "TR rn", "tor.r3.TR", ns["rn"]),
                  _row("tor", "TR period", "tor.r3.TR.T", ns.u[k], PERIOD_RTOL),
                  _row("tor", "TR multiplier pair", "tor.r3.TR.mu", pair, MULTIPLIER_RTOL),
@@ -383,7 +383,7 @@ def _tor(run: DemoRun) -> list[Row]:
 def _lor(run: DemoRun) -> list[Row]:
     orbits, first = run.branches["cascade"][0]
     pd1 = special(first, PointKind.PD)[0]
-    rows = [_row("lor", "PD third multiplier", "lor.PD1.mu", pd1.observation["multipliers"][-1].real, MULTIPLIER_RTOL)]
+    rows = [_row("lor", "PD third multiplier", "lor.PD1.mu", pd1.record.multipliers[-1].real, MULTIPLIER_RTOL)]
     for i, (problem, branch) in enumerate(run.branches["cascade"]):
         rows += [_row("lor", f"PD rho ({i + 1})", f"lor.PD{i + 1}", s[problem.parameter])
                  for s in special(branch, PointKind.PD)[:1]]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from ...engines.continuation import Branch, EquilibriumProblem, PeriodicOrbitProblem, is_stable
+from ...engines.continuation import Branch, EquilibriumProblem, PeriodicOrbitProblem
 from . import COLORS, figure, legend_below, mark_stable_unstable
 
 
@@ -22,10 +22,10 @@ def diagram(problem: EquilibriumProblem, branch: Branch, orbits: PeriodicOrbitPr
     p = problem.parameter
     k = problem.field.states.index(state)
     eq_state = np.array([problem.split(u)[0][k] for u in branch.points])
-    eq_stable = np.array([np.all(obs["eigenvalues"].real < 0) for obs in branch.observations])
+    eq_stable = np.all(branch.observed("eigenvalues").real < 0, axis=1)
     mark_stable_unstable(left, branch[p], eq_state, eq_stable, color=COLORS["numeric"], label="equilibria")
     X = [orbits.coll.split(u)[0][:, k] for u in cycles.points]
-    cyc_stable = np.array([is_stable(obs["multipliers"]) for obs in cycles.observations])
+    cyc_stable = cycles.observed("stable")
     for extreme, label in ((np.max, "cycles (max, min)"), (np.min, None)):
         mark_stable_unstable(left, cycles[p], np.array([extreme(x) for x in X]), cyc_stable,
                              color=COLORS["analytic"], label=label)

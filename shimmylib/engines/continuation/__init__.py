@@ -9,6 +9,8 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.problem` -- the continuation problem as protocols: the required members and the optional
   capabilities (:class:`ContinuationProblem`; a new problem type implements them);
 * :mod:`.arclength` -- pseudo-arclength predictor-corrector, step control, :class:`StopReason`;
+* :mod:`.records` -- the typed per-point records each problem's ``observe`` returns
+  (:class:`CycleRecord`, :class:`EquilibriumRecord`, ...), kept on the branch and its special points;
 * :mod:`.equilibria` -- branches of equilibria (LP, Hopf, BP), fold and Hopf curves in two parameters
   (cusp and Bogdanov-Takens points);
 * :mod:`.collocation` -- orthogonal collocation of periodic orbits, exact Jacobian blocks, mesh
@@ -46,7 +48,7 @@ To continue a new system, build it with :func:`shimmylib.engines.system.from_sym
 only bad input raises.
 """
 
-from .arclength import Branch, ConvergenceWarning, Settings, StopReason, continuation, correct_at
+from .arclength import Branch, ConvergenceWarning, ProblemSummary, Settings, StopReason, continuation, correct_at
 from .branches import cycles_from_hopf, equilibrium_branch
 from .codim2 import FoldCurveProblem, NSCurveProblem
 from .codim2 import PDCurveProblem
@@ -57,6 +59,8 @@ from .events import PointKind, SpecialPoint, UserEvent
 from .field import Field, VectorField
 from .floquet import is_stable, monodromy_collocation, multipliers, nontrivial
 from .problem import ContinuationProblem, check_problem
+from .records import (CycleCurveRecord, CycleRecord, EquilibriumRecord, FoldRecord, HopfCurveRecord, MappingRecord,
+                      NSCurveRecord, TorusCurveRecord)
 from .periodic import (PeriodicOrbitProblem, continue_orbits, double_period, hopf_guess,
                        start_from_samples)
 from .restart import point_at, restart
@@ -69,4 +73,5 @@ __all__ = ["Branch", "Collocation", "CondensedLU", "ContinuationProblem", "Conve
            "check_problem", "continue_orbits", "correct", "correct_at", "cycles_from_hopf", "double_period", "equilibrium_branch", "hopf_guess", "is_stable",
            "monodromy_collocation", "multipliers", "nontrivial", "start_from_samples",
            "switch_direction", "tangent", "BranchSwitch", "point_at", "restart", "SwitchStatus", "UserEvent",
-           "PDCurveProblem", "TorusCurveProblem"]
+           "PDCurveProblem", "TorusCurveProblem", "ProblemSummary", "CycleCurveRecord", "CycleRecord",
+           "EquilibriumRecord", "FoldRecord", "HopfCurveRecord", "MappingRecord", "NSCurveRecord", "TorusCurveRecord"]

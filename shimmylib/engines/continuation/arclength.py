@@ -44,12 +44,13 @@ import numpy as np
 from tqdm import tqdm
 
 from . import events as _events
+from . import records as _records
 from .corrector import TIGHT_TOL, TOL, SolveFailure, correct, correct_with_factors, tangent
 from .events import UserEvent
 from .problem import (AdaptsMesh, ContinuationProblem, Discretised, LimitsStep, StopsBranch, check_problem, implements,
                       names_of)
 
-__all__ = ["Settings", "Branch", "ConvergenceWarning", "StopReason", "correct_at", "continuation"]
+__all__ = ["Settings", "Branch", "ProblemSummary", "ConvergenceWarning", "StopReason", "correct_at", "continuation"]
 
 
 class ConvergenceWarning(RuntimeWarning):
@@ -174,35 +175,77 @@ class Settings:
             raise ValueError(f"events must have distinct names, got {names}")
 
 
+@dataclass(frozen=True)
+class ProblemSummary:
+    """The problem a branch was computed with, as a small description (cheap to keep and to pickle).
+
+    Not the problem itself: a problem holds its field and compiled kernels, and a periodic orbit's
+    mesh moves on with the branch, so a reference would keep them alive and show the problem as it
+    is after the branch rather than at each point (``Branch.meshes`` holds those).
+
+    Attributes
+    ----------
+    kind : str
+        The problem's class, by its qualified name (e.g.
+        ``"shimmylib.engines.continuation.periodic.PeriodicOrbitProblem"``).
+    coordinates : dict of str to int
+        ``{name: position in u}`` of its free parameters (:class:`~.problem.Named`).
+    parameter : str or None
+        The continuation parameter, the one :attr:`Settings.bounds` apply to (None where the problem
+        names none).
+    """
+
+    kind: str
+    coordinates: dict[str, int] = field(default_factory=dict)
+    parameter: str | None = None
+
+    @classmethod
+    def of(cls, problem: object) -> "ProblemSummary":
+        """The summary of ``problem``."""
+        kind = type(problem)
+        return cls(f"{kind.__module__}.{kind.__qualname__}", *names_of(problem))
+
+
 @dataclass
 class Branch:
-    """A computed branch: points, tangents, per-point observations, special points, why it ended.
+    """A computed branch: points, tangents, per-point records, special points, why it ended.
 
     ``points[k]`` and ``tangents[k]`` are unknown vectors (their layout is the problem's);
-    ``meshes[k]`` is the problem's discretisation state at that point (None for equilibria);
-    ``special`` holds :class:`.events.SpecialPoint` objects in branch order; ``status`` says why the
-    branch ended (test it, not the message); ``reason`` is a human-readable message with details.
+    ``records[k]`` is the problem's record there (:mod:`.records`, e.g. a
+    :class:`~.records.CycleRecord`); ``meshes[k]`` is the problem's discretisation state at that
+    point (None for equilibria); ``special`` holds :class:`.events.SpecialPoint` objects in branch
+    order; ``status`` says why the branch ended (test it, not the message); ``reason`` is a
+    human-readable message with details; ``problem`` describes the problem that computed it.
     ``branch[name]`` is the free parameter ``name`` at every point (``coordinates`` maps the names
     to positions in ``u``; ``parameter`` names the one the bounds applied to) and
-    :meth:`observed` an observed quantity (``"period"``, ``"amplitude"``, ...) at every point.
+    :meth:`observed` a field of the records (``"period"``, ``"amplitude"``, ...) at every point.
     Read it at a parameter value with :func:`.restart.point_at`, continue again from a stored point
     with :func:`.restart.restart`, and switch at a branch point with :func:`.switching.switch_direction`.
     """
 
+    problem: ProblemSummary
     points: list[np.ndarray] = field(default_factory=list)
     tangents: list[np.ndarray] = field(default_factory=list)
-    observations: list[dict[str, Any]] = field(default_factory=list)
+    records: list[Any] = field(default_factory=list)
     meshes: list[Any] = field(default_factory=list)
     special: list[Any] = field(default_factory=list)
     status: StopReason = StopReason.MAX_STEPS
     reason: str = ""
-    coordinates: dict[str, int] = field(default_factory=dict)
-    parameter: str | None = None
 
     @property
     def ok(self) -> bool:
         """Whether the branch ended as planned (see :attr:`StopReason.ok`)."""
         return self.status.ok
+
+    @property
+    def coordinates(self) -> dict[str, int]:
+        """``{name: position in u}`` of the problem's free parameters."""
+        return self.problem.coordinates
+
+    @property
+    def parameter(self) -> str | None:
+        """The continuation parameter's name (the one the bounds applied to)."""
+        return self.problem.parameter
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The free parameter ``name`` at every point, shape ``(len(points),)``; :class:`ValueError`
@@ -210,13 +253,15 @@ class Branch:
         k = _events.coordinate(self.coordinates, name)
         return np.array([u[k] for u in self.points])
 
-    def observed(self, key: str) -> np.ndarray:
-        """The observation ``key`` (e.g. ``"period"``, ``"kappa"``) at every point, shape
-        ``(len(points),)``; :class:`ValueError` naming it if a point lacks it."""
-        if not all(key in obs for obs in self.observations):
-            raise ValueError(f"key: {key!r} is not observed at every point "
-                             f"(observed: {sorted(self.observations[0]) if self.observations else []})")
-        return np.array([obs[key] for obs in self.observations])
+    def observed(self, name: str) -> np.ndarray:
+        """The records' field ``name`` (e.g. ``"period"``, ``"kappa"``) at every point, stacked:
+        shape ``(len(points),)`` for a scalar field, ``(len(points), ...)`` for an array field;
+        :class:`ValueError` naming it if the records have no such field."""
+        lacking = [r for r in self.records if name not in _records.names(r)]
+        if lacking:
+            raise ValueError(f"name: {name!r} is not a field of this branch's records "
+                             f"(fields: {_records.names(lacking[0])})")
+        return np.array([getattr(r, name) for r in self.records])
 
 
 def correct_at(problem, u: np.ndarray, value: float, settings: Settings = Settings()
@@ -255,8 +300,7 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
         raise ValueError(f"u0 and t0 must have shape {problem.weights.shape}, got {u0.shape} and {t0.shape}")
     if not (np.all(np.isfinite(u0)) and np.all(np.isfinite(t0))) or not np.any(t0):
         raise ValueError("u0 and t0 must be finite and t0 nonzero")
-    coordinates, parameter = names_of(problem)
-    branch = Branch(coordinates=coordinates, parameter=parameter)
+    branch = Branch(ProblemSummary.of(problem))
     u, _, why = correct(problem, u0, t0, settings)
     if u is None:
         return _end(branch, StopReason.CORRECTOR_FAILURE, f"the starting point did not converge: {why}")
@@ -266,7 +310,7 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
         return _end(branch, StopReason.CORRECTOR_FAILURE, f"no tangent at the starting point ({err})")
     problem.accept(u, t)
     obs = _events.observe(problem, u, t, lu, settings.events)
-    _append(problem, branch, u, t, obs)
+    _append(problem, branch, u, t, obs.record)
     ds = settings.ds
     bar = tqdm(total=settings.max_steps, disable=not settings.progress, desc="continuation", leave=False)
     try:
@@ -295,12 +339,12 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
             if stop_at is not None:
                 branch.special += [p for p in found if p.arclength <= stop_at.arclength]
                 problem.accept(stop_at.u, stop_at.tangent)
-                _append(problem, branch, stop_at.u, stop_at.tangent, stop_at.observation)
+                _append(problem, branch, stop_at.u, stop_at.tangent, stop_at.record)
                 return _end(branch, StopReason.USER_EVENT, f"user event {stop_at.label!r} reached")
             branch.special += found
             u, t, obs = u_new, t_new, obs_new
             problem.accept(u, t)
-            _append(problem, branch, u, t, obs)  # with the mesh it solves, before any adaptation
+            _append(problem, branch, u, t, obs.record)  # with the mesh it solves, before any adaptation
             if settings.adapt_every and step % settings.adapt_every == 0 and implements(problem, AdaptsMesh):
                 u, t = problem.adapt(u, t)  # interpolated onto the new mesh: the next step corrects it
             bar.update(1)
@@ -308,13 +352,13 @@ def continuation(problem: ContinuationProblem, u0: np.ndarray, t0: np.ndarray, s
             mu = u[problem.mu_index]
             if not settings.bounds[0] <= mu <= settings.bounds[1]:
                 return _end(branch, StopReason.BOUNDS, f"parameter left bounds {settings.bounds}")
-            stop = problem.stop(u, obs) if implements(problem, StopsBranch) else None
+            stop = problem.stop(u, obs.record) if implements(problem, StopsBranch) else None
             if stop is not None:
                 return _end(branch, *stop)
             effort = _effort(iters, update)
             ds = min(settings.ds_max, ds * (1.5 if effort <= 3 else 1.0 if effort <= 5 else 0.6))
             if implements(problem, LimitsStep):
-                ds = max(settings.ds_min, min(ds, problem.max_step(obs, t)))
+                ds = max(settings.ds_min, min(ds, problem.max_step(obs.record, t)))
         return _end(branch, StopReason.MAX_STEPS, f"max_steps ({settings.max_steps}) reached")
     finally:
         bar.close()
@@ -334,8 +378,8 @@ def _stop_event(found: list, settings: Settings):
     return next((p for p in found if p.kind == _events.PointKind.USER and p.label in stops and p.located), None)
 
 
-def _append(problem, branch: Branch, u, t, obs) -> None:
-    branch.points.append(u), branch.tangents.append(t), branch.observations.append(obs)
+def _append(problem, branch: Branch, u, t, record) -> None:
+    branch.points.append(u), branch.tangents.append(t), branch.records.append(record)
     branch.meshes.append(problem.mesh_state() if implements(problem, Discretised) else None)
 
 

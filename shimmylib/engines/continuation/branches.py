@@ -95,7 +95,7 @@ def cycles_from_hopf(system: Field, problem: EquilibriumProblem, hopf: SpecialPo
     size over all states fell below half that of the first orbit), at the bounds or on its step
     budget. Points carry Floquet multipliers; LPC, PD, NS and BP points are located. ``ntst`` mesh
     intervals of ``ncol`` collocation points each, the mesh adapted every ``adapt_every`` steps.
-    ``component`` chooses what each point's ``amplitude`` observation is: the maximum modulus of a
+    ``component`` chooses what each point's record's ``amplitude`` is: the maximum modulus of a
     state (its name; None: the first) or a callable of the densely sampled orbit (see
     :class:`.periodic.PeriodicOrbitProblem`). ``events``: user points to locate or stop at (e.g. a
     given period, :attr:`~.arclength.Settings.events`). ``ntst`` and ``ncol``

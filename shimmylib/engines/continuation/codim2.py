@@ -47,6 +47,7 @@ from .events import PointKind, SpecialPoint
 from .field import parameter_position, second_derivatives, state_position
 from .memo import LastPoint
 from .periodic import PeriodicOrbitProblem
+from .records import CycleCurveRecord, NSCurveRecord
 
 __all__ = ["BORDER_RTOL", "FoldCurveProblem", "NSCurveProblem", "PDCurveProblem", "checked_component",
            "pairing_gradient", "two_parameter_start"]
@@ -210,12 +211,11 @@ class _MinimallyAugmentedCurve:
         self.c, self.b = v / np.linalg.norm(v), w / np.linalg.norm(w)
         self._last.clear()
 
-    def observe(self, z, t) -> dict:
+    def observe(self, z, t) -> CycleCurveRecord:
         mu = floquet.multipliers(floquet.monodromy_collocation(self.coll, z))
-        return {"multipliers": mu, "amplitude": self.coll.maximum(z, self.component),
-                "period": float(z[self.coll.period_index])}
+        return CycleCurveRecord(mu, self.coll.maximum(z, self.component), float(z[self.coll.period_index]))
 
-    def tests(self, obs, t) -> dict[str, float]:
+    def tests(self, record, t) -> dict[str, float]:
         return {PointKind.TURN: float(t[self.mu_index])}
 
 
@@ -259,8 +259,8 @@ class FoldCurveProblem(_MinimallyAugmentedCurve):
     def _period_part(self, v: np.ndarray) -> float:
         return v[self.coll.n * self.coll.n_nodes]
 
-    def stop(self, z, obs) -> tuple[StopReason, str] | None:
-        if obs["amplitude"] < self.min_amplitude:
+    def stop(self, z, record) -> tuple[StopReason, str] | None:
+        if record.amplitude < self.min_amplitude:
             return (StopReason.BAUTIN,
                     f"amplitude below {self.min_amplitude:g}: the fold merged into a Hopf point (Bautin point)")
         return None
@@ -272,8 +272,9 @@ class PDCurveProblem(_MinimallyAugmentedCurve):
 
     Unknowns ``z = (X, T, mu, nu)`` as for :class:`FoldCurveProblem`; the continuation parameter is
     ``nu`` (:attr:`parameter`); test function ``TURN``. Start it with :meth:`initialise` at (or near) a period doubling,
-    or with :meth:`from_point` at a ``PD`` point of a branch. Each point's observation has its
-    ``multipliers`` (one of them -1 to the curve's accuracy), ``amplitude`` and ``period``.
+    or with :meth:`from_point` at a ``PD`` point of a branch. Each point's record
+    (:class:`~.records.CycleCurveRecord`) has its ``multipliers`` (one of them -1 to the curve's
+    accuracy), ``amplitude`` and ``period``.
     """
 
     kind = PointKind.PD
@@ -315,7 +316,9 @@ class NSCurveProblem:
     typical size of a unit step in each parameter (the arclength uses
     ``(d mu / scale_0)^2 + (d nu / scale_1)^2``). ``settings``: the Newton settings of the orbit's
     corrections (tight by default: its multipliers, read off the last Newton matrix, are differenced
-    for the Jacobian). :meth:`from_point` starts it at an ``NS`` point.
+    for the Jacobian). :meth:`from_point` starts it at an ``NS`` point. Each point's record
+    (:class:`~.records.NSCurveRecord`) holds the corrected orbit with its multipliers, amplitude and
+    period.
     """
 
     def __init__(self, coll: Collocation, z: np.ndarray, nu: str, component: str | None = None,
@@ -397,10 +400,9 @@ class NSCurveProblem:
         self.coll.set_reference(self.z)
         self._cache.clear()
 
-    def observe(self, u, t) -> dict:
+    def observe(self, u, t) -> NSCurveRecord:
         z, mu = self.orbit(u)
-        return {"multipliers": mu, "amplitude": self.coll.maximum(z, self.component),
-                "period": float(z[self.coll.period_index])}
+        return NSCurveRecord(mu, self.coll.maximum(z, self.component), float(z[self.coll.period_index]), z.copy())
 
-    def tests(self, obs, t) -> dict[str, float]:
+    def tests(self, record, t) -> dict[str, float]:
         return {PointKind.TURN: float(t[1])}

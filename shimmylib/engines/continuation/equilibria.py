@@ -1,10 +1,12 @@
 """Equilibria of ``dx/dt = f(x, par)``: one-parameter branches, fold and Hopf curves in two parameters.
 
-:class:`EquilibriumProblem` -- unknowns ``u = (x, par[free])`` (``free`` a parameter's name); test
+:class:`EquilibriumProblem` -- unknowns ``u = (x, par[free])`` (``free`` a parameter's name); each
+point's record is its spectrum (:class:`~.records.EquilibriumRecord`); test
 functions ``LP`` (the parameter component of the unit tangent) and ``Hopf``
 (``prod_{i<j} (lambda_i + lambda_j)``, which vanishes where a complex pair crosses the imaginary axis
 and at neutral saddles, which :meth:`~EquilibriumProblem.classify` discards); the branch point test
-``BP`` comes from :mod:`.events`.
+``BP`` comes from :mod:`.events`. A located Hopf point carries its first Lyapunov coefficient
+(:attr:`.events.SpecialPoint.normal_form`) where the field has third derivatives.
 
 :class:`FoldCurve` -- the standard augmented system of a fold (saddle-node) of equilibria in two free
 parameters ``(a, b)``,
@@ -53,10 +55,12 @@ from typing import Sequence
 
 import numpy as np
 
+from ..normal_form import LyapunovData
 from . import hopf_curve_events
 from .arclength import StopReason
 from .events import PointKind, hopf_test
 from .field import Field, parameter_position, second_derivatives
+from .records import EquilibriumRecord, FoldRecord, HopfCurveRecord
 
 __all__ = ["EquilibriumProblem", "FoldCurve", "HopfCurve"]
 
@@ -89,6 +93,10 @@ class EquilibriumProblem:
         its starting value.
     free : str
         Name of the continuation parameter (one of ``field.params``).
+    normal_form : bool
+        Give each located Hopf point its normal form (:meth:`normal_form`) where the field has
+        second and third derivatives (``hess``, ``d3``); False for a large System whose symbolic
+        ``d3`` would take long to generate.
 
     Attributes
     ----------
@@ -98,8 +106,9 @@ class EquilibriumProblem:
         ``{free: n}``, the position of the free parameter in ``u`` (``branch[free]`` reads it).
     """
 
-    def __init__(self, field: Field, par: Sequence[float], free: str):
+    def __init__(self, field: Field, par: Sequence[float], free: str, normal_form: bool = True):
         self.field, self.par = field, _full_par(par)
+        self.with_normal_form = bool(normal_form)
         self._free = parameter_position(field, free)
         self.free = self.parameter = free
         self.n = field.n
@@ -129,19 +138,31 @@ class EquilibriumProblem:
     def accept(self, u, t):
         return None
 
-    def observe(self, u, t):
+    def observe(self, u, t) -> EquilibriumRecord:
         x, par = self.split(u)
-        return {"eigenvalues": np.linalg.eigvals(self.field.jac(x[:, None], par)[:, :, 0])}
+        return EquilibriumRecord(np.linalg.eigvals(self.field.jac(x[:, None], par)[:, :, 0]))
 
-    def tests(self, obs, t):
-        return {PointKind.LP: float(t[-1]), PointKind.HOPF: hopf_test(obs["eigenvalues"])}
+    def tests(self, record, t):
+        return {PointKind.LP: float(t[-1]), PointKind.HOPF: hopf_test(record.eigenvalues)}
 
-    def classify(self, kind, u, t, obs):
+    def classify(self, kind, u, t, record):
         if kind != PointKind.HOPF:
             return kind
-        lam = obs["eigenvalues"]
+        lam = record.eigenvalues
         k = int(np.argmin(np.abs(lam.real)))
         return PointKind.HOPF if abs(lam[k].imag) > 1e-8 else None
+
+    def normal_form(self, kind, u, record) -> LyapunovData | None:
+        """The first Lyapunov coefficient and the critical eigenvectors of a located Hopf point
+        (:func:`.hopf_curve_events.normal_form`, the field's exact second and third derivatives);
+        None for another kind, for a field without ``hess`` or ``d3``, or with ``normal_form`` off."""
+        hess, d3 = getattr(self.field, "hess", None), hopf_curve_events.third_derivatives(self.field)
+        if kind != PointKind.HOPF or not self.with_normal_form or not callable(hess) or d3 is None:
+            return None
+        x, par = self.split(u)
+        xc = x[:, None]
+        return hopf_curve_events.normal_form(self.field.jac(xc, par)[:, :, 0], hess(xc, par)[..., 0],
+                                             d3(xc, par)[..., 0])
 
 
 class _TwoParameterCurve:
@@ -181,7 +202,7 @@ class _TwoParameterCurve:
     def accept(self, z, t) -> None:
         return None
 
-    def classify(self, kind, z, t, obs):
+    def classify(self, kind, z, t, record):
         """Branch points of the curve itself are not reported (only its codimension-two points)."""
         return None if kind == PointKind.BP else kind
 
@@ -251,17 +272,16 @@ class FoldCurve(_TwoParameterCurve):
         self.w_border = self._left_null(J, v)
         self.c = v / (v @ v)  # keeps <c, v> = 1 at the accepted point
 
-    def observe(self, z, t) -> dict:
+    def observe(self, z, t) -> FoldRecord:
         x, v, par = self.split(z)
         J = self.field.jac(x[:, None], par)[:, :, 0]
         H = self.hess(x[:, None], par)[..., 0]
         w = self._left_null(J, v)
         vn = v / np.linalg.norm(v)
-        return {"eigenvalues": np.linalg.eigvals(J), "bt": float(w @ vn),
-                "cusp": float(w @ np.einsum("abc,b,c->a", H, vn, vn))}
+        return FoldRecord(np.linalg.eigvals(J), float(w @ vn), float(w @ np.einsum("abc,b,c->a", H, vn, vn)))
 
-    def tests(self, obs, t) -> dict:
-        return {PointKind.BT: obs["bt"], PointKind.CUSP: obs["cusp"]}
+    def tests(self, record, t) -> dict:
+        return {PointKind.BT: record.bt, PointKind.CUSP: record.cusp}
 
 
 class HopfCurve(_TwoParameterCurve):
@@ -269,13 +289,14 @@ class HopfCurve(_TwoParameterCurve):
     ``kappa = omega^2``.
 
     Unknowns ``z = (x, v, kappa, p_a, p_b)``; :class:`.arclength.Settings` bounds apply to ``p_b``
-    (:attr:`parameter` is ``b``; ``branch[a]``, ``branch[b]`` read them, ``observations[k]["kappa"]``
+    (:attr:`parameter` is ``b``; ``branch[a]``, ``branch[b]`` read them, ``branch.observed("kappa")``
     the squared frequency).
     Build the starting point with :meth:`start`. ``through_bt``: continue past a Bogdanov-Takens point
-    onto the neutral-saddle curve (``kappa < 0``) instead of ending there. Every point's observation
-    holds ``eigenvalues``, ``kappa``, ``omega``, ``l1`` (nan if the field has no ``d3``), and the
-    remaining spectrum's ``omega_2`` and ``lambda_0`` (:func:`.hopf_curve_events.hopf_curve_observation`);
-    the special points ``GH``, ``ZH``, ``HH`` and ``BT`` carry them.
+    onto the neutral-saddle curve (``kappa < 0``) instead of ending there. Every point's record
+    (:class:`~.records.HopfCurveRecord`) holds ``eigenvalues``, ``kappa``, ``omega``, ``l1`` (nan if
+    the field has no ``d3``), and the remaining spectrum's ``omega_2`` and ``lambda_0``
+    (:func:`.hopf_curve_events.hopf_curve_record`); the special points ``GH``, ``ZH``, ``HH`` and
+    ``BT`` carry theirs.
     """
 
     def __init__(self, field: Field, par: Sequence[float], free: tuple[str, str], through_bt: bool = False):
@@ -347,22 +368,22 @@ class HopfCurve(_TwoParameterCurve):
         v = self.split_kappa(z)[1]
         self.c1 = v / (v @ v)  # keeps <c1, v> = 1; <c2, v> = 0 holds with c2 unchanged
 
-    def observe(self, z, t) -> dict:
+    def observe(self, z, t) -> HopfCurveRecord:
         x, v, kappa, par = self.split_kappa(z)
         xc = x[:, None]
-        return hopf_curve_events.hopf_curve_observation(
+        return hopf_curve_events.hopf_curve_record(
             self.field.jac(xc, par)[:, :, 0], kappa, self.hess(xc, par)[..., 0],
             None if self.d3 is None else self.d3(xc, par)[..., 0])
 
-    def tests(self, obs, t) -> dict:
-        return hopf_curve_events.hopf_curve_tests(obs)
+    def tests(self, record, t) -> dict:
+        return hopf_curve_events.hopf_curve_tests(record)
 
-    def classify(self, kind, z, t, obs):
+    def classify(self, kind, z, t, record):
         """Branch points of the curve are not reported; GH, ZH and HH zeros are checked
         (:func:`.hopf_curve_events.classify`)."""
-        return None if kind == PointKind.BP else hopf_curve_events.classify(kind, obs)
+        return None if kind == PointKind.BP else hopf_curve_events.classify(kind, record)
 
-    def stop(self, z, obs):
-        if obs["kappa"] <= 0 and not self.through_bt:
+    def stop(self, z, record):
+        if record.kappa <= 0 and not self.through_bt:
             return StopReason.BOGDANOV_TAKENS, "kappa = omega^2 reached zero: a Bogdanov-Takens point"
         return None

@@ -27,7 +27,7 @@ where it is significant against the tangent's scale: one of the two values must 
 of the order of the step times the curvature.
 
 A :class:`UserEvent` (``Settings(events=...)``) adds the test ``quantity - value`` of a monitored
-quantity (a parameter, an entry of the problem's observation such as the period, or a function of
+quantity (a parameter, a field of the problem's record such as the period, or a function of
 the point): its zeros are located by the same bracketing and reported as ``PointKind.USER`` points
 named by the event (:attr:`SpecialPoint.label`); a ``stop`` event ends the branch there.
 
@@ -54,11 +54,12 @@ from typing import Any, Callable
 
 import numpy as np
 
+from . import records
 from .corrector import bordered_factors, correct_with_factors, tangent
-from .problem import ClassifiesPoints, Discretised, implements, names_of
+from .problem import ClassifiesPoints, Discretised, HasNormalForm, implements, names_of
 
-__all__ = ["FOLD_FLOOR", "PointKind", "SpecialPoint", "UserEvent", "coordinate", "hopf_test", "locate", "observe",
-           "sign_changes", "signed_smallest_factor"]
+__all__ = ["FOLD_FLOOR", "Observation", "PointKind", "SpecialPoint", "UserEvent", "coordinate", "hopf_test",
+           "locate", "observe", "sign_changes", "signed_smallest_factor"]
 
 
 class PointKind(enum.StrEnum):
@@ -145,9 +146,9 @@ class UserEvent:
     quantity : str or callable
         ``"parameter"`` (the continuation parameter, the one the bounds apply to), the name of a
         free parameter of the problem (e.g. ``"a"`` on a curve in ``("a", "b")``), another string:
-        that entry of the problem's observation (e.g. ``"period"``, ``"amplitude"`` of a periodic
-        orbit; it must be a real number), or a callable ``quantity(u, observation) -> float`` of the
-        unknown vector and the observation.
+        that field of the problem's record (e.g. ``"period"``, ``"amplitude"`` of a periodic
+        orbit, :mod:`.records`; it must be a real number), or a callable ``quantity(u, record) -> float``
+        of the unknown vector and the record.
     value : float
         The value of the quantity at the event (same units as the quantity).
     stop : bool
@@ -156,7 +157,7 @@ class UserEvent:
     """
 
     name: str
-    quantity: str | Callable[[np.ndarray, dict], float]
+    quantity: str | Callable[[np.ndarray, Any], float]
     value: float
     stop: bool = False
 
@@ -164,35 +165,54 @@ class UserEvent:
         if not isinstance(self.name, str) or not self.name:
             raise TypeError(f"name must be a non-empty string, got {self.name!r}")
         if not (isinstance(self.quantity, str) or callable(self.quantity)):
-            raise TypeError(f"quantity must be 'parameter', an observation key or a callable, got {self.quantity!r}")
+            raise TypeError(f"quantity must be 'parameter', a record's field or a callable, got {self.quantity!r}")
         if (not isinstance(self.value, numbers.Real) or isinstance(self.value, bool)
                 or not math.isfinite(self.value)):
             raise ValueError(f"value must be a finite real number, got {self.value!r}")
         if not isinstance(self.stop, bool):
             raise TypeError(f"stop must be a bool, got {self.stop!r}")
 
-    def measure(self, problem, u: np.ndarray, obs: dict) -> float:
-        """The monitored quantity at the point ``u`` with observation ``obs``."""
+    def measure(self, problem, u: np.ndarray, record: Any) -> float:
+        """The monitored quantity at the point ``u`` with the problem's ``record`` there."""
         if callable(self.quantity):
-            return float(self.quantity(u, obs))
+            return float(self.quantity(u, record))
         if self.quantity == "parameter":
             return float(u[problem.mu_index])
         coordinates = names_of(problem)[0]
         if self.quantity in coordinates:
             return float(u[coordinates[self.quantity]])
-        if self.quantity not in obs:
+        held = records.names(record)
+        if self.quantity not in held:
             raise ValueError(f"quantity: {self.quantity!r} is neither a free parameter {sorted(coordinates)} "
-                             f"nor observed by this problem (observed: {sorted(k for k in obs if k != 'events')})")
-        return float(obs[self.quantity])
+                             f"nor a field of this problem's record (fields: {held})")
+        return float(getattr(record, self.quantity))
 
 
-def observe(problem, u: np.ndarray, t: np.ndarray, lu, events: tuple[UserEvent, ...] = ()) -> dict:
-    """The problem's observation at ``u`` with the branch point test's ``"det_sign"`` (from the LU of
-    the bordered Jacobian ``lu``) and, under ``"events"``, ``quantity - value`` of each user event."""
-    obs = problem.observe(u, t) | {"det_sign": lu.det_sign()}
-    if events:
-        obs["events"] = {e.name: e.measure(problem, u, obs) - e.value for e in events}
-    return obs
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """The engine's view of one point: the problem's record and what the engine adds to it.
+
+    Attributes
+    ----------
+    record : object
+        What the problem's ``observe`` returned there (:mod:`.records`; a dict wrapped by
+        :func:`.records.as_record`).
+    det_sign : int
+        The branch point test: the sign of the bordered Jacobian's determinant.
+    events : dict of str to float
+        ``quantity - value`` of each user event, by name.
+    """
+
+    record: Any
+    det_sign: int
+    events: dict[str, float]
+
+
+def observe(problem, u: np.ndarray, t: np.ndarray, lu, events: tuple[UserEvent, ...] = ()) -> Observation:
+    """The problem's record at ``u`` with the branch point test's sign (from the LU of the bordered
+    Jacobian ``lu``) and ``quantity - value`` of each user event."""
+    record = records.as_record(problem.observe(u, t))
+    return Observation(record, lu.det_sign(), {e.name: e.measure(problem, u, record) - e.value for e in events})
 
 
 @dataclass
@@ -207,8 +227,9 @@ class SpecialPoint:
         Index of the branch point just before it (it lies between ``index`` and ``index + 1``).
     u, tangent : ndarray
         The solution and unit tangent there.
-    observation : dict
-        The problem's observation there (e.g. multipliers).
+    record : object
+        The problem's record there (:mod:`.records`, e.g. a :class:`~.records.CycleRecord` with
+        the multipliers).
     residual : float
         ``|test function|`` at the returned point (0 for the sign-valued BP test).
     located : bool
@@ -227,13 +248,23 @@ class SpecialPoint:
     coordinates : dict
         ``{parameter name: position in u}`` of the problem's free parameters: ``point[name]`` is
         that parameter's value here.
+    test : str
+        The test function whose zero it is (a :class:`PointKind` value before ``classify``, e.g.
+        ``LPC`` for a cycle branch's arrival at a Hopf point; ``user:<name>`` for a user event).
+    tests : dict of str to float
+        Every test function's value here: the problem's, ``BP`` (the determinant's sign) and each
+        user event's ``quantity - value`` under ``user:<name>``.
+    normal_form : object or None
+        The problem's normal-form data of the point (:class:`~.problem.HasNormalForm`; a Hopf point
+        of equilibria: :class:`~shimmylib.engines.normal_form.LyapunovData` where the field has third
+        derivatives), computed once it is located; None otherwise.
     """
 
     kind: PointKind
     index: int
     u: np.ndarray
     tangent: np.ndarray
-    observation: dict[str, Any]
+    record: Any
     residual: float
     located: bool = True
     parameter_bracket: tuple[float, float] = (float("nan"), float("nan"))
@@ -241,6 +272,9 @@ class SpecialPoint:
     mesh: np.ndarray | None = None
     arclength: float = float("nan")
     coordinates: dict[str, int] = field(default_factory=dict)
+    test: str = ""
+    tests: dict[str, float] = field(default_factory=dict)
+    normal_form: Any = None
 
     def __getitem__(self, name: str) -> float:
         """The value of the free parameter ``name`` at this point; :class:`ValueError` naming it if
@@ -269,11 +303,10 @@ _USER = "user:"  # prefix of a user event's test name
 BP_XTOL = 1e-4
 
 
-def _values(problem, obs: dict, t: np.ndarray) -> dict[str, float]:
-    values = dict(problem.tests(obs, t))
-    if "det_sign" in obs:
-        values[PointKind.BP] = obs["det_sign"]
-    values.update({_USER + name: g for name, g in obs.get("events", {}).items()})
+def _values(problem, obs: Observation, t: np.ndarray) -> dict[str, float]:
+    values = dict(problem.tests(obs.record, t))
+    values[PointKind.BP] = obs.det_sign
+    values.update({_USER + name: g for name, g in obs.events.items()})
     return values
 
 
@@ -284,13 +317,14 @@ def sign_changes(before: dict[str, float], after: dict[str, float]) -> list[str]
             and (k not in FOLD_TESTS or max(abs(before[k]), abs(after[k])) > FOLD_FLOOR)]
 
 
-def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, t1: np.ndarray,
-           obs1: dict, ds: float, settings, index: int = -1, xtol: float = 1e-11, max_iter: int = 60
+def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: Observation, u1: np.ndarray, t1: np.ndarray,
+           obs1: Observation, ds: float, settings, index: int = -1, xtol: float = 1e-11, max_iter: int = 60
            ) -> list[SpecialPoint]:
     """Locate every test-function zero between ``u0`` (``s = 0``) and ``u1`` (``s = ds``).
 
-    ``obs0`` and ``obs1`` are the observations at the two points (from :func:`observe`, with
-    ``"det_sign"`` and the user events of ``settings.events``). The trial points are corrected to
+    ``obs0`` and ``obs1`` are the observations at the two points (from :func:`observe`, with the
+    user events of ``settings.events``). A located point of a problem with normal forms
+    (:class:`~.problem.HasNormalForm`) gets its ``normal_form`` there. The trial points are corrected to
     ``settings.locate_tol`` (or ``settings.tol`` if tighter). Returns the classified special points
     (possibly none) in the order of their arclength; a zero that cannot be bracketed to ``xtol * ds``
     within ``max_iter`` trials (or whose trial points do not converge) is still returned with
@@ -307,12 +341,15 @@ def locate(problem, u0: np.ndarray, t0: np.ndarray, obs0: dict, u1: np.ndarray, 
         u, t, obs, res, located, s = _bracket(problem, name, u0, t0, before[name], u1, t1, obs1, after[name],
                                               ds, settings, xtol, max_iter)
         label = name[len(_USER):] if name.startswith(_USER) else ""
-        kind = (PointKind.USER if label else problem.classify(name, u, t, obs)
+        kind = (PointKind.USER if label else problem.classify(name, u, t, obs.record)
                 if implements(problem, ClassifiesPoints) else name)
         if kind is not None:
-            found.append(SpecialPoint(PointKind(kind), index, u, t, obs, float(res), located,
+            kind = PointKind(kind)
+            normal_form = (problem.normal_form(kind, u, obs.record)
+                           if located and implements(problem, HasNormalForm) else None)
+            found.append(SpecialPoint(kind, index, u, t, obs.record, float(res), located,
                                       (float(u0[mu]), float(u1[mu])), label, mesh, float(s),
-                                      names_of(problem)[0]))
+                                      names_of(problem)[0], str(name), _values(problem, obs, t), normal_form))
     return sorted(found, key=lambda p: p.arclength)
 
 
@@ -373,7 +410,7 @@ def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, ma
         if refined is not None:
             s, u, obs = refined
         located = located and (refined is not None or b - a <= xtol * ds)
-    if not isinstance(obs, dict):  # a BP trial point (its factors kept): observe it now
+    if not isinstance(obs, Observation):  # a BP trial point (its factors kept): observe it now
         obs = observe(problem, u, t, obs, settings.events)
     return u, t, obs, res, located, s
 

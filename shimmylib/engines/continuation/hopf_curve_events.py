@@ -27,11 +27,12 @@ from typing import Callable
 
 import numpy as np
 
-from ..normal_form import first_lyapunov_coefficient, multilinear_forms
+from ..normal_form import LyapunovData, first_lyapunov_coefficient, multilinear_forms
 from .events import PointKind, hopf_test, signed_smallest_factor
 from .field import Field
+from .records import HopfCurveRecord
 
-__all__ = ["POLE_RTOL", "classify", "hopf_curve_observation", "hopf_curve_tests", "remaining_spectrum",
+__all__ = ["POLE_RTOL", "classify", "hopf_curve_record", "hopf_curve_tests", "normal_form", "remaining_spectrum",
            "third_derivatives"]
 
 Array = np.ndarray
@@ -54,8 +55,21 @@ def remaining_spectrum(lam: Array, kappa: float) -> Array:
     return np.delete(rest, second)
 
 
-def hopf_curve_observation(A: Array, kappa: float, D2: Array, D3: Array | None) -> dict:
-    """Per-point data of a Hopf curve at the Jacobian ``A`` (``(n, n)``).
+def normal_form(A: Array, D2: Array, D3: Array, omega: float | None = None) -> LyapunovData | None:
+    """The Hopf normal form at the Jacobian ``A`` (``(n, n)``) with the field's second and third
+    derivatives ``D2`` (``(n, n, n)``) and ``D3`` (``(n, n, n, n)``), critical frequency ``omega``
+    (None: the pair nearest the imaginary axis), by
+    :func:`shimmylib.engines.normal_form.first_lyapunov_coefficient`; None exactly at a pole of
+    ``l1`` (0 or ``2 i omega`` in the spectrum)."""
+    with np.errstate(all="ignore"):
+        try:
+            return first_lyapunov_coefficient(A, *multilinear_forms(D2, D3), omega=omega)
+        except np.linalg.LinAlgError:
+            return None
+
+
+def hopf_curve_record(A: Array, kappa: float, D2: Array, D3: Array | None) -> HopfCurveRecord:
+    """The record of a Hopf curve's point at the Jacobian ``A`` (``(n, n)``).
 
     Parameters
     ----------
@@ -68,47 +82,42 @@ def hopf_curve_observation(A: Array, kappa: float, D2: Array, D3: Array | None) 
 
     Returns
     -------
-    dict
-        ``eigenvalues`` (n,), ``remaining`` (n - 2,), ``omega`` (nan for ``kappa <= 0``), ``l1``
-        (nan without ``D3``, for ``kappa <= 0`` or exactly at a pole of ``l1``), ``omega_2`` (the smallest positive imaginary part
-        of a remaining eigenvalue nearest the axis, the second frequency at a double Hopf point; nan
-        if none) and ``lambda_0`` (the real remaining eigenvalue nearest 0; nan if none).
+    HopfCurveRecord
+        ``eigenvalues`` (n,), ``remaining`` (n - 2,), ``kappa``, ``omega`` (nan for ``kappa <= 0``),
+        ``l1`` (nan without ``D3``, for ``kappa <= 0`` or exactly at a pole of ``l1``), ``omega_2``
+        (the smallest positive imaginary part of a remaining eigenvalue nearest the axis, the second
+        frequency at a double Hopf point; nan if none) and ``lambda_0`` (the real remaining
+        eigenvalue nearest 0; nan if none).
     """
     lam = np.linalg.eigvals(A)
     rest = remaining_spectrum(lam, kappa)
     omega = float(np.sqrt(kappa)) if kappa > 0 else float("nan")
-    l1 = float("nan")
-    if D3 is not None and kappa > 0:
-        with np.errstate(all="ignore"):
-            try:
-                l1 = float(first_lyapunov_coefficient(A, *multilinear_forms(D2, D3), omega=omega).l1)
-            except np.linalg.LinAlgError:  # exactly at a pole of l1 (0 or 2i omega in the spectrum)
-                pass
+    form = normal_form(A, D2, D3, omega) if D3 is not None and kappa > 0 else None
+    l1 = float("nan") if form is None else float(form.l1)
     pairs = rest[rest.imag > _IMAG_TOL]
     real = rest[np.abs(rest.imag) <= _IMAG_TOL].real
     omega_2 = float(pairs[np.argmin(np.abs(pairs.real))].imag) if pairs.size else float("nan")
     lambda_0 = float(real[np.argmin(np.abs(real))]) if real.size else float("nan")
-    return {"eigenvalues": lam, "remaining": rest, "kappa": float(kappa), "omega": omega, "l1": l1,
-            "omega_2": omega_2, "lambda_0": lambda_0}
+    return HopfCurveRecord(lam, rest, float(kappa), omega, l1, omega_2, lambda_0)
 
 
-def hopf_curve_tests(obs: dict) -> dict[str, float]:
-    """The ``GH`` (if ``l1`` is known), ``ZH``, ``HH`` and ``BT`` test functions of an observation
-    made by :func:`hopf_curve_observation`."""
-    rest = obs["remaining"]
+def hopf_curve_tests(record: HopfCurveRecord) -> dict[str, float]:
+    """The ``GH`` (if ``l1`` is known), ``ZH``, ``HH`` and ``BT`` test functions of a record made by
+    :func:`hopf_curve_record`."""
+    rest = record.remaining
     tests = {PointKind.ZH: signed_smallest_factor(rest), PointKind.HH: hopf_test(rest),
-             PointKind.BT: obs["kappa"]}
-    if np.isfinite(obs["l1"]):
-        tests[PointKind.GH] = obs["l1"]
+             PointKind.BT: record.kappa}
+    if np.isfinite(record.l1):
+        tests[PointKind.GH] = record.l1
     return tests
 
 
-def classify(kind: str, obs: dict) -> str | None:
+def classify(kind: str, record: HopfCurveRecord) -> str | None:
     """``kind`` if the located zero is the point it names, else None (a pole of ``l1``, a neutral
     saddle in the remaining spectrum); other kinds pass unchanged."""
-    rest = obs["remaining"]
+    rest = record.remaining
     if kind == PointKind.GH:
-        omega = obs["omega"]
+        omega = record.omega
         poles = np.abs(np.concatenate([rest, rest - 2j * omega, rest + 2j * omega]))
         return kind if not np.any(poles < POLE_RTOL * omega) else None
     if kind == PointKind.ZH:

@@ -2,7 +2,7 @@
 
 :class:`PeriodicOrbitProblem` makes a :class:`.collocation.Collocation` system a continuation problem
 (see :mod:`.arclength`): its phase reference follows the branch, every point carries its Floquet
-multipliers and amplitude, the LPC / NS / PD / BP test functions of :mod:`.events` are evaluated, the
+multipliers and amplitude (a :class:`~.records.CycleRecord`), the LPC / NS / PD / BP test functions of :mod:`.events` are evaluated, the
 mesh is adapted on request, and the branch stops when the orbit shrinks to an equilibrium (a Hopf
 point) or when the mesh can no longer resolve it.
 
@@ -29,6 +29,7 @@ from .collocation import Collocation
 from .events import signed_smallest_factor
 from .events import PointKind, SpecialPoint
 from .field import Field, state_position
+from .records import CycleRecord
 
 __all__ = ["PeriodicOrbitProblem", "continue_orbits", "double_period", "hopf_guess", "start_from_samples"]
 
@@ -124,7 +125,7 @@ class PeriodicOrbitProblem:
     def mesh_state(self) -> np.ndarray:
         return self.coll.mesh.copy()
 
-    def observe(self, u, t) -> dict:
+    def observe(self, u, t) -> CycleRecord:
         """Multipliers (from condensation of the collocation blocks), amplitude, deviation, period,
         stability and RMS size."""
         coll = self.coll
@@ -138,17 +139,16 @@ class PeriodicOrbitProblem:
             mean = np.einsum("i,c,ic->", coll.h, coll.gw, coll.gauss_values(u)[0][:, :, self._state])
             amplitude = coll.maximum(u, self.component)
             deviation = float(np.max(np.abs(x[self._state] - mean)))
-        return {"multipliers": mu, "amplitude": amplitude, "deviation": deviation,
-                "period": float(u[coll.period_index]), "stable": floquet.is_stable(mu), "size": self.size(u)}
+        return CycleRecord(mu, amplitude, float(u[coll.period_index]), deviation, floquet.is_stable(mu), self.size(u))
 
-    def max_step(self, obs, t) -> float:
+    def max_step(self, record, t) -> float:
         """The step that changes the orbit's RMS size by at most half of it (along the tangent ``t``),
         so that a step cannot jump across the equilibrium (zero size)."""
         k = self.coll.period_index
         rate = np.sqrt(self.coll.weights[:k] @ t[:k] ** 2) + 1e-300
-        return 0.5 * obs["size"] / rate
+        return 0.5 * record.size / rate
 
-    def tests(self, obs, t) -> dict[str, float]:
+    def tests(self, record, t) -> dict[str, float]:
         """The LPC, NS and PD test functions of :mod:`.events` at a point with unit tangent ``t``.
 
         NS and PD are the signs of ``Re prod_{i<j} (m_i m_j - 1)`` and ``Re prod_i (m_i + 1)`` over
@@ -156,17 +156,17 @@ class PeriodicOrbitProblem:
         (:func:`.events.signed_smallest_factor`): the plain products' signs and zeros without
         their overflow or underflow for many strongly unstable or contracting multipliers.
         """
-        m = floquet.nontrivial(obs["multipliers"])
+        m = floquet.nontrivial(record.multipliers)
         i, j = _pairs(m.size)
         return {PointKind.LPC: float(t[self.mu_index]),
                 PointKind.NS: signed_smallest_factor(m[i] * m[j] - 1.0),
                 PointKind.PD: signed_smallest_factor(m + 1.0)}
 
-    def classify(self, kind, u, t, obs) -> str | None:
+    def classify(self, kind, u, t, record) -> str | None:
         """Keep a zero of the NS test only for a complex pair on the unit circle (not a neutral
         saddle), and of the PD test only for a real multiplier at -1."""
-        m = floquet.nontrivial(obs["multipliers"])
-        if kind in (PointKind.LPC, PointKind.BP) and self._small(obs, 2.0):
+        m = floquet.nontrivial(record.multipliers)
+        if kind in (PointKind.LPC, PointKind.BP) and self._small(record, 2.0):
             self.at_equilibrium = True
             return PointKind.HOPF
         if kind == PointKind.NS:
@@ -176,12 +176,12 @@ class PeriodicOrbitProblem:
             return kind if np.min(np.abs(m + 1.0)) < 1e-3 else None
         return kind
 
-    def _small(self, obs, factor: float, strict: bool = False) -> bool:
+    def _small(self, record: CycleRecord, factor: float, strict: bool = False) -> bool:
         """Whether the orbit counts as the equilibrium: its deviation or size below ``factor`` times
         ``min_amplitude`` or ``min_size`` (``strict``: below, else at most)."""
         if strict:
-            return obs["deviation"] < factor * self.min_amplitude or obs["size"] < factor * self.min_size
-        return obs["deviation"] <= factor * self.min_amplitude or obs["size"] <= factor * self.min_size
+            return record.deviation < factor * self.min_amplitude or record.size < factor * self.min_size
+        return record.deviation <= factor * self.min_amplitude or record.size <= factor * self.min_size
 
     def error_estimate(self, u) -> float:
         """Estimated interpolation error ``h^(m+1) |x^(m+1)| / (m+1)!`` relative to the orbit's size.
@@ -193,8 +193,8 @@ class PeriodicOrbitProblem:
         size = np.max(np.ptp(self.coll.split(u)[0], axis=0)) + 1e-300
         return float(np.max((dens * self.coll.h) ** (m + 1)) / math.factorial(m + 1) / size)
 
-    def stop(self, u, obs) -> tuple[StopReason, str] | None:
-        if self._small(obs, 1.0, strict=True) or self.at_equilibrium:
+    def stop(self, u, record) -> tuple[StopReason, str] | None:
+        if self._small(record, 1.0, strict=True) or self.at_equilibrium:
             self.at_equilibrium = False  # the next branch of this problem starts afresh
             return (StopReason.REACHED_EQUILIBRIUM,
                     f"deviation below {self.min_amplitude:g} or size below {self.min_size:g}: "

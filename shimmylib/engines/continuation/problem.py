@@ -18,9 +18,18 @@ protocol                          used by
 :class:`AdaptsMesh`               mesh adaptation every ``Settings.adapt_every`` steps
 :class:`LimitsStep`               a problem-specific limit on the arclength step
 :class:`ClassifiesPoints`         naming (or dropping) a zero of a test function
+:class:`HasNormalForm`            normal-form data of a located special point
+                                  (:attr:`.events.SpecialPoint.normal_form`)
 :class:`Discretised`              storing each point's mesh (:class:`.arclength.Branch` ``meshes``),
                                   restarting and switching from a stored point
 ================================  ====================================================================
+
+Each accepted point's ``observe`` result is its *record*: a frozen dataclass of :mod:`.records`
+for the package's problems, stored on the branch (:attr:`.arclength.Branch.records`) and handed
+back to the problem's ``tests``, ``stop``, ``max_step``, ``classify`` and ``normal_form``. A user
+problem may return its own frozen dataclass or a plain dict: a dict is wrapped into a
+:class:`~.records.MappingRecord`, read by key (``record["x"]``, as the dict was) and by attribute
+(``record.x``, as :meth:`.arclength.Branch.observed` reads it).
 
 The engine asks :func:`implements` whether a problem's class has a capability's methods (once per
 class: ``isinstance`` with a runtime-checkable protocol costs tens of microseconds, a small Newton
@@ -38,7 +47,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 __all__ = ["ContinuationProblem", "HasJacobian", "Factors", "FactorsJacobian", "StopsBranch", "AdaptsMesh",
-           "LimitsStep", "ClassifiesPoints", "Discretised", "Named", "names_of", "implements",
+           "LimitsStep", "ClassifiesPoints", "HasNormalForm", "Discretised", "Named", "names_of", "implements",
            "check_problem"]
 
 
@@ -65,11 +74,13 @@ class ContinuationProblem(Protocol):
         """Called once the point ``u`` with unit tangent ``t`` is accepted (a periodic orbit moves
         its phase reference to it); may do nothing."""
 
-    def observe(self, u: np.ndarray, t: np.ndarray) -> dict[str, Any]:
-        """Per-point data stored on the branch (e.g. eigenvalues or multipliers)."""
+    def observe(self, u: np.ndarray, t: np.ndarray) -> Any:
+        """The point's record, stored on the branch: a frozen dataclass (e.g.
+        :class:`~.records.CycleRecord` with the multipliers) or a dict (wrapped into a
+        :class:`~.records.MappingRecord`). Called once per accepted or located point."""
 
-    def tests(self, obs: dict[str, Any], t: np.ndarray) -> dict[str, float]:
-        """Test-function values from an observation: ``name -> value``; a sign change between two
+    def tests(self, record: Any, t: np.ndarray) -> dict[str, float]:
+        """Test-function values from a point's record: ``name -> value``; a sign change between two
         points is located as a special point named ``name`` (a :class:`~.events.PointKind` value,
         unless :class:`ClassifiesPoints` renames it)."""
 
@@ -104,7 +115,7 @@ class FactorsJacobian(Protocol):
 class StopsBranch(Protocol):
     """A problem that can end its branch at an accepted point."""
 
-    def stop(self, u: np.ndarray, obs: dict[str, Any]) -> tuple[Any, str] | None:
+    def stop(self, u: np.ndarray, record: Any) -> tuple[Any, str] | None:
         """``(status, message)`` to end the branch at ``u`` (a :class:`~.arclength.StopReason` and
         words), or ``None`` to go on."""
 
@@ -121,17 +132,26 @@ class AdaptsMesh(Protocol):
 class LimitsStep(Protocol):
     """A problem with its own limit on the arclength step."""
 
-    def max_step(self, obs: dict[str, Any], t: np.ndarray) -> float:
-        """The largest next step (in the weighted norm) after a point with observation ``obs``."""
+    def max_step(self, record: Any, t: np.ndarray) -> float:
+        """The largest next step (in the weighted norm) after a point with record ``record``."""
 
 
 @runtime_checkable
 class ClassifiesPoints(Protocol):
     """A problem that names the zeros of its test functions."""
 
-    def classify(self, kind: str, u: np.ndarray, t: np.ndarray, obs: dict[str, Any]) -> str | None:
+    def classify(self, kind: str, u: np.ndarray, t: np.ndarray, record: Any) -> str | None:
         """The kind of the zero of test ``kind`` at ``u`` (a :class:`~.events.PointKind` value), or
         ``None`` to drop it (e.g. a neutral saddle mistaken for a Hopf point)."""
+
+
+@runtime_checkable
+class HasNormalForm(Protocol):
+    """A problem that describes its located special points by their normal form."""
+
+    def normal_form(self, kind: str, u: np.ndarray, record: Any) -> Any:
+        """Normal-form data of the located point ``u`` of kind ``kind`` (e.g. the first Lyapunov
+        coefficient of a Hopf point), or None; called once per located point, never on the branch."""
 
 
 @runtime_checkable

@@ -44,6 +44,7 @@ from .events import PointKind, SpecialPoint
 from .field import second_derivatives
 from .memo import LastPoint
 from .periodic import PeriodicOrbitProblem
+from .records import TorusCurveRecord
 
 __all__ = ["TorusCurveProblem"]
 
@@ -66,8 +67,8 @@ class TorusCurveProblem:
     of :class:`.arclength.Settings`) is ``nu``; ``branch[mu]``, ``branch[nu]`` read the curve; test
     functions ``TURN`` and the strong resonances ``R1``
     ... ``R4`` (``kappa = 1, -1, -1/2, 0``: the multipliers ``exp(+- 2 pi i / k)``, where the
-    curve meets the 1:k resonance points). Each point's observation has its
-    ``multipliers``, ``amplitude``, ``period`` and ``kappa``. Where ``|kappa|`` passes 1 the critical
+    curve meets the 1:k resonance points). Each point's record (:class:`~.records.TorusCurveRecord`)
+    has its ``multipliers``, ``amplitude``, ``period`` and ``kappa``. Where ``|kappa|`` passes 1 the critical
     multipliers become a real pair ``m, 1/m`` (a neutral saddle of cycles, through a 1:1 or 1:2
     resonance), which the system continues as AUTO does.
 
@@ -95,7 +96,7 @@ class TorusCurveProblem:
         circle. ``mesh`` as for :meth:`.codim2.FoldCurveProblem.from_point`; ``t0`` points along
         ``+nu``."""
         coll, z0, t0 = two_parameter_start(problem, point, PointKind.NS, nu, mesh)
-        m = floquet.nontrivial(point.observation["multipliers"])
+        m = floquet.nontrivial(point.record.multipliers)
         pair = m[m.imag > 0]
         kappa = float(pair[np.argmin(np.abs(np.abs(pair) - 1.0))].real)
         curve = cls(coll, problem.component if component is None else component)
@@ -200,13 +201,13 @@ class TorusCurveProblem:
         self.coll.set_reference(z[:-1])
         self._refresh(z, near=True)
 
-    def observe(self, z, t) -> dict:
+    def observe(self, z, t) -> TorusCurveRecord:
         mu = floquet.multipliers(floquet.monodromy_collocation(self.coll, z[:-1]))
-        return {"multipliers": mu, "amplitude": self.coll.maximum(z[:-1], self.component),
-                "period": float(z[self.coll.period_index]), "kappa": float(z[-1])}
+        return TorusCurveRecord(mu, self.coll.maximum(z[:-1], self.component), float(z[self.coll.period_index]),
+                                float(z[-1]))
 
-    def tests(self, obs, t) -> dict[str, float]:
+    def tests(self, record, t) -> dict[str, float]:
         """``TURN`` and the strong resonances: ``kappa - cos(2 pi / k)`` for ``R1`` ... ``R4``."""
-        kappa = obs["kappa"]
+        kappa = record.kappa
         return {PointKind.TURN: float(t[self.mu_index]), PointKind.R1: kappa - 1.0, PointKind.R2: kappa + 1.0,
                 PointKind.R3: kappa + 0.5, PointKind.R4: kappa}
