@@ -88,20 +88,3 @@ def test_a_hopf_point_of_equilibria_carries_its_lyapunov_coefficient_and_the_cyc
     assert all(type(r) is CycleRecord for r in cycles.records)
     np.testing.assert_allclose(cycles.observed("amplitude") ** 2, cycles["mu"], rtol=1e-8, atol=1e-12)
     assert cycles.observed("stable").all()  # supercritical: l1 < 0
-
-
-def test_records_of_one_type_round_trip_through_columns_exactly():
-    rng = np.random.default_rng(3)
-    recs = [CycleRecord(rng.standard_normal(3) + 1j * rng.standard_normal(3), float(rng.random()),
-                        float(rng.random()), float(rng.random()), bool(k % 2), float(rng.random())) for k in range(4)]
-    arrays = records.columns(recs, CycleRecord, "c_")
-    assert sorted(arrays) == sorted("c_" + name for name in records.names(recs[0]))
-    back = records.from_columns(CycleRecord, arrays, "c_")
-    for a, b in zip(recs, back, strict=True):
-        for name in records.names(a):
-            x, y = getattr(a, name), getattr(b, name)
-            assert type(x) is type(y) and np.array_equal(x, y)
-    with pytest.raises(ValueError, match="c_size"):
-        records.from_columns(CycleRecord, {k: w for k, w in arrays.items() if k != "c_size"}, "c_")
-    with pytest.raises(TypeError, match="CycleRecord"):
-        records.columns([*recs, EquilibriumRecord(np.ones(2))], CycleRecord)

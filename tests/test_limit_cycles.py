@@ -24,6 +24,7 @@ from shimmylib.engines.continuation import (Collocation, CycleRecord, FoldCurveP
                                             correct, multipliers, nontrivial)
 from shimmylib.engines.dynamics import monodromy_variational
 from shimmylib.models import towed_wheel as model
+from shimmylib.runtime import records
 from shimmylib.models.paper import paper_params
 
 #: AUTO-07p, fold-of-cycles curve of the paper's tuning continued in (V, k_nl) with a user zero at
@@ -338,10 +339,10 @@ def test_the_cached_form_of_a_branch_round_trips_exactly(linear_absorber):
     special point with its engine record and orbit, the same values and types."""
     _, fresh = linear_absorber
     buffer = io.BytesIO()
-    np.savez(buffer, **lc._branch_arrays(fresh))
+    np.savez(buffer, **records.encode(fresh))
     buffer.seek(0)
     with np.load(buffer, allow_pickle=False) as data:
-        back = lc._branch_from_arrays({k: data[k] for k in data.files})
+        back = records.decode({k: data[k] for k in data.files})
     assert _same(back, fresh)
     assert all(isinstance(s.record, CycleRecord) for s in back.special_points)
 

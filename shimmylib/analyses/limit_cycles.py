@@ -46,7 +46,6 @@ from ..runtime import cache
 from ..engines.continuation import (Collocation, ConvergenceWarning, CycleRecord, FoldCurveProblem, NSCurveProblem,
                                     PeriodicOrbitProblem, PointKind, Settings, StopReason, continuation,
                                     continue_orbits, correct, is_stable, start_from_samples)
-from ..engines.continuation import records
 from ..engines import checks
 from ..engines import normal_form as nf
 from ..engines.continuation.arclength import Branch
@@ -1002,47 +1001,8 @@ def locus_spans_beyond(locus: LocusCurve, V: float) -> list[tuple[float | None, 
     return spans
 
 
+
 # --------------------------------------------------------------------------- cached results
-_BRANCH_ARRAYS = ("V", "period", "amplitude", "stable", "multipliers", "states", "meshes")
-
-
-def _points_arrays(points: list[CyclePoint], size: int, ntst: int) -> dict[str, np.ndarray]:
-    """Special points as arrays, their records by field (``sp_rec_<field>``); the orbit of the Hopf
-    point of origin is absent (``sp_has_orbit``)."""
-    has = np.array([s.orbit is not None for s in points], dtype=bool)
-    orbits = np.full((len(points), size), np.nan)
-    meshes = np.full((len(points), ntst + 1), np.nan)
-    for j, s in enumerate(points):
-        if s.orbit is not None:
-            orbits[j], meshes[j] = s.orbit.u, s.orbit.mesh
-    return {"sp_kind": np.array([str(s.kind) for s in points]), "sp_V": np.array([s.V for s in points]),
-            "sp_index": np.array([s.index for s in points]),
-            "sp_located": np.array([s.located for s in points], dtype=bool),
-            "sp_V_bracket": np.array([s.V_bracket for s in points], dtype=float).reshape(-1, 2),
-            **records.columns([s.record for s in points], CycleRecord, "sp_rec_"),
-            "sp_has_orbit": has, "sp_orbits": orbits, "sp_meshes": meshes}
-
-
-def _branch_arrays(b: CycleBranch) -> dict[str, np.ndarray]:
-    size, ntst = b.states.shape[1], b.meshes.shape[1] - 1
-    return {**{k: getattr(b, k) for k in _BRANCH_ARRAYS}, "k_nl": np.array(b.k_nl),
-            "status": np.array(b.status.value), "reason": np.array(b.reason), "ncol": np.array(b.ncol),
-            "has_load": np.array(b.load is not None), "load": np.zeros(0) if b.load is None else b.load,
-            **_points_arrays(b.special_points, size, ntst)}
-
-
-def _branch_from_arrays(d: dict[str, np.ndarray]) -> CycleBranch:
-    ncol = int(d["ncol"])
-    sp = [CyclePoint(PointKind(str(k)), float(V), rec, int(i), bool(loc), (float(br[0]), float(br[1])),
-                     Orbit(u, mesh, ncol) if has else None)
-          for k, V, rec, i, loc, br, has, u, mesh in
-          zip(d["sp_kind"], d["sp_V"], records.from_columns(CycleRecord, d, "sp_rec_"), d["sp_index"],
-              d["sp_located"], d["sp_V_bracket"], d["sp_has_orbit"], d["sp_orbits"], d["sp_meshes"])]
-    return CycleBranch(**{k: d[k] for k in _BRANCH_ARRAYS}, special_points=sp,
-                       status=StopReason(str(d["status"])), reason=str(d["reason"]), k_nl=float(d["k_nl"]),
-                       ncol=ncol, load=d["load"] if bool(d["has_load"]) else None)
-
-
 def _hopf_point(p: Params, hopf_index: int) -> hopf.HopfPoint:
     if not isinstance(hopf_index, numbers.Integral) or isinstance(hopf_index, bool):
         raise TypeError(f"hopf_index must be an integer, got {hopf_index!r}")
@@ -1059,8 +1019,9 @@ def cached_branch(p: Params, hopf_index: int, V_range: tuple[float, float], qual
     """:func:`cycles_from_hopf` of the paper's wheel from the ``hopf_index``-th Hopf point of
     :func:`~shimmylib.analyses.hopf.hopf_points`, cached on disk.
 
-    The cached branch is complete: its arrays, its special points with their multipliers and the
-    engine's orbits (so a cached LPC or NS point seeds :func:`fold_curve` and :func:`ns_curve`).
+    The cached branch is complete (stored as typed values by
+    :func:`shimmylib.runtime.cache.cached_result`): its arrays, its special points with their
+    engine records and orbits (so a cached LPC or NS point seeds :func:`fold_curve` and :func:`ns_curve`).
 
     Raises
     ------
@@ -1071,8 +1032,8 @@ def cached_branch(p: Params, hopf_index: int, V_range: tuple[float, float], qual
     hp = _hopf_point(p, hopf_index)
     cfg = _settings(quality, overrides)
     description = {"p": p, "hopf_index": hopf_index, "V_range": V_range, "settings": cfg}
-    compute = lambda: _branch_arrays(cycles_from_hopf(p, hp, V_range, quality, **overrides))
-    return _branch_from_arrays(cache.cached_arrays("limit_cycle_branch", description, compute))
+    compute = lambda: cycles_from_hopf(p, hp, V_range, quality, **overrides)
+    return cache.cached_result("limit_cycle_branch", description, compute)
 
 
 def cached_locus(p: Params, kind: PointKind | str, hopf_index: int, point_index: int, k_nl_range: tuple[float, float],

@@ -16,21 +16,20 @@ Every accepted point of a branch (:attr:`.arclength.Branch.records`) and every s
   dict (:func:`as_record`).
 
 A record is read by attribute (``record.period``), a branch's column by name
-(:meth:`.arclength.Branch.observed`). :func:`columns` and :func:`from_columns` turn a list of records of
-one type into named arrays and back, exactly (for an on-disk cache of arrays).
+(:meth:`.arclength.Branch.observed`). Records are frozen dataclasses of arrays and scalars, so the
+result cache stores them as they are (:mod:`shimmylib.runtime.records`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 
 __all__ = ["EquilibriumRecord", "FoldRecord", "HopfCurveRecord", "CycleRecord", "CycleCurveRecord",
-           "NSCurveRecord", "TorusCurveRecord", "MappingRecord", "as_record", "names", "columns",
-           "from_columns"]
+           "NSCurveRecord", "TorusCurveRecord", "MappingRecord", "as_record", "names"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,28 +200,3 @@ def names(record: Any) -> list[str]:
     if isinstance(record, MappingRecord):
         return sorted(record.values)
     return [f.name for f in dataclasses.fields(record)]
-
-
-def columns(records: Sequence[Any], cls: type, prefix: str = "") -> dict[str, np.ndarray]:
-    """The records (all of dataclass ``cls``) as one array per field, stacked along a first axis of
-    ``len(records)``: ``{prefix + field: array}``, the inverse of :func:`from_columns`."""
-    if not all(type(r) is cls for r in records):
-        raise TypeError(f"records must all be {cls.__name__}, got {sorted({type(r).__name__ for r in records})}")
-    return {prefix + f.name: np.array([getattr(r, f.name) for r in records]) for f in dataclasses.fields(cls)}
-
-
-#: How a stored column's entries go back to a field of the annotated type (arrays stay arrays).
-_SCALARS = {"float": float, "bool": bool, "int": int}
-
-
-def from_columns(cls: type, arrays: Mapping[str, np.ndarray], prefix: str = "") -> list[Any]:
-    """The records of dataclass ``cls`` from :func:`columns`' arrays (named ``prefix + field``):
-    scalar fields (annotated ``float``, ``bool``, ``int``) as Python scalars, the others as arrays;
-    exact. :class:`ValueError` naming the fields ``arrays`` lacks."""
-    fields = dataclasses.fields(cls)
-    missing = [prefix + f.name for f in fields if prefix + f.name not in arrays]
-    if missing:
-        raise ValueError(f"arrays lack the {cls.__name__} field(s) {missing}")
-    stacked = [arrays[prefix + f.name] for f in fields]
-    convert = [_SCALARS.get(f.type, np.asarray) for f in fields]
-    return [cls(*(to(column[k]) for column, to in zip(stacked, convert))) for k in range(len(stacked[0]))]
