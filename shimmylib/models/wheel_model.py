@@ -29,13 +29,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..engines import checks
+from ..engines.basins.space import PhaseSpace
 from ..engines.system import System, from_sympy
 from .parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params
 
-if TYPE_CHECKING:  # imported where used: a model's process needs neither SymPy nor the LIM (nor Numba)
+if TYPE_CHECKING:  # imported where used: a model's process needs no SymPy
     import sympy as sp
-
-    from ..engines.basins.lim import PhaseSpace
 
 __all__ = ["WheelModel", "named_parameters", "check_model", "PARAMETER_NAMES"]
 
@@ -98,7 +97,7 @@ class WheelModel:
         wheel: contact force over the friction limit; the model holds where it is at most 1). None:
         the model has no such limit in the study (the tyres saturate their own forces).
     limits : tuple of float, length n, or None
-        The LIM runs' escape limits per state (:class:`~shimmylib.engines.basins.lim.PhaseSpace`);
+        The LIM runs' escape limits per state (:class:`~shimmylib.engines.basins.space.PhaseSpace`);
         None: twice the box.
     x_e : tuple of float, length n, or None
         The straight run, an equilibrium for every parameter vector; None: ``x = 0``.
@@ -164,8 +163,6 @@ class WheelModel:
     @property
     def space(self) -> PhaseSpace:
         """The phase space of the model's LIM: its weights, its box and its escape limits."""
-        from ..engines.basins.lim import PhaseSpace
-
         box = np.asarray(self.box)
         return PhaseSpace(weights=self.weights, lower=-box, upper=box,
                           limits=tuple(2 * box) if self.limits is None else self.limits)

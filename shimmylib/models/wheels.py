@@ -24,13 +24,14 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..engines.basins.space import PhaseSpace
 from . import brush_tyre as bt
 from . import rigid_wheel as rw
 from . import towed_wheel
 from .parameters import Params
 from .wheel_model import WheelModel, named_parameters
 
-__all__ = ["SHIMMY_WEIGHTS", "SHIMMY_BOX", "SHIMMY_LIMITS", "MODELS", "model", "paper_model",
+__all__ = ["SHIMMY_WEIGHTS", "SHIMMY_BOX", "SHIMMY_LIMITS", "SHIMMY_SPACE", "MODELS", "model", "paper_model",
            "string_model", "brush_model", "rigid_model"]
 
 #: Weights of the distance on (psi, psi_dot, alpha', phi, phi_dot) in the DynIn shimmy example.
@@ -43,15 +44,8 @@ SHIMMY_BOX: tuple[tuple[float, ...], tuple[float, ...]] = (
 SHIMMY_LIMITS: tuple[float, ...] = (math.pi / 2, math.inf, math.pi / 2, 100.0, 100.0)
 
 
-def __getattr__(name: str) -> object:
-    """``SHIMMY_SPACE``: the three together, where the wheel's LIM is measured, as a
-    :class:`~shimmylib.engines.basins.lim.PhaseSpace` built on first use (the LIM's engine, and with it
-    Numba, is imported only where a LIM is measured, not by every analysis that takes a model)."""
-    if name == "SHIMMY_SPACE":
-        from ..engines.basins.lim import PhaseSpace
-
-        return PhaseSpace(weights=SHIMMY_WEIGHTS, lower=SHIMMY_BOX[0], upper=SHIMMY_BOX[1], limits=SHIMMY_LIMITS)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+#: The three together: where the wheel's LIM is measured.
+SHIMMY_SPACE = PhaseSpace(weights=SHIMMY_WEIGHTS, lower=SHIMMY_BOX[0], upper=SHIMMY_BOX[1], limits=SHIMMY_LIMITS)
 
 # the DynIn weights and box on (psi, psi_dot) and on (phi, phi_dot) (its alpha' entry is the paper tyre's)
 _WHEEL = (SHIMMY_WEIGHTS[:2], SHIMMY_BOX[1][:2])
