@@ -14,6 +14,10 @@ tyre, the rigid wheel of :mod:`shimmylib.models.wheels`) by continuation by simu
   is marginal (:data:`QUASI_THRESHOLD`, fixed before any run).
 
 Speeds are in the model's speed unit (non-dimensional ``V`` for the wheels), widths in the same unit.
+The *unstable width* ``W`` is the measure (total length) of the straight run's unstable speeds within
+the study's bounds, not the span from the lowest to the highest of them: the paper calls its tori
+marginal because they lie where the straight run is already unstable, so they are compared with the
+unstable speeds themselves.
 """
 
 from __future__ import annotations
@@ -361,7 +365,7 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
         tori-or-undecided's), ``k_open`` (1.0 where the torus may reach beyond the windows, else 0.0),
         ``k_rounds`` (outward rounds run), ``k_refined`` (speeds added by the refinement) and
         ``k_retried`` (undecided runs run again).
-        Scalars: ``unstable_width`` (clipped to ``bounds``), ``threshold`` (:data:`QUASI_THRESHOLD`),
+        Scalars: ``unstable_width`` (``W``: the measure of the unstable speeds within ``bounds``), ``threshold`` (:data:`QUASI_THRESHOLD`),
         ``ns_outside`` (NS points outside ``bounds``, not studied); ``k_nl_grid`` (the softenings searched).
     """
     check_params(p)

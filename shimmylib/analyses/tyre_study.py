@@ -472,8 +472,11 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     unstable for good above its onset with and without the absorber (``v_max`` inf), the absorber at
     least doubles the onset (the stable speeds are those below it; the high-speed instability
     remains, as the numbers say); (2) the
-    bistable length at ``k_nl = 0`` is at least a quarter of the unstable width at the tuning of the
-    cycle branches (``cycles[m]["unstable"]``; undecided when it is not and a branch at ``k_nl = 0``
+    bistable length at ``k_nl = 0`` is at least a quarter of the measure of the unstable speeds (the
+    total length of ``cycles[m]["unstable"]``, at the tuning of the cycle branches; not the span from
+    the lowest to the highest unstable speed, which would count the stable gaps between unstable
+    intervals, where the bistable ranges lie, as unstable: the paper's comparison is of the unsafe
+    region with the unstable region itself; undecided when it is not and a branch at ``k_nl = 0``
     ended early: the missing part could hold more; a branch that ended beyond the model's validity
     limit, :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.BEYOND_VALIDITY`, is complete as far
     as the model reaches, and only its orbits within the limit count); (3) some softening of the grid
@@ -499,8 +502,7 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     for m in tunes:
         t, c, L = tunes[m], cycles[m], lims[m]
         v_own, v_opt = own[m][-1][1], float(t["v_max"][1])
-        U = c["unstable"]
-        w = float(U[-1, 1] - U[0, 0]) if len(U) else 0.0  # sup - inf of the unstable set the cycles met
+        unstable_measure = IntervalSet(c["unstable"]).measure
         rows = []
         on_own, on_opt = own[m][0][0], float(t["v_min"][1])
         if math.isfinite(v_opt):  # stable for good above v_max: the unstable range shrinks to at most half
@@ -520,10 +522,10 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         if len(cut):
             note += "; friction limit exceeded from V = " + ", ".join(
                 f"{v:.3g} (yaw {a:.2g} rad)" for v, a in cut[:, 2:])
-        large = L0 >= 0.25 * w if math.isfinite(w) else L0 > 0
+        large = L0 >= 0.25 * unstable_measure if math.isfinite(unstable_measure) else L0 > 0
         complete = bool(len(done)) and bool(done[:, 2].all())
         rows.append((Verdict.of(large if large or complete else None),
-                     f"bistable length {L0:.3g} at k_nl = 0 (unstable width {w:.3g}){note}",
+                     f"bistable length {L0:.3g} at k_nl = 0 (measure of the unstable speeds {unstable_measure:.3g}){note}",
                      f"bistable length {L0:.3g}"))
         removed = next((k for k in soft if bistable_length(c["bistable"], k) == 0.0), None)
         valid = c.get("valid", np.ones(c["stable"].shape, dtype=bool))
