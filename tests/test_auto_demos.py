@@ -205,3 +205,12 @@ def test_reference_values_are_those_of_the_demo_file():
         for v in parts:
             assert np.any(np.abs(numbers - v) <= 1e-12 * abs(v)), key
     assert math.isclose(REFERENCE["fhn.r4.c"].value, 0.89442719767, rel_tol=1e-10)
+
+
+def test_the_row_closest_to_its_tolerance_is_the_largest_fraction_not_the_largest_difference():
+    key = next(iter(REFERENCE))
+    value = REFERENCE[key].value
+    loose = runs.Row("demo", "loose", key, value * (1 + 5e-6), rtol=1e-4)  # 5 % of its tolerance
+    tight = runs.Row("demo", "tight", key, value * (1 + 1e-9), rtol=1e-8)  # 10 %
+    assert runs.closest_to_tolerance([loose, tight]) is tight
+    assert tight.tolerance_used == pytest.approx(0.1, rel=1e-5)

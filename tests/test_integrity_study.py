@@ -155,3 +155,10 @@ def test_claims_carry_the_findings_verdicts(tmp_path):
 def test_criteria_refuse_a_setting_out_of_range_by_name(change, name):
     with pytest.raises(ValueError, match=name):
         study.Criteria(**change)
+
+
+def test_radii_in_box_accepts_positive_estimates_up_to_the_box_radius_only():
+    box = 0.5
+    assert study.radii_in_box(np.array([[0.1, box], [box * (1 + 1e-12), 0.3]]), box)  # rounding at the cap
+    assert not study.radii_in_box(np.array([0.1, 0.0]), box)
+    assert not study.radii_in_box(np.array([0.1, 1.01 * box]), box)

@@ -222,3 +222,12 @@ def test_command_on_the_other_examples(tmp_path, name):
     report = json.loads(text) if out.suffix == ".json" else tomllib.loads(text)
     assert report["status"] == "OK"
     assert report["robust"]["certificate"]["fine_worst"] <= report["reference"]["certificate"]["fine_worst"]
+
+
+def test_a_worst_case_is_read_by_the_names_of_the_uncertain_parameters():
+    problem = DesignProblem(wheels.paper_model(), paper_params(), {"e": (0.8, 1.2), "c_psi": (0.3, 0.3)},
+                            V_max=30.0)
+    assert problem.names == ("e",)  # a range that is a point fixes its parameter
+    assert problem.named((0.9,)) == {"e": 0.9}
+    with pytest.raises(ValueError, match="theta has 2 values"):
+        problem.named((0.9, 1.0))

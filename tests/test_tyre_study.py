@@ -194,3 +194,16 @@ def test_undecided_runs_still_decaying_are_not_escapes_under_chapter_6s_rule():
     np.testing.assert_array_equal(ts.escaping_undecided(slow), [[0, 1], [4, 0]])
     np.testing.assert_allclose(ts.lim_rows(slow)["undecided"], [1 / 20, 4 / 20])
     assert ts.escaping_undecided({"k_nl": L["k_nl"]}) is None
+
+
+def test_criterion_values_read_each_models_criterion_by_the_objective_rows():
+    """The optimum is the row of the model's criterion, whatever the order of its objectives."""
+    rows = ("given", "v_min", "v_max", "width")
+    tunes = {m: {"objective": np.array(rows), "v_max": np.array([9.0, 7.0, 5.0, 6.0]),
+                 "v_min": np.array([1.0, 3.0, 2.0, 2.5])} for m in ts.SETUPS}
+    values = ts.criterion_values(tunes)
+    assert set(values) == set(ts.SETUPS)
+    for m, v in values.items():
+        assert v.criterion == ts.SETUPS[m].criterion
+        expected = {"v_max": (9.0, 5.0), "v_min": (1.0, 3.0)}[v.criterion]
+        assert (v.paper_tuning, v.optimum) == expected

@@ -22,7 +22,7 @@ from ..models.parameters import Params, check_params
 from . import hopf
 from . import limit_cycles as lc
 
-__all__ = ["Criteria", "CRITERIA", "hopf_curves", "fig7_normal_forms", "WheelAlone", "wheel_alone", "arrival_errors",
+__all__ = ["Criteria", "CRITERIA", "THIN_HOPF", "hopf_curves", "fig7_normal_forms", "WheelAlone", "wheel_alone", "arrival_errors",
            "PaperNumbers", "paper_numbers", "unsafe_sweep", "ns_loci"]
 
 
@@ -75,6 +75,11 @@ class Criteria(Checked):
 #: The chapter's settings.
 CRITERIA = Criteria()
 
+#: Index of the thin unstable interval's lower end among the tuned wheel's Hopf points at the paper's
+#: set-up (:func:`~shimmylib.analyses.hopf.hopf_points`, in V order: the main interval's two ends,
+#: then the thin interval's): its branch of cycles starts there.
+THIN_HOPF: int = 2
+
 
 def hopf_curves(p: Params, points: Sequence[hopf.HopfPoint], spans: Sequence[tuple[float, float]],
                 n: int = CRITERIA.n_curve) -> list[tuple[np.ndarray, np.ndarray, bool]]:
@@ -96,7 +101,7 @@ class WheelAlone:
     Attributes
     ----------
     hopf : list of shimmylib.analyses.hopf.HopfPoint
-        Its two Hopf points.
+        Its two Hopf points, lower then upper.
     branch : CycleBranch
         The branch from the lower one.
     arrival : CyclePoint or None
@@ -121,7 +126,7 @@ class WheelAlone:
 def wheel_alone(p: Params, quality: str, criteria: Criteria = CRITERIA) -> WheelAlone:
     """Fig. 3c for the wheel ``p`` (without absorber): its branch, end and normal forms."""
     points = hopf.hopf_points(p)
-    branch = lc.cached_branch(p, 0, criteria.wheel_V_range, quality, ds_max=criteria.wheel_ds_max)
+    branch = lc.cached_branch(p, lc.LOWEST_HOPF, criteria.wheel_V_range, quality, ds_max=criteria.wheel_ds_max)
     spans = [(points[0].V, criteria.wheel_low_end), (criteria.wheel_high_start, points[1].V)]
     curves = hopf_curves(p, points, spans, criteria.n_curve)
     low = float(branch.amplitude[branch.V < criteria.low_V].max())
@@ -216,7 +221,7 @@ def unsafe_sweep(base: Params, k_nl: Sequence[float], main: Mapping[float, objec
     check_params(base, "base")
     out = {}
     for k in k_nl:
-        branch = main.get(k) or lc.cached_branch(base.replace(k_nl=k), 0, V_range, quality)
+        branch = main.get(k) or lc.cached_branch(base.replace(k_nl=k), lc.LOWEST_HOPF, V_range, quality)
         out[k] = lc.unsafe_ranges(base.replace(k_nl=k), [branch] + ([thin[k]] if k in thin else []))
     return out
 

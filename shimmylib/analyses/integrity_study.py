@@ -27,12 +27,13 @@ from ..engines.presets import FRACTION, POSITIVE, Checked, each, setting
 from ..engines.basins.lim import DynIn, LIMResult, RayBisection
 from ..models.parameters import Params, check_params
 from ..models.paper import FIG10_K_NL, FIG10_V
+from ..models.towed_wheel import STATE_NAMES
 from ..models.wheels import SHIMMY_WEIGHTS
 from . import simulate
 from .integrity import lim_grid, local_integrity_measure, static_equilibria
 
 __all__ = ["Criteria", "CRITERIA", "Fig10Maps", "fig10_axes", "fig10_maps", "final_time_study",
-           "Fig10Findings", "fig10_findings", "SustainedRun", "sustained_run", "undecided_runs_away",
+           "Fig10Findings", "fig10_findings", "SustainedRun", "sustained_run", "undecided_runs_away", "radii_in_box",
            "weighted_distance"]
 
 
@@ -329,6 +330,11 @@ class SustainedRun:
     periodic: bool
 
     @property
+    def psi(self) -> np.ndarray:
+        """The yaw angle psi (rad) along the re-integrated run, shape ``(N,)``."""
+        return self.x[STATE_NAMES.index("psi")]
+
+    @property
     def section_span(self) -> np.ndarray:
         """The section's spread in phi (rad) and phi_dot (rad/s), shape ``(2,)``."""
         return np.ptp(self.section[[3, 4]], axis=1)
@@ -371,3 +377,10 @@ def undecided_runs_away(result: LIMResult, criteria: Criteria = CRITERIA) -> boo
     LIM estimate: the runs sit on another attractor, they are not slow transients."""
     undecided = result.status == batched.UNDECIDED
     return bool(np.all(result.d_end[undecided] > criteria.undecided_factor * result.radius))
+
+
+def radii_in_box(radius: np.ndarray, box_radius: float) -> bool:
+    """Whether every LIM estimate of ``radius`` (any shape) is positive and at most ``box_radius``
+    (to rounding): what an estimate of a stable equilibrium's LIM in that box must be."""
+    radius = np.asarray(radius, dtype=float)
+    return bool(np.all(radius > 0) and np.all((radius <= box_radius) | np.isclose(radius, box_radius)))

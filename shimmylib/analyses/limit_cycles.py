@@ -62,7 +62,7 @@ __all__ = ["CyclePreset", "PRESETS", "MAX_AMPLITUDE0", "SWEEP_K_NL", "preset", "
            "LOCUS_KINDS", "LocusCurve", "Crossing", "cycles_from_hopf", "hopf_branches", "fold_curve",
            "ns_curve", "unsafe_ranges", "stable_spans", "SPAN_ENDS", "crossings", "crossing",
            "crossing_k_nl", "locus_spans_beyond", "cached_branch", "cached_locus",
-           "BRANCH_V_RANGE", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
+           "BRANCH_V_RANGE", "LOWEST_HOPF", "FOLD_K_NL_RANGE", "NS_START_K_NL", "NS_K_NL_RANGE",
            "paper_fold_loci", "paper_ns_locus"]
 
 #: The largest ``amplitude0`` (max |psi| of the first cycle, rad): the normal form's small cycle.
@@ -1093,6 +1093,9 @@ def cached_locus(p: Params, kind: PointKind | str, hopf_index: int, point_index:
 # --------------------------------------------------------------------------- the paper's loci (Fig. 8)
 #: V range of the branches from the lowest Hopf point that the paper's loci start from (chapter 4's).
 BRANCH_V_RANGE: tuple[float, float] = (0.05, 40.0)
+#: Index of the lowest Hopf point (:func:`~shimmylib.analyses.hopf.hopf_points` are in V order), the
+#: main unstable interval's lower end: the paper's branches (Figs. 7-8) and their loci start there.
+LOWEST_HOPF: int = 0
 #: k_nl interval of the fold-of-cycles loci, which start at the two folds of the linear absorber.
 FOLD_K_NL_RANGE: tuple[float, float] = (-0.1, 0.03)
 #: k_nl of the branch whose first NS point starts the Neimark-Sacker locus, and the locus's k_nl interval.
@@ -1126,7 +1129,7 @@ def paper_fold_loci(p: Params, quality: str = "book",
     """
     check_params(p)
     p0 = p.replace(k_nl=0.0)
-    return [cached_locus(p0, PointKind.LPC, 0, fold, FOLD_K_NL_RANGE, direction, V_range, quality)
+    return [cached_locus(p0, PointKind.LPC, LOWEST_HOPF, fold, FOLD_K_NL_RANGE, direction, V_range, quality)
             for fold in (0, 1) for direction in (-1, +1)]
 
 
@@ -1155,5 +1158,5 @@ def paper_ns_locus(p: Params, quality: str = "book", direction: int = +1,
         The NS locus in (V, k_nl), with its orbits.
     """
     check_params(p)
-    return cached_locus(p.replace(k_nl=NS_START_K_NL), PointKind.NS, 0, 0, NS_K_NL_RANGE, _direction(direction),
+    return cached_locus(p.replace(k_nl=NS_START_K_NL), PointKind.NS, LOWEST_HOPF, 0, NS_K_NL_RANGE, _direction(direction),
                         V_range, quality)

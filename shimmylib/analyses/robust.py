@@ -277,6 +277,16 @@ class RobustDesign:
     margin: float
     status: DesignStatus
 
+    @property
+    def costs_at_nominal(self) -> bool:
+        """Whether the robustness has a price: the robust tuning is worse at the nominal wheel (``price`` positive)."""
+        return self.price > 0
+
+    @property
+    def no_worse(self) -> bool:
+        """Whether the robust tuning's certified worst case is at most the reference's (``margin`` not negative)."""
+        return self.margin >= 0
+
 
 def _wheels(problem: DesignProblem, theta: tuple[float, ...], n_inner: int) -> tuple[np.ndarray, np.ndarray]:
     """The wheels of the nonlinear and LIM checks (values of the uncertain parameters).

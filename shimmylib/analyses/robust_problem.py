@@ -180,6 +180,12 @@ class DesignProblem:
         """Upper ends of :attr:`names`' ranges, shape ``(d,)``."""
         return np.array([self.box[n][1] for n in self.names])
 
+    def named(self, theta: np.ndarray | tuple) -> dict[str, float]:
+        """``theta`` (values of :attr:`names`, shape ``(d,)``, e.g. a worst case's) by name."""
+        if len(theta) != len(self.names):
+            raise ValueError(f"theta has {len(theta)} values, the problem {len(self.names)} uncertain parameters")
+        return dict(zip(self.names, map(float, theta)))
+
     def wheel(self, theta: np.ndarray | tuple = ()) -> Params:
         """The nominal wheel with the fixed box values and ``theta`` (values of :attr:`names`), at ``I_a``."""
         fixed = {n: lo for n, (lo, hi) in self.box.items() if hi == lo}

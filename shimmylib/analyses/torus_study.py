@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 from ..engines.presets import POSITIVE, Checked, integer, setting
 from ..engines.dynamics import Attractor
 from ..models.parameters import Params, check_params
+from ..models.towed_wheel import STATE_NAMES
 from ..runtime.fanout import fan_out
 from . import limit_cycles as lc
 from . import simulate as sim
@@ -213,6 +214,11 @@ class Fig9Record:
     zoom: tuple[float, float]
     on_section: bool
 
+    @property
+    def psi(self) -> np.ndarray:
+        """The yaw angle psi (rad) along ``traj``, shape ``(m,)``."""
+        return self.traj.x[STATE_NAMES.index("psi")]
+
 
 def fig9_record(p: Params, V: float, attractor: Attractor, criteria: Criteria = CRITERIA) -> Fig9Record:
     """Record Fig. 9's motion from the end of its classified run ``attractor`` (a quasiperiodic one,
@@ -250,6 +256,11 @@ class NSBoundary:
     crossings: list
     ends: list[float]
     spans: list[tuple[float | None, float | None]]
+
+    def first_in_stable(self, k_nl: float):
+        """The first, in branch order, of the engine's NS points at ``k_nl`` where rest is stable (a
+        :class:`~shimmylib.analyses.limit_cycles.CyclePoint`), or None if there is none."""
+        return next(iter(self.in_stable.get(k_nl, ())), None)
 
 
 def ns_boundary(p: Params, ns_points: Mapping[float, Sequence], quality: str) -> NSBoundary:

@@ -57,7 +57,7 @@ from .verdict import Verdict
 
 __all__ = [
            "PRESETS", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "LIM_HALVES", "conclusions", "conclusions_table", "bistable_length", "static_study",
+           "CONCLUSIONS", "LIM_HALVES", "CriterionValues", "criterion_values", "conclusions", "conclusions_table", "bistable_length", "static_study",
            "LIM_V", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
            "OWN_V", "EXACT_V", "ORDERS", "convergence_study", "convergence_order", "study_error", "orders_hold",
            "own_ranges", "tuning_studies", "design_tunings", "tuning_distance", "criticality_studies",
@@ -717,8 +717,33 @@ def design_tunings(p: Params, tunes: dict[str, dict[str, np.ndarray]]) -> dict[s
     check_params(p)
     out = {}
     for m, s in SETUPS.items():
-        i = list(tunes[m]["objective"]).index(s.criterion)
+        i = _row(tunes[m], s.criterion)
         out[m] = p.replace(k_a=float(tunes[m]["k_a"][i]), c_a=float(tunes[m]["c_a"][i]))
+    return out
+
+
+def _row(t: dict[str, np.ndarray], objective: str) -> int:
+    """The row of a :func:`tuning_study` result that holds ``objective``'s tuning (``"given"``: the paper's)."""
+    return list(t["objective"]).index(objective)
+
+
+@dataclass(frozen=True)
+class CriterionValues:
+    """One model's design criterion (:attr:`ModelSetup.criterion`, an objective such as ``"v_max"``) at
+    the paper's tuning and at the model's optimum for it (speeds non-dimensional)."""
+
+    criterion: str
+    paper_tuning: float
+    optimum: float
+
+
+def criterion_values(tunes: dict[str, dict[str, np.ndarray]]) -> dict[str, CriterionValues]:
+    """By model of :data:`SETUPS`: its criterion in :func:`tuning_studies`' results ``tunes``."""
+    out = {}
+    for m, s in SETUPS.items():
+        values = tunes[m][s.criterion]
+        out[m] = CriterionValues(s.criterion, float(values[_row(tunes[m], "given")]),
+                                 float(values[_row(tunes[m], s.criterion)]))
     return out
 
 

@@ -11,7 +11,8 @@ chapter draws the branches and tabulates :func:`compare`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from operator import attrgetter
+from typing import Any, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -56,6 +57,16 @@ class Row:
     @property
     def agrees(self) -> bool:
         return self.relative_difference <= self.rtol
+
+    @property
+    def tolerance_used(self) -> float:
+        """The relative difference as a fraction of the tolerance (above 1: it does not agree)."""
+        return self.relative_difference / self.rtol
+
+
+def closest_to_tolerance(rows: Sequence[Row]) -> Row:
+    """The row whose difference uses the largest fraction of its tolerance."""
+    return max(rows, key=attrgetter("tolerance_used"))
 
 
 @dataclass

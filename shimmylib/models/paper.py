@@ -29,6 +29,10 @@ FIG8_K_NL: tuple[float, ...] = (-0.1, -0.05926, -0.04421, -0.031, -0.025, 0.0, 0
 FIG10_K_NL: tuple[float, float] = (-0.15, 0.05)
 FIG10_V: tuple[tuple[float, float], tuple[float, float]] = ((0.40, 0.74), (5.6, 14.0))
 
+#: The linear absorber (no cubic stiffness), the paper's reference case of Sections 4.1-4.3.
+LINEAR_K_NL: float = 0.0
+__all__ += ["LINEAR_K_NL"]
+
 # --- chapter 4 (continuation) ---
 #: Sect. 4.3: the k_nl of the Bautin point of the upper Hopf point (l1 = 0).
 BAUTIN_K_NL: float = -0.04421

@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["STYLE", "COLORS", "CONTENT_WIDTH_IN", "MAX_PANELS_PER_ROW", "SMALLEST_FONT_PT", "DPI",
-           "use_style", "styled", "figure", "mark_stable_unstable", "stable_unstable_parts", "log_ticks", "legend_below"]
+           "REFERENCE_LINE",
+           "use_style", "styled", "figure", "mark_level", "mark_stable_unstable", "stable_unstable_parts", "log_ticks", "legend_below"]
 
 #: Widest figure (inches): the book's content width. :func:`figure` never exceeds it.
 CONTENT_WIDTH_IN = 7.0
@@ -84,6 +85,9 @@ COLORS = {
     "paper": "#ff8f00",       # amber: values printed in the paper
 }
 
+#: A thin grey line marking a reference value (a level of the axis, not a result).
+REFERENCE_LINE = {"color": "0.6", "lw": 0.8}
+
 
 def use_style() -> None:
     """Apply :data:`STYLE` globally (notebooks call this once)."""
@@ -135,6 +139,11 @@ def figure(ncols: int = 1, nrows: int = 1, width: float | None = None, height: f
     if axes.size == 1:
         return fig, axes[0, 0]
     return fig, (axes.ravel() if 1 in axes.shape else axes)
+
+
+def mark_level(ax, y: float) -> None:
+    """A :data:`REFERENCE_LINE` across ``ax`` at the height ``y`` (e.g. the wheel's trail on a chart over e)."""
+    ax.axhline(y, **REFERENCE_LINE)
 
 
 def stable_unstable_parts(y: ArrayLike, stable: ArrayLike) -> tuple[np.ndarray, np.ndarray]:

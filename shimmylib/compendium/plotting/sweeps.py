@@ -21,7 +21,7 @@ import xarray as xr
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from . import COLORS, figure, legend_below, log_ticks
+from . import COLORS, REFERENCE_LINE, figure, legend_below, log_ticks, mark_level
 
 __all__ = ["VMAX_CMAP", "optimal_values_figure", "optimal_tuning_figure", "trail_ratio_map_figure",
            "retuning_figure", "critical_softening_figure"]
@@ -239,7 +239,7 @@ def retuning_figure(e: np.ndarray, fixed: np.ndarray, wheel_only: np.ndarray, re
     if (~positive).any():
         ax.plot(retuned["e"].values[~positive], np.full((~positive).sum(), floor), "v",
                 color=COLORS["optimum"], ms=8, clip_on=False, label="retuned: stable at every $V$")
-    ax.axvline(design_e, color="0.6", lw=0.8, label="design trail")
+    ax.axvline(design_e, label="design trail", **REFERENCE_LINE)
     ax.set_xlabel("mechanical trail $e$")
     ax.set_ylabel(r"$v_{\max}$")
     ax.set_title(f"$I_a / I_z = {100 * ratio:g}\\%$")
@@ -289,7 +289,7 @@ def critical_softening_figure(ratio: np.ndarray, k_nl: Mapping[str, np.ndarray],
                               label="the paper's values (curve's colour)"))
     for ax in axes:
         _percent_axis(ax)
-        ax.axhline(0.0, color="0.6", lw=0.8)
+        mark_level(ax, 0.0)
     axes[0].set_ylabel(r"critical $k_\mathrm{nl}$")
     if relative:
         axes[1].set_ylabel(r"critical $k_\mathrm{nl} / k_a$")
