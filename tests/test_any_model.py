@@ -1,7 +1,7 @@
 """Every paper question asked of a model defined only in SymPy here, and of the string tyre, through
 the same calls (issue 21: one interface, every analysis once): stability
 (:func:`~shimmylib.analyses.stability.unstable_speeds`), Hopf criticality
-(:func:`~shimmylib.analyses.hopf.hopf_point`), tuning (:func:`~shimmylib.analyses.tuning.optimise_tuning`),
+(:func:`~shimmylib.analyses.hopf.hopf_point`), tuning (:func:`~shimmylib.analyses.tuning.optimise_absorber`),
 cycles (:mod:`shimmylib.analyses.limit_cycles`) and the LIM (:mod:`shimmylib.analyses.integrity`).
 
 The SymPy model is a caster with the NLTVA on its yaw axis (``my wheel`` below): the tyre adds the
@@ -134,14 +134,15 @@ def test_hopf_criticality_is_kuznetsovs_l1_and_affine_in_k_nl(ranges):
 
 
 def test_tuning_beats_an_independent_hurwitz_grid_and_its_ranges_are_hurwitz():
-    t = tuning.optimise_tuning(MY_WHEEL, P, "v_max", V_GRID, gamma=(0.6, 2.0), zeta=ts.ZETA_BOX, n_grid=6,
-                               max_evaluations=40)
-    tuned = tuning.tuned_absorber(P, t.gamma, t.zeta_a)
+    t = tuning.optimise_absorber(P, "v_max", n_k=6, n_c=6, gamma=(0.6, 2.0), zeta_a=ts.ZETA_BOX, model=MY_WHEEL,
+                                 V_grid=V_GRID)
+    assert t.unstable.method is StabilityMethod.ABSCISSA and isinstance(t.kind, tuning.OptimumKind)
+    tuned = t.params(P)
     assert np.allclose(t.unstable.intervals, np.reshape(hurwitz_ranges(tuned), (-1, 2)), rtol=1e-8)
-    grid = [hurwitz_v_max(tuning.tuned_absorber(P, g, z)) for g in np.linspace(0.6, 2.0, 4)
-            for z in np.geomspace(*ts.ZETA_BOX, 4)]
-    assert t.values["v_max"] <= min(grid) * (1 + 1e-9)
-    assert t.values["v_max"] < hurwitz_v_max(P)
+    k_a, c_a = t.box
+    grid = [hurwitz_v_max(P.replace(k_a=k, c_a=c)) for k in np.geomspace(*k_a, 5) for c in np.geomspace(*c_a, 5)]
+    assert t.value == t.unstable.v_max <= min(grid) * (1 + 1e-9)
+    assert t.value < hurwitz_v_max(P)
 
 
 def test_the_cycle_branch_turns_at_a_fold_that_simulation_sees(ranges, branch):
@@ -189,10 +190,11 @@ def test_string_tyre_ranges_and_tuning_are_the_delay_equations(string_ranges):
 
     exact = lambda p: ds.unstable_ranges(p, bt.BrushTyre.from_magic_formula(p), np.geomspace(1.0, 40.0, 60))
     assert np.allclose(string_ranges, exact(P), rtol=3e-3)
-    t = tuning.optimise_tuning(STRING, P, "v_max", V_GRID, gamma=(0.6, 2.0), zeta=ts.ZETA_BOX, n_grid=3,
-                               max_evaluations=10)
-    assert t.values["v_max"] < string_ranges[-1][1]
-    assert np.allclose(t.unstable.intervals, exact(tuning.tuned_absorber(P, t.gamma, t.zeta_a)), rtol=3e-3)
+    t = tuning.optimise_absorber(P, "v_max", n_k=3, n_c=3, gamma=(0.6, 2.0), zeta_a=ts.ZETA_BOX, model=STRING,
+                                 V_grid=V_GRID)
+    assert t.unstable.method is StabilityMethod.ABSCISSA
+    assert t.value == t.unstable.v_max < string_ranges[-1][1]
+    assert np.allclose(t.unstable.intervals, exact(t.params(P)), rtol=3e-3)
 
 
 def test_string_tyre_criticality_cycles_and_lim(string_ranges):

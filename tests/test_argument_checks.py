@@ -16,7 +16,7 @@ import sympy as sp
 import shimmylib
 from shimmylib import Absorber, Params
 from shimmylib.analyses import delay_stability as ds
-from shimmylib.analyses import abscissa, hopf, integrity, limit_cycles, simulate, tuning, tyre_study as ts
+from shimmylib.analyses import abscissa, hopf, integrity, limit_cycles, robust_search, simulate, tuning, tyre_study as ts
 from shimmylib.engines import checks
 from shimmylib.engines.continuation import branches
 from shimmylib.engines.continuation.events import PointKind
@@ -138,10 +138,9 @@ def test_the_tyre_study_refuses_negative_and_string_speeds():
     (lambda: ts.criticality_study("paper", {}, "test"), "^p must be a Params"), (lambda: ts.lim_study("brush", P, "test"), "name"),
     (lambda: ts.cycle_study("paper", P, (1.0, math.nan), "test"), "bounds"),
     (lambda: ts.static_study("paper", P, [-0.1, "x"], 1.0, "test"), "k_nl"),
-    (lambda: tuning.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], gamma=(0.6, 2.0), zeta=ts.ZETA_BOX,
-                                    n_grid=1, max_evaluations=4), "n_grid"),
-    (lambda: tuning.optimise_tuning(wheels.paper_model(), P, "v_max", [1.0, 2.0], gamma=(2.0, 1.0), zeta=ts.ZETA_BOX,
-                                    n_grid=2, max_evaluations=4), "gamma"),
+    (lambda: tuning.optimise_absorber(P, "v_max", model=wheels.paper_model(), V_grid=[2.0, 1.0]), "V_grid"),
+    (lambda: tuning.optimise_absorber(P, "v_max", model=wheels.paper_model(), gamma=(2.0, 1.0)), "gamma"),
+    (lambda: tuning.optimise_absorber(P, "v_max", model=wheels.string_model(4)), "V_grid"),
     (lambda: integrity.local_integrity_measure(P, 1.0, seed=-1, model=wheels.paper_model()), "seed"),
     (lambda: integrity.local_integrity_measure(P, 1.0, estimator="DynIn"), "estimator"),
     (lambda: integrity.static_equilibria(P, 1.0, model="rigid"), "model"),
@@ -168,8 +167,8 @@ def test_tuned_absorber_and_the_ratio_search_check_their_ratios():
     for kwargs, name in ((dict(n_grid=0), "n_grid"), (dict(gamma=(2.0, 1.0)), "gamma"), (dict(zeta=(0.0, 0.5)), "zeta"),
                          (dict(score="bowl"), "score"), (dict(start=(1.0,)), "start"), (dict(max_evaluations=2.5), "max")):
         with pytest.raises((TypeError, ValueError), match=f"^{name}"):
-            tuning.minimise_over_ratios(**(base | kwargs))
-    g, z, _ = tuning.minimise_over_ratios(**base, start=(1.0, 0.0))
+            robust_search.minimise_over_ratios(**(base | kwargs))
+    g, z, _ = robust_search.minimise_over_ratios(**base, start=(1.0, 0.0))
     assert g == pytest.approx(1.2, abs=1e-3) and z == pytest.approx(0.05, rel=1e-3)
 
 

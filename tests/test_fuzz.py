@@ -393,6 +393,7 @@ from shimmylib.analyses import delay_stability as ds  # noqa: E402
 from shimmylib.analyses import abscissa as ab  # noqa: E402
 from shimmylib.analyses import integrity  # noqa: E402
 from shimmylib.analyses import tyre_study as ts  # noqa: E402
+from shimmylib.analyses import robust_search as rs  # noqa: E402
 from shimmylib.engines.delay import RootStatus, central_derivative  # noqa: E402
 from shimmylib.models import brush_tyre as bt  # noqa: E402
 from shimmylib.models import parameters as prm  # noqa: E402
@@ -637,19 +638,15 @@ CALLS = {
                                   {"model": "model", "p": "params", "V_grid": "grid"}),
     "stability.unstable_speeds": (stability.unstable_speeds, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
                                   {"model": "model", "p": "params"}),
-    "tuning.evaluate_tuning": (tuning.evaluate_tuning, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
-                               {"model": "model", "p": "params"}),
     "tuning.tuned_absorber": (tuning.tuned_absorber, dict(p=P_AB, gamma=1.0, zeta=0.1),
                               {"p": "params", "gamma": "positive", "zeta": "non-negative"}),
-    "tuning.minimise_over_ratios": (tuning.minimise_over_ratios, dict(score=lambda g, z: (g - 1) ** 2 + z, gamma=(0.5, 2.0),
+    "robust_search.minimise_over_ratios": (rs.minimise_over_ratios, dict(score=lambda g, z: (g - 1) ** 2 + z, gamma=(0.5, 2.0),
                                                                       zeta=(0.01, 0.5), n_grid=3, max_evaluations=5),
                                     {"score": "callable", "gamma": "pair", "zeta": "pair", "n_grid": "count",
                                      "max_evaluations": "count", "start": "not a pair"}),
-    "tuning.optimise_tuning": (tuning.optimise_tuning, dict(model=PAPER_MODEL, p=P_AB, objective="v_max", V_grid=[1.0, 2.0],
-                                                            gamma=(0.6, 2.0), zeta=(0.01, 0.5), n_grid=2,
-                                                            max_evaluations=2),
-                               {"model": "model", "p": "params", "V_grid": "grid", "objective": "quality",
-                                "gamma": "pair", "zeta": "pair", "n_grid": "count", "max_evaluations": "count"}),
+    "tuning.optimise_absorber": (tuning.optimise_absorber, dict(model=PAPER_MODEL, p=P_AB, objective="v_max",
+                                                                V_grid=[1.0, 2.0], n_k=3, n_c=3),
+                                 {"model": "model", "p": "params", "V_grid": "grid", "objective": "quality"}),
     "hopf.hopf_point": (hopf.hopf_point, dict(model=PAPER_MODEL, p=P_AB, V=1.0),
                         {"model": "model", "p": "params", "V": "speed"}),
     "integrity.shimmy_problem": (integrity.shimmy_problem, dict(p=P_AB, V=3.0, model=PAPER_MODEL),
@@ -677,7 +674,8 @@ CALLS = {
                                 {"name": "quality", "p": "params", "quality": "quality", "V": "speed", "k_nl": "real"}),
 }
 #: bad values that are valid for a particular argument (a count of 0 seeds, a sigma of 0, ...)
-VALID_EXCEPTIONS = {("delay_stability.characteristic_roots", "m", "None"), ("tuning.minimise_over_ratios", "start", "None"),
+VALID_EXCEPTIONS = {("delay_stability.characteristic_roots", "m", "None"), ("robust_search.minimise_over_ratios", "start", "None"),
+                    ("tuning.optimise_absorber", "model", "None"), ("tuning.optimise_absorber", "V_grid", "None"),
                     ("integrity.local_integrity_measure", "seed", "0"),
                     ("integrity.local_integrity_measure", "seed", "1000000000000"),
                     *((f"integrity.{name}", "model", "None") for name in ("shimmy_problem", "local_integrity_measure",
@@ -844,9 +842,7 @@ def test_tyre_study_ranges_lie_in_the_hurwitz_intervals_and_their_ends_have_fini
         assert hi == math.inf or hi < grid[-1]  # open at the top of the grid: inf
     g = ab.abscissa(PAPER_MODEL, p, grid)
     assert g.shape == grid.shape and np.all(np.isfinite(g))
-    t = tuning.evaluate_tuning(PAPER_MODEL, p, grid)  # the paper model: the exact Hurwitz set
-    assert t.unstable == stability.unstable_speeds(PAPER_MODEL, p) == U and t.gamma == pytest.approx(p.gamma, rel=1e-12)
-    assert t.values == {name: U.objective(name) for name in tuning.OBJECTIVES}
+    assert stability.unstable_speeds(PAPER_MODEL, p, grid) == stability.unstable_speeds(PAPER_MODEL, p) == U  # exact
     for V in [x for iv in ranges[:1] for x in iv if math.isfinite(x) and x > grid[0]]:
         c = hopf.hopf_point(PAPER_MODEL, p, V)
         assert math.isfinite(c.l1) and math.isfinite(c.dl1_dk_nl) and c.omega > 0
@@ -935,9 +931,8 @@ def test_a_cycle_branch_of_a_model_from_a_hopf_speed_is_finite_with_a_documented
 @examples(cost=200, quick=1)
 @given(objective=st.sampled_from(["v_max", "v_min", "width"]))
 def test_an_optimised_tyre_study_tuning_reproduces_its_objective(objective):
-    grid = np.geomspace(0.2, 40.0, 40)
-    t = tuning.optimise_tuning(PAPER_MODEL, P_AB, objective, grid, gamma=(0.6, 2.0), zeta=ts.ZETA_BOX, n_grid=2,
-                               max_evaluations=4)
-    again = tuning.evaluate_tuning(PAPER_MODEL, P_AB.replace(k_a=t.k_a, c_a=t.c_a), grid)
-    assert again.values[objective] == pytest.approx(t.values[objective], rel=1e-9)
-    assert 0.6 * (1 - 1e-9) <= t.gamma <= 2.0 * (1 + 1e-9) and 0.01 * (1 - 1e-9) <= t.zeta_a <= 0.5 * (1 + 1e-9)
+    k_a, c_a = tuning.search_box(P_AB, gamma=(0.6, 2.0), zeta_a=ts.ZETA_BOX)
+    t = tuning.optimise_absorber(P_AB, objective, n_k=3, n_c=3, gamma=(0.6, 2.0), zeta_a=ts.ZETA_BOX, model=PAPER_MODEL)
+    again = stability.unstable_speeds(PAPER_MODEL, t.params(P_AB))
+    assert again == t.unstable and again.objective(objective) == t.value
+    assert k_a[0] * (1 - 1e-9) <= t.k_a <= k_a[1] * (1 + 1e-9) and c_a[0] * (1 - 1e-9) <= t.c_a <= c_a[1] * (1 + 1e-9)

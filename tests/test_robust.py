@@ -208,7 +208,7 @@ def test_bad_design_files_name_the_key(tmp_path, text, key):
 def test_outer_search_is_never_worse_than_its_start():
     """A plateau the grid cannot see into: Nelder-Mead starts from the known point and improves on it."""
     well = lambda g, z: min(1.0, 10 * (abs(g - 1.234) + abs(math.log(z / 0.0567))))
-    g, z, grid = tuning.minimise_over_ratios(well, (0.6, 2.0), (0.01, 0.5), 4, 60, start=(1.25, 0.06))
+    g, z, grid = rs.minimise_over_ratios(well, (0.6, 2.0), (0.01, 0.5), 4, 60, start=(1.25, 0.06))
     assert grid["score"].min() == 1.0  # the grid is all plateau
     assert well(g, z) < well(1.25, 0.06) < 1.0
 
@@ -222,3 +222,16 @@ def test_command_on_the_other_examples(tmp_path, name):
     report = json.loads(text) if out.suffix == ".json" else tomllib.loads(text)
     assert report["status"] == "OK"
     assert report["robust"]["certificate"]["fine_worst"] <= report["reference"]["certificate"]["fine_worst"]
+
+
+def test_minimise_over_ratios_finds_a_smooth_minimum_and_respects_its_start():
+    bowl = lambda g, z: (g - 1.3) ** 2 + math.log(z / 0.05) ** 2
+    g, z, grid = rs.minimise_over_ratios(bowl, (0.6, 2.0), (0.01, 0.5), 6, 200)
+    assert (g, z) == pytest.approx((1.3, 0.05), rel=1e-4) and grid["score"].shape == (6, 6)
+    flat = lambda g, z: 0.0 if (g, z) == (1.0, 0.1) else 1.0  # only the start scores 0
+    assert rs.minimise_over_ratios(flat, (0.6, 2.0), (0.01, 0.5), 4, 10, start=(1.0, 0.1))[:2] == \
+        pytest.approx((1.0, 0.1), rel=1e-14)
+    for bad, word in (({"gamma": (2.0, 0.6)}, "gamma"), ({"zeta": (0.0, 0.5)}, "zeta"), ({"n_grid": 1}, "n_grid")):
+        kwargs = dict(gamma=(0.6, 2.0), zeta=(0.01, 0.5), n_grid=4, max_evaluations=10) | bad
+        with pytest.raises(ValueError, match=word):
+            rs.minimise_over_ratios(bowl, **kwargs)

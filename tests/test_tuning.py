@@ -235,31 +235,25 @@ def test_optimum_is_best_of_its_zoomed_map_and_distance_is_relative():
 
 
 # --------------------------------------------------------------------------- any wheel model
-def test_the_ratio_search_on_the_paper_model_finds_the_jump_aware_optimum():
-    """v_max optimum 5.4835 (optimise_absorber, jump-aware) within 1 %, from the grid and Nelder-Mead
-    of minimise_over_ratios on the exact Hurwitz sets of the paper model; the paper's tuning is it."""
-    from shimmylib.analyses.tyre_study import ZETA_BOX, speed_grid
-    from shimmylib.models import wheels
+def test_the_paper_model_takes_the_vectorised_path_and_a_general_model_finds_the_same_jump():
+    """The paper model given as a WheelModel is the default (the same exact, vectorised evaluator, the
+    same optimum to the bit); the same wheel as a user's model (another System, so each tuning goes
+    through unstable_speeds one at a time, still the Hurwitz route) finds the same jump optimum
+    5.4835 to the pointwise resolution."""
+    from shimmylib.analyses.tyre_study import ZETA_BOX
+    from shimmylib.models import towed_wheel, wheels
 
-    m, P, V = wheels.paper_model(), paper_params(), speed_grid(300)
-    best = tuning.optimise_tuning(m, P, "v_max", V, gamma=(0.6, 2.0), zeta=ZETA_BOX, n_grid=8, max_evaluations=80)
-    assert best.values["v_max"] == pytest.approx(5.4835, rel=1e-2)
-    assert best.gamma == pytest.approx(1.2696, rel=3e-2)
-    assert best.unstable.method is stability.StabilityMethod.HURWITZ
-    again = tuning.evaluate_tuning(m, tuning.tuned_absorber(P, best.gamma, best.zeta_a), V, "v_max")
-    assert again.unstable == best.unstable and (again.k_a, again.c_a) == pytest.approx((best.k_a, best.c_a), rel=1e-12)
+    P, box = paper_params(), dict(gamma=(1.2, 1.35), zeta_a=(0.05, 0.09), n_k=8, n_c=8)
+    default = tuning.optimise_absorber(P, "v_max", **box)
+    given = tuning.optimise_absorber(P, "v_max", model=wheels.paper_model(), V_grid=[1.0, 2.0], **box)
+    assert given == default and default.kind is tuning.OptimumKind.JUMP
+    S = towed_wheel.system(5)
+    twin = dataclasses.replace(wheels.paper_model(), system=dataclasses.replace(S))
+    assert not stability.is_paper_wheel(twin) and twin.system is not S
+    general = tuning.optimise_absorber(P, "v_max", model=twin, **box)
+    assert general.kind is tuning.OptimumKind.JUMP and general.unstable.method is stability.StabilityMethod.HURWITZ
+    assert general.value == pytest.approx(default.value, rel=1e-6) and general.distance(default) < 1e-4
     with pytest.raises(ValueError, match="objective"):
-        tuning.optimise_tuning(m, P, "speed", V, gamma=(0.6, 2.0), zeta=ZETA_BOX, n_grid=8, max_evaluations=80)
-
-
-def test_minimise_over_ratios_finds_a_smooth_minimum_and_respects_its_start():
-    bowl = lambda g, z: (g - 1.3) ** 2 + math.log(z / 0.05) ** 2
-    g, z, grid = tuning.minimise_over_ratios(bowl, (0.6, 2.0), (0.01, 0.5), 6, 200)
-    assert (g, z) == pytest.approx((1.3, 0.05), rel=1e-4) and grid["score"].shape == (6, 6)
-    flat = lambda g, z: 0.0 if (g, z) == (1.0, 0.1) else 1.0  # only the start scores 0
-    assert tuning.minimise_over_ratios(flat, (0.6, 2.0), (0.01, 0.5), 4, 10, start=(1.0, 0.1))[:2] == \
-        pytest.approx((1.0, 0.1), rel=1e-14)
-    for bad, word in (({"gamma": (2.0, 0.6)}, "gamma"), ({"zeta": (0.0, 0.5)}, "zeta"), ({"n_grid": 1}, "n_grid")):
-        kwargs = dict(gamma=(0.6, 2.0), zeta=(0.01, 0.5), n_grid=4, max_evaluations=10) | bad
-        with pytest.raises(ValueError, match=word):
-            tuning.minimise_over_ratios(bowl, **kwargs)
+        tuning.optimise_absorber(P, "speed", model=twin, gamma=(0.6, 2.0), zeta_a=ZETA_BOX)
+    with pytest.raises(TypeError, match="^model must be a WheelModel or None"):
+        tuning.optimise_absorber(P, "v_max", model="paper")

@@ -35,7 +35,7 @@ from ..engines.continuation.arclength import correct_at
 from ..engines.continuation.equilibria import EquilibriumProblem
 from ..engines.presets import POSITIVE, Checked, integer, setting
 from ..models.parameters import Params, check_params, check_velocity
-from ..models.wheel_model import WheelModel
+from ..models.wheel_model import WheelModel, check_model_argument
 from ..models.wheels import paper_model
 from ..runtime.cache import cached_arrays
 from ..runtime.fanout import fan_out
@@ -126,12 +126,10 @@ def lim_estimator(quality: str) -> DynIn:
 
 
 def _model(model: WheelModel | None) -> WheelModel:
-    """``model``, or the paper's wheel for None; :class:`TypeError` naming ``model`` for anything else."""
-    if model is None:
-        return paper_model()
-    if not isinstance(model, WheelModel):
-        raise TypeError(f"model must be a WheelModel or None (the paper's wheel), got {type(model).__name__}")
-    return model
+    """``model``, or the paper's wheel for None; :class:`TypeError` naming ``model`` for anything else
+    (:func:`~shimmylib.models.wheel_model.check_model_argument`)."""
+    check_model_argument(model, optional=True)
+    return paper_model() if model is None else model
 
 
 def _estimator(estimator: DynIn | RayBisection | None) -> DynIn | RayBisection:

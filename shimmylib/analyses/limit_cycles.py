@@ -54,7 +54,7 @@ from ..engines.intervals import IntervalSet
 from ..engines.presets import POSITIVE, Checked, integer, positive, setting
 from ..engines.system import System
 from ..models.parameters import Params, check_params, check_velocity
-from ..models.wheel_model import WheelModel
+from ..models.wheel_model import WheelModel, check_model_argument
 from . import hopf, stability
 
 __all__ = ["CyclePreset", "PRESETS", "MAX_AMPLITUDE0", "SWEEP_K_NL", "preset", "wheel_model",
@@ -159,12 +159,11 @@ def wheel_model(p: Params, model: WheelModel | None = None) -> WheelModel:
         Naming ``p`` unless it is a :class:`Params`, naming ``model`` unless it is a WheelModel or None.
     """
     check_params(p)
+    check_model_argument(model, optional=True)
     if model is None:
         from ..models import wheels  # imported where used: it imports the LIM's engine (and Numba)
 
         return wheels.paper_model(absorber=p.absorber is not None)
-    if not isinstance(model, WheelModel):
-        raise TypeError(f"model must be a WheelModel or None, got {type(model).__name__}")
     return model
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..engines.intervals import IntervalSet
 from ..models.parameters import ABSORBER_NAMES, WHEEL_NAMES, Params, check_params, damping_ratio, frequency_ratio
-from ..models.wheel_model import WheelModel
+from ..models.wheel_model import WheelModel, check_model_argument
 from . import tyre_study as ts
 from .stability import StabilityMethod, unstable_speeds
 from .tuning import tuned_absorber
@@ -116,8 +116,7 @@ class DesignProblem:
 
     def __post_init__(self) -> None:
         check_params(self.nominal, "nominal", absorber=True)
-        if not isinstance(self.model, WheelModel):
-            raise TypeError(f"model must be a WheelModel, got {type(self.model).__name__}")
+        check_model_argument(self.model)
         box = {}
         for name, rng in dict(self.box).items():
             if name not in WHEEL_NAMES:

@@ -4,7 +4,7 @@
   vertices, a scrambled Sobol set (fixed seed) and the nominal point, then Nelder-Mead in the box's
   unit cube from the best of them (a budget of evaluations).
 * :func:`optimise_worst_case`: the tuning minimising that worst case, with the jump-surviving grid
-  and Nelder-Mead of :func:`shimmylib.analyses.tuning.minimise_over_ratios`.
+  and Nelder-Mead of :func:`minimise_over_ratios`.
 * :func:`certify`: the reported worst case checked afterwards on a grid ``refine`` times finer (per
   uncertain parameter and in speed), with the objective along each parameter's axis through the
   worst case (is it monotone?), and re-evaluated at the worst case by an independent method: the
@@ -18,16 +18,18 @@ import enum
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
+from ..engines import checks
 from ..models.parameters import Params, check_params
-from .tuning import minimise_over_ratios
 from .robust_problem import DesignProblem, Objective, objective_value, speed_grid
 
-__all__ = ["SEED", "SearchStatus", "WorstCase", "start_points", "worst_case", "Optimum", "optimise_worst_case", "CertificateStatus",
+__all__ = ["SEED", "SearchStatus", "WorstCase", "start_points", "worst_case", "Optimum", "minimise_over_ratios",
+           "optimise_worst_case", "CertificateStatus",
            "Certificate", "certify", "eigen_objective"]
 
 #: Fixed seed of the Sobol points (deterministic searches).
@@ -137,11 +139,76 @@ class Optimum:
     grid: dict
 
 
+def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[float, float],
+                         zeta: tuple[float, float], n_grid: int, max_evaluations: int,
+                         start: tuple[float, float] | None = None) -> tuple[float, float, dict[str, np.ndarray]]:
+    """Minimise ``score(gamma, zeta_a)`` over a ratio box that may hold jumps: a grid, then Nelder-Mead.
+
+    The outer search of :func:`optimise_worst_case`. A worst case jumps where a thin unstable
+    interval appears for some wheel of the box, so the result is the best point found, not a
+    certified optimum (:func:`shimmylib.analyses.tuning.optimise_absorber` locates the jumps of one
+    wheel's objective instead).
+
+    Parameters
+    ----------
+    score : callable
+        ``score(gamma, zeta_a) -> float`` to minimise (``inf`` allowed); it is called with ratios
+        inside the box only (outside, the search scores ``inf`` itself).
+    gamma, zeta : (float, float)
+        The frequency-ratio range (linear grid) and damping-ratio range (log-spaced grid), both > 0.
+    n_grid : int
+        Cells per side of the grid.
+    max_evaluations : int
+        Budget of Nelder-Mead's objective evaluations from the best cell.
+    start : (float, float) or None
+        A known point ``(gamma, zeta_a)`` (a reference tuning), scored too: Nelder-Mead starts from
+        it where it beats the grid's best cell, so the result is never worse than it.
+
+    Returns
+    -------
+    gamma, zeta_a : float
+        The best point found (the start, the grid's best cell, or where Nelder-Mead improved on it).
+    grid : dict of arrays
+        ``gamma`` and ``zeta_a`` (shape ``(n_grid, n_grid)``, ``indexing="ij"``) and ``score`` there.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming the argument: ``score`` not callable, a range that is not an increasing pair of
+        positive numbers, a count out of ``[2, 1000]`` (``n_grid``) or not positive
+        (``max_evaluations``), a ``start`` that is not a pair of finite numbers (one outside the box,
+        such as the ratios of an undamped absorber, scores ``inf`` and is not used).
+    """
+    if not callable(score):
+        raise TypeError(f"score must be callable, got {type(score).__name__}")
+    gamma, zeta = checks.interval("gamma", gamma, True), checks.interval("zeta", zeta, True)
+    n_grid = checks.integer("n_grid", n_grid, 2, 1000)
+    max_evaluations = checks.integer("max_evaluations", max_evaluations, 1)
+    if start is not None:
+        start = checks.pair("start", start)
+
+    def inside(g: float, z: float) -> float:
+        return score(g, z) if gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1] else math.inf
+
+    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
+    S = np.array([[inside(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
+    i, j = np.unravel_index(np.argmin(S), S.shape)
+    x0, f0 = np.array([G[i, j], math.log(Z[i, j])]), S[i, j]
+    if start is not None and (f := inside(*start)) < f0:
+        x0, f0 = np.array([start[0], math.log(start[1])]), f
+    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
+    best = minimize(lambda u: inside(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
+                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
+                             "xatol": 1e-6, "fatol": 1e-8})
+    u = best.x if best.fun <= f0 else x0
+    return float(u[0]), math.exp(u[1]), {"gamma": G, "zeta_a": Z, "score": S}
+
+
 def optimise_worst_case(problem: DesignProblem, n_V: int, n_inner: int, n_local: int, n_grid: int,
                         max_evaluations: int, progress=None) -> Optimum:
     """Minimise :func:`worst_case` over the absorber's ratios (``problem.gamma`` x ``problem.zeta_a``).
 
-    The outer search is :func:`~shimmylib.analyses.tuning.minimise_over_ratios` (a grid, then
+    The outer search is :func:`minimise_over_ratios` (a grid, then
     Nelder-Mead from its best cell, which survives the objective's jumps), with the nominal absorber
     (the reference tuning) as a known start, so the result is never worse than it where it lies in
     the box; ``progress`` (a tqdm bar or None) is advanced once per outer evaluation.

@@ -62,7 +62,7 @@ if TYPE_CHECKING:
 
 __all__ = ["equilibrium_jacobian", "eigenvalues", "characteristic_polynomial", "hurwitz_minors",
            "is_stable", "boundary_polynomials", "real_roots", "unstable_segments", "certify_segments",
-           "unstable_range", "unstable_intervals", "UnstableSet", "StabilityMethod", "unstable_speeds",
+           "unstable_range", "unstable_intervals", "UnstableSet", "StabilityMethod", "unstable_speeds", "is_paper_wheel",
            "HURWITZ_MAX_STATES", "Certificate",
            "wheel_boundaries_closed_form", "trail_stable_for_all_V", "trail_widest_unstable",
            "eigenvalue_chart", "eigenvalue_agreement", "closed_form_deviation", "ChartResolution",
@@ -684,7 +684,7 @@ def unstable_speeds(model: WheelModel, p: Params, V_grid: ArrayLike | None = Non
         if not model.jacobian_affine_in_V:
             raise ValueError(f"method HURWITZ needs a Jacobian affine in V, which {model.name!r} does not declare "
                              f"(jacobian_affine_in_V); use ABSCISSA")
-        if model.n in (3, 5) and model.system is system(model.n):  # the paper wheel: its exact coefficients
+        if is_paper_wheel(model):  # its exact coefficients
             return UnstableSet.of(p)
         c = _model_charpoly(model.system, tuple(model.equilibrium))(*model.par(p, 1.0))
         c = c.reshape(model.n + 1, -1)
@@ -695,6 +695,12 @@ def unstable_speeds(model: WheelModel, p: Params, V_grid: ArrayLike | None = Non
     U = abscissa.unstable_on_grid(model, p, V_grid)
     start = float(V_grid[0])
     return UnstableSet(U, method, Certificate(int(_certificate(_partition(U, start), _model_growth(model, p)))))
+
+
+def is_paper_wheel(model: WheelModel) -> bool:
+    """Whether ``model``'s system is the paper wheel's (:func:`shimmylib.models.towed_wheel.system`, 3 or 5
+    states), whose exact Hurwitz boundaries are vectorised over parameter grids (:func:`unstable_segments`)."""
+    return model.n in (3, 5) and model.system is system(model.n)
 
 
 def _partition(U: IntervalSet, start: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

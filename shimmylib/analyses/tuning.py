@@ -34,7 +34,7 @@ import functools
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Mapping
+from typing import Mapping
 
 import numpy as np
 import xarray as xr
@@ -49,13 +49,13 @@ from ..engines.presets import Checked, integer, setting
 from ..engines import checks
 from ..models.parameters import (Absorber, Params, check_params, check_speed_grid, damping_for_ratio, damping_ratio,
                                  frequency_ratio, stiffness_for_ratio)
-from ..models.wheel_model import WheelModel, check_model
+from ..models.wheel_model import WheelModel, check_model_argument
+from ..models.wheels import paper_model
 
 __all__ = ["OBJECTIVES", "TuningPreset", "PRESETS", "preset", "ZOOM_SPAN", "MAP_ATOL", "SEARCH_BOX",
            "OptimumKind", "TuningOptimum", "with_absorber", "search_box", "objective_values", "objective_maps", "zoom_maps",
            "optimise_absorber", "objective_profile", "scaled_objective", "interval_count_changes_at",
-           "NearInstability", "near_instability", "stability_chart", "ModelTuning", "tuned_absorber",
-           "evaluate_tuning", "minimise_over_ratios", "optimise_tuning"]
+           "NearInstability", "near_instability", "stability_chart", "tuned_absorber"]
 
 #: Tuning objectives and their sense: +1 is minimised, -1 is maximised (the measures of
 #: :class:`~shimmylib.analyses.stability.UnstableSet`).
@@ -135,6 +135,17 @@ def with_absorber(p: Params, k_a: float, c_a: float, I_a: float | None = None) -
     return p.replace(k_a=k_a, c_a=c_a, I_a=_inertia(p, I_a))
 
 
+def tuned_absorber(p: Params, gamma: float, zeta: float) -> Params:
+    """``p`` with the absorber of frequency ratio ``gamma`` and damping ratio ``zeta`` (its ``I_a`` and ``k_nl`` kept)."""
+    check_params(p, absorber=True)
+    gamma, zeta = checks.positive("gamma", gamma), checks.real("zeta", zeta)
+    if zeta < 0:
+        raise ValueError(f"zeta must be non-negative, got {zeta!r}")
+    ab = p.absorber
+    k_a = float(stiffness_for_ratio(gamma, ab.I_a, p.I_t, p.k_psi))
+    return p.replace(k_a=k_a, c_a=float(damping_for_ratio(zeta, k_a, ab.I_a)))
+
+
 def search_box(p: Params, I_a: float | None = None, gamma: tuple[float, float] = SEARCH_BOX["gamma"],
                zeta_a: tuple[float, float] = SEARCH_BOX["zeta_a"]
                ) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -207,6 +218,67 @@ def objective_maps(p: Params, k_a: ArrayLike, c_a: ArrayLike, I_a: float | None 
 
 
 # --------------------------------------------------------------------------- the optimiser
+@dataclass(frozen=True)
+class _Resolution:
+    """Resolution of the optimiser's refinement for one evaluator.
+
+    ``lines`` bisected lines per stage of the walk along a region boundary (:func:`_boundary_walk`),
+    the ``smallest`` spread of them (cells) before the final bisection to ``bisection`` cells (Nelder-
+    Mead's tolerance in cells is 100 times that, ``fatol`` its relative tolerance in the objective),
+    ``probes`` around a point that estimate the boundary's normal (:func:`_outward_normal`), and
+    ``rtol``, the relative rounding of the objective below which a neighbour is no better.
+    """
+
+    lines: int
+    smallest: float
+    bisection: float
+    fatol: float
+    probes: int
+    rtol: float
+
+
+#: Where the objectives are vectorised over the tunings (a stage of the walk costs one call), and where
+#: each tuning is one call of ``unstable_speeds`` (the abscissa method's ends are accurate to 1e-10 relative).
+_VECTORISED = _Resolution(lines=33, smallest=1e-7, bisection=1e-13, fatol=1e-15, probes=64, rtol=1e-13)
+_POINTWISE = _Resolution(lines=9, smallest=1e-4, bisection=1e-10, fatol=1e-10, probes=16, rtol=1e-9)
+
+
+class _Objectives:
+    """Every objective of :func:`objective_values` at tunings ``(k_a, c_a)`` of one wheel model: the
+    optimiser's one evaluator.
+
+    For the paper wheel (:func:`~shimmylib.analyses.stability.is_paper_wheel`) the exact Hurwitz
+    boundaries vectorised over the tunings (:func:`objective_values`); for any other model its
+    :func:`~shimmylib.analyses.stability.unstable_speeds` (the exact Hurwitz route where its Jacobian
+    is affine in V, the abscissa method on ``V_grid`` otherwise), one tuning at a time (each
+    remembered: the walk along a boundary comes back to its points), with a coarser :class:`_Resolution`.
+    """
+
+    def __init__(self, model: WheelModel, base: Params, V_grid: np.ndarray | None):
+        self.model, self.base, self.V_grid = model, base, V_grid
+        self.vectorised = stability.is_paper_wheel(model)
+        self.resolution = _VECTORISED if self.vectorised else _POINTWISE
+        self._sets: dict[tuple[float, float], UnstableSet] = {}
+
+    def __call__(self, k_a: ArrayLike, c_a: ArrayLike) -> dict[str, np.ndarray]:
+        """The objectives at the broadcast tunings ``k_a``, ``c_a``, each of their shape."""
+        if self.vectorised:
+            return objective_values(self.base, {"k_a": k_a, "c_a": c_a})
+        k_a, c_a = np.broadcast_arrays(np.asarray(k_a, dtype=float), np.asarray(c_a, dtype=float))
+        sets = [self.unstable(k, c) for k, c in zip(k_a.ravel().tolist(), c_a.ravel().tolist())]
+        out = {name: np.array([U.objective(name) for U in sets]) for name in OBJECTIVES}
+        out |= {"n_intervals": np.array([len(U.intervals) for U in sets]),
+                "stable_everywhere": np.array([U.empty for U in sets])}
+        return {name: v.reshape(k_a.shape) for name, v in out.items()}
+
+    def unstable(self, k_a: float, c_a: float) -> UnstableSet:
+        """The unstable set at the tuning ``(k_a, c_a)``."""
+        key = (float(k_a), float(c_a))
+        if key not in self._sets:
+            self._sets[key] = unstable_speeds(self.model, self.base.replace(k_a=key[0], c_a=key[1]), self.V_grid)
+        return self._sets[key]
+
+
 class OptimumKind(enum.Enum):
     """What kind of optimum :func:`optimise_absorber` found, its value the name a sweep stores.
 
@@ -311,8 +383,8 @@ class _Space:
     smoothly, so the objective is smooth there and can only jump or kink on a region's boundary.
     """
 
-    def __init__(self, base: Params, objective: str, k0: float, c0: float, h: tuple[float, float]):
-        self.base, self.objective, self.sense = base, objective, OBJECTIVES[objective]
+    def __init__(self, values: _Objectives, objective: str, k0: float, c0: float, h: tuple[float, float]):
+        self.values, self.objective, self.sense = values, objective, OBJECTIVES[objective]
         self.k0, self.c0, self.h = k0, c0, np.asarray(h)
 
     def box(self, k_a: tuple[float, float], c_a: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -326,8 +398,7 @@ class _Space:
 
     def evaluate(self, u: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Signed objective (smaller is better) and number of unstable intervals at points ``u`` (..., 2)."""
-        k, c = self.tuning(u)
-        values = objective_values(self.base, {"k_a": k, "c_a": c})
+        values = self.values(*self.tuning(u))
         return self.sense * values[self.objective], values["n_intervals"]
 
     def signed(self, u: ArrayLike) -> float:
@@ -338,11 +409,17 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
                       k_a: tuple[float, float] | None = None, c_a: tuple[float, float] | None = None,
                       n_k: int = 200, n_c: int = 200, step: float = 1e-3, *,
                       gamma: tuple[float, float] = SEARCH_BOX["gamma"],
-                      zeta_a: tuple[float, float] = SEARCH_BOX["zeta_a"]) -> TuningOptimum:
-    """Optimal linear absorber ``(k_a, c_a)`` for one objective, refined beyond the grid resolution.
+                      zeta_a: tuple[float, float] = SEARCH_BOX["zeta_a"], model: WheelModel | None = None,
+                      V_grid: ArrayLike | None = None) -> TuningOptimum:
+    """Optimal linear absorber ``(k_a, c_a)`` of a wheel model for one objective, refined beyond the grid resolution.
+
+    The objective of a tuning is a measure of its unstable speeds: for the paper wheel (the default
+    ``model``) from the exact Hurwitz boundaries, vectorised over the tunings
+    (:func:`objective_values`); for any other model from its
+    :func:`~shimmylib.analyses.stability.unstable_speeds`, one tuning at a time.
 
     1. Brute force: the objective on a log-spaced ``n_k x n_c`` grid over the ranges ``k_a`` and
-       ``c_a`` (:func:`objective_values`); the best cell starts the refinement.
+       ``c_a``; the best cell starts the refinement.
     2. Nelder-Mead on the exact objective. If a ring of probes 1e-7 cells around its result stays in
        the same region (same number of unstable intervals) and none is better, the optimum is smooth.
     3. Otherwise the optimum is on the boundary of a region, where the objective jumps or kinks. It
@@ -373,6 +450,13 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
     gamma, zeta_a : (float, float)
         The default box in the absorber's dimensionless terms (:data:`SEARCH_BOX`); ignored when
         ``k_a`` and ``c_a`` are given.
+    model : WheelModel or None
+        The wheel model (with the NLTVA; ``p`` supplies its parameters); None: the paper wheel
+        (:func:`~shimmylib.models.wheels.paper_model`).
+    V_grid : array of increasing positive speeds, or None
+        The speed grid of the abscissa method, required for a model whose unstable speeds it finds
+        (:func:`~shimmylib.analyses.stability.unstable_speeds`); the unstable sets of such a model
+        start at its first speed.
 
     Returns
     -------
@@ -382,6 +466,10 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
     """
     check_params(p)
     _check_objective(objective)
+    check_model_argument(model, optional=True)
+    model = paper_model() if model is None else model
+    if V_grid is not None:
+        V_grid = check_speed_grid(V_grid)
     if (k_a is None) != (c_a is None):
         raise ValueError("give both search ranges k_a and c_a, or neither (the gamma x zeta_a box)")
     if k_a is None:
@@ -390,11 +478,12 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
         raise ValueError("ranges must be positive and increasing, with at least 3 grid points each")
     K, C = np.geomspace(*k_a, n_k), np.geomspace(*c_a, n_c)
     base = with_absorber(p, K[0], C[0], I_a)
-    maps = objective_values(base, {"k_a": K[:, None], "c_a": C[None, :]})
+    values = _Objectives(model, base, V_grid)
+    maps = values(K[:, None], C[None, :])
     sense = OBJECTIVES[objective]
     i, j = np.unravel_index(np.argmin(sense * maps[objective]), maps[objective].shape)
     grid = (float(K[i]), float(C[j]), float(maps[objective][i, j]))
-    finish = functools.partial(_result, base, objective, step=step, grid=grid, box=(tuple(k_a), tuple(c_a)))
+    finish = functools.partial(_result, values, objective, step=step, grid=grid, box=(tuple(k_a), tuple(c_a)))
     if maps["stable_everywhere"][i, j]:  # report the stable cell farthest from any unstable one
         depth = distance_transform_edt(np.pad(maps["stable_everywhere"], 1, constant_values=True))[1:-1, 1:-1]
         i, j = np.unravel_index(np.argmax(np.where(maps["stable_everywhere"], depth, -1.0)), depth.shape)
@@ -406,13 +495,13 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
     if math.isinf(grid[2]) and sense > 0:
         warnings.warn(f"{objective} is infinite on the whole grid: unstable for all large V", RuntimeWarning)
         return finish(grid[0], grid[1], kind=OptimumKind.UNBOUNDED, reason="unstable for all large V at every grid tuning")
-    space = _Space(base, objective, grid[0], grid[1], (math.log(K[1] / K[0]), math.log(C[1] / C[0])))
+    space = _Space(values, objective, grid[0], grid[1], (math.log(K[1] / K[0]), math.log(C[1] / C[0])))
     lower, upper = space.box(k_a, c_a)
-    u, simplex = np.zeros(2), 1.0
+    u, simplex, fine = np.zeros(2), 1.0, values.resolution
     for _ in range(_MAX_MOVES):
         with np.errstate(invalid="ignore"):  # -inf - (-inf) where v_min is infinite (U empty)
             res = minimize(space.signed, u, method="Nelder-Mead", bounds=list(zip(lower, upper)),
-                           options={"xatol": 1e-11, "fatol": 1e-15 * max(1.0, abs(grid[2])), "maxiter": 3000,
+                           options={"xatol": 100 * fine.bisection, "fatol": fine.fatol * max(1.0, abs(grid[2])), "maxiter": 3000,
                                     "initial_simplex": u + simplex * np.array([[0.0, 0.0], [1.0, 0.0],
                                                                                [0.0, 1.0]])})
         u = np.clip(res.x, lower, upper)
@@ -424,7 +513,7 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
             return finish(k, c, kind=OptimumKind.STABLE_EVERYWHERE, reason=(
                 "U is empty (stable for every V > 0), the best possible outcome, found by the refinement "
                 "in a stable region that the grid missed"))
-        if np.all(ring_n == n) and np.all(ring_values >= value - 1e-13 * abs(value)):
+        if np.all(ring_n == n) and np.all(ring_values >= value - fine.rtol * abs(value)):
             on_edge = bool(np.any(np.isclose(u, lower, atol=1e-9) | np.isclose(u, upper, atol=1e-9)))
             return finish(k, c, kind=OptimumKind.EDGE if on_edge else OptimumKind.INTERIOR,
                           tolerance=float(np.ptp(res.final_simplex[1])),
@@ -437,7 +526,7 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
         value = space.signed(u_in)
         beyond = u_out + np.outer([1e-9, 1e-6, 1e-3], (u_out - u_in) / np.linalg.norm(u_out - u_in))
         beyond_values = space.evaluate(np.clip(beyond, lower, upper))[0]
-        if np.min(beyond_values) < value - max(tol, 1e-12 * abs(value)):  # the other side is better
+        if np.min(beyond_values) < value - max(tol, 10 * fine.rtol * abs(value)):  # the other side is better
             u, simplex = beyond[int(np.argmin(beyond_values))], 0.1
             continue
         break
@@ -454,18 +543,19 @@ def optimise_absorber(p: Params, objective: str = "v_max", I_a: float | None = N
 
 
 def _boundary_walk(space: _Space, n: int, anchor: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                   span: float = 1.0, n_lines: int = 33, smallest: float = 1e-7
-                   ) -> tuple[np.ndarray, np.ndarray, float]:
+                   span: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
     """Best point of the boundary of region ``n`` near ``anchor`` (a point on it), by a walk along it.
 
-    The boundary is parametrised locally as a graph over its tangent: ``n_lines`` lines parallel to the
-    outward normal, spread over ``[-span, span]`` cells along the tangent, are each bisected to their
-    crossing of the boundary. If the best crossing is at an end of the spread, the walk moves there and
-    re-estimates the normal; otherwise the spread shrinks around it, down to ``smallest``, where the
-    crossings are bisected to about 1e-13 cells. Points outside the searched range count as worst.
+    The boundary is parametrised locally as a graph over its tangent: lines parallel to the outward
+    normal (their number, ``smallest`` and ``bisection`` from the evaluator's :class:`_Resolution`),
+    spread over ``[-span, span]`` cells along the tangent, are each bisected to their crossing of the
+    boundary. If the best crossing is at an end of the spread, the walk moves there and re-estimates
+    the normal; otherwise the spread shrinks around it, down to ``smallest``, where the crossings are
+    bisected to ``bisection`` cells. Points outside the searched range count as worst.
     Returns the inside and outside ends of the best crossing and the spread of the objective over its
     neighbours (the accuracy of the value).
     """
+    n_lines, smallest = space.values.resolution.lines, space.values.resolution.smallest
     normal = _outward_normal(space, n, anchor)
     current = space.signed(anchor)
     for _ in range(_MAX_MOVES * 8):
@@ -495,7 +585,7 @@ def _boundary_walk(space: _Space, n: int, anchor: np.ndarray, lower: np.ndarray,
 
 def _outward_normal(space: _Space, n: int, centre: np.ndarray, radius: float = 1e-3) -> np.ndarray:
     """Unit normal of the boundary of region ``n`` at ``centre``, from a ring of probes around it."""
-    angles = np.linspace(0.0, 2.0 * math.pi, 64, endpoint=False)
+    angles = np.linspace(0.0, 2.0 * math.pi, space.values.resolution.probes, endpoint=False)
     ring = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
     outside = space.evaluate(centre + radius * ring)[1] != n
     if outside.all() or not outside.any():
@@ -508,29 +598,30 @@ def _crossings(space: _Space, n: int, points: np.ndarray, normal: np.ndarray, re
                precise: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bisect the lines ``points + t normal``, ``|t| <= reach``, to their crossing of region ``n``'s boundary.
 
-    Returns the inside and outside ends (to 1e-13 cells if ``precise``, else 1e-4 of ``reach``) and
-    whether the line crosses at all (inside at ``-reach``, outside at ``+reach``).
+    Returns the inside and outside ends (to the evaluator's ``bisection`` cells if ``precise``, else
+    1e-4 of ``reach``) and whether the line crosses at all (inside at ``-reach``, outside at ``+reach``).
     """
     t_in, t_out = np.full(len(points), -reach), np.full(len(points), reach)
     line = lambda t: points + t[:, None] * normal
     crosses = (space.evaluate(line(t_in))[1] == n) & (space.evaluate(line(t_out))[1] != n)
-    for _ in range(int(math.ceil(math.log2(2.0 * reach / (1e-13 if precise else 1e-4 * reach))))):
+    tol = space.values.resolution.bisection if precise else 1e-4 * reach
+    for _ in range(int(math.ceil(math.log2(2.0 * reach / tol)))):
         t_mid = 0.5 * (t_in + t_out)
         inside = space.evaluate(line(t_mid))[1] == n
         t_in, t_out = np.where(inside, t_mid, t_in), np.where(inside, t_out, t_mid)
     return line(t_in), line(t_out), crosses
 
 
-def _result(base: Params, objective: str, k: float, c: float, *, step: float, grid: tuple[float, float, float],
-            box: tuple[tuple[float, float], tuple[float, float]], kind: OptimumKind, reason: str,
-            jump_to: float = math.nan, tolerance: float = 0.0) -> TuningOptimum:
-    p = base.replace(k_a=k, c_a=c)
-    U = UnstableSet.of(p)
+def _result(values: _Objectives, objective: str, k: float, c: float, *, step: float,
+            grid: tuple[float, float, float], box: tuple[tuple[float, float], tuple[float, float]],
+            kind: OptimumKind, reason: str, jump_to: float = math.nan, tolerance: float = 0.0) -> TuningOptimum:
+    p = values.base.replace(k_a=k, c_a=c)
+    U = values.unstable(k, c)
     value = U.objective(objective)
     sense = OBJECTIVES[objective]
     k_s = np.array([k * (1 + step), k * (1 - step), k, k])
     c_s = np.array([c, c, c * (1 + step), c * (1 - step)])
-    moved = objective_values(base, {"k_a": k_s, "c_a": c_s})[objective]
+    moved = values(k_s, c_s)[objective]
     with np.errstate(invalid="ignore"):  # inf - inf: an empty U stays empty
         change = np.where(moved == value, 0.0, sense * (moved - value))
     sharp = dict(zip(("k_a+", "k_a-", "c_a+", "c_a-"), (float(x) for x in change)))
@@ -697,143 +788,3 @@ def stability_chart(p: Params, name: str, values: ArrayLike, V: ArrayLike) -> xr
                        "boundary": ((name, "root"), boundary)},
                       coords={name: values, "V": V})
 
-
-# --------------------------------------------------------------------------- any wheel model
-@dataclass(frozen=True)
-class ModelTuning:
-    """A linear absorber tuning of a wheel model and its unstable speed set.
-
-    Attributes
-    ----------
-    objective : str
-        The objective optimised (a key of :data:`OBJECTIVES`), or ``"given"`` for a tuning only
-        evaluated (:func:`evaluate_tuning`).
-    k_a, c_a : float
-        The absorber's stiffness and damping (non-dimensional).
-    gamma, zeta_a : float
-        Its frequency and damping ratios.
-    unstable : UnstableSet
-        The unstable speeds at the tuning (:func:`~shimmylib.analyses.stability.unstable_speeds`).
-    """
-
-    objective: str
-    k_a: float
-    c_a: float
-    gamma: float
-    zeta_a: float
-    unstable: UnstableSet
-
-    @property
-    def values(self) -> dict[str, float]:
-        """Every objective of :data:`OBJECTIVES` at this tuning, by name."""
-        return {name: self.unstable.objective(name) for name in OBJECTIVES}
-
-
-def tuned_absorber(p: Params, gamma: float, zeta: float) -> Params:
-    """``p`` with the absorber of frequency ratio ``gamma`` and damping ratio ``zeta`` (its ``I_a`` and ``k_nl`` kept)."""
-    check_params(p, absorber=True)
-    gamma, zeta = checks.positive("gamma", gamma), checks.real("zeta", zeta)
-    if zeta < 0:
-        raise ValueError(f"zeta must be non-negative, got {zeta!r}")
-    ab = p.absorber
-    k_a = float(stiffness_for_ratio(gamma, ab.I_a, p.I_t, p.k_psi))
-    return p.replace(k_a=k_a, c_a=float(damping_for_ratio(zeta, k_a, ab.I_a)))
-
-
-def evaluate_tuning(model: WheelModel, p: Params, V_grid: ArrayLike, objective: str = "given") -> ModelTuning:
-    """The :class:`ModelTuning` of ``p``'s absorber on ``model`` (``V_grid`` as
-    :func:`~shimmylib.analyses.stability.unstable_speeds` takes it)."""
-    check_model(model, p)
-    if not isinstance(objective, str):
-        raise TypeError(f"objective must be a str, got {objective!r}")
-    ab = p.absorber
-    gamma = float(frequency_ratio(ab.k_a, ab.I_a, p.I_t, p.k_psi))
-    zeta = float(damping_ratio(ab.c_a, ab.k_a, ab.I_a))
-    return ModelTuning(objective, ab.k_a, ab.c_a, gamma, zeta, unstable_speeds(model, p, V_grid))
-
-
-def minimise_over_ratios(score: Callable[[float, float], float], gamma: tuple[float, float],
-                         zeta: tuple[float, float], n_grid: int, max_evaluations: int,
-                         start: tuple[float, float] | None = None) -> tuple[float, float, dict[str, np.ndarray]]:
-    """Minimise ``score(gamma, zeta_a)`` over a ratio box that may hold jumps: a grid, then Nelder-Mead.
-
-    The objectives of a tuning jump where a thin unstable interval appears, so the result is the
-    best point found, not a certified optimum (:func:`optimise_absorber` locates the jumps of the
-    paper wheel's exact objectives instead).
-
-    Parameters
-    ----------
-    score : callable
-        ``score(gamma, zeta_a) -> float`` to minimise (``inf`` allowed); it is called with ratios
-        inside the box only (outside, the search scores ``inf`` itself).
-    gamma, zeta : (float, float)
-        The frequency-ratio range (linear grid) and damping-ratio range (log-spaced grid), both > 0.
-    n_grid : int
-        Cells per side of the grid.
-    max_evaluations : int
-        Budget of Nelder-Mead's objective evaluations from the best cell.
-    start : (float, float) or None
-        A known point ``(gamma, zeta_a)`` (a reference tuning), scored too: Nelder-Mead starts from
-        it where it beats the grid's best cell, so the result is never worse than it.
-
-    Returns
-    -------
-    gamma, zeta_a : float
-        The best point found (the start, the grid's best cell, or where Nelder-Mead improved on it).
-    grid : dict of arrays
-        ``gamma`` and ``zeta_a`` (shape ``(n_grid, n_grid)``, ``indexing="ij"``) and ``score`` there.
-
-    Raises
-    ------
-    TypeError, ValueError
-        Naming the argument: ``score`` not callable, a range that is not an increasing pair of
-        positive numbers, a count out of ``[2, 1000]`` (``n_grid``) or not positive
-        (``max_evaluations``), a ``start`` that is not a pair of finite numbers (one outside the box,
-        such as the ratios of an undamped absorber, scores ``inf`` and is not used).
-    """
-    if not callable(score):
-        raise TypeError(f"score must be callable, got {type(score).__name__}")
-    gamma, zeta = checks.interval("gamma", gamma, True), checks.interval("zeta", zeta, True)
-    n_grid = checks.integer("n_grid", n_grid, 2, 1000)
-    max_evaluations = checks.integer("max_evaluations", max_evaluations, 1)
-    if start is not None:
-        start = checks.pair("start", start)
-
-    def inside(g: float, z: float) -> float:
-        return score(g, z) if gamma[0] <= g <= gamma[1] and zeta[0] <= z <= zeta[1] else math.inf
-
-    G, Z = np.meshgrid(np.linspace(*gamma, n_grid), np.geomspace(*zeta, n_grid), indexing="ij")
-    S = np.array([[inside(g, z) for g, z in zip(gr, zr)] for gr, zr in zip(G, Z)])
-    i, j = np.unravel_index(np.argmin(S), S.shape)
-    x0, f0 = np.array([G[i, j], math.log(Z[i, j])]), S[i, j]
-    if start is not None and (f := inside(*start)) < f0:
-        x0, f0 = np.array([start[0], math.log(start[1])]), f
-    step = np.array([(gamma[1] - gamma[0]) / n_grid, math.log(zeta[1] / zeta[0]) / n_grid])
-    best = minimize(lambda u: inside(u[0], math.exp(u[1])), x0, method="Nelder-Mead",
-                    options={"maxfev": max_evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]],
-                             "xatol": 1e-6, "fatol": 1e-8})
-    u = best.x if best.fun <= f0 else x0
-    return float(u[0]), math.exp(u[1]), {"gamma": G, "zeta_a": Z, "score": S}
-
-
-def optimise_tuning(model: WheelModel, p: Params, objective: str, V_grid: ArrayLike, *,
-                    gamma: tuple[float, float], zeta: tuple[float, float], n_grid: int,
-                    max_evaluations: int) -> ModelTuning:
-    """The linear absorber (``k_nl`` unchanged) optimising ``objective`` for ``model``.
-
-    :func:`minimise_over_ratios` over the frequency ratios ``gamma`` and damping ratios ``zeta``
-    (``n_grid`` cells per side, ``max_evaluations`` of Nelder-Mead), each tuning scored by its
-    :func:`~shimmylib.analyses.stability.unstable_speeds` (exact Hurwitz boundaries where the model
-    allows, the abscissa method on ``V_grid`` otherwise); an unbounded unstable set (unstable at
-    the top of the grid) scores ``inf``.
-    """
-    check_model(model, p)
-    sense = OBJECTIVES[_check_objective(objective)]
-    check_speed_grid(V_grid)
-
-    def score(g: float, z: float) -> float:
-        v = unstable_speeds(model, tuned_absorber(p, g, z), V_grid).objective(objective)
-        return sense * v if math.isfinite(v) else math.inf
-
-    g, z, _ = minimise_over_ratios(score, gamma, zeta, n_grid, max_evaluations)
-    return evaluate_tuning(model, tuned_absorber(p, g, z), V_grid, objective)

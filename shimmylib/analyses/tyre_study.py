@@ -9,7 +9,7 @@ models are in :mod:`shimmylib.models.wheels`), so the paper's tyre
 through the same code. Every question is asked of every model once, elsewhere: the unstable
 speeds by :func:`shimmylib.analyses.stability.unstable_speeds` (exact Hurwitz boundaries for the
 paper wheel, the eigenvalue abscissa for the others), the absorber tuning by
-:func:`shimmylib.analyses.tuning.optimise_tuning`, the criticality of the Hopf points by
+:func:`shimmylib.analyses.tuning.optimise_absorber`, the criticality of the Hopf points by
 :func:`shimmylib.analyses.hopf.hopf_point` (``l1`` affine in ``k_nl``, so the softening that makes
 a point supercritical is exact), the cycle branches by :mod:`shimmylib.analyses.limit_cycles`
 (chapter 4's) and the LIM and static equilibria by :mod:`shimmylib.analyses.integrity` (chapter 6's).
@@ -44,7 +44,6 @@ from ..models import brush_tyre as bt
 from ..models import rigid_wheel as rw
 from ..models.paper import FIG10_K_NL, FIG10_V, V_MAX_STATED
 from ..models.parameters import Params, check_params, check_velocity
-from ..models.wheel_model import WheelModel, check_model
 from ..models.wheels import model
 from ..runtime.cache import cached_arrays
 from . import delay_stability as ds
@@ -75,16 +74,16 @@ ZETA_BOX: tuple[float, float] = (0.01, 0.5)
 
 # --------------------------------------------------------------------------- the study, per model
 #: Resolutions for the chapter's ``quality``: cells ``N`` of the semi-discretised tyre (second-order
-#: upwind) and the cell counts of its convergence study, speeds of the linear scans, tuning grid and evaluations, the k_nl grid of the cycle study,
+#: upwind) and the cell counts of its convergence study, speeds of the linear scans, tuning grid, the k_nl grid of the cycle study,
 #: and the LIM map's speeds and softenings for the string tyre and the rigid wheel (the cycle
 #: branches' mesh and steps are chapter 4's, :data:`shimmylib.analyses.limit_cycles.PRESETS`; the
 #: estimator, and the paper's wheel's map, are chapter 6's: :func:`lim_study`).
 PRESETS: dict[str, dict] = {
-    "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "max_evaluations": 80, "k_nl": (0.0, -0.1),
+    "test": {"N": 10, "convergence_N": (10, 20, 40), "n_V": 160, "n_grid": 6, "k_nl": (0.0, -0.1),
              "lim_V": 2, "lim_k_nl": 5},
-    "book": {"N": 10, "convergence_N": (5, 10, 20, 40, 80), "n_V": 300, "n_grid": 8, "max_evaluations": 100, "k_nl": (0.0, -0.05, -0.1),
+    "book": {"N": 10, "convergence_N": (5, 10, 20, 40, 80), "n_V": 300, "n_grid": 8, "k_nl": (0.0, -0.05, -0.1),
              "lim_V": 9, "lim_k_nl": 5},
-    "paper": {"N": 20, "convergence_N": (5, 10, 20, 40, 80, 160), "n_V": 600, "n_grid": 12, "max_evaluations": 200, "k_nl": tuple(np.linspace(0.1, -0.2, 13)),
+    "paper": {"N": 20, "convergence_N": (5, 10, 20, 40, 80, 160), "n_V": 600, "n_grid": 12, "k_nl": tuple(np.linspace(0.1, -0.2, 13)),
               "lim_V": 15, "lim_k_nl": 21},
 }
 
@@ -100,25 +99,30 @@ def speed_grid(n_V: int, V_range: tuple[float, float] = V_RANGE) -> np.ndarray:
 
 def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str = "book",
                  gamma: tuple[float, float] = (0.6, 2.0)) -> dict[str, np.ndarray]:
-    """The optimal linear absorbers of model ``name`` for each objective, and the paper's tuning (``p``'s),
-    searched over the frequency ratios ``gamma`` (and damping ratios 0.01-0.5).
+    """The optimal linear absorbers of model ``name`` for each objective, and the paper's tuning (``p``'s):
+    :func:`~shimmylib.analyses.tuning.optimise_absorber` over the box of frequency ratios ``gamma`` and
+    damping ratios :data:`ZETA_BOX` (an ``n_grid`` square grid, then its jump-aware refinement).
 
-    Returns arrays over ``["given", *objectives]``: ``k_a, c_a, gamma, zeta_a, v_min, v_max, width``
-    and ``ranges`` (padded with NaN, shape ``(len, 4, 2)``: at most four unstable intervals kept).
+    Returns arrays over ``["given", *objectives]``: ``k_a, c_a, gamma, zeta_a, v_min, v_max, width``,
+    ``ranges`` (padded with NaN, shape ``(len, 4, 2)``: at most four unstable intervals kept),
+    ``objective`` and ``kind`` (the :class:`~shimmylib.analyses.tuning.OptimumKind` value, ``"given"``
+    for the paper's tuning).
     """
     res = _preset(quality)
     check_params(p, absorber=True)
     m, V = model(name, res["N"]), speed_grid(res["n_V"])
-    rows = [tuning.evaluate_tuning(m, p, V)] + [
-        tuning.optimise_tuning(m, p, o, V, gamma=gamma, zeta=ZETA_BOX, n_grid=res["n_grid"],
-                               max_evaluations=res["max_evaluations"]) for o in objectives]
-    ranges = np.full((len(rows), 4, 2), np.nan)
-    for i, t in enumerate(rows):
-        for j, iv in enumerate(t.unstable.intervals[:4]):
+    optima = [tuning.optimise_absorber(p, o, n_k=res["n_grid"], n_c=res["n_grid"], gamma=gamma, zeta_a=ZETA_BOX,
+                                       model=m, V_grid=V) for o in objectives]
+    sets = [unstable_speeds(m, p, V)] + [t.unstable for t in optima]
+    ranges = np.full((len(sets), 4, 2), np.nan)
+    for i, U in enumerate(sets):
+        for j, iv in enumerate(U.intervals[:4]):
             ranges[i, j] = iv
-    out = {k: np.array([getattr(t, k) for t in rows]) for k in ("k_a", "c_a", "gamma", "zeta_a")}
-    out.update({k: np.array([t.values[k] for t in rows]) for k in ("v_min", "v_max", "width")})
-    return out | {"ranges": ranges, "objective": np.array([t.objective for t in rows])}
+    out = {k: np.array([getattr(p.absorber if k in ("k_a", "c_a") else p, k)] + [getattr(t, k) for t in optima])
+           for k in ("k_a", "c_a", "gamma", "zeta_a")}
+    out.update({k: np.array([U.objective(k) for U in sets]) for k in ("v_min", "v_max", "width")})
+    return out | {"ranges": ranges, "objective": np.array(["given", *objectives]),
+                  "kind": np.array(["given"] + [t.kind.value for t in optima])}
 
 
 def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, np.ndarray]:
@@ -612,7 +616,7 @@ class ModelSetup:
     Attributes
     ----------
     objectives : tuple of str
-        The objectives of :func:`~shimmylib.analyses.tuning.optimise_tuning` re-optimised for it (``v_max``, ``v_min``, ``width``).
+        The objectives of :func:`~shimmylib.analyses.tuning.optimise_absorber` re-optimised for it (``v_max``, ``v_min``, ``width``).
     gamma : (float, float)
         The absorber's frequency-ratio box of the search (the damping ratio's is 0.01-0.5).
     criterion : str

@@ -37,7 +37,7 @@ if TYPE_CHECKING:  # imported where used: a model's process needs neither SymPy 
 
     from ..engines.basins.lim import PhaseSpace
 
-__all__ = ["WheelModel", "named_parameters", "check_model", "PARAMETER_NAMES"]
+__all__ = ["WheelModel", "named_parameters", "check_model", "check_model_argument", "PARAMETER_NAMES"]
 
 #: The names a System's parameters may have to be read from :class:`Params` by name: ``V`` first.
 PARAMETER_NAMES: tuple[str, ...] = ("V",) + WHEEL_NAMES + ABSORBER_NAMES
@@ -241,12 +241,25 @@ def check_model(model: WheelModel, p: Params) -> None:
     Raises
     ------
     TypeError
-        Naming ``model`` unless it is a :class:`WheelModel`, naming ``p`` unless it is a
-        :class:`Params` with an absorber (every built-in model has the NLTVA).
+        Naming ``p`` unless it is a :class:`Params` with an absorber (every built-in model has the
+        NLTVA), naming ``model`` as :func:`check_model_argument` does.
     """
     check_params(p, absorber=True)
-    if not isinstance(model, WheelModel):
-        raise TypeError(f"model must be a WheelModel, got {type(model).__name__}")
+    check_model_argument(model)
+
+
+def check_model_argument(model: WheelModel | None, optional: bool = False) -> None:
+    """Check the model argument of an analysis: a :class:`WheelModel`, or None where ``optional`` (the
+    analysis then takes the paper's wheel).
+
+    Raises
+    ------
+    TypeError
+        Naming ``model`` otherwise.
+    """
+    if not (isinstance(model, WheelModel) or (optional and model is None)):
+        allowed = "a WheelModel or None (the paper's wheel)" if optional else "a WheelModel"
+        raise TypeError(f"model must be {allowed}, got {type(model).__name__}")
 
 
 def _positive_or_inf(name: str, value: object) -> float:
