@@ -400,7 +400,7 @@ from shimmylib.models import parameters as prm  # noqa: E402
 from shimmylib.models import rigid_wheel as rw  # noqa: E402
 from shimmylib.models import towed_wheel as tw  # noqa: E402
 from shimmylib.models import tyre as mf  # noqa: E402
-from shimmylib.models.wheel_model import check_model  # noqa: E402
+from shimmylib.models.wheel_model import check_model, check_model_argument  # noqa: E402
 from shimmylib.engines.basins.lim import DynIn  # noqa: E402
 from shimmylib.engines.continuation import PointKind, StopReason  # noqa: E402
 
@@ -632,6 +632,7 @@ CALLS = {
     "wheels.brush_model": (wheel_models.brush_model, dict(N=4), {"N": "count"}),
     "tyre_study.speed_grid": (ts.speed_grid, dict(n_V=10), {"n_V": "count", "V_range": "pair"}),
     "wheel_model.check_model": (check_model, dict(model=PAPER_MODEL, p=P_AB), {"model": "model", "p": "params"}),
+    "wheel_model.check_model_argument": (check_model_argument, dict(model=PAPER_MODEL), {"model": "model"}),
     "abscissa.jacobians": (ab.jacobians, dict(model=PAPER_MODEL, p=P_AB), {"model": "model", "p": "params"}),
     "abscissa.abscissa": (ab.abscissa, dict(model=PAPER_MODEL, p=P_AB, V=1.0), {"model": "model", "p": "params", "V": "speed"}),
     "abscissa.unstable_on_grid": (ab.unstable_on_grid, dict(model=PAPER_MODEL, p=P_AB, V_grid=[1.0, 2.0]),
