@@ -78,6 +78,16 @@ def test_a_branch_from_a_hopf_speed_of_the_paper_model_is_the_branch_from_its_ho
     assert ours.arrival().V == pytest.approx(ref.arrival().V, rel=1e-8)
 
 
+def test_a_model_without_exact_third_derivatives_starts_on_its_normal_form_cycle():
+    """The string tyre (differences of the exact Hessian, no third-derivative tensor) starts its
+    branch from the normal form of hopf.hopf_point, not from the linear cycle (l1 = 0)."""
+    m = wheels.string_model(4)
+    V_h = unstable_speeds(m, P, V_GRID).intervals.ends[0]
+    start, hp = lc._hopf_start(m, P, V_h), hopf.hopf_point(m, P, V_h)
+    assert not m.exact_d3 and hp.l1 != 0 and start.l1 == hp.l1
+    assert start.omega == hp.omega and start.dRe_dV == pytest.approx(hp.dRe_dV, rel=1e-12)
+
+
 def test_hopf_branches_start_each_connected_branch_once():
     """The branch from the lowest Hopf point returns at the second, and the thin interval's at the
     fourth: two branches for four Hopf points."""

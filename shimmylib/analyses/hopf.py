@@ -448,11 +448,11 @@ def hopf_point(model: WheelModel, p: Params, V: float) -> HopfPoint:
     check_model(model, p)
     V = check_velocity(V)
     x = model.equilibrium
-    here = _model_normal_form(model, model.par(p, V))
+    here = straight_run_normal_form(model, model.par(p, V))
     slope = math.nan
     if model.l1_affine_in_k_nl:
-        base = here if p.absorber.k_nl == 0 else _model_normal_form(model, model.par(p.replace(k_nl=0.0), V))
-        slope = float(_model_normal_form(model, model.par(p.replace(k_nl=1.0), V)).l1 - base.l1)
+        base = here if p.absorber.k_nl == 0 else straight_run_normal_form(model, model.par(p.replace(k_nl=0.0), V))
+        slope = float(straight_run_normal_form(model, model.par(p.replace(k_nl=1.0), V)).l1 - base.l1)
     dlam = complex(nf.eigenvalue_derivative(model.system, x, model.par(p, V), "V", here))
     return HopfPoint(V=V, omega=float(here.omega), dRe_dV=dlam.real, l1=float(here.l1),
                      rho=float(RHO_NORMALISATION * here.c1.real), criticality=HopfCriticality.of(float(here.l1)),
@@ -460,8 +460,11 @@ def hopf_point(model: WheelModel, p: Params, V: float) -> HopfPoint:
                      residual=float(here.residual), k_nl=p.absorber.k_nl)
 
 
-def _model_normal_form(model: WheelModel, par: list) -> nf.LyapunovData:
-    """The normal-form data at ``model``'s straight run for the parameter vector ``par``."""
+def straight_run_normal_form(model: WheelModel, par: list) -> nf.LyapunovData:
+    """The normal-form data at ``model``'s straight run for its parameter vector ``par``
+    (:meth:`~shimmylib.models.wheel_model.WheelModel.par`): with the exact third derivatives where
+    ``model.exact_d3``, else with central differences of the exact Hessian; the critical pair is
+    the eigenvalue with positive imaginary part nearest the imaginary axis."""
     x = model.equilibrium
     if model.exact_d3:
         return nf.lyapunov_coefficient(model.system, x, par)

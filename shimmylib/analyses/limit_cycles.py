@@ -409,8 +409,7 @@ HOPF_RTOL = 1e-6
 @dataclass(frozen=True)
 class _HopfStart:
     """A Hopf point of a model as the first cycle needs it: speed, frequency, critical eigenvector
-    ``q`` (n,), first Lyapunov coefficient (0 where not computed: the linear cycle is the start) and
-    transversality ``d Re(lambda) / dV``."""
+    ``q`` (n,), first Lyapunov coefficient and transversality ``d Re(lambda) / dV``."""
 
     V: float
     omega: float
@@ -422,9 +421,9 @@ class _HopfStart:
 def _hopf_start(model: WheelModel, p: Params, hopf_point: hopf.HopfPoint | float) -> _HopfStart:
     """The Hopf point at ``hopf_point`` (a HopfPoint or its speed) of ``model`` for ``p``, from the engine.
 
-    The critical pair is the one with positive imaginary part nearest the imaginary axis; the normal
-    form (:func:`shimmylib.engines.normal_form.lyapunov_coefficient`) is computed where the model
-    has its exact third derivatives (:attr:`WheelModel.exact_d3`).
+    The critical pair is the one with positive imaginary part nearest the imaginary axis; its normal
+    form is :func:`shimmylib.analyses.hopf.straight_run_normal_form`'s (every model: exact third
+    derivatives, or differences of the exact Hessian), so each branch starts on the normal-form cycle.
 
     Raises
     ------
@@ -440,21 +439,18 @@ def _hopf_start(model: WheelModel, p: Params, hopf_point: hopf.HopfPoint | float
     V = check_velocity(hopf_point.V if given else hopf_point)
     S, x = model.system, model.equilibrium
     par = model.par(p, V)
-    lam, vec = np.linalg.eig(np.asarray(S.jac(x, par), dtype=float))
+    lam = np.linalg.eigvals(np.asarray(S.jac(x, par), dtype=float))
     upper = np.flatnonzero(lam.imag > 0)
     k = int(upper[np.argmin(np.abs(lam[upper].real))]) if upper.size else -1
     if k < 0 or abs(lam[k].real) > HOPF_RTOL * abs(lam[k]):
         nearest = f"the complex pair nearest the imaginary axis there is {lam[k]:.6g}" if k >= 0 else "no complex pair"
         raise ValueError(f"hopf_point: V = {V:.10g} is not a Hopf point of p for the model {model.name!r} ({nearest}); "
                          "pass an end of its unstable speed ranges")
-    if model.exact_d3:
-        L = nf.lyapunov_coefficient(S, x, par, omega=lam[k].imag)
-        dlam = nf.eigenvalue_derivative(S, x, par, "V", L)
-        start = _HopfStart(V, float(L.omega), np.asarray(L.q), float(L.l1), float(np.real(dlam)))
-    else:
-        start = _HopfStart(V, float(lam[k].imag), vec[:, k], 0.0, math.nan)
+    L = hopf.straight_run_normal_form(model, par)
+    dlam = nf.eigenvalue_derivative(S, x, par, "V", L)
+    start = _HopfStart(V, float(L.omega), np.asarray(L.q), float(L.l1), float(np.real(dlam)))
     if given and not (math.isclose(hopf_point.omega, start.omega, rel_tol=1e-6)
-                      and (not model.exact_d3 or math.isclose(hopf_point.l1, start.l1, rel_tol=1e-6, abs_tol=1e-300))):
+                      and math.isclose(hopf_point.l1, start.l1, rel_tol=1e-6, abs_tol=1e-300)):
         raise ValueError(f"hopf_point (V = {V:.6g}, omega = {hopf_point.omega:.6g}, l1 = {hopf_point.l1:.4g}) is not a "
                          f"Hopf point of p, which has omega = {start.omega:.6g}, l1 = {start.l1:.4g} there: pass one "
                          "of hopf.hopf_points(p) for the same parameters")
@@ -467,7 +463,7 @@ def _start_samples(start: _HopfStart, i_psi: int, amplitude: float, dV_max: floa
     ``x = 2 |z| Re(q exp(2 pi i tau))`` has ``max |psi| = amplitude`` (``psi`` the state ``i_psi``),
     reduced where needed so that the normal form ``|z|^2 = -dRe_dV (V - V_H) / (omega l1)`` puts it
     within ``dV_max`` of the Hopf speed (a weak transversality makes small cycles move far in V).
-    Where ``l1`` is zero (a Bautin point, or not computed) the normal form has no amplitude law: the
+    Where ``l1`` is zero (a Bautin point) the normal form has no amplitude law: the
     linear cycle at the Hopf speed is the start (the corrector finds V).
     """
     z = amplitude / (2.0 * abs(start.q[i_psi]))
