@@ -709,6 +709,7 @@ NOT_FUZZED = {
     # chapter 8's drivers: each runs whole studies of the fuzzed entry points on the chapter's settings
     "tyre_study.convergence_study": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.own_ranges": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
+    "tyre_study.criterion_values": "reads chapter 8's tuning results by objective (tests/test_tyre_study.py)",
     "tyre_study.tuning_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.design_tunings": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
     "tyre_study.criticality_studies": "a chapter-8 driver over fuzzed entry points (nbval of chapter 8)",
@@ -734,7 +735,7 @@ NOT_FUZZED = {
 #: record the tyre study's functions take (built by ``wheels.model`` and its kin; ``model`` in CALLS)
 RECORDS = {"wheel_model.WheelModel", "integrity.Quality", "delay_stability.HopfPoint", "delay_stability.Convergence",
            "towed_wheel.SymbolicModel",
-           "tyre_study.ModelSetup"}
+           "tyre_study.ModelSetup", "tyre_study.CriterionValues"}
 
 
 def _entry_points() -> list[str]:
