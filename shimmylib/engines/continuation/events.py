@@ -373,6 +373,11 @@ def _bracket(problem, name, u0, t0, f0, u1, t1, obs1, f1, ds, settings, xtol, ma
         if refined is not None:
             s, u, obs = refined
         located = located and (refined is not None or b - a <= xtol * ds)
+        # the bordered matrix is singular at a branch point, so a trial point's tangent next to it is
+        # round-off in the kernel's second direction: the branch's tangent is interpolated between
+        # the step's regular ends instead (an error of order ds^2)
+        t = t0 + (s / ds) * (t1 - t0)
+        t = t / math.sqrt(problem.weights @ t**2)
     if not isinstance(obs, dict):  # a BP trial point (its factors kept): observe it now
         obs = observe(problem, u, t, obs, settings.events)
     return u, t, obs, res, located, s
