@@ -31,7 +31,7 @@ def _case(seed: int, N: int = 6, m: int = 3, n: int = 2, q: int = 2):
     L = lagrange_matrices(m)[2]
     C = rng.standard_normal((N, m * n, q))
     r, k = n + q, (m - 1) * n
-    B = (rng.standard_normal((r, N, k)), rng.standard_normal((r, N + 1, n)), rng.standard_normal((r, q)))
+    B = (rng.standard_normal((r, k, N)), rng.standard_normal((r, N + 1, n)), rng.standard_normal((r, q)))
     b = rng.standard_normal(N * m * n + n + q)
     return J, 1.3, Dh, L, C, B, b
 
@@ -41,18 +41,21 @@ def _run(module, J, T, Dh, L, C, B, b) -> list[np.ndarray]:
     N, m, n = J.shape[:3]
     q, r = C.shape[2], n + C.shape[2]
     A = module.collocation_blocks(J, T, Dh, L)
-    K, piv, F = np.zeros((N, m * n, m * n)), np.zeros((N, m * n), dtype=np.int64), np.zeros((N, m * n, n + q))
-    status_a = module.condense(A, C, K, piv, F)
-    K2, piv2, F2 = np.zeros_like(K), np.zeros_like(piv), np.zeros_like(F)
-    status_j = module.condense_jacobian(J, T, Dh, L, C, K2, piv2, F2)
-    F3 = module.rebordered(K, piv, F, 2.0 * C, n)
+    k = (m - 1) * n
+    K, piv = np.zeros((m * n, k + 2 * n + q, N)), np.zeros((N, k), dtype=np.int64)
+    status_a = module.condense(A, C, K, piv)
+    K2, piv2 = np.zeros_like(K), np.zeros_like(piv)
+    status_j = module.condense_jacobian(J, T, Dh, L, C, K2, piv2)
+    K3 = module.rebordered(K, piv, 2.0 * C)
     W, ipiv, Lb = np.zeros((N, 2 * n, 3 * n + q)), np.zeros((N, n), dtype=np.int64), np.zeros((N, r, n))
     Mf, pivf = np.zeros((2 * n + q, 2 * n + q)), np.zeros(2 * n + q, dtype=np.int64)  # (step 0's window unused)
-    status_e = module.eliminate(F, *B, W, ipiv, Lb, Mf, pivf)
-    x = module.solve(K, piv, F, B[0], W, ipiv, Lb, Mf, pivf, b, m)
-    y = module.solve_transposed(K, piv, F, B[0], W, ipiv, Lb, Mf, pivf, b, m)
-    M = module.transfer_product(F, n)
-    return [A, K, piv, F, K2, piv2, F2, F3, W, ipiv, Lb, Mf, pivf, x, y, M,
+    Lint = B[0].copy()  # overwritten with the multipliers
+    status_e = module.eliminate(K, Lint, B[1], B[2], W, ipiv, Lb, Mf, pivf)
+    x = module.solve(K, piv, Lint, W, ipiv, Lb, Mf, pivf, b)
+    y = module.solve_transposed(K, piv, Lint, W, ipiv, Lb, Mf, pivf, b)
+    M = module.transfer_product(K, n)
+    maps = module.interval_maps(K, n)
+    return [A, K, piv, K2, piv2, K3, Lint, W, ipiv, Lb, Mf, pivf, x, y, M, maps,
             np.array([*status_a, *status_j, *status_e])]
 
 
@@ -67,9 +70,11 @@ def test_the_built_kernels_are_numbas_bit_for_bit(aot, seed):
 def test_a_singular_block_is_a_status_in_the_built_kernels(aot):
     J, T, Dh, L, C, B, b = _case(2)
     A = aot.collocation_blocks(J, T, Dh, L)
-    A[1, :, 2:] = 0.0  # interval 1's block K_1 of zeros
-    N, mn = A.shape[:2]
-    out = (np.empty((N, mn, mn)), np.empty((N, mn), dtype=np.int64), np.empty((N, mn, 2 + C.shape[2])))
+    N, mn, width = A.shape
+    n = width - mn
+    A[1, :, n:mn] = 0.0  # interval 1's interior columns of zeros
+    k = mn - n
+    out = (np.empty((mn, k + 2 * n + C.shape[2], N)), np.empty((N, k), dtype=np.int64))
     assert aot.condense(A, C, *out) == jit.condense(A, C, *[np.empty_like(o) for o in out]) == (1, 0.0)
 
 

@@ -523,7 +523,7 @@ def test_condensed_solves_match_the_assembled_matrix(parameters, n_columns, n, n
     # at the same u the intervals' factors are reused with other borders (CondensedLU.rebordered)
     other_rows, other_columns = rng.standard_normal(rows.shape), rng.standard_normal(columns.shape)
     other = coll.factor(u, rows=other_rows, columns=other_columns, parameters=parameters)
-    assert other._K is lu._K
+    assert other._piv is lu._piv  # the eliminations reused: only the border columns are transformed anew
     M_other = np.vstack([np.hstack([J, other_columns]), other_rows])
     np.testing.assert_allclose(other.solve(b), np.linalg.solve(M_other, b), rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(other.solve(b, trans="T"), np.linalg.solve(M_other.T, b), rtol=1e-10, atol=1e-10)

@@ -48,17 +48,18 @@ KERNELS_ENV = "SHIMMYLIB_KERNELS"
 
 _F1, _F2, _F3, _F4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
 _I1, _I2, _STATUS = "int64[::1]", "int64[:, ::1]", "Tuple((int64, float64))"
-_SOLVE = f"{_F1}({_F3}, {_I2}, {_F3}, {_F3}, {_F3}, {_I2}, {_F3}, {_F2}, {_I1}, {_F1}, int64)"
+_SOLVE = f"{_F1}({_F3}, {_I2}, {_F3}, {_F3}, {_I2}, {_F3}, {_F2}, {_I1}, {_F1})"
 #: Numba signatures of the exported kernels (C-contiguous arrays, as :mod:`.condensation` passes them).
 SIGNATURES = {
     "collocation_blocks": f"{_F3}({_F4}, float64, {_F3}, {_F2})",
-    "condense": f"{_STATUS}({_F3}, {_F3}, {_F3}, {_I2}, {_F3})",
-    "condense_jacobian": f"{_STATUS}({_F4}, float64, {_F3}, {_F2}, {_F3}, {_F3}, {_I2}, {_F3})",
-    "rebordered": f"{_F3}({_F3}, {_I2}, {_F3}, {_F3}, int64)",
+    "condense": f"{_STATUS}({_F3}, {_F3}, {_F3}, {_I2})",
+    "condense_jacobian": f"{_STATUS}({_F4}, float64, {_F3}, {_F2}, {_F3}, {_F3}, {_I2})",
+    "rebordered": f"{_F3}({_F3}, {_I2}, {_F3})",
     "eliminate": f"{_STATUS}({_F3}, {_F3}, {_F3}, {_F2}, {_F3}, {_I2}, {_F3}, {_F2}, {_I1})",
     "solve": _SOLVE,
     "solve_transposed": _SOLVE,
     "transfer_product": f"{_F2}({_F3}, int64)",
+    "interval_maps": f"{_F4}({_F3}, int64)",
 }
 
 

@@ -1,5 +1,6 @@
-"""Linear solves with a bordered collocation matrix: condensation of every mesh interval, then a
-structured elimination of the system left in the mesh-point values (as AUTO-07p solves it).
+"""Linear solves with a bordered collocation matrix: condensation of every mesh interval (its interior
+unknowns eliminated), then a structured elimination of the system left in the mesh-point values (as
+AUTO-07p solves it).
 
 :class:`CondensedLU` factorises the matrix of :meth:`.collocation.Collocation.factor`; the work is done
 by the compiled kernels of :mod:`shimmylib.engines.continuation.kernels` (loaded on the first factorisation,
@@ -44,15 +45,17 @@ class CondensedLU:
     The matrix has the unknowns ``[X (n_nodes node values, node-major), y (q scalars)]`` and the rows
     ``[collocation (ntst blocks of ncol * n rows), bottom (r rows)]``, with ``r = n + q``. Block ``i``
     of the collocation rows involves the ``ncol + 1`` nodes of interval ``i`` (``A[i]``) and ``y``
-    (``C[i]``); the bottom rows ``B`` are dense. Multiplying block ``i`` by ``K_i^{-1}``, the inverse of
-    its columns of the interior nodes and the last node (LU factors with partial pivoting), expresses
-    these nodes through the first node and ``y``: ``x_{i+1} = M_i x_i + E_i y + ...`` (``M_i`` is the
-    interval's transfer matrix). The interior nodes are eliminated from the bottom rows too, which
-    leaves a system in the ``ntst + 1`` mesh-point values and ``y``: ``ntst`` transfer equations and
-    the bottom rows. Its mesh points ``x_1, ..., x_{ntst-1}`` are eliminated one after the other, each
-    from the two transfer equations it appears in with partial pivoting (an almost block diagonal
-    elimination) and from the bottom rows, leaving a dense system in ``x_0``, ``x_ntst`` and ``y``
-    (``2 n + q`` unknowns). Every step works on blocks of ``n`` or ``ncol * n`` rows, in compiled code.
+    (``C[i]``); the bottom rows ``B`` are dense. Gaussian elimination with partial pivoting of the
+    block's columns of the ``ncol - 1`` interior nodes (as AUTO-07p's condensation of parameters)
+    leaves ``(ncol - 1) n`` pivot rows, which give the interior nodes from the mesh points and ``y``,
+    and ``n`` condensed equations ``F_i x_i + G_i x_{i+1} + H_i y = ...`` in the interval's first and
+    last node (its transfer matrix is ``M_i = -G_i^{-1} F_i``). The interior nodes are eliminated
+    from the bottom rows with the pivot rows too, which leaves a system in the ``ntst + 1``
+    mesh-point values and ``y``: ``ntst`` condensed equations and the bottom rows. Its mesh points
+    ``x_1, ..., x_{ntst-1}`` are eliminated one after the other, each from the two condensed
+    equations it appears in with partial pivoting (an almost block diagonal elimination) and from
+    the bottom rows, leaving a dense system in ``x_0``, ``x_ntst`` and ``y`` (``2 n + q`` unknowns).
+    Every step works on blocks of ``n`` or ``ncol * n`` rows, in compiled code.
 
     Parameters
     ----------
@@ -68,7 +71,8 @@ class CondensedLU:
     ValueError
         If the shapes of ``A``, ``C`` and ``B`` do not fit together.
     RuntimeError
-        If an entry is not finite or a block ``K_i`` or the condensed matrix is exactly singular.
+        If an entry is not finite or an interval's interior columns or the condensed matrix are
+        exactly singular.
     """
 
     def __init__(self, A: Array, C: Array, B: Array | None):
@@ -81,9 +85,9 @@ class CondensedLU:
         self._allocate(N, n, mn // n, C, B)
         A = np.ascontiguousarray(A, dtype=float)
         if mn >= LAPACK_SIZE:
-            self._sign_K = _lapack_condense(A, self._C, self._K, self._piv, self._F)
+            self._sign_K = _lapack_condense(A, self._C, self._K, self._piv)
             return
-        self._condensed(*_kernels().condense(A, self._C, self._K, self._piv, self._F))
+        self._condensed(*_kernels().condense(A, self._C, self._K, self._piv))
 
     @classmethod
     def from_jacobian(cls, J: Array, T: float, Dh: Array, L: Array, C: Array, B: Array | None) -> "CondensedLU":
@@ -108,16 +112,17 @@ class CondensedLU:
             return cls(_kernels().collocation_blocks(*args), C, B)
         lu = cls.__new__(cls)
         lu._allocate(N, n, m, C, B)
-        lu._condensed(*_kernels().condense_jacobian(*args, lu._C, lu._K, lu._piv, lu._F))
+        lu._condensed(*_kernels().condense_jacobian(*args, lu._C, lu._K, lu._piv))
         return lu
 
     def _allocate(self, N: int, n: int, m: int, C: Array, B: Array | None) -> None:
-        """:meth:`_setup`, then the arrays the condensation fills: the factors ``K``, ``piv`` and
-        ``F = K_i^{-1} [A0_i, C_i]`` (the interval's nodes 1..m in terms of its first node and y)."""
+        """:meth:`_setup`, then the arrays the condensation fills: each interval's rows after the
+        elimination of its interior nodes, ``K`` (columns: the interior nodes, the first and the last
+        node, y; the interval innermost), and the row swaps ``piv`` (:func:`.kernels.condense`)."""
         self._setup(N, n, m, C, B)
-        mn = m * n
-        self._K, self._piv = np.empty((N, mn, mn)), np.empty((N, mn), dtype=np.int64)
-        self._F = np.empty((N, mn, n + self.q))
+        k = (m - 1) * n
+        self._K = np.empty((m * n, k + 2 * n + self.q, N))
+        self._piv = np.empty((N, k), dtype=np.int64)
 
     def _condensed(self, status: int, sign: float) -> None:
         """The compiled condensation's result: :class:`RuntimeError` for a singular block, else its sign."""
@@ -127,11 +132,12 @@ class CondensedLU:
 
     def rebordered(self, C: Array, B: Array | None) -> "CondensedLU":
         """The factors of the matrix with the same collocation blocks and other scalar columns ``C``
-        and bottom rows ``B``: the intervals' factors are shared, only ``K_i^{-1} C_i`` is new."""
+        and bottom rows ``B``: the intervals' eliminations are reused, only their row operations on
+        ``C_i`` are new."""
         lu = CondensedLU.__new__(CondensedLU)
         lu._setup(self.N, self.n, self.m, C, B)
-        lu._K, lu._piv, lu._sign_K = self._K, self._piv, self._sign_K
-        lu._F = _kernels().rebordered(self._K, self._piv, self._F, lu._C, self.n)
+        lu._piv, lu._sign_K = self._piv, self._sign_K
+        lu._K = _kernels().rebordered(self._K, self._piv, lu._C)
         return lu
 
     def _setup(self, N: int, n: int, m: int, C: Array, B: Array | None) -> None:
@@ -148,7 +154,9 @@ class CondensedLU:
         if B is not None:
             k = (m - 1) * n
             Bn = B[:, : n * (N * m + 1)].reshape(self.r, N * m + 1, n)
-            self._B = (np.ascontiguousarray(Bn[:, :-1].reshape(self.r, N, m, n)[:, :, 1:].reshape(self.r, N, k)),
+            # the entries in the interior nodes, (r, k, N), a copy: the elimination overwrites them
+            interior = Bn[:, :-1].reshape(self.r, N, m, n)[:, :, 1:].reshape(self.r, N, k)
+            self._B = (np.array(interior.transpose(0, 2, 1), order="C"),
                        np.ascontiguousarray(Bn[:, ::m]), np.ascontiguousarray(B[:, n * (N * m + 1):]))
         self._elimination: tuple | None = None  # (W, ipiv, Lb, Mf, pivf), made on first use
         self._sign_S = 0.0
@@ -157,12 +165,12 @@ class CondensedLU:
     def maps(self) -> Array:
         """Maps from the first node of each interval to its other nodes, ``(ntst, ncol, n, n)``; the
         last of each (``[:, -1]``) is the interval's transfer matrix."""
-        return -self._F[:, :, : self.n].reshape(self.N, self.m, self.n, self.n)
+        return _finite(_kernels().interval_maps(self._K, self.n))
 
     def monodromy(self) -> Array:
         """The product of the intervals' transfer matrices, ``M_{ntst-1} ... M_0`` (n, n): the
         monodromy matrix of the linearised collocation equations."""
-        return _kernels().transfer_product(self._F, self.n)
+        return _finite(_kernels().transfer_product(self._K, self.n))
 
     def _eliminated(self) -> tuple:
         """Factors of the condensed system (see :func:`.kernels.eliminate`), made once."""
@@ -172,7 +180,7 @@ class CondensedLU:
             N, n, q, r = self.N, self.n, self.q, self.r
             factors = (np.empty((N, 2 * n, 3 * n + q)), np.zeros((N, n), dtype=np.int64), np.empty((N, r, n)),
                        np.empty((2 * n + q, 2 * n + q)), np.empty(2 * n + q, dtype=np.int64))
-            status, self._sign_S = _kernels().eliminate(self._F, *self._B, *factors)
+            status, self._sign_S = _kernels().eliminate(self._K, *self._B, *factors)
             if status:
                 raise RuntimeError("Factor is exactly singular")
             self._elimination = factors
@@ -189,7 +197,7 @@ class CondensedLU:
         if b.shape != (size,):
             raise ValueError(f"b must have shape ({size},), got {b.shape}")
         kernel = _kernels().solve if trans == "N" else _kernels().solve_transposed
-        return kernel(self._K, self._piv, self._F, self._B[0], *factors, b, self.m)
+        return kernel(self._K, self._piv, self._B[0], *factors, b)
 
     def det_sign(self) -> float:
         """Sign of the determinant of the (uncondensed) matrix."""
@@ -197,27 +205,42 @@ class CondensedLU:
         return float(self._sign_K * self._sign_S * _condensation_parity(self.N, self.n, self.m, self.q))
 
 
-def _lapack_condense(A: Array, C: Array, K: Array, piv: Array, F: Array) -> float:
+def _finite(M: Array) -> Array:
+    """``M``, or :class:`RuntimeError` where a transfer matrix does not exist (NaN from the kernel)."""
+    if not np.all(np.isfinite(M)):
+        raise RuntimeError("an interval's transfer matrix does not exist (its condensed equations are "
+                           "singular in the last node)")
+    return M
+
+
+def _lapack_condense(A: Array, C: Array, K: Array, piv: Array) -> float:
     """:func:`.kernels.condense` by LAPACK, interval by interval (same outputs); returns the sign of
-    ``prod_i det K_i``."""
-    n = A.shape[2] - A.shape[1]
+    ``prod_i det U_i`` times the swaps' parity."""
+    N, mn, width = A.shape
+    n = width - mn
+    k = mn - n
+    getrf = sla.get_lapack_funcs("getrf", (A,))
     sign = 1.0
-    for i in range(A.shape[0]):
-        lu, p = sla.lu_factor(A[i, :, n:], check_finite=False)
+    for i in range(N):
+        lu, p, info = getrf(A[i, :, n:mn])  # the interior nodes' columns, (mn, k)
         d = np.diag(lu)
-        if np.any(d == 0):
+        if info > 0 or np.any(d == 0):
             raise RuntimeError("Factor is exactly singular")
-        K[i], piv[i] = lu, p
-        F[i] = sla.lu_solve((lu, p), np.concatenate([A[i, :, :n], C[i]], axis=1), check_finite=False)
-        sign *= np.prod(np.sign(d)) * (-1.0) ** np.count_nonzero(p != np.arange(p.size))
+        rest = np.concatenate([A[i, :, :n], A[i, :, mn:], C[i]], axis=1)
+        for c in range(k):  # the row swaps, in order
+            rest[[c, p[c]]] = rest[[p[c], c]]
+        rest[:k] = sla.solve_triangular(lu[:k], rest[:k], lower=True, unit_diagonal=True, check_finite=False)
+        rest[k:] -= lu[k:] @ rest[:k]
+        K[:, :k, i], K[:, k:, i], piv[i] = lu, rest, p
+        sign *= np.prod(np.sign(d)) * (-1.0) ** np.count_nonzero(p != np.arange(k))
     return float(sign)
 
 
 @functools.cache
 def _condensation_parity(N: int, n: int, m: int, q: int) -> int:
-    """Sign of the row and column reorderings that take the interval-transformed matrix of
-    :class:`CondensedLU` to ``[[I, F], [0, S]]`` form (interior unknowns first; ``S`` with the columns
-    ``x_0, ..., x_N, y``)."""
+    """Sign of the row and column reorderings that take the interval-eliminated matrix of
+    :class:`CondensedLU` to ``[[U, P], [0, S]]`` form (the pivot rows and the interior unknowns first,
+    ``U`` block upper triangular; ``S`` with the columns ``x_0, ..., x_N, y``)."""
     k = (m - 1) * n
     block = np.arange(N)[:, None] * (m * n)
     row_order = np.concatenate([(block + np.arange(k)).ravel(), (block + k + np.arange(n)).ravel(),

@@ -19,8 +19,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["collocation_blocks", "condense", "condense_jacobian", "eliminate", "rebordered", "solve",
-           "solve_transposed", "transfer_product"]
+__all__ = ["collocation_blocks", "condense", "condense_jacobian", "eliminate", "interval_maps", "rebordered",
+           "solve", "solve_transposed", "transfer_product"]
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -120,51 +120,111 @@ def _lu_solve_transposed_vector(LU, piv, b):
 
 
 @_jit
-def _condense_interval(Ki, Fi, piv):
-    """LU factors, with partial pivoting, of ``K_i`` (mn, mn) in place (:func:`_eliminate`), the same
-    row operations on ``Fi`` (mn, n + q), then ``Fi <- K_i^{-1} Fi``: in, ``Fi`` holds
-    ``[A0_i, C_i]``; out, ``F_i``. Returns ``(status, sign of det K_i)``."""
-    mn, width = Ki.shape[0], Fi.shape[1]
-    status, sign = _eliminate(Ki, mn, piv, Fi)
-    if status:
-        return status, 0.0
-    for c in range(mn - 1, -1, -1):  # back substitution in the columns of [A0_i, C_i]
-        inv = 1.0 / Ki[c, c]
-        for b in range(width):
-            Fi[c, b] *= inv
-        for a in range(c):
-            uac = Ki[a, c]
-            for b in range(width):
-                Fi[a, b] -= uac * Fi[c, b]
+def _forward(K, piv, v):
+    """Overwrite ``v`` (m n, N), a column per interval, with the intervals' row operations (their
+    row swaps, then the multipliers stored below the diagonal of the first ``k`` columns of ``K``
+    (m n, width, N); ``k`` the number of columns of ``piv`` (N, k)), all intervals in step."""
+    mn, N = v.shape
+    k = piv.shape[1]
+    for i in range(N):
+        for c in range(k):
+            p = piv[i, c]
+            if p != c:
+                v[c, i], v[p, i] = v[p, i], v[c, i]
+    for c in range(k):
+        vc = v[c]
+        for a in range(c + 1, mn):
+            va, Kac = v[a], K[a, c]
+            for i in range(N):
+                va[i] -= Kac[i] * vc[i]
+
+
+@_jit
+def _forward_transposed(K, piv, v):
+    """The adjoint of :func:`_forward`: ``v`` (m n, N) overwritten with the transposed row
+    operations."""
+    mn, N = v.shape
+    k = piv.shape[1]
+    for c in range(k - 1, -1, -1):
+        vc = v[c]
+        for a in range(c + 1, mn):
+            va, Kac = v[a], K[a, c]
+            for i in range(N):
+                vc[i] -= Kac[i] * va[i]
+    for i in range(N):
+        for c in range(k - 1, -1, -1):
+            p = piv[i, c]
+            if p != c:
+                v[c, i], v[p, i] = v[p, i], v[c, i]
+
+
+@_jit
+def _eliminate_intervals(K, k, piv):
+    """Gaussian elimination with partial pivoting of the first ``k`` columns of every interval's
+    rows in place, all intervals in step: ``K`` (m n, width, N) holds the intervals' rows with the
+    interval innermost, so that each row operation is one loop over the intervals (the arithmetic
+    of :func:`_eliminate`, interval by interval); the row swaps go to ``piv`` (N, k). Returns
+    ``(status, sign)``: status 1 if a pivot is exactly zero or not finite; the sign that of the
+    product of the intervals' ``det U_i`` times the swaps' parity."""
+    rows, width, N = K.shape
+    inv, lac = np.empty(N), np.empty(N)
+    sign = 1.0
+    for c in range(k):
+        for i in range(N):
+            p, big = c, abs(K[c, c, i])
+            for a in range(c + 1, rows):
+                t = abs(K[a, c, i])
+                if t > big:
+                    p, big = a, t
+            piv[i, c] = p
+            if not (big > 0.0 and math.isfinite(big)):  # zero, or a NaN or infinite pivot
+                return 1, 0.0
+            if p != c:
+                sign = -sign
+                for b in range(width):
+                    K[c, b, i], K[p, b, i] = K[p, b, i], K[c, b, i]
+            if K[c, c, i] < 0.0:
+                sign = -sign
+            inv[i] = 1.0 / K[c, c, i]
+        Kc = K[c]
+        for a in range(c + 1, rows):
+            Ka = K[a]
+            for i in range(N):
+                lac[i] = Ka[c, i] * inv[i]
+                Ka[c, i] = lac[i]
+            for b in range(c + 1, width):
+                Kab, Kcb = Ka[b], Kc[b]
+                for i in range(N):
+                    Kab[i] -= lac[i] * Kcb[i]
     return 0, sign
 
 
 @_jit
-def condense(A, C, K, piv, F):
-    """Condense every interval: LU factors of its block ``K_i`` and ``F_i = K_i^{-1} [A0_i, C_i]``.
+def condense(A, C, K, piv):
+    """Condense every interval: eliminate its interior unknowns from its collocation rows.
 
     ``A`` (N, m n, (m + 1) n) collocation blocks, ``C`` (N, m n, q) their columns of the scalar
-    unknowns; out: ``K`` (N, m n, m n) the factors of the columns of nodes ``1..m``, ``piv``
-    (N, m n), ``F`` (N, m n, n + q). Returns ``(status, sign of prod_i det K_i)``.
+    unknowns; out: ``K`` (m n, k + 2 n + q, N), interval ``i``'s rows ``K[:, :, i]`` after Gaussian
+    elimination with partial pivoting of the columns of its interior nodes (columns: interior
+    nodes, first node, last node, scalars; rows ``0..k-1`` the pivot rows, upper triangular in the
+    interior columns, with the multipliers below the diagonal; rows ``k..mn-1`` the interval's
+    condensed equations in its first and last node and the scalars), ``piv`` (N, k) the row swaps.
+    Returns ``(status, sign)``, the sign that of ``prod_i det U_i`` times the swaps' parity.
     """
     N, mn, width = A.shape
     n = width - mn
     q = C.shape[2]
-    sign = 1.0
-    for i in range(N):
-        Ki, Fi = K[i], F[i]
-        for a in range(mn):
-            for b in range(mn):
-                Ki[a, b] = A[i, a, n + b]
+    k = mn - n
+    for a in range(mn):
+        for i in range(N):
+            for b in range(k):
+                K[a, b, i] = A[i, a, n + b]
             for b in range(n):
-                Fi[a, b] = A[i, a, b]
+                K[a, k + b, i] = A[i, a, b]
+                K[a, k + n + b, i] = A[i, a, mn + b]
             for b in range(q):
-                Fi[a, n + b] = C[i, a, b]
-        status, s = _condense_interval(Ki, Fi, piv[i])
-        if status:
-            return status, 0.0
-        sign *= s
-    return 0, sign
+                K[a, k + 2 * n + b, i] = C[i, a, b]
+    return _eliminate_intervals(K, k, piv)
 
 
 @_jit
@@ -198,60 +258,106 @@ def collocation_blocks(J, T, Dh, L):
 
 
 @_jit
-def condense_jacobian(J, T, Dh, L, C, K, piv, F):
-    """:func:`condense` of the blocks of :func:`collocation_blocks`, each interval's written straight
-    into its ``K_i`` and ``F_i`` (no array of all blocks); the same outputs, bit for bit."""
+def condense_jacobian(J, T, Dh, L, C, K, piv):
+    """:func:`condense` of the blocks of :func:`collocation_blocks`, written straight into the
+    elimination's rows (no array of all blocks); the same outputs, bit for bit."""
     N, m, n = J.shape[0], J.shape[1], J.shape[2]
     q = C.shape[2]
-    sign = 1.0
-    for i in range(N):
-        Ki, Fi = K[i], F[i]
-        for c in range(m):
-            _block(J, T, Dh, L, i, c, 0, Fi, c * n, 0)
-            for j in range(1, m + 1):
-                _block(J, T, Dh, L, i, c, j, Ki, c * n, (j - 1) * n)
+    k = (m - 1) * n
+    for c in range(m):
+        for j in range(m + 1):  # node j's columns: interior nodes first, then the first and last node
+            c0 = k if j == 0 else k + n if j == m else (j - 1) * n
+            tl = T * L[c, j]
             for a in range(n):
-                for b in range(q):
-                    Fi[c * n + a, n + b] = C[i, c * n + a, b]
-        status, s = _condense_interval(Ki, Fi, piv[i])
-        if status:
-            return status, 0.0
-        sign *= s
-    return 0, sign
+                for b in range(n):
+                    row = K[c * n + a, c0 + b]
+                    for i in range(N):  # as _block
+                        v = -tl * J[i, c, a, b]
+                        if a == b:
+                            v += Dh[i, c, j]
+                        row[i] = v
+        for a in range(n):
+            for b in range(q):
+                row = K[c * n + a, k + 2 * n + b]
+                for i in range(N):
+                    row[i] = C[i, c * n + a, b]
+    return _eliminate_intervals(K, k, piv)
 
 
 @_jit
-def rebordered(K, piv, F, C, n):
-    """``F`` of :func:`condense` for other scalar columns ``C`` (N, m n, q'): the first ``n`` columns
-    of ``F`` are kept and ``K_i^{-1} C_i`` computed with the factors ``K``; returns (N, m n, n + q')."""
-    N, mn = K.shape[0], K.shape[1]
+def rebordered(K, piv, C):
+    """``K`` of :func:`condense` for other scalar columns ``C`` (N, m n, q'): the columns of the
+    nodes are kept and the intervals' row operations applied to ``C``; returns
+    (m n, k + 2 n + q', N)."""
+    mn, N = K.shape[0], K.shape[2]
+    k = piv.shape[1]
+    kn = k + 2 * (mn - k)
     q = C.shape[2]
-    out = np.empty((N, mn, n + q))
-    v = np.empty(mn)
-    for i in range(N):
+    out = np.empty((mn, kn + q, N))
+    out[:, :kn] = K[:, :kn]
+    v = np.empty((mn, N))
+    for b in range(q):
         for a in range(mn):
-            for b in range(n):
-                out[i, a, b] = F[i, a, b]
-        for b in range(q):
-            for a in range(mn):
-                v[a] = C[i, a, b]
-            _lu_solve_vector(K[i], piv[i], v)
-            for a in range(mn):
-                out[i, a, n + b] = v[a]
+            for i in range(N):
+                v[a, i] = C[i, a, b]
+        _forward(K, piv, v)
+        out[:, kn + b] = v
     return out
 
 
 @_jit
-def eliminate(F, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
+def _bottom_interior(K, B_int, Bc, Bcy):
+    """Eliminate the bottom rows' entries in the interior nodes with the intervals' pivot rows:
+    ``B_int`` (r, k, N) is overwritten with the multipliers, ``Bc`` (r, N + 1, n) and ``Bcy``
+    (r, q), the entries in the mesh points and the scalars, are updated."""
+    r, k, N = B_int.shape
+    n, q = Bc.shape[2], Bcy.shape[1]
+    first, last = np.empty((n, N)), np.empty((n, N))
+    for a in range(r):
+        v = B_int[a]
+        if not np.any(v != 0.0):
+            continue
+        for c in range(k):  # v <- v U^{-1}, interval by interval
+            vc, Kc = v[c], K[c]
+            for i in range(N):
+                vc[i] /= Kc[c, i]
+            for b in range(c + 1, k):
+                vb, Kcb = v[b], Kc[b]
+                for i in range(N):
+                    vb[i] -= vc[i] * Kcb[i]
+        first[:, :], last[:, :] = 0.0, 0.0
+        for c in range(k):
+            vc, Kc = v[c], K[c]
+            for b in range(n):
+                f, g, Kf, Kg = first[b], last[b], Kc[k + b], Kc[k + n + b]
+                for i in range(N):
+                    f[i] += vc[i] * Kf[i]
+                    g[i] += vc[i] * Kg[i]
+            for b in range(q):
+                Ky = Kc[k + 2 * n + b]
+                acc = 0.0
+                for i in range(N):
+                    acc += vc[i] * Ky[i]
+                Bcy[a, b] -= acc
+        for i in range(N):
+            for b in range(n):
+                Bc[a, i, b] -= first[b, i]
+                Bc[a, i + 1, b] -= last[b, i]
+
+
+@_jit
+def eliminate(K, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
     """Structured elimination of the condensed system, in the mesh-point values and the scalars.
 
-    The system: transfer equations ``Fe_i x_i + x_{i+1} + G_i y = t_i`` (``Fe_i, G_i`` the last ``n``
-    rows of ``F_i``), ``i = 0..N-1``, and ``r`` bottom rows ``sum_j Bc[:, j] x_j + Bcy y = b``, the
-    bottom rows of the whole matrix with the interior nodes eliminated through ``F``: ``B_int``
-    (r, N, k), ``B_mesh`` (r, N + 1, n) and ``B_y`` (r, q) are their entries in the interior nodes,
-    the mesh points and ``y``.
+    The system: the intervals' condensed equations ``Fe_i x_i + Ge_i x_{i+1} + He_i y = t_i`` (the
+    last ``n`` rows of interval ``i`` in ``K`` of :func:`condense`), ``i = 0..N-1``, and ``r`` bottom rows
+    ``sum_j Bc[:, j] x_j + Bcy y = b``, the bottom rows of the whole matrix with their entries in
+    the interior nodes eliminated by the intervals' pivot rows: ``B_int`` (r, k, N), ``B_mesh``
+    (r, N + 1, n) and ``B_y`` (r, q) are their entries in the interior nodes, the mesh points and
+    ``y``; ``B_int`` is overwritten with the multipliers of that elimination (:func:`solve` takes
+    them).
     The mesh points ``x_1 .. x_{N-1}`` are eliminated in turn, each from a window of ``2 n`` rows
-    (the running equation left by the previous step and transfer equation ``i``) with partial
+    (the running equation left by the previous step and condensed equation ``i``) with partial
     pivoting, and from the bottom rows; what is left is a dense system in ``(x_0, x_N, y)``.
 
     Out: ``W`` (N, 2 n, 3 n + q) the window
@@ -262,30 +368,22 @@ def eliminate(F, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
     bottom rows) and ``pivf``. Returns ``(status, sign of det)`` of the condensed matrix with columns
     ``x_0, ..., x_N, y`` and rows ``t_0, ..., t_{N-1}, b``.
     """
-    N, mn, nq = F.shape
+    mn, N = K.shape[0], K.shape[2]
     r, q = B_y.shape
-    n = nq - q
+    n = B_mesh.shape[2]
     k = mn - n
     Bc = B_mesh.copy()
     Bcy = B_y.copy()
-    for a in range(r):
-        for i in range(N):
-            for j in range(k):
-                bij = B_int[a, i, j]
-                if bij != 0.0:
-                    for b in range(n):
-                        Bc[a, i, b] -= bij * F[i, j, b]
-                    for b in range(q):
-                        Bcy[a, b] -= bij * F[i, j, n + b]
+    _bottom_interior(K, B_int, Bc, Bcy)
     R = np.empty((n, 2 * n + q))  # running equation: columns x_i, x_0, y
     none = np.empty((2 * n, 0))  # (the windows carry no other columns)
     Bb = np.empty((r, 2 * n + q))  # bottom rows: columns x_i, x_0, y
     for a in range(n):
         for b in range(n):
-            R[a, b] = 1.0 if a == b else 0.0
-            R[a, n + b] = F[0, k + a, b]
+            R[a, b] = K[k + a, k + n + b, 0]
+            R[a, n + b] = K[k + a, k + b, 0]
         for b in range(q):
-            R[a, 2 * n + b] = F[0, k + a, n + b]
+            R[a, 2 * n + b] = K[k + a, k + 2 * n + b, 0]
     for a in range(r):
         for b in range(n):
             Bb[a, b] = Bc[a, 1, b]
@@ -300,12 +398,12 @@ def eliminate(F, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
                 Wi[a, b] = R[a, b]
             for b in range(n):
                 Wi[a, 2 * n + b] = 0.0
-                Wi[n + a, b] = F[i, k + a, b]
+                Wi[n + a, b] = K[k + a, k + b, i]
                 Wi[n + a, n + b] = 0.0
-                Wi[n + a, 2 * n + b] = 1.0 if a == b else 0.0
+                Wi[n + a, 2 * n + b] = K[k + a, k + n + b, i]
             for b in range(q):
                 Wi[a, 3 * n + b] = R[a, 2 * n + b]
-                Wi[n + a, 3 * n + b] = F[i, k + a, n + b]
+                Wi[n + a, 3 * n + b] = K[k + a, k + 2 * n + b, i]
         status, s = _eliminate(Wi, n, ipiv[i], none)
         if status:
             return status, 0.0
@@ -464,109 +562,208 @@ def _condensed_solve_transposed(W, ipiv, Lb, Mf, pivf, c_mesh, c_y, z_t, z_b):
 
 
 @_jit
-def solve(K, piv, F, B_int, W, ipiv, Lb, Mf, pivf, b, m):
-    """``x`` with ``A x = b`` for the whole bordered collocation matrix; ``b`` (size,), ``m`` the
-    collocation points per interval. Returns ``x`` (size,): node values node-major, then ``y``."""
-    N, mn, nq = F.shape
-    n = mn // m
-    q = nq - n
-    k = mn - n
-    r = B_int.shape[0]
-    nc = N * mn
-    t = b[:nc].copy().reshape(N, mn)
+def solve(K, piv, Lint, W, ipiv, Lb, Mf, pivf, b):
+    """``x`` with ``A x = b`` for the whole bordered collocation matrix; ``b`` (size,); ``Lint`` the
+    bottom rows' multipliers of :func:`eliminate`. Returns ``x`` (size,): node values node-major,
+    then ``y``."""
+    mn, width, N = K.shape
+    r, k = Lint.shape[0], Lint.shape[1]
+    n = mn - k
+    q = width - k - 2 * n
+    t = np.empty((mn, N))
     for i in range(N):
-        _lu_solve_vector(K[i], piv[i], t[i])
-    bottom = b[nc: nc + r].copy()
+        for a in range(mn):
+            t[a, i] = b[i * mn + a]
+    _forward(K, piv, t)
+    bottom = b[N * mn: N * mn + r].copy()
     for a in range(r):
         acc = bottom[a]
-        for i in range(N):
-            for j in range(k):
-                acc -= B_int[a, i, j] * t[i, j]
+        for c in range(k):
+            La, tc = Lint[a, c], t[c]
+            for i in range(N):
+                acc -= La[i] * tc[i]
         bottom[a] = acc
     t_end = np.empty((N, n))
     for i in range(N):
         for a in range(n):
-            t_end[i, a] = t[i, k + a]
+            t_end[i, a] = t[k + a, i]
     mesh = np.empty((N + 1, n))
     y = np.empty(q)
     _condensed_solve(W, ipiv, Lb, Mf, pivf, t_end, bottom, mesh, y)
-    x = np.empty(n * (N * m + 1) + q)
+    first, last = np.empty((n, N)), np.empty((n, N))  # the mesh points, by interval
+    for i in range(N):
+        for a in range(n):
+            first[a, i], last[a, i] = mesh[i, a], mesh[i + 1, a]
+    for c in range(k - 1, -1, -1):  # interior nodes: back substitution in the pivot rows
+        tc, Kc = t[c], K[c]
+        for a in range(n):
+            Kf, Kg, f, g = Kc[k + a], Kc[k + n + a], first[a], last[a]
+            for i in range(N):
+                tc[i] -= Kf[i] * f[i] + Kg[i] * g[i]
+        for a in range(q):
+            Ky, ya = Kc[k + 2 * n + a], y[a]
+            for i in range(N):
+                tc[i] -= Ky[i] * ya
+        for a in range(c + 1, k):
+            Ka, ta = Kc[a], t[a]
+            for i in range(N):
+                tc[i] -= Ka[i] * ta[i]
+        Kcc = Kc[c]
+        for i in range(N):
+            tc[i] /= Kcc[i]
+    x = np.empty(N * mn + n + q)
     for i in range(N):
         for a in range(n):
             x[i * mn + a] = mesh[i, a]
-        for j in range(k):  # interior nodes: t_int - F_int [x_i, y]
-            acc = t[i, j]
-            for b_ in range(n):
-                acc -= F[i, j, b_] * mesh[i, b_]
-            for b_ in range(q):
-                acc -= F[i, j, n + b_] * y[b_]
-            x[i * mn + n + j] = acc
+        for c in range(k):
+            x[i * mn + n + c] = t[c, i]
     for a in range(n):
         x[N * mn + a] = mesh[N, a]
-    for b_ in range(q):
-        x[N * mn + n + b_] = y[b_]
+    for a in range(q):
+        x[N * mn + n + a] = y[a]
     return x
 
 
 @_jit
-def solve_transposed(K, piv, F, B_int, W, ipiv, Lb, Mf, pivf, b, m):
+def solve_transposed(K, piv, Lint, W, ipiv, Lb, Mf, pivf, b):
     """``x`` with ``A^T x = b`` for the whole bordered collocation matrix; ``b`` (size,): entries of
     the node values node-major, then of ``y``. Returns ``x`` (size,): the collocation rows, then the
     bottom rows."""
-    N, mn, nq = F.shape
-    n = mn // m
-    q = nq - n
-    k = mn - n
-    r = B_int.shape[0]
-    nX = n * (N * m + 1)
+    mn, width, N = K.shape
+    r, k = Lint.shape[0], Lint.shape[1]
+    n = mn - k
+    q = width - k - 2 * n
+    s = np.empty((mn, N))  # rows 0..k-1: the pivot rows' unknowns, U_i^T s_i = the interior entries
+    for i in range(N):
+        for c in range(k):
+            s[c, i] = b[i * mn + n + c]
+    for c in range(k):
+        sc = s[c]
+        for a in range(c):
+            Kac, sa = K[a, c], s[a]
+            for i in range(N):
+                sc[i] -= Kac[i] * sa[i]
+        Kcc = K[c, c]
+        for i in range(N):
+            sc[i] /= Kcc[i]
+    first, last = np.zeros((n, N)), np.zeros((n, N))
+    c_y = b[N * mn + n: N * mn + n + q].copy()
+    for c in range(k):
+        sc, Kc = s[c], K[c]
+        for a in range(n):
+            f, g, Kf, Kg = first[a], last[a], Kc[k + a], Kc[k + n + a]
+            for i in range(N):
+                f[i] += Kf[i] * sc[i]
+                g[i] += Kg[i] * sc[i]
+        for a in range(q):
+            Ky = Kc[k + 2 * n + a]
+            acc = 0.0
+            for i in range(N):
+                acc += Ky[i] * sc[i]
+            c_y[a] -= acc
     c_mesh = np.empty((N + 1, n))
-    c_y = b[nX: nX + q].copy()
     for i in range(N + 1):
         for a in range(n):
             c_mesh[i, a] = b[i * mn + a]
-    for i in range(N):  # the interior nodes' entries through F_int
-        for j in range(k):
-            bij = b[i * mn + n + j]
-            if bij != 0.0:
-                for a in range(n):
-                    c_mesh[i, a] -= bij * F[i, j, a]
-                for a in range(q):
-                    c_y[a] -= bij * F[i, j, n + a]
+    for i in range(N):
+        for a in range(n):
+            c_mesh[i, a] -= first[a, i]
+            c_mesh[i + 1, a] -= last[a, i]
     z_t = np.empty((N, n))
     z_b = np.empty(r)
     _condensed_solve_transposed(W, ipiv, Lb, Mf, pivf, c_mesh, c_y, z_t, z_b)
-    x = np.empty(N * mn + r)
-    v = np.empty(mn)
+    for c in range(k):
+        sc = s[c]
+        for a in range(r):
+            La, za = Lint[a, c], z_b[a]
+            for i in range(N):
+                sc[i] -= za * La[i]
     for i in range(N):
-        for j in range(k):
-            acc = b[i * mn + n + j]
-            for a in range(r):
-                acc -= z_b[a] * B_int[a, i, j]
-            v[j] = acc
         for a in range(n):
-            v[k + a] = z_t[i, a]
-        _lu_solve_transposed_vector(K[i], piv[i], v)
+            s[k + a, i] = z_t[i, a]
+    _forward_transposed(K, piv, s)
+    x = np.empty(N * mn + r)
+    for i in range(N):
         for a in range(mn):
-            x[i * mn + a] = v[a]
+            x[i * mn + a] = s[a, i]
     for a in range(r):
         x[N * mn + a] = z_b[a]
     return x
 
 
 @_jit
-def transfer_product(F, n):
-    """The product ``M_{N-1} ... M_0`` of the intervals' transfer matrices ``M_i = -F[i, -n:, :n]``
-    (``F`` as made by :func:`condense`): the monodromy matrix, (n, n)."""
-    N, mn = F.shape[0], F.shape[1]
-    k = mn - n
+def _transfer(K, i, n, G, M):
+    """The transfer matrix ``M_i = -G_i^{-1} F_i`` (n, n) into ``M`` of interval ``i`` of ``K`` (of
+    :func:`condense`), its condensed equations ``F_i x_i + G_i x_{i+1} + ... = 0``; ``G`` (n, n)
+    is scratch. Returns 1 (``M`` not written) if ``G_i`` is exactly singular."""
+    k = K.shape[0] - n
+    for a in range(n):
+        for b in range(n):
+            G[a, b] = K[k + a, k + n + b, i]
+            M[a, b] = -K[k + a, k + b, i]
+    status, _ = _eliminate(G, n, np.empty(n, dtype=np.int64), M)
+    if status:
+        return status
+    for c in range(n - 1, -1, -1):  # back substitution
+        inv = 1.0 / G[c, c]
+        for b in range(n):
+            M[c, b] *= inv
+        for a in range(c):
+            gac = G[a, c]
+            for b in range(n):
+                M[a, b] -= gac * M[c, b]
+    return 0
+
+
+@_jit
+def transfer_product(K, n):
+    """The product ``M_{N-1} ... M_0`` of the intervals' transfer matrices (``K`` as made by
+    :func:`condense`; see :func:`_transfer`): the monodromy matrix, (n, n); NaN where a transfer
+    matrix does not exist (a ``G_i`` exactly singular)."""
+    N = K.shape[2]
     M = np.eye(n)
     P = np.empty((n, n))
+    Mi, G = np.empty((n, n)), np.empty((n, n))
     for i in range(N):
+        if _transfer(K, i, n, G, Mi):
+            return np.full((n, n), np.nan)
         for a in range(n):
             for b in range(n):
                 acc = 0.0
                 for c in range(n):
-                    acc -= F[i, k + a, c] * M[c, b]
+                    acc += Mi[a, c] * M[c, b]
                 P[a, b] = acc
         M[:, :] = P
     return M
+
+
+@_jit
+def interval_maps(K, n):
+    """The maps from the first node of each interval to its other nodes, (N, m, n, n) (``K`` as made
+    by :func:`condense`): the last node's is the transfer matrix ``M_i`` (:func:`_transfer`), the
+    interior nodes' ``-U_i^{-1} (P0_i + P1_i M_i)`` from the pivot rows (``P0_i``, ``P1_i`` their
+    entries in the first and last node); NaN where a ``G_i`` is exactly singular."""
+    mn, N = K.shape[0], K.shape[2]
+    k = mn - n
+    m = mn // n
+    out = np.empty((N, m, n, n))
+    Mi, G = np.empty((n, n)), np.empty((n, n))
+    Z = np.empty((k, n))
+    for i in range(N):
+        if _transfer(K, i, n, G, Mi):
+            out[i] = np.nan
+            continue
+        for c in range(k - 1, -1, -1):
+            for b in range(n):
+                acc = -K[c, k + b, i]
+                for a in range(n):
+                    acc -= K[c, k + n + a, i] * Mi[a, b]
+                for a in range(c + 1, k):
+                    acc -= K[c, a, i] * Z[a, b]
+                Z[c, b] = acc / K[c, c, i]
+        for j in range(m - 1):
+            for a in range(n):
+                for b in range(n):
+                    out[i, j, a, b] = Z[j * n + a, b]
+        out[i, m - 1] = Mi
+    return out
