@@ -410,11 +410,18 @@ def eliminate(K, B_int, B_mesh, B_y, W, ipiv, Lb, Mf, pivf):
         sign *= s
         # the bottom rows: eliminate x_i with the pivot rows; their x_{i+1} entries start from Bc
         for a in range(r):
+            nonzero = False
             for c in range(n):
                 lac = Bb[a, c] / Wi[c, c]
                 Lb[i, a, c] = lac
-                for b in range(c + 1, n):
-                    Bb[a, b] -= lac * Wi[c, b]
+                if lac != 0.0:
+                    nonzero = True
+                    for b in range(c + 1, n):
+                        Bb[a, b] -= lac * Wi[c, b]
+            if not nonzero:  # a row without x_i (a boundary row): only its x_{i+1} entries move in
+                for b in range(n):
+                    Bb[a, b] = Bc[a, i + 1, b]
+                continue
             for b in range(n):
                 acc_next, acc_0 = Bc[a, i + 1, b], Bb[a, n + b]
                 for c in range(n):
