@@ -595,14 +595,14 @@ class Collocation:
         density that equidistributing the error calls for. Shape ``(ntst,)``.
         """
         X = self.split(u)[0]
-        Xi = self._interval_nodes(X)  # (ntst, m + 1, n)
-        m = self.ncol
+        m, h = self.ncol, self.h
         # m-th derivative of the local polynomial in tau: m! * leading coefficient / h^m
-        lead = _monomial_coefficients(m)[m]  # leading coefficient weights
-        dm = math.factorial(m) * np.einsum("j,ijn->in", lead, Xi) / self.h[:, None] ** m
-        mid = 0.5 * (self.h + np.roll(self.h, -1))
-        jump = np.linalg.norm(np.roll(dm, -1, axis=0) - dm, axis=1) / mid  # at right mesh point of i
-        dens = 0.5 * (jump + np.roll(jump, 1))
+        lead = _monomial_coefficients(m)[m:]  # leading coefficient weights, (1, m + 1)
+        dm = math.factorial(m) * self._on_intervals(lead, X)[:, 0] / (h**m)[:, None]  # (ntst, n)
+        before = np.arange(self.ntst) - 1  # the previous interval, periodically (index -1: the last)
+        diff = np.roll(dm, -1, axis=0) - dm
+        jump = np.sqrt(np.einsum("in,in->i", diff, diff)) / (0.5 * (h + np.roll(h, -1)))  # at right mesh point of i
+        dens = 0.5 * (jump + jump[before])
         return (dens + 1e-12 * dens.max() + 1e-300) ** (1.0 / (m + 1))
 
     def adapted_mesh(self, u: Array) -> Array:
