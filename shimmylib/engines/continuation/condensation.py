@@ -226,9 +226,10 @@ def _lapack_condense(A: Array, C: Array, K: Array, piv: Array) -> float:
         d = np.diag(lu)
         if info > 0 or np.any(d == 0):
             raise RuntimeError("Factor is exactly singular")
-        rest = np.concatenate([A[i, :, :n], A[i, :, mn:], C[i]], axis=1)
-        for c in range(k):  # the row swaps, in order
-            rest[[c, p[c]]] = rest[[p[c], c]]
+        order = list(range(mn))
+        for c, pc in enumerate(p.tolist()):  # the row swaps, in order, as one permutation
+            order[c], order[pc] = order[pc], order[c]
+        rest = np.concatenate([A[i, :, :n], A[i, :, mn:], C[i]], axis=1)[order]
         rest[:k] = sla.solve_triangular(lu[:k], rest[:k], lower=True, unit_diagonal=True, check_finite=False)
         rest[k:] -= lu[k:] @ rest[:k]
         K[:, :k, i], K[:, k:, i], piv[i] = lu, rest, p

@@ -27,9 +27,9 @@ __all__ = ["fundamental_nodes", "monodromy_collocation", "multipliers", "nontriv
 def monodromy_collocation(coll: Collocation, u: np.ndarray) -> np.ndarray:
     """Monodromy matrix ``(n, n)`` of the orbit ``u`` by condensation of the collocation blocks.
 
-    In each interval the ``ncol * n`` linearised collocation equations are solved for the interior
-    nodes and the last node in terms of the first; the last ``n`` rows form the transfer matrix
-    ``M_i``, and ``M = M_{ntst-1} ... M_0``.
+    In each interval the interior nodes are eliminated from the ``ncol * n`` linearised collocation
+    equations, leaving ``n`` equations ``F_i x_i + G_i x_{i+1} = 0`` in its first and last node: the
+    transfer matrix is ``M_i = -G_i^{-1} F_i``, and ``M = M_{ntst-1} ... M_0``.
     """
     return coll.condensed(u).monodromy()
 
