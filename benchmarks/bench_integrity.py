@@ -64,8 +64,8 @@ def _measure(every: int, workers: int, out: str) -> None:
     slow = integrity.lim_grid(paper_params(), k_nl, V, DynIn(slow_as_converging=True), seeds=(0,),
                               workers=workers, progress=False)
     times["slow_s"], times["slow_cpu"] = time.perf_counter() - t2, _cpu() - c2
-    np.save(out, np.stack([grid["radius"], slow["radius"]]))
-    print(json.dumps(times | {"cells": int(np.sum(grid["stable"])), "total": int(grid["stable"].size)}))
+    np.save(out, np.stack([grid.radius, slow.radius]))
+    print(json.dumps(times | {"cells": int(np.sum(grid.stable)), "total": int(grid.stable.size)}))
 
 
 def _run(checkout: Path, every: int, workers: int) -> tuple[dict, np.ndarray]:

@@ -80,6 +80,6 @@ def test_a_lim_grid_on_two_processes_is_the_serial_grid_bit_for_bit(tmp_path, mo
         grids[workers] = integrity.lim_grid(*args, seeds=(0,), workers=workers, chunk=1, progress=False,
                                             model=wheels.model(name))
     serial, parallel = grids[1], grids[2]
-    assert np.isfinite(serial["radius"]).any()
-    for key in serial:
-        np.testing.assert_array_equal(parallel[key], serial[key], err_msg=key)
+    assert np.isfinite(serial.radius).any()
+    for key in ("per_seed", "stable", "runs"):
+        np.testing.assert_array_equal(getattr(parallel, key), getattr(serial, key), err_msg=key)

@@ -722,7 +722,7 @@ NOT_FUZZED = {
     "tyre_study.study_error": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "tyre_study.orders_hold": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "tyre_study.tuning_distance": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
-    "tyre_study.escaping_undecided": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
+    "integrity.LIMGrid.columns": "a LIM map at some of its speeds (test_integrity_study.py: the panels of Fig. 10)",
     "paper.printed_unit": "the resolution of a number the paper prints (its doctest and tests/test_continuation_study.py)",
     "abscissa.mode_peaks": "the peak search of abscissa.unstable_on_grid, fuzzed through it (its thin intervals: "
                            "tests/test_stability_models.py)",
@@ -734,7 +734,7 @@ NOT_FUZZED = {
 #: record the tyre study's functions take (built by ``wheels.model`` and its kin; ``model`` in CALLS)
 RECORDS = {"wheel_model.WheelModel", "integrity.Quality", "delay_stability.HopfPoint", "delay_stability.Convergence",
            "towed_wheel.SymbolicModel",
-           "tyre_study.ModelSetup"}
+           "tyre_study.ModelSetup", "integrity.LIMGrid", "tyre_study.LIMStudy"}
 
 
 def _entry_points() -> list[str]:

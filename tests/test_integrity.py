@@ -198,14 +198,16 @@ def test_shimmy_grid_takes_the_smallest_seed_is_cached_and_masks_unstable_points
     args = (P, [-0.05, 0.0], [0.5, 3.0], est)
     first = integrity.lim_grid(*args, seeds=(0, 1), workers=1, progress=False)
     again = integrity.lim_grid(*args, seeds=(0, 1), workers=1, progress=False)
-    assert np.isnan(first["radius"][:, 1]).all() and not first["stable"][:, 1].any()
+    assert isinstance(again, integrity.LIMGrid)  # read back from the cache as the type it is
+    assert np.isnan(first.radius[:, 1]).all() and not first.stable[:, 1].any()
     box = box_radius(wheels.SHIMMY_SPACE)
-    assert np.all((first["radius"][:, 0] > 0) & (first["radius"][:, 0] <= box + 1e-12))
-    np.testing.assert_array_equal(first["radius"], np.min(first["radius_seeds"], axis=2))
+    assert np.all((first.radius[:, 0] > 0) & (first.radius[:, 0] <= box + 1e-12))
+    np.testing.assert_array_equal(first.radius, np.min(first.radius_seeds, axis=2))
     # each seed's value is the estimate of one series with that cell's seed
     one = est.estimate(integrity.shimmy_problem(P.replace(k_nl=-0.05), 0.5), seed=integrity.grid_seed(1, 0, 0, 2))
-    assert first["radius_seeds"][0, 0, 1] == one.radius
-    np.testing.assert_array_equal(first["radius"], again["radius"])
+    assert first.radius_seeds[0, 0, 1] == one.radius
+    np.testing.assert_array_equal(first.per_seed, again.per_seed)
+    np.testing.assert_array_equal(first.stable, again.stable)
     assert len(list((tmp_path / "lim_grid").glob("*.npz"))) == 1
     for bad in ({"workers": 0}, {"workers": True}, {"workers": 1.5}, {"workers": 10**6}, {"chunk": 1.5}):
         with pytest.raises((TypeError, ValueError), match=next(iter(bad))):
@@ -222,10 +224,10 @@ def test_a_grid_of_another_model_is_its_single_estimates_and_skips_unstable_spee
     m, q = wheels.rigid_model(), P.replace(k_a=1.1109118836887812, c_a=0.03582273461382491)
     est = DynIn(n_runs=3, t_final=50.0)
     g = integrity.lim_grid(q, [-0.1, 0.0], [2.0, 6.0], est, workers=1, progress=False, model=m)
-    assert np.isnan(g["radius"][:, 1]).all() and not g["stable"][:, 1].any() and g["stable"][:, 0].all()
+    assert np.isnan(g.radius[:, 1]).all() and not g.stable[:, 1].any() and g.stable[:, 0].all()
     one = integrity.local_integrity_measure(q.replace(k_nl=0.0), 2.0, est, seed=integrity.grid_seed(0, 1, 0, 2),
                                             model=m)
-    assert g["radius"][1, 0] == one.radius and g["runs"] == est.n_runs and not g["slow_returning"]
+    assert g.radius[1, 0] == one.radius and g.runs == est.n_runs and not g.slow_returning
 
 
 def test_stop_rules_put_the_convergence_cube_on_three_dynin_cells():
@@ -245,14 +247,14 @@ def test_the_slow_transient_grid_reuses_exactly_the_series_without_slow_runs(tmp
     direct = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False)
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "alone"))
     alone = integrity.lim_grid(*args, slow_est, seeds=(0, 1), workers=1, progress=False)
-    assert (plain["per_seed"][4] > 0).any() and (plain["per_seed"][4] == 0).any()  # both branches taken
+    assert (plain.per_seed[4] > 0).any() and (plain.per_seed[4] == 0).any()  # both branches taken
     # every (cell, seed) of the reusing grid equals the slow estimator run on it directly
-    cells = [(i, j, s) for i in range(2) for j in range(2) for s in range(2) if plain["stable"][i, j]]
+    cells = [(i, j, s) for i in range(2) for j in range(2) for s in range(2) if plain.stable[i, j]]
     seeded = [(args[1][i], args[2][j], integrity.grid_seed((0, 1)[s], i, j, 2)) for i, j, s in cells]
     full = integrity._grid_task((wheels.paper_model(), P, seeded, slow_est, 0))
     for (i, j, s), values in zip(cells, full):
-        np.testing.assert_array_equal(direct["per_seed"][:, i, j, s], values)
-    np.testing.assert_array_equal(alone["per_seed"], direct["per_seed"])  # same with a cold cache
+        np.testing.assert_array_equal(direct.per_seed[:, i, j, s], values)
+    np.testing.assert_array_equal(alone.per_seed, direct.per_seed)  # same with a cold cache
 
 
 def test_where_the_two_rules_for_slow_transients_differ_the_runs_still_decaying_return():

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from made_results import one_series
 from shimmylib.analyses import integrity, integrity_study as study
 from shimmylib.compendium import integrity_report as report
 from shimmylib.compendium.results import Recorder
@@ -30,11 +31,7 @@ def synthetic_maps():
     box[0, 2] = True
     n_undecided = np.array([[3, 0, 0, 1], [0, 2, 0, 0], [0, 0, 0, np.nan]])
     n_slow = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, np.nan]])
-    per_seed = np.zeros((5, 3, 4, 1))
-    per_seed[4, 0, 0, 0] = 1
-    per_seed[4, 1, 1, 0] = 1
-    g = {"V": V, "radius": radius, "stable": stable, "limited_by_box": box, "n_undecided": n_undecided,
-         "n_slow": n_slow, "per_seed": per_seed, "spread": np.zeros_like(radius)}
+    g = one_series(k_nl, radius, V=V, limited_by_box=box, n_undecided=n_undecided, n_slow=n_slow)
     return study.Fig10Maps(k_nl=k_nl, V=V, n_V=2, grid=g, grid_slow=g)
 
 
@@ -52,9 +49,10 @@ def test_fig10_axes_span_the_paper_ranges_and_refuse_a_single_point():
 def test_panels_split_the_columns_at_n_V():
     maps = synthetic_maps()
     left, right = maps.panels()
-    np.testing.assert_array_equal(left["V"], [0.5, 0.6])
-    np.testing.assert_array_equal(right["radius"][:, 0], [BOX, 0.2, 0.205])
-    assert right["stable"].shape == (3, 2) and left["k_nl"] is maps.k_nl
+    np.testing.assert_array_equal(left.V, [0.5, 0.6])
+    np.testing.assert_array_equal(right.radius[:, 0], [BOX, 0.2, 0.205])
+    assert right.stable.shape == (3, 2) and left.k_nl is maps.grid.k_nl
+    np.testing.assert_array_equal(right.n_slow, maps.grid.n_slow[:, 2:])
 
 
 def test_findings_on_a_constructed_map():

@@ -7,6 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from made_results import one_series  # noqa: E402
 
 from shimmylib.compendium import plotting  # noqa: E402
 from shimmylib.compendium.plotting.stability import boundary_segments  # noqa: E402
@@ -151,9 +152,7 @@ def test_log_ticks_label_ratios_as_percentages():
 def test_lim_maps_share_a_given_colour_scale_and_refuse_a_bad_one():
     from shimmylib.compendium.plotting import integrity as plot
 
-    V, k_nl = np.linspace(1.0, 2.0, 3), np.linspace(-0.1, 0.0, 2)
-    panel = {"V": V, "k_nl": k_nl, "radius": np.array([[0.1, 0.2, 0.3], [0.2, 0.4, 0.5]]),
-             "stable": np.ones((2, 3), bool)}
+    panel = one_series(np.linspace(-0.1, 0.0, 2), [[0.1, 0.2, 0.3], [0.2, 0.4, 0.5]], V=np.linspace(1.0, 2.0, 3))
     fig = plot.lim_maps([panel], vmax=2.0)
     assert fig.axes[0].collections[0].get_clim() == (0.0, 2.0)
     assert plot.lim_maps([panel]).axes[0].collections[0].get_clim() == (0.0, 0.5)  # the largest LIM

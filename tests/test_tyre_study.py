@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from made_results import one_series
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
 from shimmylib.models import wheels
@@ -22,13 +23,12 @@ def test_conclusion_rules_on_synthetic_results():
                  "k_nl": np.array([0.0, 0.0, -0.1, -0.1]), "amplitude": np.array([0.1, 0.8, 0.1, 0.3]),
                  "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2)),
                  "unstable": np.array([[1.0, 5.0]])}}
-    lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.array([[0.1, 0.2], [0.3, 0.4]]),
-                  "stable": np.ones((2, 2), bool)}}
+    lims = {"x": one_series([0.0, -0.05], [[0.1, 0.2], [0.3, 0.4]])}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])
     assert [r["verdict"] for r in rows] == [Verdict.HOLDS] * 3 + [Verdict.NOT_APPLICABLE, Verdict.HOLDS]
     assert rows[4]["numbers"].startswith("raises: yes")  # no NS point: nothing to test
     # the static equilibria inside the box bound the LIM: an estimate above their distance is estimator error
-    far = {"x": {"k_nl": lims["x"]["k_nl"], "distance": np.array([np.inf, 0.5]), "box": np.array(0.46)}}
+    far = {"x": {"k_nl": lims["x"].k_nl, "distance": np.array([np.inf, 0.5]), "box": np.array(0.46)}}
     near = {"x": far["x"] | {"distance": np.array([np.inf, 0.35])}}
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], far)[4]
     assert r["numbers"].endswith("within the grid")
@@ -67,8 +67,9 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
                  "stable": np.array([True, True]), "ns": np.zeros((0, 2)),
                  "unstable": np.array([[1.0, 5.0]])}}
     k = np.array([0.05, 0.0, -0.05, -0.1])
-    L = {"k_nl": k, "radius": np.array([[0.1, 0.1], [0.1, 0.2], [0.3, 0.4], [0.05, 0.06]]),
-         "stable": np.ones((4, 2), bool), "n_undecided": np.zeros((4, 2)), "runs": np.array(10)}
+    radius, n_undecided = np.array([[0.1, 0.1], [0.1, 0.2], [0.3, 0.4], [0.05, 0.06]]), np.zeros((4, 2))
+    lim = lambda ks=k: one_series(ks, radius, n_undecided=n_undecided, runs=10)  # the map as changed below
+    L = lim()
     st = {"k_nl": k, "distance": np.array([np.inf, np.inf, 0.5, 0.3]), "box": np.array(0.46)}
 
     def rule(L, st=st):
@@ -87,24 +88,24 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
     assert table[ts.LIM_HALVES[1]] == {"x": "does not hold (LIM / distance at least 0.17)"}
     assert table[ts.CONCLUSIONS[0]]["x"] == "holds ($v_\\max$ 90 → 5)"
     assert "LIM / distance there 0.17-0.20" in text
-    L["radius"][3] = [0.28, 0.29]  # capped by the equilibria past the box
-    assert rule(L)[0] is True
-    rows = ts.lim_rows(L, st)
+    radius[3] = [0.28, 0.29]  # capped by the equilibria past the box
+    assert rule(lim())[0] is True
+    rows = ts.lim_rows(lim(), st)
     assert rows["inside_box"].tolist() == [False, False, False, True]
     assert np.allclose(rows["largest_ratio"][3], 0.29 / 0.3) and np.isnan(rows["largest_ratio"][:3]).all()
     assert np.allclose(rows["median"], [0.1, 0.15, 0.35, 0.285]) and np.allclose(rows["undecided"], 0.0)
-    L["radius"][2] = [0.104, 0.209]  # within the 5 % margin at both speeds: not raised
-    holds, text = rule(L)
+    radius[2] = [0.104, 0.209]  # within the 5 % margin at both speeds: not raised
+    holds, text = rule(lim())
     assert holds is False and text.startswith("raises: no") and "at 0/2 speeds" in text
-    L["radius"][2] = [0.3, 0.4]
-    L["n_undecided"][1] = [3, 0]  # 3 of the 40 runs of the compared rows (0 and -0.05): 7.5 %, decided
-    assert rule(L)[0] is True
-    L["n_undecided"][2] = [2, 0]  # 5 of 40: 12.5 % > 10 %
-    holds, text = rule(L)
+    radius[2] = [0.3, 0.4]
+    n_undecided[1] = [3, 0]  # 3 of the 40 runs of the compared rows (0 and -0.05): 7.5 %, decided
+    assert rule(lim())[0] is True
+    n_undecided[2] = [2, 0]  # 5 of 40: 12.5 % > 10 %
+    holds, text = rule(lim())
     assert holds is None and "12 % of their runs" in text and "too many to decide" in text
-    L["n_undecided"][:] = 0
+    n_undecided[:] = 0
     k_off = np.array([0.05, -0.05, -0.15, -0.2])  # no 0 on the grid: no linear baseline
-    assert rule(L | {"k_nl": k_off}, st | {"k_nl": k_off})[0] is None
+    assert rule(lim(k_off), st | {"k_nl": k_off})[0] is None
 
 
 def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown():
@@ -112,7 +113,7 @@ def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown
     cyc = {"x": {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]), "k_nl": np.zeros(1),
                  "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2)),
                  "unstable": np.array([[4.75, np.inf]])}}
-    lims = {"x": {"k_nl": np.array([0.0, -0.05]), "radius": np.ones((2, 1)), "stable": np.ones((2, 1), bool)}}
+    lims = {"x": one_series([0.0, -0.05], np.ones((2, 1)))}
     tunes = {"x": {"v_max": np.array([math.inf, math.inf]), "v_min": np.array([0.5, 4.75])}}
     quasi = {"x": (Verdict.NOT_APPLICABLE, "no Neimark-Sacker point on the branches computed at k_nl = 0")}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0], quasi=quasi)
@@ -151,21 +152,21 @@ def test_the_paper_wheels_lim_is_one_number_through_chapter_6s_call_and_chapter_
     right = maps.sides["(b) above"]
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "ch8"))
     ours = ts.lim_study("paper", P, "test", workers=1)
-    np.testing.assert_array_equal(ours["k_nl"], maps.k_nl)
-    np.testing.assert_array_equal(ours["V"], maps.V[right])
-    assert (ours["k_nl"][0], ours["V"][-1]) == (-0.15, 14.0)
-    chapter_6 = maps.grid_slow["radius"][:, right]
-    np.testing.assert_array_equal(ours["radius"], chapter_6)
-    assert maps.grid["radius"][:, right][0, -1] < 0.5 * chapter_6[0, -1]  # DynIn's rule: another number
+    np.testing.assert_array_equal(ours.k_nl, maps.k_nl)
+    np.testing.assert_array_equal(ours.V, maps.V[right])
+    assert (ours.k_nl[0], ours.V[-1]) == (-0.15, 14.0)
+    chapter_6 = maps.grid_slow.radius[:, right]
+    np.testing.assert_array_equal(ours.radius, chapter_6)
+    assert maps.grid.radius[:, right][0, -1] < 0.5 * chapter_6[0, -1]  # DynIn's rule: another number
     for key in ("lower_bound", "limited_by_box", "n_undecided", "n_slow", "stable"):
-        np.testing.assert_array_equal(ours[key], maps.grid_slow[key][:, right], err_msg=key)
+        np.testing.assert_array_equal(getattr(ours, key), getattr(maps.grid_slow, key)[:, right], err_msg=key)
 
     def no_compute(*args, **kwargs):
         raise AssertionError("the grid was computed again")
 
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path / "ch6"))
     monkeypatch.setattr(integrity, "fan_out", no_compute)
-    np.testing.assert_array_equal(ts.lim_study("paper", P, "test", workers=1)["radius"], chapter_6)
+    np.testing.assert_array_equal(ts.lim_study("paper", P, "test", workers=1).radius, chapter_6)
 
 
 def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
@@ -185,15 +186,16 @@ def test_answer_lines_count_each_models_verdicts_with_the_lim_halves():
 def test_undecided_runs_still_decaying_are_not_escapes_under_chapter_6s_rule():
     """With slow transients returning, the LIM rule's undecided share counts only the undecided runs
     the estimator took as escapes (n_undecided - n_slow); without it, every undecided run."""
-    L = {"k_nl": np.array([0.0, -0.05]), "radius": np.array([[0.1, 0.2], [0.3, 0.4]]),
-         "stable": np.ones((2, 2), bool), "runs": np.array(10), "n_undecided": np.array([[4, 2], [6, 0]]),
-         "n_slow": np.array([[4, 1], [2, 0]])}
-    np.testing.assert_array_equal(ts.escaping_undecided(L), L["n_undecided"])
+    cells = dict(k_nl=[0.0, -0.05], radius=[[0.1, 0.2], [0.3, 0.4]], runs=10, n_undecided=[[4, 2], [6, 0]],
+                 n_slow=[[4, 1], [2, 0]])
+    L = one_series(**cells)
+    np.testing.assert_array_equal(L.escaping_undecided, L.n_undecided)
     np.testing.assert_allclose(ts.lim_rows(L)["undecided"], [6 / 20, 6 / 20])
-    slow = L | {"slow_returning": np.array(True)}
-    np.testing.assert_array_equal(ts.escaping_undecided(slow), [[0, 1], [4, 0]])
+    slow = one_series(**cells, slow_returning=True)
+    np.testing.assert_array_equal(slow.escaping_undecided, [[0, 1], [4, 0]])
     np.testing.assert_allclose(ts.lim_rows(slow)["undecided"], [1 / 20, 4 / 20])
-    assert ts.escaping_undecided({"k_nl": L["k_nl"]}) is None
+    # without a count of runs (the ray estimator) the share is unknown
+    assert np.isnan(ts.lim_rows(one_series(**cells | {"runs": math.nan}))["undecided"]).all()
 
 
 def test_criterion_values_read_each_models_criterion_by_the_objective_rows():

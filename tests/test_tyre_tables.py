@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from made_results import one_series
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
 from shimmylib.compendium import tyre_tables as tt
@@ -77,8 +78,7 @@ def test_convergence_table_and_study_error():
 
 def test_cost_table_compares_per_state_and_per_cell():
     sec = lambda **v: {m: {"seconds": np.array(s)} for m, s in v.items()}
-    lims = {"paper": {"stable": np.ones((2, 2), bool)}, "string": {"stable": np.ones((2, 3), bool)},
-            "rigid": {"stable": np.ones((2, 1), bool)}}
+    lims = {m: one_series([0.0, -0.1], np.ones((2, n))) for m, n in (("paper", 2), ("string", 3), ("rigid", 1))}
     table = tt.cost_table({"cycles": sec(paper=2.0, string=30.0, rigid=4.0),
                            "lim": sec(paper=0.1, string=60.0, rigid=5.0)}, lims, 10)
     assert table.loc["cycles", "string / 5-state per state"] == pytest.approx(30 / 2 * 5 / 15)

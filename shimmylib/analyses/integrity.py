@@ -10,7 +10,7 @@ DynIn example's weights, box and large-angle stop), whose phase space and weight
 * :func:`local_integrity_measure`, one estimate (DynIn-compatible by default, as in the paper);
 * :func:`lim_grid`, the (k_nl, V) maps of Fig. 10 (and chapter 8's maps of the other models): every
   cell estimated by several independent series (seeds), the smallest kept and the spread reported,
-  in parallel over cells, cached on disk;
+  in parallel over cells, cached on disk as a :class:`LIMGrid`;
 * :func:`lim_estimator`, the estimator of the LIM the book states (chapters 6, 8 and 9): DynIn's
   sampling with runs still decaying at ``t_final`` counted as returning;
 * :func:`static_equilibria`, the equilibria a softening absorber adds (they bound the LIM), and
@@ -21,6 +21,7 @@ DynIn example's weights, box and large-angle stop), whose phase space and weight
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -37,11 +38,11 @@ from ..engines.presets import POSITIVE, Checked, integer, setting
 from ..models.parameters import Params, check_params, check_velocity
 from ..models.wheel_model import WheelModel, check_model_argument
 from ..models.wheels import paper_model
-from ..runtime.cache import cached_arrays
+from ..runtime.cache import cached_result
 from ..runtime.fanout import fan_out
 
 __all__ = ["Quality", "QUALITY", "preset", "lim_estimator", "shimmy_problem", "local_integrity_measure",
-           "box_radius", "lim_grid", "grid_seed", "static_equilibria"]
+           "box_radius", "LIMGrid", "lim_grid", "grid_seed", "static_equilibria"]
 
 #: The most worker processes a grid starts.
 MAX_WORKERS = 256
@@ -285,9 +286,90 @@ def _model_description(model: WheelModel) -> dict:
     return {"name": model.name, "system": model.system.key, "space": model.space, "x_e": model.equilibrium}
 
 
+@dataclass(frozen=True)
+class LIMGrid:
+    """The LIM of a straight run over a (k_nl, V) grid, every cell from one or more series (seeds):
+    :func:`lim_grid`'s result. The cell values (the smallest estimate, ...) are properties of
+    ``per_seed``; cells where the straight run is not linearly stable hold NaN.
+
+    Attributes
+    ----------
+    k_nl : array (n_k,)
+        The cubic absorber stiffnesses of the rows, in :class:`~shimmylib.models.parameters.Params`' scaling.
+    V : array (n_V,)
+        The towing speeds of the columns (non-dimensional).
+    stable : bool array (n_k, n_V)
+        Whether the straight run is linearly stable in the cell (the others are not estimated).
+    per_seed : array (5, n_k, n_V, n_seeds)
+        Each series' radius, certified lower bound (weighted norm), limited_by_box (1 or 0), undecided
+        runs and runs still decaying at ``t_final``; NaN where not stable.
+    runs : float
+        The estimator's runs per cell over all series, what ``n_undecided`` counts out of (NaN for the
+        ray estimator).
+    slow_returning : bool
+        Whether runs still decaying at ``t_final`` were counted as returning (the estimator's
+        ``slow_as_converging``).
+    """
+
+    k_nl: np.ndarray
+    V: np.ndarray
+    stable: np.ndarray
+    per_seed: np.ndarray
+    runs: float
+    slow_returning: bool
+
+    @property
+    def radius_seeds(self) -> np.ndarray:
+        """Each series' LIM estimate (weighted norm), shape ``(n_k, n_V, n_seeds)``."""
+        return self.per_seed[0]
+
+    @property
+    def radius(self) -> np.ndarray:
+        """The LIM of each cell, the smallest estimate of its series (weighted norm), shape ``(n_k, n_V)``."""
+        return np.min(self.per_seed[0], axis=2)
+
+    @property
+    def spread(self) -> np.ndarray:
+        """Largest over smallest estimate of each cell, minus 1 (-), shape ``(n_k, n_V)``."""
+        return np.max(self.per_seed[0], axis=2) / self.radius - 1.0
+
+    @property
+    def lower_bound(self) -> np.ndarray:
+        """The largest certified lower bound of each cell (weighted norm), shape ``(n_k, n_V)``."""
+        return np.max(self.per_seed[1], axis=2)
+
+    @property
+    def limited_by_box(self) -> np.ndarray:
+        """Whether the smallest estimate of each cell is the box radius (bool), shape ``(n_k, n_V)``."""
+        best = np.argmin(np.where(np.isnan(self.per_seed[0]), np.inf, self.per_seed[0]), axis=2)[..., None]
+        return (np.take_along_axis(self.per_seed[2], best, axis=2)[..., 0] == 1) & self.stable
+
+    @property
+    def n_undecided(self) -> np.ndarray:
+        """Runs undecided at ``t_final``, summed over the series, shape ``(n_k, n_V)`` (NaN where not stable)."""
+        return np.sum(self.per_seed[3], axis=2)
+
+    @property
+    def n_slow(self) -> np.ndarray:
+        """Undecided runs still decaying at ``t_final``, summed over the series, shape ``(n_k, n_V)``."""
+        return np.sum(self.per_seed[4], axis=2)
+
+    @property
+    def escaping_undecided(self) -> np.ndarray:
+        """The undecided runs of each cell counted as escapes, shape ``(n_k, n_V)`` (NaN where not
+        stable): all of them, or with slow transients returning (``slow_returning``, chapter 6's rule)
+        those not still decaying."""
+        return self.n_undecided - self.n_slow if self.slow_returning else self.n_undecided
+
+    def columns(self, which: slice) -> "LIMGrid":
+        """The grid at the speeds ``V[which]`` only (same type, the other fields unchanged)."""
+        return dataclasses.replace(self, V=self.V[which], stable=self.stable[:, which],
+                                   per_seed=self.per_seed[:, :, which])
+
+
 def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBisection | None = None,
              seeds: Sequence[int] = (0,), workers: int = 2, chunk: int = 4, progress: bool = True,
-             model: WheelModel | None = None) -> dict[str, np.ndarray]:
+             model: WheelModel | None = None) -> LIMGrid:
     """LIM of the straight run of ``model`` (default: the paper's wheel) over a (k_nl, V) grid, every
     cell from several seeds, cached on disk.
 
@@ -308,15 +390,9 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
 
     Returns
     -------
-    dict of arrays, each of shape ``(len(k_nl), len(V))`` unless stated
-        ``k_nl``, ``V`` (the axes); ``radius`` (the smallest estimate); ``radius_seeds`` (shape
-        ``(len(k_nl), len(V), len(seeds))``, each seed's estimate); ``spread`` (largest over smallest
-        estimate minus 1); ``lower_bound`` (largest certified bound); ``limited_by_box`` (bool, of the
-        smallest estimate); ``n_undecided``, ``n_slow`` (undecided runs and those still decaying,
-        summed over the seeds); ``stable`` (bool); ``per_seed`` (shape ``(5, len(k_nl), len(V),
-        len(seeds))``: each seed's radius, lower bound, limited_by_box, undecided and slow runs);
-        ``runs`` (0-d: the estimator's runs per cell over all seeds, what ``n_undecided`` counts out
-        of); ``slow_returning`` (0-d bool: the estimator's ``slow_as_converging``).
+    LIMGrid
+        The axes, the stable cells and each series' values (``runs``: the estimator's runs per cell
+        over all seeds; ``slow_returning``: its ``slow_as_converging``).
 
     Raises
     ------
@@ -329,24 +405,19 @@ def lim_grid(p: Params, k_nl: ArrayLike, V: ArrayLike, estimator: DynIn | RayBis
     description = dict(model=_model_description(model), p=p.replace(k_nl=0.0), k_nl=k_nl, V=V,
                        estimator=estimator, seeds=seeds)
 
-    def compute() -> dict[str, np.ndarray]:
+    def compute() -> LIMGrid:
         stable = np.array([[shimmy_problem(p.replace(k_nl=float(k)), float(v), model).linearly_stable for v in V]
                            for k in k_nl])
         known = None
         if estimator.slow_as_converging:
             known = lim_grid(p, k_nl, V, estimator.replace(slow_as_converging=False), seeds, workers, chunk,
-                             progress, model)["per_seed"]
+                             progress, model).per_seed
         out = _seed_grid(model, p, estimator, k_nl, V, seeds, stable, known, workers, chunk, progress)
-        radius = np.min(out[0], axis=2)
-        best = np.argmin(np.where(np.isnan(out[0]), np.inf, out[0]), axis=2)[..., None]
-        return {"k_nl": k_nl, "V": V, "radius": radius, "radius_seeds": out[0],
-                "spread": np.max(out[0], axis=2) / radius - 1.0, "lower_bound": np.max(out[1], axis=2),
-                "limited_by_box": (np.take_along_axis(out[2], best, axis=2)[..., 0] == 1) & stable,
-                "n_undecided": np.sum(out[3], axis=2), "n_slow": np.sum(out[4], axis=2), "stable": stable,
-                "per_seed": out, "runs": np.array(estimator.n_runs * len(seeds)) if isinstance(estimator, DynIn)
-                else np.array(math.nan), "slow_returning": np.array(estimator.slow_as_converging)}
+        runs = float(estimator.n_runs * len(seeds)) if isinstance(estimator, DynIn) else math.nan
+        return LIMGrid(k_nl=k_nl, V=V, stable=stable, per_seed=out, runs=runs,
+                       slow_returning=bool(estimator.slow_as_converging))
 
-    return cached_arrays("lim_grid", description, compute)
+    return cached_result("lim_grid", description, compute)
 
 
 # --------------------------------------------------------------------------- static equilibria

@@ -30,7 +30,7 @@ from ..models.paper import FIG10_K_NL, FIG10_V
 from ..models.towed_wheel import STATE_NAMES
 from ..models.wheels import SHIMMY_WEIGHTS
 from . import simulate
-from .integrity import lim_grid, local_integrity_measure, static_equilibria
+from .integrity import LIMGrid, lim_grid, local_integrity_measure, static_equilibria
 
 __all__ = ["Criteria", "CRITERIA", "Fig10Maps", "fig10_axes", "fig10_maps", "final_time_study",
            "Fig10Findings", "fig10_findings", "SustainedRun", "sustained_run", "undecided_runs_away", "radii_in_box",
@@ -127,29 +127,29 @@ class Fig10Maps:
         Both panels' velocities (m/s), the left panel first.
     n_V : int
         Velocities per panel.
-    grid : dict of arrays
+    grid : LIMGrid
         :func:`shimmylib.analyses.integrity.lim_grid` with undecided runs failing (DynIn's rule).
-    grid_slow : dict of arrays
+    grid_slow : LIMGrid
         The same with runs still decaying at the final time counted as returning.
     """
 
     k_nl: np.ndarray
     V: np.ndarray
     n_V: int
-    grid: dict = field(repr=False)
-    grid_slow: dict = field(repr=False)
+    grid: LIMGrid = field(repr=False)
+    grid_slow: LIMGrid = field(repr=False)
 
     @property
     def sides(self) -> dict[str, slice]:
         """The columns of each panel, by its name."""
         return {"(a) below": slice(0, self.n_V), "(b) above": slice(self.n_V, None)}
 
-    def panels(self, slow: bool = False) -> list[dict[str, np.ndarray]]:
-        """The two panels as the dicts of :func:`shimmylib.compendium.plotting.integrity.lim_maps`
-        (``k_nl``, ``V``, ``radius``, ``stable``), of ``grid_slow`` if ``slow`` else of ``grid``."""
+    def panels(self, slow: bool = False) -> list[LIMGrid]:
+        """The two panels (:meth:`LIMGrid.columns <shimmylib.analyses.integrity.LIMGrid.columns>`) of
+        ``grid_slow`` if ``slow`` else of ``grid``, as
+        :func:`shimmylib.compendium.plotting.integrity.lim_maps` draws them."""
         g = self.grid_slow if slow else self.grid
-        return [{"V": g["V"][s], "radius": g["radius"][:, s], "stable": g["stable"][:, s], "k_nl": self.k_nl}
-                for s in self.sides.values()]
+        return [g.columns(s) for s in self.sides.values()]
 
 
 def fig10_maps(p: Params, n_k_nl: int, n_V: int, estimator: DynIn | RayBisection, seeds: Sequence[int],
@@ -260,26 +260,26 @@ def fig10_findings(p: Params, maps: Fig10Maps, box_radius: float, criteria: Crit
     """
     check_params(p)
     g, k_nl = maps.grid_slow, maps.k_nl
-    cols = g["stable"].all(axis=0)
+    cols = g.stable.all(axis=0)
     hard, soft = k_nl > criteria.zero_k_nl, k_nl < -criteria.zero_k_nl
     zero = np.abs(k_nl) <= criteria.zero_k_nl
     if not (zero.any() and hard.any() and soft.any()):
         raise ValueError("maps.k_nl must hold zero, positive and negative values")
     if not cols.any():
         raise ValueError("maps has no velocity stable at every k_nl")
-    lim = g["radius"][:, cols]
+    lim = g.radius[:, cols]
     base = lim[int(np.argmin(np.abs(k_nl)))]
     low = 1.0 - criteria.allowance
     hard_ratio = float(np.max(lim[hard] / base))
     best_soft = np.max(lim[soft], axis=0)
-    reached = g["limited_by_box"][:, cols][soft].any(axis=0)
+    reached = g.limited_by_box[:, cols][soft].any(axis=0)
     fall = lim[0] < low * best_soft
     V_static = maps.V[maps.n_V]
     d_static = np.array([static_equilibria(p.replace(k_nl=k), V_static)[1].min() if k < 0 else np.nan
                          for k in k_nl])
     inside = soft & (d_static < box_radius)
     ratio = lim[inside] / d_static[inside, None]
-    sustained = (g["n_undecided"] - g["n_slow"])[:, cols][inside].sum(axis=1).astype(int)
+    sustained = (g.n_undecided - g.n_slow)[:, cols][inside].sum(axis=1).astype(int)
     return Fig10Findings(
         V=maps.V[cols], lim=lim, hard_ratio=hard_ratio, best_soft=best_soft,
         soft_share=float(np.mean(best_soft >= low * base)), reached=reached, fall=fall, d_static=d_static,

@@ -28,11 +28,12 @@ a point supercritical is exact), the cycle branches by :mod:`shimmylib.analyses.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
@@ -45,7 +46,7 @@ from ..models import rigid_wheel as rw
 from ..models.paper import FIG10_K_NL, FIG10_V, V_MAX_STATED
 from ..models.parameters import Params, check_params, check_velocity
 from ..models.wheels import model
-from ..runtime.cache import cached_arrays
+from ..runtime.cache import cached_arrays, cached_result
 from . import delay_stability as ds
 from . import hopf, integrity, stability, tuning
 from . import limit_cycles as lc
@@ -56,11 +57,11 @@ from .verdict import Verdict
 
 __all__ = [
            "PRESETS", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
-           "CONCLUSIONS", "LIM_HALVES", "CriterionValues", "criterion_values", "conclusions", "conclusions_table", "bistable_length", "static_study",
+           "LIMStudy", "CONCLUSIONS", "LIM_HALVES", "CriterionValues", "criterion_values", "conclusions", "conclusions_table", "bistable_length", "static_study",
            "LIM_V", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
            "OWN_V", "EXACT_V", "ORDERS", "convergence_study", "convergence_order", "study_error", "orders_hold",
            "own_ranges", "tuning_studies", "design_tunings", "tuning_distance", "criticality_studies",
-           "cycle_studies", "quasi_studies", "escaping_undecided", "nonlinear_tunings", "lim_studies", "static_studies", "chapter_checks"]
+           "cycle_studies", "quasi_studies", "nonlinear_tunings", "lim_studies", "static_studies", "chapter_checks"]
 
 
 def _preset(quality: str) -> dict:
@@ -197,7 +198,21 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
 LIM_V = {"string": FIG10_V[1], "rigid": (0.5, 4.5)}
 
 
-def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> dict[str, np.ndarray]:
+@dataclass(frozen=True)
+class LIMStudy(integrity.LIMGrid):
+    """A :func:`lim_study` map (a :class:`~shimmylib.analyses.integrity.LIMGrid`) with the wall time
+    it took.
+
+    Attributes
+    ----------
+    seconds : float
+        Wall time (s) of its computation when it was computed (:func:`lim_studies`); NaN where not timed.
+    """
+
+    seconds: float = math.nan
+
+
+def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> LIMStudy:
     """The LIM map of the straight run of model ``name`` over ``(k_nl, V)``: chapter 6's call,
     :func:`shimmylib.analyses.integrity.lim_grid`, with the estimator of the book's LIM
     (:func:`shimmylib.analyses.integrity.lim_estimator`) and chapter 6's seeds at ``quality``.
@@ -221,10 +236,8 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
 
     Returns
     -------
-    dict
-        ``k_nl`` (shape ``(n,)``), ``V`` (non-dimensional speed, shape ``(m,)``) and, of shape ``(n, m)``,
-        ``radius``, ``lower_bound`` (weighted norm), ``limited_by_box``, ``n_undecided``, ``n_slow``,
-        ``stable``; ``runs``, the runs per cell over all seeds; ``slow_returning`` (0-d bool).
+    LIMStudy
+        The map at the shown speeds (``seconds`` NaN: not timed here).
     """
     res = _preset(quality)
     check_params(p, absorber=True)
@@ -239,8 +252,7 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
         shown = slice(None)
     g = integrity.lim_grid(p, k_nl, V, integrity.lim_estimator(quality), list(range(Q.n_seeds)), workers=workers,
                            progress=False, model=model(name, res["N"]))
-    return {"k_nl": k_nl, "V": V[shown], "runs": g["runs"], "slow_returning": g["slow_returning"]} | {
-        key: g[key][:, shown] for key in ("radius", "lower_bound", "limited_by_box", "n_undecided", "n_slow", "stable")}
+    return LIMStudy(**vars(g.columns(shown)))
 
 
 def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality: str = "book") -> dict[str, np.ndarray]:
@@ -321,31 +333,14 @@ LIM_HALVES = ("softening raises the LIM",
 LIM_MARGIN, LIM_CAPPED, LIM_ABOVE, UNDECIDED_MAX = 0.05, 0.8, 1.05, 0.10
 
 
-def _slow_returning(L: dict) -> bool:
-    return bool(L.get("slow_returning", False))
-
-
-def escaping_undecided(L: dict) -> np.ndarray | None:
-    """Per cell of a LIM map, the runs undecided at ``t_final`` that its estimator counted as escapes
-    (float array of shape ``(len(k_nl), len(V))``, NaN where unstable; None without ``n_undecided``).
-
-    With slow transients returning (``slow_returning``, chapter 6's rule) the undecided runs still
-    decaying (``n_slow``) are decided as returning and not counted; otherwise every undecided run is.
-    """
-    if "n_undecided" not in L:
-        return None
-    out = np.asarray(L["n_undecided"], dtype=float)
-    return out - np.asarray(L["n_slow"], dtype=float) if _slow_returning(L) else out
-
-
-def lim_rows(L: dict, static: dict | None = None) -> dict[str, np.ndarray]:
+def lim_rows(L: integrity.LIMGrid, static: dict | None = None) -> dict[str, np.ndarray]:
     """Per softening (row) of a LIM map, the LIM over the speeds stable at every ``k_nl`` against the
     distance of the nearest static equilibrium.
 
     Parameters
     ----------
-    L : dict
-        A :func:`lim_study` result (``runs`` and ``n_undecided`` optional).
+    L : LIMGrid
+        A :func:`lim_study` result.
     static : dict or None
         The :func:`static_study` result on ``L["k_nl"]`` (None: distances inf, none inside the box).
 
@@ -356,19 +351,18 @@ def lim_rows(L: dict, static: dict | None = None) -> dict[str, np.ndarray]:
         closer than the box radius); ``median``, ``largest`` (LIM over the stable speeds, NaN if
         none); ``largest_ratio`` (largest LIM / distance, NaN outside the box); ``undecided``
         (fraction of the row's runs undecided at ``t_final`` and counted as escapes,
-        :func:`escaping_undecided`; NaN without ``runs``).
+        :attr:`~shimmylib.analyses.integrity.LIMGrid.escaping_undecided`; NaN where ``runs`` is NaN).
     """
-    ks, R = np.asarray(L["k_nl"], dtype=float), np.asarray(L["radius"], dtype=float)
-    cols = np.asarray(L["stable"], bool).all(axis=0)
+    ks, R = np.asarray(L.k_nl, dtype=float), L.radius
+    cols = L.stable.all(axis=0)
     d = np.full(ks.size, np.inf) if static is None else np.asarray(static["distance"], dtype=float)
     inside = d < (np.inf if static is None else float(static["box"]))
     Rc = R[:, cols]
     med = np.median(Rc, axis=1) if cols.any() else np.full(ks.size, np.nan)
     top = Rc.max(axis=1) if cols.any() else np.full(ks.size, np.nan)
     undecided = np.full(ks.size, np.nan)
-    escaped = escaping_undecided(L)
-    if "runs" in L and escaped is not None and cols.any():
-        undecided = escaped[:, cols].sum(axis=1) / (float(L["runs"]) * cols.sum())
+    if cols.any():
+        undecided = L.escaping_undecided[:, cols].sum(axis=1) / (L.runs * cols.sum())
     return {"k_nl": ks, "distance": d, "inside_box": inside, "median": med, "largest": top,
             "largest_ratio": np.where(inside, top / d, np.nan), "undecided": undecided}
 
@@ -380,14 +374,14 @@ def _yes(flag: bool) -> str:
 _Half = tuple[Verdict, str]  # (verdict, the deciding number in words)
 
 
-def _lim_verdict(L: dict, static: dict | None) -> tuple[Verdict, str, tuple[_Half, _Half]]:
+def _lim_verdict(L: integrity.LIMGrid, static: dict | None) -> tuple[Verdict, str, tuple[_Half, _Half]]:
     """Rule (5) of :func:`conclusions` on one model's LIM map ``L`` and static equilibria ``static``:
     ``(verdict, numbers, (raises, capped))``, the last the verdicts of the two halves of
     :data:`LIM_HALVES` with their deciding numbers."""
     open_ = ((Verdict.UNDECIDED, ""), (Verdict.UNDECIDED, ""))
     rows = lim_rows(L, static)
-    ks, R = rows["k_nl"], np.asarray(L["radius"], dtype=float)
-    cols = np.asarray(L["stable"], bool).all(axis=0)
+    ks, R = rows["k_nl"], L.radius
+    cols = L.stable.all(axis=0)
     i0 = int(np.argmin(np.abs(ks)))
     if abs(ks[i0]) > 1e-9:
         return Verdict.UNDECIDED, f"no k_nl = 0 on the LIM map's grid (nearest {ks[i0]:g}): no linear-absorber baseline", open_
@@ -407,11 +401,10 @@ def _lim_verdict(L: dict, static: dict | None) -> tuple[Verdict, str, tuple[_Hal
             f" (median {np.median(base):.3g} -> {np.median(med):.3g})")
     verdict = Verdict.of(raises)
     raised: _Half = (verdict, f"above LIM(0) at {up}/{n} speeds")
-    nu = escaping_undecided(L)
-    if nu is not None:
-        text += f"; runs undecided at t_final{' and not decaying' if _slow_returning(L) else ''}: " \
-                f"{int(np.nansum(nu[i0]))} at k_nl = 0, {int(np.nansum(nu[compared]))} over the " \
-                f"{int(compared.sum())} compared rows"
+    nu = L.escaping_undecided
+    text += f"; runs undecided at t_final{' and not decaying' if L.slow_returning else ''}: " \
+            f"{int(np.nansum(nu[i0]))} at k_nl = 0, {int(np.nansum(nu[compared]))} over the " \
+            f"{int(compared.sum())} compared rows"
     frac = float(np.mean(rows["undecided"][compared | (np.arange(ks.size) == i0)]))  # NaN without runs
     if math.isfinite(frac):
         text += f" ({100 * frac:.2g} % of their runs)"
@@ -666,6 +659,17 @@ def _cached(name: str, description: dict, compute: Callable[[], dict]) -> dict[s
     return cached_arrays(f"tyre_study_{name}", description, timed)
 
 
+def _cached_typed(name: str, description: dict, compute: Callable[[], Any]) -> Any:
+    """``compute()``'s result (a frozen dataclass with a ``seconds`` field) from the cache (keyed by
+    ``description`` and this module's code), ``seconds`` the wall time it took when it was computed."""
+    def timed() -> Any:
+        start = time.perf_counter()
+        out = compute()
+        return dataclasses.replace(out, seconds=time.perf_counter() - start)
+
+    return cached_result(f"tyre_study_{name}", description, timed)
+
+
 def convergence_study(p: Params, quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
     """The string tyre's Hopf speeds at the cell counts ``PRESETS[quality]["convergence_N"]`` against
     the exact delay equation, per scheme of :data:`shimmylib.models.brush_tyre.SCHEMES`: ``exact``
@@ -807,16 +811,16 @@ def quasi_studies(tunings: dict[str, Params], cycles: dict, quality: str = "book
     return out
 
 
-def lim_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+def lim_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, LIMStudy]:
     """:func:`lim_study` of each model at its tuning (cached, with ``seconds``)."""
-    return {m: _cached(f"lim_{m}", {"p": q, "quality": quality}, functools.partial(lim_study, m, q, quality))
+    return {m: _cached_typed(f"lim_{m}", {"p": q, "quality": quality}, functools.partial(lim_study, m, q, quality))
             for m, q in tunings.items()}
 
 
-def static_studies(tunings: dict[str, Params], lims: dict, quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+def static_studies(tunings: dict[str, Params], lims: dict[str, LIMStudy], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
     """:func:`static_study` of each model on its LIM map's softenings (at the map's last speed: the
     wheel is at rest there, so they do not depend on it)."""
-    return {m: static_study(m, q, lims[m]["k_nl"], float(lims[m]["V"][-1]), quality) for m, q in tunings.items()}
+    return {m: static_study(m, q, lims[m].k_nl, float(lims[m].V[-1]), quality) for m, q in tunings.items()}
 
 
 def chapter_checks(p: Params, conv: dict, tunes: dict, design: dict[str, Params], crit: dict,
@@ -837,8 +841,8 @@ def chapter_checks(p: Params, conv: dict, tunes: dict, design: dict[str, Params]
     semi = float(tunes["string"]["v_max"][1])
     ref = np.array([c.k_nl for c in hopf.critical_k_nl(design["paper"])])
     box = integrity.box_radius(model("paper"))
-    lim_ok = all(np.all((L["radius"][L["stable"]] > 0) & (L["radius"][L["stable"]] <= box * (1 + 1e-12)))
-                 and np.isnan(L["radius"][~L["stable"]]).all() for L in lims.values())
+    lim_ok = all(np.all((L.radius[L.stable] > 0) & (L.radius[L.stable] <= box * (1 + 1e-12)))
+                 and np.isnan(L.radius[~L.stable]).all() for L in lims.values())
     return {"orders": orders_hold(conv),
             "string optimum exact": abs(exact[-1][1] - semi) < EXACT_REL * semi,
             "paper optimum": abs(tunes["paper"]["v_max"][1] - V_MAX_STATED) < PAPER_REL * V_MAX_STATED,

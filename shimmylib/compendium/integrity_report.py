@@ -52,13 +52,13 @@ def undecided_table(maps: Fig10Maps) -> BookTable:
     """Per panel of the DynIn map: stable cells, cells with undecided runs, undecided runs, those
     still decaying, and the cells computed again with slow transients returning."""
     g = maps.grid
-    ok = g["stable"]
+    ok = g.stable
     counts = {side: {
         "cells": int(ok[:, s].sum()),
-        "cells with undecided runs": int(np.sum(g["n_undecided"][:, s][ok[:, s]] > 0)),
-        "undecided runs": int(np.nansum(g["n_undecided"][:, s])),
-        "of which still decaying": int(np.nansum(g["n_slow"][:, s])),
-        "cells computed again": int(np.sum(g["per_seed"][4][:, s] > 0)),
+        "cells with undecided runs": int(np.sum(g.n_undecided[:, s][ok[:, s]] > 0)),
+        "undecided runs": int(np.nansum(g.n_undecided[:, s])),
+        "of which still decaying": int(np.nansum(g.n_slow[:, s])),
+        "cells computed again": int(np.sum(g.per_seed[4][:, s] > 0)),
     } for side, s in maps.sides.items()}
     return book_table(pd.DataFrame(counts).rename_axis("DynIn map"))
 
@@ -72,7 +72,7 @@ def spread_table(maps: Fig10Maps, n_seeds: int, quality: str, threshold: float =
                         "no spread to report (the paper preset runs three).")
     rows = {}
     for name, g in (("DynIn", maps.grid), ("DynIn, slow transients returning", maps.grid_slow)):
-        spread = g["spread"][g["stable"]]
+        spread = g.spread[g.stable]
         rows[name] = {
             "median": f"{np.median(spread):.1%}",
             "90 % quantile": f"{np.quantile(spread, 0.9):.1%}",
@@ -85,7 +85,7 @@ def spread_table(maps: Fig10Maps, n_seeds: int, quality: str, threshold: float =
 def median_table(maps: Fig10Maps) -> BookTable:
     """The median LIM (slow transients returning) over each panel's velocities, for every k_nl."""
     g = maps.grid_slow
-    columns = {f"median LIM {side}": np.round(np.nanmedian(g["radius"][:, s], axis=1), 3)
+    columns = {f"median LIM {side}": np.round(np.nanmedian(g.radius[:, s], axis=1), 3)
                for side, s in maps.sides.items()}
     return book_table(pd.DataFrame({"k_nl": np.round(maps.k_nl, 3)} | columns).set_index("k_nl"))
 
@@ -177,7 +177,7 @@ def summary_texts(maps: Fig10Maps, findings: Fig10Findings, one: Mapping[str, LI
         "paper_cells": f"{paper_cells[0]} × {paper_cells[1]}",
         "n_runs": f"{n_runs}",
         "n_series": f"{n_seeds}",
-        "unstable_cells": f"{int(np.sum(~maps.grid['stable']))}",
+        "unstable_cells": f"{int(np.sum(~maps.grid.stable))}",
         "thin_interval": " to ".join(f"{v:.2f}" for v in thin_interval),
         "hard_ratio": f"{f.hard_ratio:.2f}",
         "soft_share": f"{f.soft_share:.0%}",

@@ -138,22 +138,22 @@ def quasi_table(runs: Mapping[str, Mapping[str, np.ndarray]]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns).set_index(["model", "k_nl"])
 
 
-def lim_table(lims: Mapping[str, Mapping], statics: Mapping[str, Mapping]) -> pd.DataFrame:
+def lim_table(lims: Mapping[str, ts.LIMStudy], statics: Mapping[str, Mapping]) -> pd.DataFrame:
     """:func:`~shimmylib.analyses.tyre_study.lim_rows` of every model's map against its static equilibria."""
     frame = pd.concat([pd.DataFrame(ts.lim_rows(L, statics[m])).assign(model=m) for m, L in lims.items()])
     return frame.rename(columns=LIM_COLUMNS).replace(np.inf, np.nan).set_index(["model", "k_nl"])
 
 
-def cost_table(parts: Mapping[str, Mapping[str, Mapping]], lims: Mapping[str, Mapping], N: int) -> pd.DataFrame:
+def cost_table(parts: Mapping[str, Mapping], lims: Mapping[str, ts.LIMStudy], N: int) -> pd.DataFrame:
     """Wall time (s) of each part per model when it was computed (``seconds`` of each result), and
     the string tyre's cost per state relative to a 5-state model: the paper's wheel, and for the LIM
     map, per computed cell, the rigid wheel (the paper's map is chapter 6's)."""
     n_string = 5 + N
-    cells = {m: int(np.asarray(L["stable"]).sum()) for m, L in lims.items()}
+    cells = {m: int(L.stable.sum()) for m, L in lims.items()}
     rows = []
     for part, results in parts.items():
         five = "rigid" if part == "lim" else "paper"
-        sec = {m: float(r["seconds"]) for m, r in results.items()}
+        sec = {m: float(r["seconds"] if isinstance(r, Mapping) else r.seconds) for m, r in results.items()}
         per = {m: s / (cells[m] if part == "lim" else 1) for m, s in sec.items()}
         rows.append({"part": part} | {f"{m} (s)": s for m, s in sec.items()}
                     | {"string / 5-state per state": per["string"] / per[five] * 5 / n_string})

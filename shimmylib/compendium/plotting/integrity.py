@@ -1,13 +1,13 @@
 """Figures of the dynamical-integrity chapter (Fig. 10): LIM maps, estimator diagnostics and the other
 attractor found at large softening.
 
-Plotting only: every function takes arrays produced by :mod:`shimmylib.analyses.integrity` and
-:mod:`shimmylib.analyses.simulate`.
+Plotting only: every function takes results (LIM grids, arrays) produced by
+:mod:`shimmylib.analyses.integrity` and :mod:`shimmylib.analyses.simulate`.
 """
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 from matplotlib.lines import Line2D
@@ -15,6 +15,9 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from . import COLORS, figure, legend_below
+
+if TYPE_CHECKING:
+    from ...analyses.integrity import LIMGrid
 
 __all__ = ["lim_maps", "estimate_history", "lim_against_static_equilibria", "attractor_time_series",
            "attractor_portrait"]
@@ -29,16 +32,17 @@ def _edges(centres: np.ndarray) -> np.ndarray:
     return np.concatenate([centres - step / 2, [centres[-1] + step / 2]])
 
 
-def lim_maps(panels: Sequence[Mapping[str, np.ndarray]], hopf: Sequence[float] = (),
+def lim_maps(panels: Sequence[LIMGrid], hopf: Sequence[float] = (),
              folds: Sequence[tuple[np.ndarray, np.ndarray]] = (), titles: Sequence[str] = (),
              vmax: float | None = None):
     """Fig. 10: one LIM map over (V, k_nl) per panel (at most two), with the Hopf velocities and folds.
 
     Parameters
     ----------
-    panels : sequence of dict
-        Outputs of :func:`shimmylib.analyses.integrity.lim_grid` restricted to one velocity range
-        (keys ``V``, ``k_nl``, ``radius``, ``stable``). Cells where ``stable`` is False are hatched grey.
+    panels : sequence of LIMGrid
+        Outputs of :func:`shimmylib.analyses.integrity.lim_grid`, each restricted to one velocity range
+        (:meth:`~shimmylib.analyses.integrity.LIMGrid.columns`). Cells where ``stable`` is False are
+        hatched grey.
     hopf : sequence of float
         Velocities of the Hopf points (ends of the unstable intervals); drawn where in range.
     folds : sequence of (V, k_nl) arrays
@@ -54,12 +58,12 @@ def lim_maps(panels: Sequence[Mapping[str, np.ndarray]], hopf: Sequence[float] =
     fig, axes = figure(len(panels), 1, height=3.6)
     axes = np.atleast_1d(axes)
     if vmax is None:
-        vmax = max(float(np.nanmax(g["radius"])) for g in panels)
+        vmax = max(float(np.nanmax(g.radius)) for g in panels)
     any_unstable = False
     for k, (ax, g) in enumerate(zip(axes, panels)):
-        V_edges, k_edges = _edges(np.asarray(g["V"])), _edges(np.asarray(g["k_nl"]))
-        mesh = ax.pcolormesh(V_edges, k_edges, g["radius"], vmin=0, vmax=vmax, cmap="magma")
-        for i, j in zip(*np.nonzero(~np.asarray(g["stable"], bool))):
+        V_edges, k_edges = _edges(np.asarray(g.V)), _edges(np.asarray(g.k_nl))
+        mesh = ax.pcolormesh(V_edges, k_edges, g.radius, vmin=0, vmax=vmax, cmap="magma")
+        for i, j in zip(*np.nonzero(~np.asarray(g.stable, bool))):
             ax.add_patch(Rectangle((V_edges[j], k_edges[i]), V_edges[j + 1] - V_edges[j],
                                    k_edges[i + 1] - k_edges[i], **_UNSTABLE))
             any_unstable = True
