@@ -69,8 +69,13 @@ def _measure(code: str, k_nl: list[float], n_V: int, jobs: int) -> None:
         sweeps = [sim.velocity_sweep(**call) for call in calls]
     sweep_s = time.perf_counter() - t0
     print(json.dumps({"runs": runs, "sweep_s": sweep_s, "warm_up_s": warm_up,
-                      "kinds": [run["kind"].tolist() for run in sweeps],
-                      "amplitudes": [np.nan_to_num(run["amplitude"], nan=-1.0).tolist() for run in sweeps]}))
+                      "kinds": [[str(k) for k in _field(run, "kind")] for run in sweeps],
+                      "amplitudes": [np.nan_to_num(_field(run, "amplitude"), nan=-1.0).tolist() for run in sweeps]}))
+
+
+def _field(run, name: str):
+    """A field of a sweep: a SweepRun's attribute, or a key of the dict a baseline checkout returns."""
+    return run[name] if isinstance(run, dict) else getattr(run, name)
 
 
 def _run(code: str, checkout: Path, args: argparse.Namespace) -> dict:

@@ -1,5 +1,7 @@
 """Results made by hand, for tests of what reads them: LIM maps of one series per cell
-(:class:`~shimmylib.analyses.integrity.LIMGrid`). Their values are given, not computed."""
+(:class:`~shimmylib.analyses.integrity.LIMGrid`), sweeps by simulation
+(:class:`~shimmylib.analyses.simulate.SweepRun`) and shooting branches
+(:class:`~shimmylib.analyses.simulate.ShootingBranch`). Their values are given, not computed."""
 
 from __future__ import annotations
 
@@ -8,6 +10,8 @@ import math
 import numpy as np
 
 from shimmylib.analyses.integrity import LIMGrid
+from shimmylib.analyses.simulate import ShootingBranch, SweepRun
+from shimmylib.engines.dynamics import Kind, Status
 
 
 def one_series(k_nl, radius, V=None, stable=None, lower_bound=None, limited_by_box=None, n_undecided=None,
@@ -23,3 +27,23 @@ def one_series(k_nl, radius, V=None, stable=None, lower_bound=None, limited_by_b
     return cls(k_nl=np.asarray(k_nl, dtype=float), V=V, stable=stable, per_seed=per_seed, runs=float(runs),
                slow_returning=slow_returning)
 
+
+def sweep_run(V, kinds, amplitude=None) -> SweepRun:
+    """A sweep whose runs at ``V`` settled on ``kinds`` (values of :class:`Kind`) with ``amplitude``
+    (default NaN); every run completed, the other fields NaN."""
+    V = np.asarray(V, dtype=float)
+    nan = np.full(V.size, np.nan)
+    return SweepRun(V=V, kind=tuple(Kind(k) for k in kinds), status=(Status.COMPLETED,) * V.size,
+                    amplitude=nan if amplitude is None else np.asarray(amplitude, dtype=float), period=nan, f_1=nan,
+                    f_2=nan, lyapunov=nan, x_end=np.full((V.size, 2), np.nan))
+
+
+def shooting_branch(V, mu_max=None, mu_complex=None, amplitude=None, converged=None) -> ShootingBranch:
+    """A shooting branch at ``V`` with these leading multipliers' moduli (default 0.5), complex by
+    default, converged everywhere by default; other fields NaN."""
+    V = np.asarray(V, dtype=float)
+    given = lambda value, default: np.full(V.size, default) if value is None else np.asarray(value)
+    return ShootingBranch(V=V, converged=given(converged, True).astype(bool),
+                          amplitude=given(amplitude, np.nan).astype(float), period=np.full(V.size, np.nan),
+                          mu_max=given(mu_max, 0.5).astype(float), mu_complex=given(mu_complex, True).astype(bool),
+                          x=np.full((V.size, 2), np.nan))

@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from made_results import one_series  # noqa: E402
+from made_results import one_series, sweep_run  # noqa: E402
 
 from shimmylib.compendium import plotting  # noqa: E402
 from shimmylib.compendium.plotting.stability import boundary_segments  # noqa: E402
@@ -163,7 +163,7 @@ def test_lim_maps_share_a_given_colour_scale_and_refuse_a_bad_one():
 
 def _sweep(V):
     V = np.asarray(V, dtype=float)
-    return {"V": V, "kind": np.array(["quasiperiodic"] * V.size), "amplitude": 0.1 + 0.01 * V}
+    return sweep_run(V, ["quasiperiodic"] * V.size, 0.1 + 0.01 * V)
 
 
 @pytest.mark.parametrize("n, legend_in_slot", [(5, True), (4, False), (1, False)])

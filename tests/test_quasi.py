@@ -14,6 +14,7 @@ from shimmylib.analyses.quasi import (QUASI_GRID, QUASI_THRESHOLD, edge_resoluti
 from shimmylib.engines.intervals import IntervalSet
 from shimmylib.analyses.quasi import _cells, _extend  # the quasi_study rules, tested one by one
 from shimmylib.analyses.simulate import PRESETS
+from made_results import sweep_run
 from toy_models import TwoFrequencies
 
 
@@ -167,8 +168,8 @@ def scripted_sweeps(monkeypatch, kind_at):
 
     def sweep(model, p, V, x0, settings, use_cache):
         calls.append((np.array(V), np.array(x0), settings))
-        return {"kind": np.array([kind_at(v, settings) for v in V]),
-                "x_end": np.array([[v, 0.0, 1.0, 0.0] for v in V]), "amplitude": np.ones(len(V))}
+        run = sweep_run(V, [kind_at(v, settings) for v in V], np.ones(len(V)))
+        return dataclasses.replace(run, x_end=np.array([[v, 0.0, 1.0, 0.0] for v in V]))
 
     monkeypatch.setattr(quasi, "_model_sweep", sweep)
     return calls

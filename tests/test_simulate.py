@@ -14,13 +14,17 @@ from shimmylib.models.paper import paper_params
 from shimmylib.engines.dynamics import (Budget, ClassifySettings, Flow, Kind, Section, ShootingStatus, Status,
                                         classify_attractor, curve_test, largest_lyapunov, section_crossings,
                                         shoot_periodic_orbit, spectrum_peaks)
-from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, SectionWindows, branch_amplitude, classify,
+from shimmylib.analyses.simulate import (MAX_SAMPLES, PRESETS, SectionWindows, SweepRun, branch_amplitude, classify,
                                          cycle_branch, neighbour_cycle_ratios, neimark_sacker_velocities,
                                          poincare_section, restarts, section_windows, shimmy_flow, simulate,
                                          sweep_table, sweep_verdicts, system_sweep, torus_amplitude,
                                          torus_velocities, unstable_cycle_amplitude, velocity_sweep)
 from shimmylib.runtime.fanout import fan_out
+from made_results import shooting_branch, sweep_run
 from toy_models import TwoFrequencies
+
+#: The array fields of a SweepRun (its others compare with ==).
+ARRAYS = ("V", "amplitude", "period", "f_1", "f_2", "lyapunov", "x_end")
 
 FAST = ClassifySettings(t_transient=50.0, t_record=300.0, t_lyap=300.0, t_renorm=1.0, dt_sample=0.02)
 
@@ -124,8 +128,7 @@ def test_shooting_reports_failure_instead_of_raising():
 
 
 def test_neimark_sacker_velocities_interpolate_the_unit_crossing():
-    branch = {"V": np.array([1.0, 2.0, 3.0, 4.0]), "mu_max": np.array([0.9, 1.1, 1.2, 0.8]),
-              "mu_complex": np.array([True, True, True, False]), "converged": np.ones(4, bool)}
+    branch = shooting_branch([1.0, 2.0, 3.0, 4.0], [0.9, 1.1, 1.2, 0.8], [True, True, True, False])
     np.testing.assert_allclose(neimark_sacker_velocities(branch), [1.5])  # 3 -> 4 is a real multiplier
 
 
@@ -217,21 +220,23 @@ def test_velocity_sweep_continues_from_the_last_state_and_is_cached(tmp_path, mo
     monkeypatch.setenv("SHIMMYLIB_CACHE", str(tmp_path))
     wheel, settings = Params(), FAST.replace(t_transient=60.0, t_record=60.0)
     first = velocity_sweep(wheel, [1.0, 1.1], [0.05, 0, 0], settings, progress=False)
-    assert list(first["kind"]) == ["periodic", "periodic"] and first["x_end"].shape == (2, 3)
-    assert list(first["status"]) == ["completed", "completed"]
+    assert first.kind == (Kind.PERIODIC, Kind.PERIODIC) and first.x_end.shape == (2, 3)
+    assert first.status == (Status.COMPLETED, Status.COMPLETED)
     again = velocity_sweep(wheel, [1.0, 1.1], [0.05, 0, 0], settings, progress=False)
     assert len(list(tmp_path.glob("velocity_sweep/*.npz"))) == 1
-    assert np.array_equal(first["amplitude"], again["amplitude"])
-    single = classify(wheel, 1.1, first["x_end"][0], settings.replace(t_transient=settings.t_transient / 3))
-    assert single.amplitude == pytest.approx(first["amplitude"][1], rel=1e-12)
+    assert isinstance(again, SweepRun) and (again.kind, again.status) == (first.kind, first.status)
+    for field in ARRAYS:  # read back from the cache as it was computed
+        np.testing.assert_array_equal(getattr(again, field), getattr(first, field), err_msg=field)
+    single = classify(wheel, 1.1, first.x_end[0], settings.replace(t_transient=settings.t_transient / 3))
+    assert single.amplitude == pytest.approx(first.amplitude[1], rel=1e-12)
 
 
 def test_cycle_branch_of_the_wheel_loses_stability_through_a_complex_pair():
     # k_nl = -0.04421: the sweeps find a torus at V = 1.6 and a stable cycle at V = 1.2
     settled = simulate(P5, 1.2, [0.05, 0, 0, 0, 0], 300.0).x_last
     branch = cycle_branch(P5, [1.2, 1.6], settled, progress=False, use_cache=False)
-    assert branch["converged"].all() and list(branch["stable"]) == [True, False]
-    assert branch["mu_complex"].all() and neimark_sacker_velocities(branch).size == 1
+    assert branch.converged.all() and list(branch.stable) == [True, False]
+    assert branch.mu_complex.all() and neimark_sacker_velocities(branch).size == 1
 
 
 # --------------------------------------------------------------------------- issue 14: hangs and bad input
@@ -287,15 +292,14 @@ def test_classifier_settings_refuse_a_negative_number_of_extensions():
 
 def test_torus_bookkeeping_of_sweeps():
     """Tori, their amplitudes and the neighbouring-cycle ratios read off synthetic sweep records."""
-    kinds = np.array(["equilibrium", "periodic", "quasiperiodic", "quasiperiodic", "periodic"])
-    up = {"V": np.array([1.0, 2.0, 3.0, 4.0, 5.0]), "kind": kinds, "amplitude": np.array([0, 0.2, 0.3, 0.5, 0.4])}
-    down = {"V": up["V"][::-1], "kind": kinds[::-1], "amplitude": up["amplitude"][::-1] * 1.1}
+    kinds = ["equilibrium", "periodic", "quasiperiodic", "quasiperiodic", "periodic"]
+    up = sweep_run([1.0, 2.0, 3.0, 4.0, 5.0], kinds, [0, 0.2, 0.3, 0.5, 0.4])
+    down = sweep_run(up.V[::-1], kinds[::-1], up.amplitude[::-1] * 1.1)
     assert torus_velocities([up, down]).tolist() == [3.0, 4.0]
     assert torus_amplitude([up, down], 4.0) == pytest.approx(0.55)  # the larger of the two sweeps
     assert np.isnan(torus_amplitude([up], 1.0))
     assert neighbour_cycle_ratios(up) == [(pytest.approx(1.5), 3.0, 2.0), (pytest.approx(1.25), 4.0, 5.0)]
-    branch = {"V": np.array([2.0, 3.0, 4.0]), "amplitude": np.array([0.1, 0.2, 0.4]),
-              "converged": np.array([True, True, False])}
+    branch = shooting_branch([2.0, 3.0, 4.0], amplitude=[0.1, 0.2, 0.4], converged=[True, True, False])
     assert branch_amplitude(branch, 2.5) == pytest.approx(0.15)
     assert np.isnan(branch_amplitude(branch, 3.5)) and np.isnan(branch_amplitude(None, 2.0))
 
@@ -308,8 +312,8 @@ def test_velocity_sweeps_fanned_out_give_the_serial_results_in_order(tmp_path, m
     parallel = fan_out(velocity_sweep, calls, jobs=2)
     for call, ours in zip(calls, parallel):
         serial = velocity_sweep(**call)
-        assert list(ours["V"]) == list(call["V"]) and list(ours["kind"]) == list(serial["kind"])
-        np.testing.assert_array_equal(ours["amplitude"], serial["amplitude"])
+        assert list(ours.V) == list(call["V"]) and ours.kind == serial.kind
+        np.testing.assert_array_equal(ours.amplitude, serial.amplitude)
 
 
 # --------------------------------------------------------------------------- chapter 5's torus tools, any system
@@ -365,8 +369,8 @@ def test_unstable_cycle_amplitude_reads_the_branch_up_to_its_first_fold():
 
 
 def test_sweep_table_marks_disagreements_between_the_sweeps():
-    up = {"V": np.array([1.0, 2.0]), "kind": np.array(["periodic", "quasiperiodic"])}
-    down = {"V": np.array([2.0, 1.0]), "kind": np.array(["quasiperiodic", "equilibrium"])}
+    up = sweep_run([1.0, 2.0], ["periodic", "quasiperiodic"])
+    down = sweep_run([2.0, 1.0], ["quasiperiodic", "equilibrium"])
     assert sweep_verdicts([up, down], 1.0) == "P / E" and sweep_verdicts([up, down], 2.0) == "**Q**"
     assert sweep_verdicts([up], 3.0) == "-"
     table = sweep_table({-0.1: [up, down]}, [1.0, 2.0]).splitlines()
@@ -397,6 +401,6 @@ def test_system_sweep_of_the_wheel_system_is_the_wheel_sweep():
     ours = velocity_sweep(wheel, V, x0, settings, progress=False, use_cache=False)
     par = [[v, *model.parameter_values(wheel).values()] for v in V]
     generic = system_sweep(model.system(3), par, V, x0, settings, progress=False, use_cache=False)
-    assert list(ours["kind"]) == ["periodic", "periodic"] and list(generic["kind"]) == list(ours["kind"])
+    assert ours.kind == (Kind.PERIODIC, Kind.PERIODIC) and generic.kind == ours.kind
     for key in ("amplitude", "period", "x_end"):
-        np.testing.assert_array_equal(ours[key], generic[key], err_msg=key)
+        np.testing.assert_array_equal(getattr(ours, key), getattr(generic, key), err_msg=key)

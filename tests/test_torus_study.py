@@ -6,22 +6,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from made_results import shooting_branch, sweep_run
 from shimmylib.analyses import simulate as sim
 from shimmylib.analyses import torus_study as study
 from shimmylib.compendium import torus_report as report
 from shimmylib.compendium.results import Recorder
 from shimmylib.models import paper
 
-
-def shooting_branch(V, mu):
-    """A shooting branch with complex leading multipliers of modulus ``mu`` at ``V``, all converged."""
-    V = np.asarray(V, float)
-    return {"V": V, "mu_max": np.asarray(mu, float), "mu_complex": np.ones(V.size, bool),
-            "converged": np.ones(V.size, bool)}
-
-
-def sweep(V, kinds, amplitude):
-    return {"V": np.asarray(V, float), "kind": np.array(kinds), "amplitude": np.asarray(amplitude, float)}
 
 
 def test_paper_values_of_chapter_5():
@@ -48,8 +39,8 @@ def test_compare_ns_pairs_each_shooting_point_with_the_nearest_collocation_point
 
 
 def test_first_stable_cycles_skip_sweeps_without_a_cycle():
-    sweeps = {-0.1: (sweep([1, 2, 3], ["equilibrium", "periodic", "periodic"], [0, 1, 1]),),
-              -0.02: (sweep([1, 2], ["equilibrium", "quasiperiodic"], [0, 1]),)}
+    sweeps = {-0.1: (sweep_run([1, 2, 3], ["equilibrium", "periodic", "periodic"], [0, 1, 1]),),
+              -0.02: (sweep_run([1, 2], ["equilibrium", "quasiperiodic"], [0, 1]),)}
     assert study.first_stable_cycles(sweeps) == {-0.1: 1}
 
 
@@ -60,8 +51,8 @@ def test_fig9_velocity_is_the_rounded_middle_and_refuses_no_torus():
 
 
 def test_amplitude_ratios_against_the_unstable_and_the_neighbouring_cycle():
-    up = sweep([1.0, 2.0, 3.0], ["periodic", "quasiperiodic", "quasiperiodic"], [0.1, 0.3, 0.5])
-    down = sweep([3.0, 2.0, 1.0], ["quasiperiodic", "quasiperiodic", "periodic"], [0.45, 0.33, 0.1])
+    up = sweep_run([1.0, 2.0, 3.0], ["periodic", "quasiperiodic", "quasiperiodic"], [0.1, 0.3, 0.5])
+    down = sweep_run([3.0, 2.0, 1.0], ["quasiperiodic", "quasiperiodic", "periodic"], [0.45, 0.33, 0.1])
     branch = SimpleNamespace(V=np.array([0.5, 2.0, 4.0, 3.0]), amplitude=np.array([0.0, 0.2, 0.4, 0.5]))
     r = study.amplitude_ratios({-0.1: (up, down)}, {-0.1: branch}, [(-0.1, 2.0), (-0.1, 3.0)])
     # unstable cycle at 2.0: 0.2, at 3.0: 0.3 (rising part up to the fold at 4.0)

@@ -35,7 +35,7 @@ from ..engines.dynamics import ClassifySettings
 from ..engines.intervals import IntervalSet
 from ..engines.system import System
 from ..models.parameters import Params, check_params
-from .simulate import PRESETS, restarts, system_sweep
+from .simulate import PRESETS, SweepRun, restarts, system_sweep
 from .verdict import Verdict
 
 __all__ = ["QUASI_THRESHOLD", "QUASI_GRID", "PATIENCE", "ModelLike", "quasi_windows", "quasi_grid", "edge_resolution",
@@ -212,12 +212,12 @@ class _Sweeps:
         self.refined += 1
 
 
-def _from_sweep(run: Mapping[str, np.ndarray], order: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return run["kind"][order].astype(object), run["x_end"][order], run["amplitude"][order]
+def _from_sweep(run: SweepRun, order: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.array(run.kind, dtype=object)[order], run.x_end[order], run.amplitude[order]
 
 
 def _model_sweep(model: Callable[[], ModelLike], p: Params, V: np.ndarray, x0: np.ndarray,
-                 settings: ClassifySettings, use_cache: bool) -> dict[str, np.ndarray]:
+                 settings: ClassifySettings, use_cache: bool) -> SweepRun:
     """:func:`system_sweep` of ``model()`` at ``p`` along ``V`` (the section and amplitude on ``psi``)."""
     m = model()
     par = np.array([m.par(p, v) for v in V], dtype=float)
@@ -226,7 +226,7 @@ def _model_sweep(model: Callable[[], ModelLike], p: Params, V: np.ndarray, x0: n
 
 
 def _run_all(calls: list[dict], factory: Callable[[], ModelLike] | None, built: ModelLike,
-             jobs: int | None) -> list[dict[str, np.ndarray]]:
+             jobs: int | None) -> list[SweepRun]:
     """The sweeps ``calls`` (keyword arguments of :func:`_model_sweep`), in ``jobs`` processes when the
     model comes from a picklable ``factory``, else in this process on ``built``."""
     if factory is None or len(calls) < 2 or jobs == 1:

@@ -14,13 +14,14 @@ components without absorber; time is in seconds, the towing velocity ``V`` non-d
   shimmy, ...), with the amplitude ``max |psi|`` on the attractor.
 * :func:`periodic_orbit` finds a shimmy cycle, stable or not, by shooting on the psi = 0 section,
   with its Floquet multipliers; :func:`cycle_branch` follows one along V by natural-parameter steps of
-  shooting. It is a simulation-based *check*, not the library's continuation engine: the cycle branches,
+  shooting (a :class:`ShootingBranch`, cached). It is a simulation-based *check*, not the library's continuation engine: the cycle branches,
   their folds and their Neimark-Sacker points are computed by collocation in
   :mod:`shimmylib.analyses.limit_cycles`; :func:`neimark_sacker_velocities` only interpolates the
   shooting branch linearly between its grid velocities.
 * :func:`velocity_sweep` is continuation by simulation: ``V`` is stepped along a grid and every run
   starts from the state where the previous one ended, so it follows one attractor until it vanishes
-  (run it up and down to see hysteresis); results are cached by :mod:`shimmylib.runtime.cache`.
+  (run it up and down to see hysteresis); its results (:class:`SweepRun`) are cached by
+  :mod:`shimmylib.runtime.cache`.
 * :func:`system_sweep` is the same sweep for any :class:`~shimmylib.engines.system.System` (the wheel
   models of :mod:`shimmylib.analyses.tyre_study`); :mod:`shimmylib.analyses.quasi` runs such sweeps
   around the Neimark-Sacker points of a model and decides whether the quasiperiodic motion is marginal.
@@ -44,17 +45,18 @@ from scipy.signal import find_peaks
 from tqdm import tqdm
 
 from ..engines import checks
-from ..runtime.cache import cached_arrays
+from ..runtime.cache import cached_result
 from ..engines.continuation.floquet import nontrivial
-from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, PeriodicOrbit, Section, Status,
-                                Trajectory, check_state, classify_attractor, integrate, section_crossings, shoot_periodic_orbit)
+from ..engines.dynamics import (Attractor, Budget, ClassifySettings, Crossings, Flow, Kind, PeriodicOrbit, Section,
+                                Status, Trajectory, check_state, classify_attractor, integrate, section_crossings,
+                                shoot_periodic_orbit)
 from ..engines.system import System
 from ..models import towed_wheel as model
 from ..models.parameters import Params, check_params, check_velocity
 
 __all__ = ["PSI_SECTION", "PRESETS", "ALGORITHM_VERSIONS", "MAX_SAMPLES", "SweepSettings", "shimmy_flow", "simulate",
            "poincare_section",
-           "classify", "velocity_sweep", "periodic_orbit", "cycle_branch", "neimark_sacker_velocities",
+           "classify", "SweepRun", "velocity_sweep", "periodic_orbit", "ShootingBranch", "cycle_branch", "neimark_sacker_velocities",
            "torus_velocities", "torus_amplitude", "branch_amplitude", "neighbour_cycle_ratios", "envelope",
            "system_sweep", "restarts", "KIND_CODES", "sweep_verdicts", "sweep_table", "unstable_cycle_amplitude",
            "SectionWindows", "section_windows"]
@@ -254,6 +256,48 @@ def classify(p: Params, V: float, x0: ArrayLike, settings: str | ClassifySetting
 _SWEEP_FIELDS = ("amplitude", "period", "f_1", "f_2", "lyapunov")
 
 
+@dataclass(frozen=True)
+class SweepRun:
+    """One continuation by simulation along ``V`` (:func:`velocity_sweep`, :func:`system_sweep`): what
+    each run, from where the last one ended, settled on.
+
+    Attributes
+    ----------
+    V : ndarray (m,)
+        The velocities, in the order of the sweep.
+    kind : tuple of Kind (m,)
+        What each run settled on (:class:`~shimmylib.engines.dynamics.Kind`, a string enum).
+    status : tuple of Status (m,)
+        How each integration ended (:class:`~shimmylib.engines.dynamics.Status`: COMPLETED unless a run
+        diverged, ran out of budget or failed).
+    amplitude : ndarray (m,)
+        Largest ``|x[observable]|`` on the attractor (max ``|psi|``, rad, for the wheels).
+    period : ndarray (m,)
+        Period (s), NaN unless periodic.
+    f_1, f_2 : ndarray (m,)
+        The attractor's first two frequencies (Hz), NaN where not defined.
+    lyapunov : ndarray (m,)
+        Largest Lyapunov exponent (1/s), NaN where not computed.
+    x_end : ndarray (m, n)
+        Each run's end state.
+    """
+
+    V: np.ndarray
+    kind: tuple[Kind, ...]
+    status: tuple[Status, ...]
+    amplitude: np.ndarray
+    period: np.ndarray
+    f_1: np.ndarray
+    f_2: np.ndarray
+    lyapunov: np.ndarray
+    x_end: np.ndarray
+
+    def of_kind(self, kind: Kind | str) -> np.ndarray:
+        """Whether each run settled on ``kind`` (a :class:`~shimmylib.engines.dynamics.Kind` or its
+        value), bool array of shape ``(m,)``."""
+        return np.array([k == kind for k in self.kind], dtype=bool)
+
+
 def _check_velocities(V: ArrayLike) -> np.ndarray:
     V = np.asarray(V, dtype=float)
     if V.ndim != 1 or V.size == 0:
@@ -274,7 +318,7 @@ def restarts(kind: str, x_end: np.ndarray, seed_size: float) -> bool:
 
 
 def _sweep(flow_at: Callable[[int], Flow], V: np.ndarray, x0: np.ndarray, s: ClassifySettings,
-           t_continue: float, section: Section, observable: str, progress: bool) -> dict[str, np.ndarray]:
+           t_continue: float, section: Section, observable: str, progress: bool) -> SweepRun:
     """The sweep of :func:`velocity_sweep` over the flows ``flow_at(i)`` at ``V[i]`` (any system)."""
     continued = s.replace(t_transient=t_continue)
     seed_size = float(np.max(np.abs(x0)))
@@ -284,19 +328,19 @@ def _sweep(flow_at: Callable[[int], Flow], V: np.ndarray, x0: np.ndarray, s: Cla
     for i in tqdm(range(V.size), desc="V sweep", disable=not progress, leave=False):
         att = classify_attractor(flow_at(i), x, section, s if fresh else continued, observable=observable)
         kinds.append(att.kind)
-        statuses.append(att.status.value)
+        statuses.append(att.status)
         freqs = tuple(att.frequencies) + (np.nan, np.nan)
         for name, value in zip(_SWEEP_FIELDS, (att.amplitude, att.period, freqs[0], freqs[1], att.lyapunov)):
             out[name][i] = value
         ends[i] = att.x_end
         fresh = restarts(att.kind, att.x_end, seed_size)
         x = x0 if fresh else att.x_end
-    return {"V": V, "kind": np.array(kinds), "status": np.array(statuses), "x_end": ends, **out}
+    return SweepRun(V=V, kind=tuple(kinds), status=tuple(statuses), x_end=ends, **out)
 
 
 def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | ClassifySettings | None = None,
                    t_continue: float | None = None, progress: bool = True,
-                   use_cache: bool = True) -> dict[str, np.ndarray]:
+                   use_cache: bool = True) -> SweepRun:
     """Continuation by simulation: classify along ``V`` in the given order, each run from the last state.
 
     The first run starts from ``x0`` with the settings' transient; the following ones start where the
@@ -308,12 +352,8 @@ def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | Class
 
     Returns
     -------
-    dict of ndarray, each shape ``(len(V),)``
-        ``V``; ``kind`` (str); ``status`` (str, the integration verdict: ``"completed"`` unless a run
-        diverged, ran out of budget or failed; see :class:`~shimmylib.engines.dynamics.Status`);
-        ``amplitude`` (max ``|psi|``, rad); ``period`` (s, NaN unless periodic); ``f_1``, ``f_2`` (Hz; NaN
-        where not defined); ``lyapunov`` (1/s, NaN where not computed); ``x_end`` has shape
-        ``(len(V), n)``.
+    SweepRun
+        One entry per velocity of ``V``; ``amplitude`` is max ``|psi|`` (rad).
     """
     check_params(p)
     V = _check_velocities(V)
@@ -321,19 +361,19 @@ def velocity_sweep(p: Params, V: ArrayLike, x0: ArrayLike, settings: str | Class
     s = _settings(settings)
     t_continue = s.t_transient / 3 if t_continue is None else float(t_continue)
 
-    def compute() -> dict[str, np.ndarray]:
+    def compute() -> SweepRun:
         return _sweep(lambda i: shimmy_flow(p, V[i]), V, x0, s, t_continue, PSI_SECTION, "psi", progress)
 
     if not use_cache:
         return compute()
-    return cached_arrays("velocity_sweep", {"p": p, "V": V, "x0": x0, "settings": s, "t_continue": t_continue,
+    return cached_result("velocity_sweep", {"p": p, "V": V, "x0": x0, "settings": s, "t_continue": t_continue,
                                             "version": ALGORITHM_VERSIONS["velocity_sweep"]}, compute)
 
 
 def system_sweep(system: System, par: ArrayLike, V: ArrayLike, x0: ArrayLike,
                  settings: str | ClassifySettings | None = None, *, observable: str | None = None,
                  t_continue: float | None = None, progress: bool = True,
-                 use_cache: bool = True) -> dict[str, np.ndarray]:
+                 use_cache: bool = True) -> SweepRun:
     """:func:`velocity_sweep` for any system: continuation by simulation along ``V``.
 
     Parameters
@@ -358,8 +398,8 @@ def system_sweep(system: System, par: ArrayLike, V: ArrayLike, x0: ArrayLike,
 
     Returns
     -------
-    dict of ndarray
-        The arrays of :func:`velocity_sweep` (``amplitude`` is ``max |x[observable]|``).
+    SweepRun
+        As :func:`velocity_sweep` (``amplitude`` is ``max |x[observable]|``).
     """
     V = _check_velocities(V)
     par = np.asarray(par, dtype=float)
@@ -376,13 +416,13 @@ def system_sweep(system: System, par: ArrayLike, V: ArrayLike, x0: ArrayLike,
     t_continue = s.t_transient / 3 if t_continue is None else float(t_continue)
     section = Section(observable, level=0.0, direction=1)
 
-    def compute() -> dict[str, np.ndarray]:
+    def compute() -> SweepRun:
         return _sweep(lambda i: Flow.from_system(system, par[i]), V, x0, s, t_continue, section, observable,
                       progress)
 
     if not use_cache:
         return compute()
-    return cached_arrays("system_sweep", {"system": system.key, "states": list(system.states), "par": par,
+    return cached_result("system_sweep", {"system": system.key, "states": list(system.states), "par": par,
                                           "V": V, "x0": x0, "settings": s, "t_continue": t_continue,
                                           "observable": observable}, compute)
 
@@ -415,8 +455,45 @@ def _step_cycle(p: Params, V_from: float, x_from: np.ndarray, V_to: float, halvi
     return None if middle is None else _step_cycle(p, 0.5 * (V_from + V_to), middle.x, V_to, halvings - 1)
 
 
+@dataclass(frozen=True)
+class ShootingBranch:
+    """A shimmy cycle followed along ``V`` by shooting (:func:`cycle_branch`); entries after the first
+    velocity where Newton failed are NaN (``converged`` False).
+
+    Attributes
+    ----------
+    V : ndarray (m,)
+        The velocities, in the order followed.
+    converged : bool ndarray (m,)
+        Whether the cycle was found there.
+    amplitude : ndarray (m,)
+        Max ``|psi|`` on the cycle (rad).
+    period : ndarray (m,)
+        Its period (s).
+    mu_max : ndarray (m,)
+        Largest modulus of its non-trivial Floquet multipliers.
+    mu_complex : bool ndarray (m,)
+        Whether that multiplier is one of a complex pair (as at a Neimark-Sacker bifurcation).
+    x : ndarray (m, n)
+        The cycle's point on the section psi = 0.
+    """
+
+    V: np.ndarray
+    converged: np.ndarray
+    amplitude: np.ndarray
+    period: np.ndarray
+    mu_max: np.ndarray
+    mu_complex: np.ndarray
+    x: np.ndarray
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Whether the cycle was found and is stable (``mu_max < 1``), bool array of shape ``(m,)``."""
+        return self.converged & (self.mu_max < 1.0)
+
+
 def cycle_branch(p: Params, V: ArrayLike, x_start: ArrayLike, progress: bool = True,
-                 use_cache: bool = True) -> dict[str, np.ndarray]:
+                 use_cache: bool = True) -> ShootingBranch:
     """Follow one shimmy cycle along ``V`` (in the given order) by shooting from the previous cycle.
 
     A simulation-based check of the collocation branches of :mod:`shimmylib.analyses.limit_cycles`
@@ -431,17 +508,14 @@ def cycle_branch(p: Params, V: ArrayLike, x_start: ArrayLike, progress: bool = T
 
     Returns
     -------
-    dict of ndarray, each shape ``(len(V),)``
-        ``V``; ``converged`` (bool); ``amplitude`` (max ``|psi|``, rad); ``period`` (s); ``mu_max``
-        (largest modulus of the non-trivial Floquet multipliers); ``mu_complex`` (bool: that
-        multiplier is one of a complex pair, as at a Neimark-Sacker bifurcation); ``stable``
-        (bool: ``mu_max < 1``); ``x`` shape ``(len(V), n)``, the cycle's section point.
+    ShootingBranch
+        One entry per velocity of ``V``.
     """
     check_params(p)
     V = _check_velocities(V)
     x_start = _state(p, x_start)
 
-    def compute() -> dict[str, np.ndarray]:
+    def compute() -> ShootingBranch:
         out = {"V": V, "converged": np.zeros(V.size, bool), "amplitude": np.full(V.size, np.nan),
                "period": np.full(V.size, np.nan), "mu_max": np.full(V.size, np.nan),
                "mu_complex": np.zeros(V.size, bool), "x": np.full((V.size, p.n_states), np.nan)}
@@ -458,22 +532,21 @@ def cycle_branch(p: Params, V: ArrayLike, x_start: ArrayLike, progress: bool = T
             out["converged"][i], out["amplitude"][i], out["period"][i] = True, orbit.amplitude, orbit.period
             out["mu_max"][i], out["mu_complex"][i] = abs(mu[k]), abs(mu[k].imag) > 1e-9
             out["x"][i] = x = orbit.x
-        out["stable"] = out["converged"] & (out["mu_max"] < 1.0)
-        return out
+        return ShootingBranch(**out)
 
     if not use_cache:
         return compute()
-    return cached_arrays("cycle_branch", {"p": p, "V": V, "x_start": x_start,
+    return cached_result("cycle_branch", {"p": p, "V": V, "x_start": x_start,
                                           "version": ALGORITHM_VERSIONS["cycle_branch"]}, compute)
 
 
-def neimark_sacker_velocities(branch: dict[str, np.ndarray]) -> np.ndarray:
+def neimark_sacker_velocities(branch: ShootingBranch) -> np.ndarray:
     """Velocities where a :func:`cycle_branch` loses or regains stability through a complex pair.
 
     Linear interpolation of ``mu_max - 1`` between consecutive converged points whose largest
     multipliers are complex on both sides; shape ``(k,)``, in the order of the branch.
     """
-    V, mu, cx, ok = branch["V"], branch["mu_max"], branch["mu_complex"], branch["converged"]
+    V, mu, cx, ok = branch.V, branch.mu_max, branch.mu_complex, branch.converged
     out = []
     for j in range(V.size - 1):
         if ok[j] and ok[j + 1] and cx[j] and cx[j + 1] and (mu[j] - 1.0) * (mu[j + 1] - 1.0) < 0:
@@ -482,24 +555,24 @@ def neimark_sacker_velocities(branch: dict[str, np.ndarray]) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- tori found by sweeps
-def torus_velocities(runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
+def torus_velocities(runs: Sequence[SweepRun]) -> np.ndarray:
     """Sorted velocities at which any of the :func:`velocity_sweep` ``runs`` ended on a torus."""
-    hits = [run["V"][run["kind"] == "quasiperiodic"] for run in runs]
+    hits = [run.V[run.of_kind(Kind.QUASIPERIODIC)] for run in runs]
     return np.unique(np.concatenate(hits)) if hits else np.array([])
 
 
-def torus_amplitude(runs: Sequence[dict[str, np.ndarray]], V: float) -> float:
+def torus_amplitude(runs: Sequence[SweepRun], V: float) -> float:
     """Largest ``max |psi|`` (rad) of the tori the sweeps found at ``V`` (NaN if none)."""
-    amps = [run["amplitude"][i] for run in runs
-            for i in np.flatnonzero(np.isclose(run["V"], V) & (run["kind"] == "quasiperiodic"))]
+    amps = [run.amplitude[i] for run in runs
+            for i in np.flatnonzero(np.isclose(run.V, V) & run.of_kind(Kind.QUASIPERIODIC))]
     return max(amps) if amps else np.nan
 
 
-def branch_amplitude(branch: dict[str, np.ndarray] | None, V: float) -> float:
+def branch_amplitude(branch: ShootingBranch | None, V: float) -> float:
     """``max |psi|`` of a :func:`cycle_branch` at ``V``, interpolated; NaN off its converged part."""
-    if branch is None or not branch["converged"].any():
+    if branch is None or not branch.converged.any():
         return np.nan
-    Vc, Ac = branch["V"][branch["converged"]], branch["amplitude"][branch["converged"]]
+    Vc, Ac = branch.V[branch.converged], branch.amplitude[branch.converged]
     return float(np.interp(V, Vc, Ac)) if Vc.min() <= V <= Vc.max() else np.nan
 
 
@@ -524,18 +597,18 @@ def envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     return t[top], y[top], t[bottom], y[bottom]
 
 
-def neighbour_cycle_ratios(run: dict[str, np.ndarray]) -> list[tuple[float, float, float]]:
+def neighbour_cycle_ratios(run: SweepRun) -> list[tuple[float, float, float]]:
     """``(ratio, V_torus, V_cycle)`` for every torus of a sweep whose neighbouring grid velocity is periodic.
 
     ``ratio`` is the torus amplitude over that stable cycle's amplitude: the crude comparison
     available without continuation (a torus bordering a cycle on the V grid).
     """
-    per = np.flatnonzero(run["kind"] == "periodic")
+    per = np.flatnonzero(run.of_kind(Kind.PERIODIC))
     out = []
-    for i in np.flatnonzero(run["kind"] == "quasiperiodic") if per.size else []:
-        j = per[np.argmin(np.abs(run["V"][per] - run["V"][i]))]
+    for i in np.flatnonzero(run.of_kind(Kind.QUASIPERIODIC)) if per.size else []:
+        j = per[np.argmin(np.abs(run.V[per] - run.V[i]))]
         if abs(j - i) == 1:
-            out.append((float(run["amplitude"][i] / run["amplitude"][j]), float(run["V"][i]), float(run["V"][j])))
+            out.append((float(run.amplitude[i] / run.amplitude[j]), float(run.V[i]), float(run.V[j])))
     return out
 
 
@@ -545,16 +618,16 @@ KIND_CODES: dict[str, str] = {"periodic": "P", "quasiperiodic": "**Q**", "equili
                               "chaotic": "C", "divergent": "D"}
 
 
-def sweep_verdicts(runs: Sequence[dict[str, np.ndarray]], V: float) -> str:
+def sweep_verdicts(runs: Sequence[SweepRun], V: float) -> str:
     """The :data:`KIND_CODES` of what the ``runs`` (up, down, ...) ended on at ``V``: one code where they
     agree, ``"up / down"`` where they do not; ``"-"`` if no run visited ``V``."""
-    codes = [KIND_CODES[str(run["kind"][i])] for run in runs for i in np.flatnonzero(np.isclose(run["V"], V))[:1]]
+    codes = [KIND_CODES[run.kind[i]] for run in runs for i in np.flatnonzero(np.isclose(run.V, V))[:1]]
     if not codes:
         return "-"
     return codes[0] if len(set(codes)) == 1 else " / ".join(codes)
 
 
-def sweep_table(sweeps: Mapping[float, Sequence[dict[str, np.ndarray]]], V: ArrayLike) -> str:
+def sweep_table(sweeps: Mapping[float, Sequence[SweepRun]], V: ArrayLike) -> str:
     """A Markdown table: one row per velocity of ``V``, one column per ``k_nl`` of ``sweeps``, each cell the
     :func:`sweep_verdicts` of that ``k_nl``'s runs (``sweeps[k_nl]`` = its up and down sweeps)."""
     header = "| $V$ | " + " | ".join(f"$k_\\mathrm{{nl}} = {k:g}$" for k in sweeps) + " |"

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..engines.presets import POSITIVE, Checked, integer, setting
-from ..engines.dynamics import Attractor
+from ..engines.dynamics import Attractor, Kind
 from ..models.parameters import Params, check_params
 from ..models.towed_wheel import STATE_NAMES
 from ..runtime.fanout import fan_out
@@ -95,7 +95,7 @@ CRITERIA = Criteria()
 
 
 def speed_sweeps(p: Params, k_nl: Sequence[float], V: ArrayLike, x0: ArrayLike, preset: sim.SweepSettings,
-                 jobs: int | None = None) -> dict[float, tuple[dict[str, np.ndarray], ...]]:
+                 jobs: int | None = None) -> dict[float, tuple[sim.SweepRun, ...]]:
     """Velocity sweeps (:func:`shimmylib.analyses.simulate.velocity_sweep`) of ``p`` at each ``k_nl``,
     in each of ``preset.directions`` (``"up"`` over ``V``, ``"down"`` over it reversed), on ``jobs``
     processes.
@@ -114,22 +114,22 @@ def speed_sweeps(p: Params, k_nl: Sequence[float], V: ArrayLike, x0: ArrayLike, 
     return {k: tuple(next(runs) for _ in preset.directions) for k in k_nl}
 
 
-def first_stable_cycles(sweeps: Mapping[float, Sequence[dict[str, np.ndarray]]]) -> dict[float, int]:
+def first_stable_cycles(sweeps: Mapping[float, Sequence[sim.SweepRun]]) -> dict[float, int]:
     """For each k_nl, the index of the first periodic run of its first (upward) sweep; k_nl without one
     are left out."""
-    first = {k: np.flatnonzero(runs[0]["kind"] == "periodic") for k, runs in sweeps.items()}
+    first = {k: np.flatnonzero(runs[0].of_kind(Kind.PERIODIC)) for k, runs in sweeps.items()}
     return {k: int(i[0]) for k, i in first.items() if i.size}
 
 
-def shooting_branches(p: Params, sweeps: Mapping[float, Sequence[dict[str, np.ndarray]]], V_end: float,
+def shooting_branches(p: Params, sweeps: Mapping[float, Sequence[sim.SweepRun]], V_end: float,
                       dV: float, jobs: int | None = None, criteria: Criteria = CRITERIA
-                      ) -> dict[float, dict[str, np.ndarray]]:
+                      ) -> dict[float, sim.ShootingBranch]:
     """The cycles of each k_nl followed by shooting (:func:`shimmylib.analyses.simulate.cycle_branch`)
     in steps of ``dV`` up to ``V_end``, from the first stable cycle of its upward sweep."""
     check_params(p)
     first = first_stable_cycles(sweeps)
-    calls = [dict(p=p.replace(k_nl=k), x_start=sweeps[k][0]["x_end"][i],
-                  V=np.arange(sweeps[k][0]["V"][i], V_end + criteria.V_end_slack, dV), progress=False)
+    calls = [dict(p=p.replace(k_nl=k), x_start=sweeps[k][0].x_end[i],
+                  V=np.arange(sweeps[k][0].V[i], V_end + criteria.V_end_slack, dV), progress=False)
              for k, i in first.items()]
     return dict(zip(first, fan_out(sim.cycle_branch, calls, jobs=jobs)))
 
@@ -159,14 +159,14 @@ class NSComparison:
     agrees: bool
 
 
-def compare_ns(ns_points: Mapping[float, Sequence], shooting: Mapping[float, dict[str, np.ndarray]],
+def compare_ns(ns_points: Mapping[float, Sequence], shooting: Mapping[float, sim.ShootingBranch],
                dV: float, criteria: Criteria = CRITERIA) -> NSComparison:
     """Compare the located collocation NS points (``ns_points``: k_nl -> special points with ``.V``)
     with those of the shooting branches (``shooting``, step ``dV``)."""
     ns_shooting = {k: sim.neimark_sacker_velocities(b) for k, b in shooting.items()}
     pairs = [(k, float(v), min((s.V for s in ns_points[k]), key=lambda w: abs(w - v), default=np.nan))
              for k, vs in ns_shooting.items() for v in vs]
-    spans = {k: b["V"][b["converged"]] for k, b in shooting.items() if b["converged"].any()}
+    spans = {k: b.V[b.converged] for k, b in shooting.items() if b.converged.any()}
     covered = [s.V for k, Vc in spans.items() for s in ns_points[k] if Vc.min() <= s.V <= Vc.max()]
     worst = max((abs(v - w) for _, v, w in pairs), default=np.nan)
     tolerance = criteria.ns_tolerance * dV
@@ -354,7 +354,7 @@ class AmplitudeRatios:
     V_cycle: float
 
 
-def amplitude_ratios(sweeps: Mapping[float, Sequence[dict[str, np.ndarray]]], branches: Mapping[float, object],
+def amplitude_ratios(sweeps: Mapping[float, Sequence[sim.SweepRun]], branches: Mapping[float, object],
                      torus_points: Sequence[tuple[float, float]]) -> AmplitudeRatios:
     """Compare every torus ``(k_nl, V)`` of ``torus_points`` with the unstable cycle of ``branches``
     (k_nl -> continuation branch) at the same V, and every torus of a sweep with the stable cycle at

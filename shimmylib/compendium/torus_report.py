@@ -43,7 +43,7 @@ def _listed(values: Sequence[float], digits: int) -> str:
 
 
 def ns_table(k_nl: Sequence[float], ns_points: Mapping[float, Sequence],
-             shooting: Mapping[float, dict[str, np.ndarray]], dV: float) -> Markdown:
+             shooting: Mapping[float, sim.ShootingBranch], dV: float) -> Markdown:
     """A Markdown table of the NS velocities of each k_nl by continuation and by shooting (step ``dV``)."""
     ns_shooting = {k: sim.neimark_sacker_velocities(b) for k, b in shooting.items()}
     rows = [f"| {k:g} | {_listed([s.V for s in ns_points[k]], 4)} | "

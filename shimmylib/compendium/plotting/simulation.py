@@ -2,16 +2,19 @@
 
 Every figure is at most 7 in wide with at most two panels side by side (the book's style).
 
-Plotting only: every function takes arrays produced by :mod:`shimmylib.analyses.simulate`.
+Plotting only: every function takes results (sweeps, arrays) produced by :mod:`shimmylib.analyses.simulate`.
 """
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
 from . import COLORS, figure, legend_below, mark_stable_unstable
+
+if TYPE_CHECKING:
+    from ...analyses.simulate import SweepRun
 
 __all__ = ["KIND_STYLE", "beating_series", "section_portrait", "amplitude_sweeps"]
 
@@ -97,9 +100,9 @@ def section_portrait(x: np.ndarray, section: np.ndarray):
     return fig, [ax3, axes[1]]
 
 
-def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
+def amplitude_sweeps(sweeps: Mapping[float, Sequence[SweepRun]],
                      unstable: Sequence[tuple[float, float]],
-                     cycles: Mapping[float, Mapping[str, np.ndarray]] | None = None, V_max: float | None = None,
+                     cycles: Mapping[float, Any] | None = None, V_max: float | None = None,
                      cycle_label: str = "cycle branch"):
     """Largest ``|psi|`` on the attractors found by continuation by simulation, one panel per k_nl.
 
@@ -108,15 +111,16 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
 
     Parameters
     ----------
-    sweeps : mapping k_nl -> sequence of sweep dicts
-        Results of :func:`shimmylib.analyses.simulate.velocity_sweep` (keys ``V``, ``kind``, ``amplitude``),
-        e.g. the upward and the downward sweep.
+    sweeps : mapping k_nl -> sequence of SweepRun
+        Results of :func:`shimmylib.analyses.simulate.velocity_sweep`, e.g. the upward and the
+        downward sweep.
     unstable : sequence of (V_low, V_high)
         Linearly unstable intervals of the trivial equilibrium, shaded grey. Filled markers: the
         first sweep of each panel (upward), open markers: the second (downward).
     cycles : mapping k_nl -> cycle branch, optional
-        Keys ``V``, ``amplitude``, ``stable``, ``converged`` (e.g. a continuation branch), drawn solid
-        where the cycle is stable and dashed where it is not.
+        Branches with arrays ``V``, ``amplitude`` and ``stable`` (a continuation branch of
+        :mod:`shimmylib.analyses.limit_cycles`), drawn solid where the cycle is stable and dashed
+        where it is not.
     V_max : float, optional
         Right end of the V axis.
     cycle_label : str
@@ -135,17 +139,16 @@ def amplitude_sweeps(sweeps: Mapping[float, Sequence[Mapping[str, np.ndarray]]],
             ax.axvspan(lo, hi, color="0.92", lw=0, label="$x = 0$ unstable" if j == 0 else None)
         for run, fill in zip(runs, ("full", "none")):
             for kind, style in KIND_STYLE.items():
-                mask = run["kind"] == kind
+                mask = run.of_kind(kind)
                 if np.any(mask):
-                    ax.plot(run["V"][mask], run["amplitude"][mask], ls="none", marker=style["marker"],
+                    ax.plot(run.V[mask], run.amplitude[mask], ls="none", marker=style["marker"],
                             color=style["color"], mfc=style["color"] if fill == "full" else "none", ms=6,
                             label=style["label"])
-            qp = np.where(run["kind"] == "quasiperiodic", run["amplitude"], np.nan)
-            ax.plot(run["V"], qp, color=COLORS["quasiperiodic"], lw=1.0)
+            qp = np.where(run.of_kind("quasiperiodic"), run.amplitude, np.nan)
+            ax.plot(run.V, qp, color=COLORS["quasiperiodic"], lw=1.0)
         branch = (cycles or {}).get(k_nl)
-        if branch is not None and np.any(branch["converged"]):
-            ok = branch["converged"]
-            mark_stable_unstable(ax, branch["V"][ok], branch["amplitude"][ok], branch["stable"][ok],
+        if branch is not None and np.size(branch.V):
+            mark_stable_unstable(ax, branch.V, branch.amplitude, branch.stable,
                                  color=COLORS["numeric"], lw=1.0, label=cycle_label)
         ax.set(title=f"$k_\\mathrm{{nl}} = {k_nl:g}$", xlabel="$V$")
         if V_max is not None:
