@@ -1,7 +1,8 @@
 """Results made by hand, for tests of what reads them: LIM maps of one series per cell
 (:class:`~shimmylib.analyses.integrity.LIMGrid`), sweeps by simulation
 (:class:`~shimmylib.analyses.simulate.SweepRun`) and shooting branches
-(:class:`~shimmylib.analyses.simulate.ShootingBranch`). Their values are given, not computed."""
+(:class:`~shimmylib.analyses.simulate.ShootingBranch`), and chapter 8's tuning and cycle studies.
+Their values are given, not computed."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from shimmylib.analyses.integrity import LIMGrid
 from shimmylib.analyses.simulate import ShootingBranch, SweepRun
+from shimmylib.analyses.tyre_study import CycleStudy, TuningStudy
 from shimmylib.engines.dynamics import Kind, Status
 
 
@@ -47,3 +49,25 @@ def shooting_branch(V, mu_max=None, mu_complex=None, amplitude=None, converged=N
                           amplitude=given(amplitude, np.nan).astype(float), period=np.full(V.size, np.nan),
                           mu_max=given(mu_max, 0.5).astype(float), mu_complex=given(mu_complex, True).astype(bool),
                           x=np.full((V.size, 2), np.nan))
+
+
+def tuning_rows(objectives=("given", "v_max"), **rows) -> TuningStudy:
+    """A tuning study with these ``rows`` (arrays over ``objectives``; the others NaN, no optimum kind)."""
+    r = len(objectives)
+    fields = {k: np.full(r, np.nan) for k in ("k_a", "c_a", "gamma", "zeta_a", "v_min", "v_max", "width")}
+    fields |= {k: np.asarray(v, dtype=float) for k, v in rows.items()}
+    fields.setdefault("ranges", np.full((r, 4, 2), np.nan))
+    return TuningStudy(objective=tuple(objectives), kind=(None,) * r, **fields)
+
+
+def cycle_rows(k_nl=(), amplitude=(), stable=None, valid=None, hopf_V=None, V=None, stop_reasons=(),
+               **tables) -> CycleStudy:
+    """A cycle study with these branch points (``stable`` and ``valid`` True, ``hopf_V`` and ``V`` NaN by
+    default) and tables (``bistable``, ``stops``, ``limit``, ``ends``, ``ns``, ``unstable``; empty by default)."""
+    k_nl = np.asarray(k_nl, dtype=float)
+    points = lambda v, default: np.full(k_nl.size, default) if v is None else np.asarray(v)
+    columns = {"bistable": 3, "stops": 3, "limit": 4, "ends": 5, "ns": 2, "unstable": 2}
+    given = {k: np.asarray(tables.get(k, np.zeros((0, n))), dtype=float).reshape(-1, n) for k, n in columns.items()}
+    return CycleStudy(k_nl=k_nl, hopf_V=points(hopf_V, np.nan).astype(float), V=points(V, np.nan).astype(float),
+                      amplitude=np.asarray(amplitude, dtype=float), stable=points(stable, True).astype(bool),
+                      valid=points(valid, True).astype(bool), stop_reasons=tuple(stop_reasons), **given)

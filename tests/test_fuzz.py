@@ -721,7 +721,10 @@ NOT_FUZZED = {
     "tyre_study.convergence_order": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "tyre_study.study_error": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
     "tyre_study.orders_hold": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
-    "tyre_study.tuning_distance": "reduces chapter 8's study results (tests/test_tyre_study.py, test_tyre_tables.py)",
+    "tyre_study.criterion_values": "reduces chapter 8's study results (tests/test_tyre_study.py)",
+    "tyre_study.TuningStudy.row": "a tuning study's row of an objective (tests/test_tyre_study.py, test_tyre_tables.py)",
+    "tyre_study.CycleStudy.largest_stable_amplitude": "reduces a cycle study (tests/test_tyre_tables.py)",
+    "tyre_study.ConvergenceStudy.relative_error": "reduces a convergence study (tests/test_tyre_tables.py)",
     "integrity.LIMGrid.columns": "a LIM map at some of its speeds (test_integrity_study.py: the panels of Fig. 10)",
     "paper.printed_unit": "the resolution of a number the paper prints (its doctest and tests/test_continuation_study.py)",
     "abscissa.mode_peaks": "the peak search of abscissa.unstable_on_grid, fuzzed through it (its thin intervals: "
@@ -734,7 +737,9 @@ NOT_FUZZED = {
 #: record the tyre study's functions take (built by ``wheels.model`` and its kin; ``model`` in CALLS)
 RECORDS = {"wheel_model.WheelModel", "integrity.Quality", "delay_stability.HopfPoint", "delay_stability.Convergence",
            "towed_wheel.SymbolicModel",
-           "tyre_study.ModelSetup", "integrity.LIMGrid", "tyre_study.LIMStudy"}
+           "tyre_study.ModelSetup", "integrity.LIMGrid", "tyre_study.LIMStudy", "tyre_study.CriterionValues",
+           "tyre_study.TuningStudy", "tyre_study.CriticalityStudy", "tyre_study.CycleStudy", "tyre_study.StaticStudy",
+           "tyre_study.ConvergenceStudy"}
 
 
 def _entry_points() -> list[str]:

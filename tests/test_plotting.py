@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from made_results import one_series, sweep_run  # noqa: E402
+from made_results import cycle_rows, one_series, sweep_run  # noqa: E402
 
 from shimmylib.compendium import plotting  # noqa: E402
 from shimmylib.compendium.plotting.stability import boundary_segments  # noqa: E402
@@ -251,9 +251,8 @@ def test_lim_map_marks_draw_only_the_hopf_speeds_in_range_and_a_finite_k_box():
 def test_tyre_branches_figure_puts_the_legend_in_the_free_slot():
     import numpy as np
     from shimmylib.compendium.plotting.tyre import branches_figure
-    c = {"k_nl": np.zeros(3), "hopf_V": np.ones(3), "V": np.array([1.0, 2.0, 3.0]),
-         "amplitude": np.array([0.0, 0.1, 0.2]), "stable": np.array([True, True, False]),
-         "valid": np.array([True, True, True])}
+    c = cycle_rows(k_nl=np.zeros(3), hopf_V=np.ones(3), V=[1.0, 2.0, 3.0], amplitude=[0.0, 0.1, 0.2],
+                   stable=[True, True, False])
     fig = branches_figure({"a": c, "b": c, "c": c}, [0.0], {"a": "A", "b": "B", "c": "C"})
     legend_ax = fig.axes[3]
     assert not legend_ax.axison and legend_ax.get_legend() is not None

@@ -2,12 +2,13 @@
 implementations and formulations (its linear questions: tests/test_stability_models.py,
 tests/test_hopf_point.py and tests/test_tuning.py)."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from made_results import one_series
+from made_results import cycle_rows, one_series, tuning_rows
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
 from shimmylib.models import wheels
@@ -18,18 +19,16 @@ P = paper_params()
 
 def test_conclusion_rules_on_synthetic_results():
     own = {"x": [(0.2, 90.0)]}
-    tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
-    cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
-                 "k_nl": np.array([0.0, 0.0, -0.1, -0.1]), "amplitude": np.array([0.1, 0.8, 0.1, 0.3]),
-                 "stable": np.array([True, True, True, True]), "ns": np.zeros((0, 2)),
-                 "unstable": np.array([[1.0, 5.0]])}}
+    tunes = {"x": tuning_rows(v_max=[6.0, 5.0], v_min=[1.0, 1.0])}
+    cyc = {"x": cycle_rows(k_nl=[0.0, 0.0, -0.1, -0.1], amplitude=[0.1, 0.8, 0.1, 0.3],
+                           bistable=[[0.0, 5.5, 13.0]], stops=[[0.0, 5.0, 1.0]], unstable=[[1.0, 5.0]])}
     lims = {"x": one_series([0.0, -0.05], [[0.1, 0.2], [0.3, 0.4]])}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])
     assert [r["verdict"] for r in rows] == [Verdict.HOLDS] * 3 + [Verdict.NOT_APPLICABLE, Verdict.HOLDS]
     assert rows[4]["numbers"].startswith("raises: yes")  # no NS point: nothing to test
     # the static equilibria inside the box bound the LIM: an estimate above their distance is estimator error
-    far = {"x": {"k_nl": lims["x"].k_nl, "distance": np.array([np.inf, 0.5]), "box": np.array(0.46)}}
-    near = {"x": far["x"] | {"distance": np.array([np.inf, 0.35])}}
+    far = {"x": ts.StaticStudy(k_nl=lims["x"].k_nl, distance=np.array([np.inf, 0.5]), box=0.46, k_box=math.nan)}
+    near = {"x": dataclasses.replace(far["x"], distance=np.array([np.inf, 0.35]))}
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], far)[4]
     assert r["numbers"].endswith("within the grid")
     # nothing inside the box to cap the LIM: that half passes vacuously, so it is not applicable
@@ -40,20 +39,20 @@ def test_conclusion_rules_on_synthetic_results():
     # D2's quasiperiodicity verdict replaces rule (4) where given
     r = ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1], quasi={"x": (Verdict.FAILS, "a torus over 3 < V < 5")})[3]
     assert r["verdict"] is Verdict.FAILS and r["cell"] == "does not hold" and r["numbers"] == "a torus over 3 < V < 5"
-    cyc["x"]["bistable"] = np.array([[0.0, 5.5, 13.0], [-0.1, 6.0, 7.0]])
-    cyc["x"]["ns"] = np.array([[0.0, 8.0]])
+    cyc["x"] = dataclasses.replace(cyc["x"], bistable=np.array([[0.0, 5.5, 13.0], [-0.1, 6.0, 7.0]]),
+                                   ns=np.array([[0.0, 8.0]]))
     v = {r["conclusion"]: r["verdict"] for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
     assert v[ts.CONCLUSIONS[2]] is Verdict.FAILS and v[ts.CONCLUSIONS[3]] is Verdict.UNDECIDED
     # no bistable range at k_nl = 0 on a branch that ended beyond the validity limit: decided
-    cyc["x"] |= {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]),
-                 "limit": np.array([[0.0, 5.0, 5.2, 0.04]])}
+    cyc["x"] = dataclasses.replace(cyc["x"], bistable=np.zeros((0, 3)), stops=np.array([[0.0, 5.0, 1.0]]),
+                                   limit=np.array([[0.0, 5.0, 5.2, 0.04]]))
     r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[ts.CONCLUSIONS[1]]
     assert r["verdict"] is Verdict.FAILS and "limit exceeded from V = 5.2" in r["numbers"]
     # nothing to remove at any softening, every branch complete: not applicable (a decided verdict)
     r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}[ts.CONCLUSIONS[2]]
     assert r["verdict"] is Verdict.NOT_APPLICABLE and r["verdict"].holds is None
     assert r["cell"] == "not applicable (no bistable range)"
-    cyc["x"]["stops"] = np.array([[0.0, 5.0, 0.0]])  # a numerical failure leaves it open
+    cyc["x"] = dataclasses.replace(cyc["x"], stops=np.array([[0.0, 5.0, 0.0]]))  # a numerical failure leaves it open
     r = {r["conclusion"]: r for r in ts.conclusions(own, tunes, cyc, lims, [0.0, -0.1])}
     assert r[ts.CONCLUSIONS[1]]["verdict"] is r[ts.CONCLUSIONS[2]]["verdict"] is Verdict.UNDECIDED
 
@@ -61,16 +60,14 @@ def test_conclusion_rules_on_synthetic_results():
 def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap():
     """Rule (5) on hand-made maps: k_nl = 0, a softening before the box (-0.05) and one past it (-0.1)."""
     own = {"x": [(0.2, 90.0)]}
-    tunes = {"x": {"v_max": np.array([6.0, 5.0]), "v_min": np.array([1.0, 1.0])}}
-    cyc = {"x": {"bistable": np.array([[0.0, 5.5, 13.0]]), "stops": np.array([[0.0, 5.0, 1.0]]),
-                 "k_nl": np.array([0.0, -0.1]), "amplitude": np.array([0.8, 0.3]),
-                 "stable": np.array([True, True]), "ns": np.zeros((0, 2)),
-                 "unstable": np.array([[1.0, 5.0]])}}
+    tunes = {"x": tuning_rows(v_max=[6.0, 5.0], v_min=[1.0, 1.0])}
+    cyc = {"x": cycle_rows(k_nl=[0.0, -0.1], amplitude=[0.8, 0.3], bistable=[[0.0, 5.5, 13.0]],
+                           stops=[[0.0, 5.0, 1.0]], unstable=[[1.0, 5.0]])}
     k = np.array([0.05, 0.0, -0.05, -0.1])
     radius, n_undecided = np.array([[0.1, 0.1], [0.1, 0.2], [0.3, 0.4], [0.05, 0.06]]), np.zeros((4, 2))
     lim = lambda ks=k: one_series(ks, radius, n_undecided=n_undecided, runs=10)  # the map as changed below
     L = lim()
-    st = {"k_nl": k, "distance": np.array([np.inf, np.inf, 0.5, 0.3]), "box": np.array(0.46)}
+    st = ts.StaticStudy(k_nl=k, distance=np.array([np.inf, np.inf, 0.5, 0.3]), box=0.46, k_box=math.nan)
 
     def rule(L, st=st):
         r = ts.conclusions(own, tunes, cyc, {"x": L}, [0.0, -0.1], {"x": st})[4]
@@ -105,24 +102,22 @@ def test_the_lim_rule_compares_row_by_row_with_margins_and_tests_the_static_cap(
     assert holds is None and "12 % of their runs" in text and "too many to decide" in text
     n_undecided[:] = 0
     k_off = np.array([0.05, -0.05, -0.15, -0.2])  # no 0 on the grid: no linear baseline
-    assert rule(lim(k_off), st | {"k_nl": k_off})[0] is None
+    assert rule(lim(k_off), dataclasses.replace(st, k_nl=k_off))[0] is None
 
 
 def test_rule_1_decides_on_the_stable_speed_set_and_an_na_quasi_verdict_is_shown():
     own = {"x": [(0.448, math.inf)]}
-    cyc = {"x": {"bistable": np.zeros((0, 3)), "stops": np.array([[0.0, 5.0, 1.0]]), "k_nl": np.zeros(1),
-                 "amplitude": np.array([0.1]), "stable": np.array([True]), "ns": np.zeros((0, 2)),
-                 "unstable": np.array([[4.75, np.inf]])}}
+    cyc = {"x": cycle_rows(k_nl=[0.0], amplitude=[0.1], stops=[[0.0, 5.0, 1.0]], unstable=[[4.75, np.inf]])}
     lims = {"x": one_series([0.0, -0.05], np.ones((2, 1)))}
-    tunes = {"x": {"v_max": np.array([math.inf, math.inf]), "v_min": np.array([0.5, 4.75])}}
+    tunes = {"x": tuning_rows(v_max=[math.inf, math.inf], v_min=[0.5, 4.75])}
     quasi = {"x": (Verdict.NOT_APPLICABLE, "no Neimark-Sacker point on the branches computed at k_nl = 0")}
     rows = ts.conclusions(own, tunes, cyc, lims, [0.0], quasi=quasi)
     assert rows[0]["verdict"] is Verdict.HOLDS and "onset 0.448 -> 4.75, x10.6" in rows[0]["numbers"]
     assert rows[3]["verdict"] is Verdict.NOT_APPLICABLE and rows[3]["cell"] == "not applicable" and rows[3]["numbers"] == \
         "no Neimark-Sacker point on the branches computed at k_nl = 0"
-    tunes["x"]["v_min"] = np.array([0.5, 0.8])  # the onset raised by less than a factor 2
+    tunes["x"] = dataclasses.replace(tunes["x"], v_min=np.array([0.5, 0.8]))  # the onset raised by less than 2 times
     assert ts.conclusions(own, tunes, cyc, lims, [0.0])[0]["verdict"] is Verdict.FAILS
-    tunes["x"]["v_max"] = np.array([math.inf, 5.0])  # stabilised for good above 5 m/s
+    tunes["x"] = dataclasses.replace(tunes["x"], v_max=np.array([math.inf, 5.0]))  # stabilised for good above 5 m/s
     assert ts.conclusions(own, tunes, cyc, lims, [0.0])[0]["verdict"] is Verdict.HOLDS
 
 
@@ -201,11 +196,12 @@ def test_undecided_runs_still_decaying_are_not_escapes_under_chapter_6s_rule():
 def test_criterion_values_read_each_models_criterion_by_the_objective_rows():
     """The optimum is the row of the model's criterion, whatever the order of its objectives."""
     rows = ("given", "v_min", "v_max", "width")
-    tunes = {m: {"objective": np.array(rows), "v_max": np.array([9.0, 7.0, 5.0, 6.0]),
-                 "v_min": np.array([1.0, 3.0, 2.0, 2.5])} for m in ts.SETUPS}
+    tunes = {m: tuning_rows(rows, v_max=[9.0, 7.0, 5.0, 6.0], v_min=[1.0, 3.0, 2.0, 2.5]) for m in ts.SETUPS}
     values = ts.criterion_values(tunes)
     assert set(values) == set(ts.SETUPS)
     for m, v in values.items():
         assert v.criterion == ts.SETUPS[m].criterion
         expected = {"v_max": (9.0, 5.0), "v_min": (1.0, 3.0)}[v.criterion]
         assert (v.paper_tuning, v.optimum) == expected
+    with pytest.raises(ValueError, match="objective"):
+        tunes["paper"].row("gamma")

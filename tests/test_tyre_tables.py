@@ -1,29 +1,29 @@
 """Chapter 8's table builders and claim rows against hand-computed results on synthetic inputs."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from made_results import one_series
+from made_results import cycle_rows, one_series, tuning_rows
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
+from shimmylib.engines.continuation import StopReason
 from shimmylib.compendium import tyre_tables as tt
 from shimmylib.models.paper import paper_params
 
 
-def _tunes(objectives=("given", "v_max")):
-    return {"k_a": np.array([0.4, 0.5]), "c_a": np.array([0.01, 0.02]), "gamma": np.array([1.2, 1.5]),
-            "zeta_a": np.array([0.1, 0.2]), "v_min": np.array([0.6, 0.7]), "v_max": np.array([6.0, 5.0]),
-            "width": np.array([5.4, 4.3]), "objective": np.array(objectives),
-            "ranges": np.array([[[0.6, 6.0], [np.nan, np.nan]], [[0.7, 5.0], [np.nan, np.nan]]])}
+def _tunes(objectives=("given", "v_max"), **changed):
+    rows = dict(k_a=[0.4, 0.5], c_a=[0.01, 0.02], gamma=[1.2, 1.5], zeta_a=[0.1, 0.2], v_min=[0.6, 0.7],
+                v_max=[6.0, 5.0], width=[5.4, 4.3], ranges=[[[0.6, 6.0], [np.nan, np.nan]], [[0.7, 5.0], [np.nan, np.nan]]])
+    return tuning_rows(objectives, **rows | changed)
 
 
 def test_tuning_distance_and_the_loss_table():
     t = _tunes()
-    assert ts.tuning_distance(t) == pytest.approx(math.hypot(1.2 / 1.5 - 1, math.log(0.5)), rel=1e-14)
-    same = _tunes() | {"gamma": np.array([1.3, 1.3]), "zeta_a": np.array([0.2, 0.2])}
-    assert ts.tuning_distance(same) == 0.0
+    assert t.tuning_distance == pytest.approx(math.hypot(1.2 / 1.5 - 1, math.log(0.5)), rel=1e-14)
+    assert _tunes(gamma=[1.3, 1.3], zeta_a=[0.2, 0.2]).tuning_distance == 0.0
     tunes = {"paper": t, "string": t, "rigid": _tunes(("given", "v_min"))}
     table = tt.loss_table(tunes)
     assert list(table["criterion"]) == ["v_max", "v_max", "v_min"]
@@ -40,11 +40,8 @@ def test_design_tunings_take_each_models_criterion_row():
 
 
 def test_bistable_table_reads_each_softening():
-    c = {"bistable": np.array([[0.0, 1.0, 2.0], [0.0, 3.0, 3.5]]),
-         "stops": np.array([[0.0, 1.0, 1.0], [-0.1, 1.0, 0.0]]),
-         "k_nl": np.array([0.0, 0.0, -0.1]), "stable": np.array([True, True, True]),
-         "valid": np.array([True, False, True]), "amplitude": np.array([0.2, 0.9, 0.1]),
-         "limit": np.zeros((0, 4))}
+    c = cycle_rows(k_nl=[0.0, 0.0, -0.1], amplitude=[0.2, 0.9, 0.1], valid=[True, False, True],
+                   bistable=[[0.0, 1.0, 2.0], [0.0, 3.0, 3.5]], stops=[[0.0, 1.0, 1.0], [-0.1, 1.0, 0.0]])
     table = tt.bistable_table({"x": c}, [0.0, -0.1])
     row = table.loc[("x", 0.0)]
     assert row["bistable ranges"] == "1-2, 3-3.5" and row["length"] == pytest.approx(1.5)
@@ -55,9 +52,9 @@ def test_bistable_table_reads_each_softening():
 
 
 def test_rigid_ends_table_pairs_each_branch_with_its_first_orbit_beyond_the_limit_and_its_stop():
-    c = {"ends": np.array([[0.0, 4.75, 0.13, 1.57, 14000.0], [-0.1, 4.75, 0.25, 1.5, 185.0]]),
-         "stop_reasons": np.array(["max_steps", "mesh_failure"]),
-         "limit": np.array([[-0.1, 4.75, 4.72, 0.047], [0.0, 4.75, 4.78, 0.036]])}
+    c = cycle_rows(ends=[[0.0, 4.75, 0.13, 1.57, 14000.0], [-0.1, 4.75, 0.25, 1.5, 185.0]],
+                   stop_reasons=[StopReason.MAX_STEPS, StopReason.MESH_FAILURE],
+                   limit=[[-0.1, 4.75, 4.72, 0.047], [0.0, 4.75, 4.78, 0.036]])
     table = tt.rigid_ends_table(c)
     assert table.loc[0.0, "friction limit at V"] == 4.78 and table.loc[-0.1, "max |psi| there"] == 0.047
     assert table["stopped by"].tolist() == ["max steps", "mesh failure"]
@@ -65,9 +62,9 @@ def test_rigid_ends_table_pairs_each_branch_with_its_first_orbit_beyond_the_limi
 
 
 def test_convergence_table_and_study_error():
-    conv = {s: {"exact": np.array([2.0, 10.0]), "N": np.array([5, 10]),
-                "error": np.array([[0.2, 0.5], [0.02, 0.3]]) * (1 if s == "upwind2" else 2),
-                "order": np.array([2.0, 1.9])} for s in ("upwind1", "upwind2")}
+    conv = {s: ts.ConvergenceStudy(exact=np.array([2.0, 10.0]), N=np.array([5, 10]),
+                                   error=np.array([[0.2, 0.5], [0.02, 0.3]]) * (1 if s == "upwind2" else 2),
+                                   order=np.array([2.0, 1.9])) for s in ("upwind1", "upwind2")}
     table = tt.convergence_table(conv, 10)
     np.testing.assert_allclose(table["rel. error N=10, upwind2"], [0.01, 0.03])
     np.testing.assert_allclose(table["rel. error N=10, upwind1"], [0.02, 0.06])
@@ -77,7 +74,7 @@ def test_convergence_table_and_study_error():
 
 
 def test_cost_table_compares_per_state_and_per_cell():
-    sec = lambda **v: {m: {"seconds": np.array(s)} for m, s in v.items()}
+    sec = lambda **v: {m: SimpleNamespace(seconds=s) for m, s in v.items()}
     lims = {m: one_series([0.0, -0.1], np.ones((2, n))) for m, n in (("paper", 2), ("string", 3), ("rigid", 1))}
     table = tt.cost_table({"cycles": sec(paper=2.0, string=30.0, rigid=4.0),
                            "lim": sec(paper=0.1, string=60.0, rigid=5.0)}, lims, 10)
@@ -105,5 +102,5 @@ def test_claim_rows_record_the_lim_conclusion_as_its_two_halves():
 
 
 def test_hopf_speeds_use_each_lim_maps_tuning():
-    tunes = {"paper": _tunes(), "rigid": _tunes() | {"ranges": np.array([[[0.5, np.inf]], [[4.0, np.inf]]])}}
+    tunes = {"paper": _tunes(), "rigid": _tunes(ranges=[[[0.5, np.inf]], [[4.0, np.inf]]])}
     assert tt.hopf_speeds(tunes) == {"paper": [0.6, 6.0], "rigid": [4.0]}

@@ -46,7 +46,8 @@ from ..models import rigid_wheel as rw
 from ..models.paper import FIG10_K_NL, FIG10_V, V_MAX_STATED
 from ..models.parameters import Params, check_params, check_velocity
 from ..models.wheels import model
-from ..runtime.cache import cached_arrays, cached_result
+from ..engines.continuation import StopReason
+from ..runtime.cache import cached_result
 from . import delay_stability as ds
 from . import hopf, integrity, stability, tuning
 from . import limit_cycles as lc
@@ -56,11 +57,12 @@ from .quasi import quasi_study
 from .verdict import Verdict
 
 __all__ = [
-           "PRESETS", "speed_grid", "tuning_study", "criticality_study", "cycle_study", "lim_study",
+           "PRESETS", "speed_grid", "TuningStudy", "tuning_study", "CriticalityStudy", "criticality_study", "CycleStudy",
+           "cycle_study", "lim_study", "StaticStudy", "ConvergenceStudy",
            "LIMStudy", "CONCLUSIONS", "LIM_HALVES", "CriterionValues", "criterion_values", "conclusions", "conclusions_table", "bistable_length", "static_study",
            "LIM_V", "ZETA_BOX", "V_RANGE", "ModelSetup", "SETUPS", "CONVERGENCE_V",
            "OWN_V", "EXACT_V", "ORDERS", "convergence_study", "convergence_order", "study_error", "orders_hold",
-           "own_ranges", "tuning_studies", "design_tunings", "tuning_distance", "criticality_studies",
+           "own_ranges", "tuning_studies", "design_tunings", "criticality_studies",
            "cycle_studies", "quasi_studies", "nonlinear_tunings", "lim_studies", "static_studies", "chapter_checks"]
 
 
@@ -98,16 +100,62 @@ def speed_grid(n_V: int, V_range: tuple[float, float] = V_RANGE) -> np.ndarray:
     return np.geomspace(*checks.interval("V_range", V_range, True), n_V)
 
 
+@dataclass(frozen=True)
+class TuningStudy:
+    """A model's optimal linear absorbers, one row per tuning: the paper's (row 0, objective
+    ``"given"``), then the optimum of each objective (:func:`tuning_study`).
+
+    Attributes
+    ----------
+    objective : tuple of str (r,)
+        ``"given"``, then the objectives of :func:`~shimmylib.analyses.tuning.optimise_absorber`.
+    kind : tuple of OptimumKind or None (r,)
+        What each optimum is (:class:`~shimmylib.analyses.tuning.OptimumKind`); None for the paper's tuning.
+    k_a, c_a : ndarray (r,)
+        The absorber's linear stiffness and damping, in :class:`~shimmylib.models.parameters.Params`' scaling.
+    gamma, zeta_a : ndarray (r,)
+        Its frequency ratio and damping ratio (-).
+    v_min, v_max, width : ndarray (r,)
+        The objectives at each tuning (non-dimensional speeds).
+    ranges : ndarray (r, 4, 2)
+        The unstable speed intervals at each tuning, at most four kept, padded with NaN.
+    seconds : float
+        Wall time (s) of its computation when it was computed (:func:`tuning_studies`); NaN where not timed.
+    """
+
+    objective: tuple[str, ...]
+    kind: tuple[tuning.OptimumKind | None, ...]
+    k_a: np.ndarray
+    c_a: np.ndarray
+    gamma: np.ndarray
+    zeta_a: np.ndarray
+    v_min: np.ndarray
+    v_max: np.ndarray
+    width: np.ndarray
+    ranges: np.ndarray
+    seconds: float = math.nan
+
+    def row(self, objective: str) -> int:
+        """The row that holds ``objective``'s tuning (``"given"``: the paper's); :class:`ValueError`
+        naming it if there is none."""
+        if objective not in self.objective:
+            raise ValueError(f"objective must be one of {list(self.objective)}, got {objective!r}")
+        return self.objective.index(objective)
+
+    @property
+    def tuning_distance(self) -> float:
+        """``sqrt((gamma_paper / gamma_opt - 1)**2 + ln(zeta_paper / zeta_opt)**2)`` between rows 0 (the
+        paper's tuning) and 1 (the first optimum), dimensionless."""
+        return math.hypot(self.gamma[0] / self.gamma[1] - 1, math.log(self.zeta_a[0] / self.zeta_a[1]))
+
+
 def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str = "book",
-                 gamma: tuple[float, float] = (0.6, 2.0)) -> dict[str, np.ndarray]:
+                 gamma: tuple[float, float] = (0.6, 2.0)) -> TuningStudy:
     """The optimal linear absorbers of model ``name`` for each objective, and the paper's tuning (``p``'s):
     :func:`~shimmylib.analyses.tuning.optimise_absorber` over the box of frequency ratios ``gamma`` and
     damping ratios :data:`ZETA_BOX` (an ``n_grid`` square grid, then its jump-aware refinement).
 
-    Returns arrays over ``["given", *objectives]``: ``k_a, c_a, gamma, zeta_a, v_min, v_max, width``,
-    ``ranges`` (padded with NaN, shape ``(len, 4, 2)``: at most four unstable intervals kept),
-    ``objective`` and ``kind`` (the :class:`~shimmylib.analyses.tuning.OptimumKind` value, ``"given"``
-    for the paper's tuning).
+    Returns the :class:`TuningStudy` of the rows ``["given", *objectives]`` (``seconds`` NaN: not timed here).
     """
     res = _preset(quality)
     check_params(p, absorber=True)
@@ -122,26 +170,108 @@ def tuning_study(name: str, p: Params, objectives: Sequence[str], quality: str =
     out = {k: np.array([getattr(p.absorber if k in ("k_a", "c_a") else p, k)] + [getattr(t, k) for t in optima])
            for k in ("k_a", "c_a", "gamma", "zeta_a")}
     out.update({k: np.array([U.objective(k) for U in sets]) for k in ("v_min", "v_max", "width")})
-    return out | {"ranges": ranges, "objective": np.array(["given", *objectives]),
-                  "kind": np.array(["given"] + [t.kind.value for t in optima])}
+    return TuningStudy(objective=("given", *objectives), kind=(None, *(t.kind for t in optima)), ranges=ranges,
+                       **out)
 
 
-def criticality_study(name: str, p: Params, quality: str = "book") -> dict[str, np.ndarray]:
+@dataclass(frozen=True)
+class CriticalityStudy:
+    """A model's Hopf points and their criticality (:func:`criticality_study`), one entry per point.
+
+    Attributes
+    ----------
+    V, omega : ndarray (h,)
+        Hopf speed (non-dimensional) and frequency (rad/s).
+    l1 : ndarray (h,)
+        First Lyapunov coefficient at ``k_nl = 0``.
+    dl1_dk_nl : ndarray (h,)
+        Its derivative with respect to ``k_nl`` (``l1`` is affine in ``k_nl``).
+    k_nl_critical : ndarray (h,)
+        The softening at which ``l1`` vanishes.
+    residual : ndarray (h,)
+        The normal form's residual.
+    seconds : float
+        Wall time (s) of its computation when it was computed (:func:`criticality_studies`); NaN where not timed.
+    """
+
+    V: np.ndarray
+    omega: np.ndarray
+    l1: np.ndarray
+    dl1_dk_nl: np.ndarray
+    k_nl_critical: np.ndarray
+    residual: np.ndarray
+    seconds: float = math.nan
+
+
+def criticality_study(name: str, p: Params, quality: str = "book") -> CriticalityStudy:
     """Every Hopf point of ``x = 0`` (the ends of :func:`~shimmylib.analyses.stability.unstable_speeds`
-    above the grid's first speed) of model ``name`` for ``p`` (:func:`~shimmylib.analyses.hopf.hopf_point`):
-    arrays ``V, omega, l1`` (at ``k_nl = 0``), ``dl1_dk_nl``, ``k_nl_critical``, ``residual``."""
+    above the grid's first speed) of model ``name`` for ``p`` (:func:`~shimmylib.analyses.hopf.hopf_point`),
+    ``l1`` at ``k_nl = 0``."""
     res = _preset(quality)
     check_params(p, absorber=True)
     m, V = model(name, res["N"]), speed_grid(res["n_V"])
     ends = [v for v in unstable_speeds(m, p, V).intervals.ends if v > V[0]]
     cs = [hopf.hopf_point(m, p.replace(k_nl=0.0), v) for v in ends]
-    return {"V": np.array([c.V for c in cs]), "omega": np.array([c.omega for c in cs]),
-            "l1": np.array([c.l1 for c in cs]), "dl1_dk_nl": np.array([c.dl1_dk_nl for c in cs]),
-            "k_nl_critical": np.array([c.k_nl_critical for c in cs]), "residual": np.array([c.residual for c in cs])}
+    return CriticalityStudy(**{k: np.array([getattr(c, k) for c in cs]) for k in
+                               ("V", "omega", "l1", "dl1_dk_nl", "k_nl_critical", "residual")})
+
+
+@dataclass(frozen=True)
+class CycleStudy:
+    """A model's cycle branches from its Hopf points for each softening, and its bistable ranges
+    (:func:`cycle_study`; speeds non-dimensional, amplitudes max ``|psi|`` in rad).
+
+    Attributes
+    ----------
+    k_nl, hopf_V, V, amplitude : ndarray (q,)
+        The branch points stacked: their softening, the Hopf speed their branch starts from, speed and amplitude.
+    stable, valid : bool ndarray (q,)
+        Whether each point is a stable cycle, and within the model's validity limit
+        (:attr:`~shimmylib.analyses.limit_cycles.CycleBranch.valid`).
+    bistable : ndarray (m, 3)
+        The bistable intervals ``(k_nl, lo, hi)``.
+    stops : ndarray (s, 3)
+        Per branch ``(k_nl, hopf_V, ok)``, ``ok`` 1 for a branch complete within the model's validity
+        (:attr:`~shimmylib.analyses.limit_cycles.CycleStatus.complete`).
+    limit : ndarray (l, 4)
+        The first orbit of each branch beyond the validity limit ``(k_nl, hopf_V, V, amplitude)``.
+    ends : ndarray (e, 5)
+        The last orbit of each branch ``(k_nl, hopf_V, V, amplitude, load)`` (``load`` NaN for a model
+        without a limit).
+    stop_reasons : tuple of StopReason (e,)
+        Why the engine stopped at each of ``ends``
+        (:class:`~shimmylib.engines.continuation.StopReason`).
+    ns : ndarray (n, 2)
+        The Neimark-Sacker points ``(k_nl, V)``.
+    unstable : ndarray (r, 2)
+        The straight run's unstable ranges (``k_nl`` does not change them).
+    seconds : float
+        Wall time (s) of its computation when it was computed (:func:`cycle_studies`); NaN where not timed.
+    """
+
+    k_nl: np.ndarray
+    hopf_V: np.ndarray
+    V: np.ndarray
+    amplitude: np.ndarray
+    stable: np.ndarray
+    valid: np.ndarray
+    bistable: np.ndarray
+    stops: np.ndarray
+    limit: np.ndarray
+    ends: np.ndarray
+    stop_reasons: tuple[StopReason, ...]
+    ns: np.ndarray
+    unstable: np.ndarray
+    seconds: float = math.nan
+
+    def largest_stable_amplitude(self, k_nl: float) -> float:
+        """The largest amplitude (rad) of the stable cycles within the validity limit at the softening
+        ``k_nl`` (0 where there is none)."""
+        return float(np.max(self.amplitude[(self.k_nl == k_nl) & self.stable & self.valid], initial=0.0))
 
 
 def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str = "book",
-                k_nl: Sequence[float] | None = None) -> dict[str, np.ndarray]:
+                k_nl: Sequence[float] | None = None) -> CycleStudy:
     """Cycle branches from the Hopf points for each softening, and the bistable ranges.
 
     For each ``k_nl`` (default ``PRESETS[quality]["k_nl"]``) the branches of
@@ -151,17 +281,7 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
     :func:`~shimmylib.analyses.limit_cycles.unsafe_ranges`: each stretch of stable cycles within the
     model's validity out to its located folds and torus points, less the unstable ranges.
 
-    Returns the branch points stacked (``k_nl, hopf_V, V, amplitude, stable, valid``, one entry per
-    point; ``valid``: within the model's validity limit, :attr:`~shimmylib.analyses.limit_cycles.CycleBranch.valid`),
-    the bistable intervals (``bistable``, shape ``(m, 3)``: ``k_nl, lo, hi``), the stop reasons
-    (``stops``: ``k_nl, hopf_V, ok``, ``ok`` = 1 for a branch complete within the model's validity,
-    :attr:`~shimmylib.analyses.limit_cycles.CycleStatus.complete`), the first orbit of each branch beyond
-    the validity limit (``limit``: ``k_nl, hopf_V, V, amplitude``), the last orbit of each branch
-    (``ends``: ``k_nl, hopf_V, V, amplitude, load``; ``load`` NaN for a model without a limit) and
-    why the engine stopped there (``stop_reasons``, the values of its
-    :class:`~shimmylib.engines.continuation.StopReason`, one per row of ``ends``), the
-    Neimark-Sacker points (``ns``: ``k_nl, V``) and the straight run's unstable ranges
-    (``unstable``, shape ``(r, 2)``; ``k_nl`` does not change them).
+    Returns the :class:`CycleStudy` (``seconds`` NaN: not timed here).
     """
     res = _preset(quality)
     check_params(p, absorber=True)
@@ -182,15 +302,16 @@ def cycle_study(name: str, p: Params, bounds: tuple[float, float], quality: str 
             stops.append((k, b.hopf_V, float(b.outcome.complete)))
             if b.V.size:
                 last.append((k, b.hopf_V, b.V[-1], b.amplitude[-1], math.nan if b.load is None else b.load[-1]))
-                reasons.append(b.status.value)
+                reasons.append(b.status)
             if b.first_invalid is not None:
                 limit.append((k, b.hopf_V, b.V[b.first_invalid], b.amplitude[b.first_invalid]))
             ns += [(k, s.V) for s in b.points("NS")]
         bistable += [(k, lo, hi) for lo, hi in lc.unsafe_ranges(q, branches, unstable)]
     out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in cols.items()}
-    return out | {"bistable": np.array(bistable).reshape(-1, 3), "stops": np.array(stops).reshape(-1, 3),
-                  "limit": np.array(limit).reshape(-1, 4), "ends": np.array(last).reshape(-1, 5),
-                  "stop_reasons": np.array(reasons, dtype=str), "ns": np.array(ns).reshape(-1, 2), "unstable": np.array(unstable, dtype=float).reshape(-1, 2)}
+    return CycleStudy(**out, bistable=np.array(bistable).reshape(-1, 3), stops=np.array(stops).reshape(-1, 3),
+                      limit=np.array(limit).reshape(-1, 4), ends=np.array(last).reshape(-1, 5),
+                      stop_reasons=tuple(reasons), ns=np.array(ns).reshape(-1, 2),
+                      unstable=np.array(unstable, dtype=float).reshape(-1, 2))
 
 
 #: Speed ranges of the LIM maps of the other models: above the string tyre's v_max (Fig. 10's right
@@ -255,15 +376,35 @@ def lim_study(name: str, p: Params, quality: str = "book", workers: int = 2) -> 
     return LIMStudy(**vars(g.columns(shown)))
 
 
-def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality: str = "book") -> dict[str, np.ndarray]:
-    """The static equilibria of model ``name`` at speed ``V`` against the softening.
+@dataclass(frozen=True)
+class StaticStudy:
+    """A model's static equilibria against the softening (:func:`static_study`).
 
-    Returns ``k_nl``; ``distance``, the distance of the nearest equilibrium other than ``x = 0``
-    (:func:`shimmylib.analyses.integrity.static_equilibria`) for each ``k_nl`` (inf where there is none);
-    ``box``, the model's :func:`~shimmylib.analyses.integrity.box_radius`; and ``k_box``, the softening
-    within the range of ``k_nl`` at which that distance reaches the box radius (Brent's method; NaN
-    if it does not within the range): for softer ``k_nl`` a non-trivial equilibrium, which is not in
-    the basin of ``x = 0``, lies inside the ball the LIM can measure.
+    For ``k_nl`` softer than ``k_box`` a non-trivial equilibrium, which is not in the basin of ``x = 0``,
+    lies inside the ball the LIM can measure.
+
+    Attributes
+    ----------
+    k_nl : ndarray (n,)
+        The softenings, in :class:`~shimmylib.models.parameters.Params`' scaling.
+    distance : ndarray (n,)
+        Distance of the nearest equilibrium other than ``x = 0``
+        (:func:`shimmylib.analyses.integrity.static_equilibria`, weighted norm; inf where there is none).
+    box : float
+        The model's :func:`~shimmylib.analyses.integrity.box_radius`.
+    k_box : float
+        The softening within the range of ``k_nl`` at which that distance reaches the box radius
+        (Brent's method; NaN if it does not within the range).
+    """
+
+    k_nl: np.ndarray
+    distance: np.ndarray
+    box: float
+    k_box: float
+
+
+def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality: str = "book") -> StaticStudy:
+    """The static equilibria of model ``name`` at speed ``V`` against the softening (a :class:`StaticStudy`).
 
     Parameters
     ----------
@@ -277,12 +418,6 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
         The speed, non-dimensional (the wheel is at rest at these equilibria: they do not depend on it).
     quality : str
         Key of :data:`PRESETS` (its ``N``).
-
-    Returns
-    -------
-    dict
-        ``k_nl`` and ``distance`` (shape ``(len(k_nl),)``, weighted norm), ``box`` and ``k_box``
-        (0-d arrays).
     """
     check_params(p, absorber=True)
     m = model(name, _preset(quality)["N"])
@@ -296,7 +431,7 @@ def static_study(name: str, p: Params, k_nl: Sequence[float], V: float, quality:
     d = np.array([dist(k) for k in k_nl])
     if soft and d[k_nl == soft[0]][0] < box < d[k_nl == soft[1]][0]:
         k_box = brentq(lambda k: dist(k) - box, *soft, xtol=1e-10)
-    return {"k_nl": k_nl, "distance": d, "box": np.array(box), "k_box": np.array(k_box)}
+    return StaticStudy(k_nl=k_nl, distance=d, box=float(box), k_box=float(k_box))
 
 
 #: The paper's conclusions, in the order of the chapter's table.
@@ -333,7 +468,7 @@ LIM_HALVES = ("softening raises the LIM",
 LIM_MARGIN, LIM_CAPPED, LIM_ABOVE, UNDECIDED_MAX = 0.05, 0.8, 1.05, 0.10
 
 
-def lim_rows(L: integrity.LIMGrid, static: dict | None = None) -> dict[str, np.ndarray]:
+def lim_rows(L: integrity.LIMGrid, static: StaticStudy | None = None) -> dict[str, np.ndarray]:
     """Per softening (row) of a LIM map, the LIM over the speeds stable at every ``k_nl`` against the
     distance of the nearest static equilibrium.
 
@@ -341,8 +476,8 @@ def lim_rows(L: integrity.LIMGrid, static: dict | None = None) -> dict[str, np.n
     ----------
     L : LIMGrid
         A :func:`lim_study` result.
-    static : dict or None
-        The :func:`static_study` result on ``L["k_nl"]`` (None: distances inf, none inside the box).
+    static : StaticStudy or None
+        The :func:`static_study` result on ``L.k_nl`` (None: distances inf, none inside the box).
 
     Returns
     -------
@@ -355,8 +490,8 @@ def lim_rows(L: integrity.LIMGrid, static: dict | None = None) -> dict[str, np.n
     """
     ks, R = np.asarray(L.k_nl, dtype=float), L.radius
     cols = L.stable.all(axis=0)
-    d = np.full(ks.size, np.inf) if static is None else np.asarray(static["distance"], dtype=float)
-    inside = d < (np.inf if static is None else float(static["box"]))
+    d = np.full(ks.size, np.inf) if static is None else np.asarray(static.distance, dtype=float)
+    inside = d < (np.inf if static is None else static.box)
     Rc = R[:, cols]
     med = np.median(Rc, axis=1) if cols.any() else np.full(ks.size, np.nan)
     top = Rc.max(axis=1) if cols.any() else np.full(ks.size, np.nan)
@@ -374,7 +509,7 @@ def _yes(flag: bool) -> str:
 _Half = tuple[Verdict, str]  # (verdict, the deciding number in words)
 
 
-def _lim_verdict(L: integrity.LIMGrid, static: dict | None) -> tuple[Verdict, str, tuple[_Half, _Half]]:
+def _lim_verdict(L: integrity.LIMGrid, static: StaticStudy | None) -> tuple[Verdict, str, tuple[_Half, _Half]]:
     """Rule (5) of :func:`conclusions` on one model's LIM map ``L`` and static equilibria ``static``:
     ``(verdict, numbers, (raises, capped))``, the last the verdicts of the two halves of
     :data:`LIM_HALVES` with their deciding numbers."""
@@ -415,7 +550,7 @@ def _lim_verdict(L: integrity.LIMGrid, static: dict | None) -> tuple[Verdict, st
     if static is None:
         return verdict, text + "; static equilibria not computed", \
             (raised, (Verdict.UNDECIDED, "static equilibria not computed"))
-    d, box = rows["distance"], float(static["box"])
+    d, box = rows["distance"], static.box
     if not inside.any():  # nothing to cap: vacuous, so not applicable
         return verdict, text + (f"; capped by static equilibria: n/a, they stay outside the box (distance"
                               f" >= {d[soft].min():.3g} > {box:.3g}): no static loss of stability within the grid"), \
@@ -433,8 +568,9 @@ def _lim_verdict(L: integrity.LIMGrid, static: dict | None) -> tuple[Verdict, st
     return (verdict if verdict is not Verdict.HOLDS else Verdict.of(capped)), text, halves
 
 
-def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence[float], statics: dict | None = None,
-                quasi: dict | None = None) -> list[dict]:
+def conclusions(own: dict, tunes: dict[str, TuningStudy], cycles: dict[str, CycleStudy],
+                lims: dict[str, integrity.LIMGrid], k_nl: Sequence[float],
+                statics: dict[str, StaticStudy] | None = None, quasi: dict | None = None) -> list[dict]:
     """Verdict and numbers of each of :data:`CONCLUSIONS` for each model, from the study's results.
 
     Parameters
@@ -470,7 +606,7 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     least doubles the onset (the stable speeds are those below it; the high-speed instability
     remains, as the numbers say); (2) the
     bistable length at ``k_nl = 0`` is at least a quarter of the measure of the unstable speeds (the
-    total length of ``cycles[m]["unstable"]``, at the tuning of the cycle branches; not the span from
+    total length of ``cycles[m].unstable``, at the tuning of the cycle branches; not the span from
     the lowest to the highest unstable speed, which would count the stable gaps between unstable
     intervals, where the bistable ranges lie, as unstable: the paper's comparison is of the unsafe
     region with the unstable region itself; undecided when it is not and a branch at ``k_nl = 0``
@@ -498,10 +634,10 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
     out = []
     for m in tunes:
         t, c, L = tunes[m], cycles[m], lims[m]
-        v_own, v_opt = own[m][-1][1], float(t["v_max"][1])
-        unstable_measure = IntervalSet(c["unstable"]).measure
+        v_own, v_opt = own[m][-1][1], float(t.v_max[1])
+        unstable_measure = IntervalSet(c.unstable).measure
         rows = []
-        on_own, on_opt = own[m][0][0], float(t["v_min"][1])
+        on_own, on_opt = own[m][0][0], float(t.v_min[1])
         if math.isfinite(v_opt):  # stable for good above v_max: the unstable range shrinks to at most half
             enlarged = v_opt <= 0.5 * v_own
         else:  # unstable for good above the onset with and without: the stable speeds are those below it
@@ -511,11 +647,10 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
                         if not math.isfinite(v_opt) else ""),
                      f"$v_\\max$ {v_own:.4g} → {v_opt:.4g}" if math.isfinite(v_opt)
                      else f"onset {on_own:.3g} → {on_opt:.3g}"))
-        L0 = bistable_length(c["bistable"], 0.0)
-        done = c["stops"][c["stops"][:, 0] == 0.0]
+        L0 = bistable_length(c.bistable, 0.0)
+        done = c.stops[c.stops[:, 0] == 0.0]
         note = f"; {int(done[:, 2].sum())}/{len(done)} branches complete" if len(done) else ""
-        cut = c.get("limit", np.zeros((0, 4)))
-        cut = cut[cut[:, 0] == 0.0]
+        cut = c.limit[c.limit[:, 0] == 0.0]
         if len(cut):
             note += "; friction limit exceeded from V = " + ", ".join(
                 f"{v:.3g} (yaw {a:.2g} rad)" for v, a in cut[:, 2:])
@@ -524,15 +659,14 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
         rows.append((Verdict.of(large if large or complete else None),
                      f"bistable length {L0:.3g} at k_nl = 0 (measure of the unstable speeds {unstable_measure:.3g}){note}",
                      f"bistable length {L0:.3g}"))
-        removed = next((k for k in soft if bistable_length(c["bistable"], k) == 0.0), None)
-        valid = c.get("valid", np.ones(c["stable"].shape, dtype=bool))
-        amp = lambda k: float(np.max(c["amplitude"][(c["k_nl"] == k) & c["stable"] & valid], initial=0.0))
+        removed = next((k for k in soft if bistable_length(c.bistable, k) == 0.0), None)
+        amp = c.largest_stable_amplitude
         if L0 == 0.0:
-            none_anywhere = all(bistable_length(c["bistable"], k) == 0.0 for k in [0.0, *soft])
-            every = bool(c["stops"].size) and bool(c["stops"][:, 2].all())
+            none_anywhere = all(bistable_length(c.bistable, k) == 0.0 for k in [0.0, *soft])
+            every = bool(c.stops.size) and bool(c.stops[:, 2].all())
             rows.append((Verdict.NOT_APPLICABLE if none_anywhere and every else Verdict.UNDECIDED,
                          "no bistable range at k_nl = " + ", ".join(f"{k:g}" for k in [0.0, *soft])
-                         + (f" (all {len(c['stops'])} branches complete)" if every else " (branches ended early)")
+                         + (f" (all {len(c.stops)} branches complete)" if every else " (branches ended early)")
                          + "; largest stable amplitude " + ", ".join(f"{amp(k):.3g}" for k in [0.0, *soft]) + " rad",
                          "no bistable range"))
         elif not soft:
@@ -544,7 +678,7 @@ def conclusions(own: dict, tunes: dict, cycles: dict, lims: dict, k_nl: Sequence
                          + f"; largest amplitude {amp(0.0):.3g} -> {amp(soft[-1]):.3g} rad",
                          f"removed at $k_\\mathrm{{nl}}$ = {removed:g}" if removed is not None
                          else f"not removed down to $k_\\mathrm{{nl}}$ = {soft[-1]:g}"))
-        ns = c["ns"]
+        ns = c.ns
         if quasi is not None and m in quasi:
             rows.append((*quasi[m], ""))
         else:
@@ -648,18 +782,7 @@ ORDERS = {"upwind1": (0.8, 1.3), "upwind2": (1.7, 2.3)}
 EXACT_REL, PAPER_REL, RESIDUAL_MAX, K_STAR_REL, TUNING_REL = 0.01, 0.02, 1e-7, 1e-6, (1e-3, 0.02)
 
 
-def _cached(name: str, description: dict, compute: Callable[[], dict]) -> dict[str, np.ndarray]:
-    """``compute()`` from the cache (keyed by ``description`` and this module's code), with
-    ``seconds``, the wall time it took when it was computed."""
-    def timed() -> dict:
-        start = time.perf_counter()
-        out = dict(compute())
-        return out | {"seconds": np.array(time.perf_counter() - start)}
-
-    return cached_arrays(f"tyre_study_{name}", description, timed)
-
-
-def _cached_typed(name: str, description: dict, compute: Callable[[], Any]) -> Any:
+def _cached(name: str, description: dict, compute: Callable[[], Any]) -> Any:
     """``compute()``'s result (a frozen dataclass with a ``seconds`` field) from the cache (keyed by
     ``description`` and this module's code), ``seconds`` the wall time it took when it was computed."""
     def timed() -> Any:
@@ -670,37 +793,66 @@ def _cached_typed(name: str, description: dict, compute: Callable[[], Any]) -> A
     return cached_result(f"tyre_study_{name}", description, timed)
 
 
-def convergence_study(p: Params, quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+@dataclass(frozen=True)
+class ConvergenceStudy:
+    """The string tyre's Hopf speeds for one scheme at several cell counts against the exact delay
+    equation (:func:`convergence_study`).
+
+    Attributes
+    ----------
+    N : ndarray (k,)
+        The cell counts.
+    exact : ndarray (h,)
+        The exact Hopf speeds (non-dimensional).
+    error : ndarray (k, h)
+        The semi-discrete Hopf speeds' absolute errors.
+    order : ndarray (h,)
+        The observed order of each.
+    seconds : float
+        Wall time (s) of its computation when it was computed; NaN where not timed.
+    """
+
+    N: np.ndarray
+    exact: np.ndarray
+    error: np.ndarray
+    order: np.ndarray
+    seconds: float = math.nan
+
+    def relative_error(self, N: int) -> np.ndarray:
+        """The relative errors of the Hopf speeds at ``N`` cells (one of :attr:`N`), shape ``(h,)``."""
+        return self.error[list(self.N).index(N)] / self.exact
+
+
+def convergence_study(p: Params, quality: str = "book") -> dict[str, ConvergenceStudy]:
     """The string tyre's Hopf speeds at the cell counts ``PRESETS[quality]["convergence_N"]`` against
-    the exact delay equation, per scheme of :data:`shimmylib.models.brush_tyre.SCHEMES`: ``exact``
-    (shape ``(h,)``), ``error`` (shape ``(len(N), h)``), ``order`` (shape ``(h,)``), ``N``, ``seconds``."""
+    the exact delay equation, per scheme of :data:`shimmylib.models.brush_tyre.SCHEMES` (cached, with
+    ``seconds``)."""
     N = list(_preset(quality)["convergence_N"])
     string = bt.BrushTyre.from_magic_formula(p)
     V = np.geomspace(*CONVERGENCE_V)
 
-    def run(scheme: str) -> dict:
+    def run(scheme: str) -> ConvergenceStudy:
         c = ds.convergence(p, string, N, V, scheme=scheme)
-        return {"exact": c.exact, "error": c.error, "order": c.order, "N": np.array(N)}
+        return ConvergenceStudy(N=np.array(N), exact=c.exact, error=c.error, order=c.order)
 
     return {s: _cached(f"convergence_{s}", {"p": p, "N": N, "quality": quality}, functools.partial(run, s))
             for s in bt.SCHEMES}
 
 
-def convergence_order(conv: dict[str, dict[str, np.ndarray]]) -> float:
+def convergence_order(conv: dict[str, ConvergenceStudy]) -> float:
     """The observed order of the second-order upwind scheme: the mean over the Hopf speeds of
     :func:`convergence_study`, to three decimals (as the chapter records it)."""
-    return round(float(np.mean(conv["upwind2"]["order"])), 3)
+    return round(float(np.mean(conv["upwind2"].order)), 3)
 
 
-def study_error(conv: dict[str, dict[str, np.ndarray]], N: int) -> float:
+def study_error(conv: dict[str, ConvergenceStudy], N: int) -> float:
     """The largest relative error of the Hopf speeds of the second-order scheme at ``N`` cells."""
-    c = conv["upwind2"]
-    return float((c["error"][list(c["N"]).index(N)] / c["exact"]).max())
+    return float(conv["upwind2"].relative_error(N).max())
 
 
-def orders_hold(conv: dict[str, dict[str, np.ndarray]]) -> bool:
+def orders_hold(conv: dict[str, ConvergenceStudy]) -> bool:
     """Whether every observed order of :func:`convergence_study` lies within its scheme's :data:`ORDERS`."""
-    return all(lo < o < hi for s, (lo, hi) in ORDERS.items() for o in conv[s]["order"])
+    return all(lo < o < hi for s, (lo, hi) in ORDERS.items() for o in conv[s].order)
 
 
 def own_ranges(p: Params) -> dict[str, IntervalSet]:
@@ -713,26 +865,21 @@ def own_ranges(p: Params) -> dict[str, IntervalSet]:
             "rigid": IntervalSet([(float(rw.critical_speeds(bare, rw.RigidStrut.from_magic_formula(p))[0]), math.inf)])}
 
 
-def tuning_studies(p: Params, quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+def tuning_studies(p: Params, quality: str = "book") -> dict[str, TuningStudy]:
     """:func:`tuning_study` of each model of :data:`SETUPS` (cached, with ``seconds``)."""
     return {m: _cached(f"tuning_{m}", {"p": p, "objectives": s.objectives, "gamma": s.gamma, "quality": quality},
                        functools.partial(tuning_study, m, p, s.objectives, quality, s.gamma))
             for m, s in SETUPS.items()}
 
 
-def design_tunings(p: Params, tunes: dict[str, dict[str, np.ndarray]]) -> dict[str, Params]:
+def design_tunings(p: Params, tunes: dict[str, TuningStudy]) -> dict[str, Params]:
     """Each model's optimum for its :attr:`ModelSetup.criterion` as the wheel ``p`` with that linear absorber."""
     check_params(p)
     out = {}
     for m, s in SETUPS.items():
-        i = _row(tunes[m], s.criterion)
-        out[m] = p.replace(k_a=float(tunes[m]["k_a"][i]), c_a=float(tunes[m]["c_a"][i]))
+        i = tunes[m].row(s.criterion)
+        out[m] = p.replace(k_a=float(tunes[m].k_a[i]), c_a=float(tunes[m].c_a[i]))
     return out
-
-
-def _row(t: dict[str, np.ndarray], objective: str) -> int:
-    """The row of a :func:`tuning_study` result that holds ``objective``'s tuning (``"given"``: the paper's)."""
-    return list(t["objective"]).index(objective)
 
 
 @dataclass(frozen=True)
@@ -745,23 +892,17 @@ class CriterionValues:
     optimum: float
 
 
-def criterion_values(tunes: dict[str, dict[str, np.ndarray]]) -> dict[str, CriterionValues]:
+def criterion_values(tunes: dict[str, TuningStudy]) -> dict[str, CriterionValues]:
     """By model of :data:`SETUPS`: its criterion in :func:`tuning_studies`' results ``tunes``."""
     out = {}
     for m, s in SETUPS.items():
-        values = tunes[m][s.criterion]
-        out[m] = CriterionValues(s.criterion, float(values[_row(tunes[m], "given")]),
-                                 float(values[_row(tunes[m], s.criterion)]))
+        t = tunes[m]
+        values = getattr(t, s.criterion)
+        out[m] = CriterionValues(s.criterion, float(values[t.row("given")]), float(values[t.row(s.criterion)]))
     return out
 
 
-def tuning_distance(t: dict[str, np.ndarray]) -> float:
-    """``sqrt((gamma_paper / gamma_opt - 1)**2 + ln(zeta_paper / zeta_opt)**2)`` between rows 0 (the
-    paper's tuning) and 1 (the first optimum) of a :func:`tuning_study` result (dimensionless)."""
-    return math.hypot(t["gamma"][0] / t["gamma"][1] - 1, math.log(t["zeta_a"][0] / t["zeta_a"][1]))
-
-
-def criticality_studies(design: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+def criticality_studies(design: dict[str, Params], quality: str = "book") -> dict[str, CriticalityStudy]:
     """:func:`criticality_study` of each model at its design tuning (cached, with ``seconds``).
 
     Each model's normal-form code (Hessian, and third derivatives where exact) is generated or read
@@ -788,7 +929,7 @@ def nonlinear_tunings(p: Params, design: dict[str, Params]) -> dict[str, Params]
     return design | {"paper": p}
 
 
-def cycle_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+def cycle_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, CycleStudy]:
     """:func:`cycle_study` of each model at its tuning (:func:`nonlinear_tunings`) in its window
     (cached, with ``seconds``)."""
     res = _preset(quality)
@@ -797,15 +938,15 @@ def cycle_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str
                        functools.partial(cycle_study, m, q, SETUPS[m].bounds, quality)) for m, q in tunings.items()}
 
 
-def quasi_studies(tunings: dict[str, Params], cycles: dict, quality: str = "book") -> dict[str, dict]:
+def quasi_studies(tunings: dict[str, Params], cycles: dict[str, CycleStudy], quality: str = "book") -> dict[str, dict]:
     """:func:`shimmylib.analyses.quasi.quasi_study` near each model's Neimark-Sacker points at the tuning
     of its cycle branches (``cycles``, :func:`cycle_studies` of the same ``tunings``), with ``seconds``
     (its wall time here)."""
     out = {}
     for m, q in tunings.items():
         start = time.perf_counter()
-        r = quasi_study(functools.partial(model, m, _preset(quality)["N"]), q, cycles[m]["ns"],
-                        IntervalSet(cycles[m]["unstable"]), SETUPS[m].bounds, quality,
+        r = quasi_study(functools.partial(model, m, _preset(quality)["N"]), q, cycles[m].ns,
+                        IntervalSet(cycles[m].unstable), SETUPS[m].bounds, quality,
                         k_nl=_preset(quality)["k_nl"])
         out[m] = dict(r) | {"seconds": np.array(time.perf_counter() - start)}
     return out
@@ -813,18 +954,19 @@ def quasi_studies(tunings: dict[str, Params], cycles: dict, quality: str = "book
 
 def lim_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str, LIMStudy]:
     """:func:`lim_study` of each model at its tuning (cached, with ``seconds``)."""
-    return {m: _cached_typed(f"lim_{m}", {"p": q, "quality": quality}, functools.partial(lim_study, m, q, quality))
+    return {m: _cached(f"lim_{m}", {"p": q, "quality": quality}, functools.partial(lim_study, m, q, quality))
             for m, q in tunings.items()}
 
 
-def static_studies(tunings: dict[str, Params], lims: dict[str, LIMStudy], quality: str = "book") -> dict[str, dict[str, np.ndarray]]:
+def static_studies(tunings: dict[str, Params], lims: dict[str, LIMStudy], quality: str = "book") -> dict[str, StaticStudy]:
     """:func:`static_study` of each model on its LIM map's softenings (at the map's last speed: the
     wheel is at rest there, so they do not depend on it)."""
     return {m: static_study(m, q, lims[m].k_nl, float(lims[m].V[-1]), quality) for m, q in tunings.items()}
 
 
-def chapter_checks(p: Params, conv: dict, tunes: dict, design: dict[str, Params], crit: dict,
-                   lims: dict) -> dict[str, bool]:
+def chapter_checks(p: Params, conv: dict[str, ConvergenceStudy], tunes: dict[str, TuningStudy],
+                   design: dict[str, Params], crit: dict[str, CriticalityStudy], lims: dict[str, LIMStudy]
+                   ) -> dict[str, bool]:
     """The chapter's checks of its numbers against independent ones (bounds in :data:`ORDERS` and
     :data:`EXACT_REL` ...), by name: each True where it passes.
 
@@ -838,17 +980,17 @@ def chapter_checks(p: Params, conv: dict, tunes: dict, design: dict[str, Params]
     """
     string = bt.BrushTyre.from_magic_formula(p)
     exact = ds.unstable_ranges(design["string"], string, np.geomspace(*EXACT_V))
-    semi = float(tunes["string"]["v_max"][1])
+    semi = float(tunes["string"].v_max[1])
     ref = np.array([c.k_nl for c in hopf.critical_k_nl(design["paper"])])
     box = integrity.box_radius(model("paper"))
     lim_ok = all(np.all((L.radius[L.stable] > 0) & (L.radius[L.stable] <= box * (1 + 1e-12)))
                  and np.isnan(L.radius[~L.stable]).all() for L in lims.values())
     return {"orders": orders_hold(conv),
             "string optimum exact": abs(exact[-1][1] - semi) < EXACT_REL * semi,
-            "paper optimum": abs(tunes["paper"]["v_max"][1] - V_MAX_STATED) < PAPER_REL * V_MAX_STATED,
-            "residuals": all(bool(np.all(c["residual"] < RESIDUAL_MAX)) for c in crit.values()),
+            "paper optimum": abs(tunes["paper"].v_max[1] - V_MAX_STATED) < PAPER_REL * V_MAX_STATED,
+            "residuals": all(bool(np.all(c.residual < RESIDUAL_MAX)) for c in crit.values()),
             "k_nl* of the Hopf chapter": all(np.nanmin(np.abs(ref - k)) < K_STAR_REL * abs(k)
-                                             for k in crit["paper"]["k_nl_critical"]),
-            "paper tuning is the optimum": abs(tunes["paper"]["k_a"][1] / p.absorber.k_a - 1) < TUNING_REL[0]
-            and abs(tunes["paper"]["c_a"][1] / p.absorber.c_a - 1) < TUNING_REL[1],
+                                             for k in crit["paper"].k_nl_critical),
+            "paper tuning is the optimum": abs(tunes["paper"].k_a[1] / p.absorber.k_a - 1) < TUNING_REL[0]
+            and abs(tunes["paper"].c_a[1] / p.absorber.c_a - 1) < TUNING_REL[1],
             "LIM within the box": lim_ok}

@@ -44,12 +44,11 @@ def ranges_text(ranges: Sequence[tuple[float, float]]) -> str:
     return ", ".join(f"{lo:.4g} < V < {hi:.4g}" for lo, hi in ranges)
 
 
-def convergence_table(conv: Mapping[str, Mapping[str, np.ndarray]], N: int) -> pd.DataFrame:
+def convergence_table(conv: Mapping[str, ts.ConvergenceStudy], N: int) -> pd.DataFrame:
     """Per exact Hopf speed: the observed order of each scheme and its relative error at ``N`` cells."""
-    i = list(conv["upwind2"]["N"]).index(N)
-    rel = {s: c["error"][i] / c["exact"] for s, c in conv.items()}
-    return pd.DataFrame({"exact Hopf speed": conv["upwind2"]["exact"]}
-                        | {f"order, {s}": c["order"] for s, c in conv.items()}
+    rel = {s: c.relative_error(N) for s, c in conv.items()}
+    return pd.DataFrame({"exact Hopf speed": conv["upwind2"].exact}
+                        | {f"order, {s}": c.order for s, c in conv.items()}
                         | {f"rel. error N={N}, {s}": rel[s] for s in conv})
 
 
@@ -59,63 +58,62 @@ def own_table(own: Mapping[str, Sequence[tuple[float, float]]], model_names: Map
                         index=pd.Index([model_names[m] for m in own], name="model"))
 
 
-def tuning_table(tunes: Mapping[str, Mapping[str, np.ndarray]]) -> pd.DataFrame:
+def tuning_table(tunes: Mapping[str, ts.TuningStudy]) -> pd.DataFrame:
     """Per model: the paper's tuning and each re-optimised one, with ratios and objectives."""
     rows = [{"model": m, "tuning": "paper's" if o == "given" else f"best {o}"}
-            | {c: t[c][i] for c in TUNING_COLUMNS}
-            for m, t in tunes.items() for i, o in enumerate(t["objective"])]
+            | {c: getattr(t, c)[i] for c in TUNING_COLUMNS}
+            for m, t in tunes.items() for i, o in enumerate(t.objective)]
     return pd.DataFrame(rows).set_index(["model", "tuning"])
 
 
-def loss_table(tunes: Mapping[str, Mapping[str, np.ndarray]]) -> pd.DataFrame:
+def loss_table(tunes: Mapping[str, ts.TuningStudy]) -> pd.DataFrame:
     """Per model: its design criterion with the paper's tuning and at its optimum, and the tuning distance."""
     crit = {m: ts.SETUPS[m].criterion for m in tunes}
     return pd.DataFrame({"criterion": list(crit.values()),
-                         "paper's tuning": [tunes[m][c][0] for m, c in crit.items()],
-                         "model's optimum": [tunes[m][c][1] for m, c in crit.items()],
-                         "tuning distance": [ts.tuning_distance(tunes[m]) for m in crit]},
+                         "paper's tuning": [getattr(tunes[m], c)[0] for m, c in crit.items()],
+                         "model's optimum": [getattr(tunes[m], c)[1] for m, c in crit.items()],
+                         "tuning distance": [tunes[m].tuning_distance for m in crit]},
                         index=pd.Index(list(crit), name="model"))
 
 
-def criticality_table(crit: Mapping[str, Mapping[str, np.ndarray]]) -> pd.DataFrame:
+def criticality_table(crit: Mapping[str, ts.CriticalityStudy]) -> pd.DataFrame:
     """Per Hopf point: speed, frequency, ``l1`` at ``k_nl = 0``, the critical softening and its side."""
-    rows = [{"model": m, "V_H": c["V"][j], "omega": c["omega"][j], "l1 (k_nl = 0)": c["l1"][j],
-             "k_nl*": c["k_nl_critical"][j],
-             "supercritical where": f"k_nl {'<' if c['dl1_dk_nl'][j] > 0 else '>'} {c['k_nl_critical'][j]:.4g}"}
-            for m, c in crit.items() for j in range(c["V"].size)]
+    rows = [{"model": m, "V_H": c.V[j], "omega": c.omega[j], "l1 (k_nl = 0)": c.l1[j],
+             "k_nl*": c.k_nl_critical[j],
+             "supercritical where": f"k_nl {'<' if c.dl1_dk_nl[j] > 0 else '>'} {c.k_nl_critical[j]:.4g}"}
+            for m, c in crit.items() for j in range(c.V.size)]
     return pd.DataFrame(rows).set_index(["model", "V_H"])
 
 
-def bistable_table(cycles: Mapping[str, Mapping[str, np.ndarray]], k_nl: Sequence[float]) -> pd.DataFrame:
+def bistable_table(cycles: Mapping[str, ts.CycleStudy], k_nl: Sequence[float]) -> pd.DataFrame:
     """Per model and softening: bistable ranges, their length, the largest stable amplitude within the
     model's validity, where the friction limit is first exceeded, and the complete branches."""
     rows = []
     for m, c in cycles.items():
         for k in k_nl:
-            b, st = c["bistable"][c["bistable"][:, 0] == k], c["stops"][c["stops"][:, 0] == k]
-            ok = (c["k_nl"] == k) & c["stable"] & c["valid"]
-            cut = c["limit"][c["limit"][:, 0] == k]
+            b, st = c.bistable[c.bistable[:, 0] == k], c.stops[c.stops[:, 0] == k]
+            cut = c.limit[c.limit[:, 0] == k]
             rows.append({"model": m, "k_nl": k,
                          "bistable ranges": ", ".join(f"{lo:.3g}-{hi:.3g}" for _, lo, hi in b) or "none",
-                         "length": ts.bistable_length(c["bistable"], k),
-                         "largest stable amplitude": c["amplitude"][ok].max(initial=0.0),
+                         "length": ts.bistable_length(c.bistable, k),
+                         "largest stable amplitude": c.largest_stable_amplitude(k),
                          "friction limit": ", ".join(f"{v:.3g}" for v in cut[:, 2]) or "-",
                          "branches complete": f"{int(st[:, 2].sum())}/{len(st)}"})
     return pd.DataFrame(rows).set_index(["model", "k_nl"])
 
 
-def stop_words(reason: str) -> str:
-    """A :class:`~shimmylib.engines.continuation.StopReason` value in words (``"max_steps"`` -> ``"max steps"``)."""
+def stop_words(reason: StopReason) -> str:
+    """A :class:`~shimmylib.engines.continuation.StopReason` in words (``MAX_STEPS`` -> ``"max steps"``)."""
     return StopReason(reason).value.replace("_", " ")
 
 
-def rigid_ends_table(c: Mapping[str, np.ndarray]) -> pd.DataFrame:
+def rigid_ends_table(c: ts.CycleStudy) -> pd.DataFrame:
     """Per branch of the rigid wheel: where its contact force first exceeds the friction limit and
     where the branch ends, with the amplitudes there (rad), the force over the limit at the end and
     why the continuation stopped there."""
     rows = []
-    for (k, h, v, a, load), reason in zip(c["ends"], c["stop_reasons"]):
-        cut = c["limit"][(c["limit"][:, 0] == k) & (c["limit"][:, 1] == h)]
+    for (k, h, v, a, load), reason in zip(c.ends, c.stop_reasons):
+        cut = c.limit[(c.limit[:, 0] == k) & (c.limit[:, 1] == h)]
         rows.append({"k_nl": k, "friction limit at V": cut[0, 2] if len(cut) else np.nan,
                      "max |psi| there": cut[0, 3] if len(cut) else np.nan,
                      "branch ends at V": v, "max |psi| at end": a, "force / limit at end": load,
@@ -138,7 +136,7 @@ def quasi_table(runs: Mapping[str, Mapping[str, np.ndarray]]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns).set_index(["model", "k_nl"])
 
 
-def lim_table(lims: Mapping[str, ts.LIMStudy], statics: Mapping[str, Mapping]) -> pd.DataFrame:
+def lim_table(lims: Mapping[str, ts.LIMStudy], statics: Mapping[str, ts.StaticStudy]) -> pd.DataFrame:
     """:func:`~shimmylib.analyses.tyre_study.lim_rows` of every model's map against its static equilibria."""
     frame = pd.concat([pd.DataFrame(ts.lim_rows(L, statics[m])).assign(model=m) for m, L in lims.items()])
     return frame.rename(columns=LIM_COLUMNS).replace(np.inf, np.nan).set_index(["model", "k_nl"])
@@ -153,7 +151,7 @@ def cost_table(parts: Mapping[str, Mapping], lims: Mapping[str, ts.LIMStudy], N:
     rows = []
     for part, results in parts.items():
         five = "rigid" if part == "lim" else "paper"
-        sec = {m: float(r["seconds"] if isinstance(r, Mapping) else r.seconds) for m, r in results.items()}
+        sec = {m: r.seconds for m, r in results.items()}
         per = {m: s / (cells[m] if part == "lim" else 1) for m, s in sec.items()}
         rows.append({"part": part} | {f"{m} (s)": s for m, s in sec.items()}
                     | {"string / 5-state per state": per["string"] / per[five] * 5 / n_string})
@@ -171,21 +169,22 @@ def answer_markdown(verdicts: list[dict], model_names: Mapping[str, str]) -> str
     return "\n".join(f"- {line}" for line in ts.answer_lines(verdicts, dict(model_names)))
 
 
-def hopf_speeds(tunes: Mapping[str, Mapping[str, np.ndarray]]) -> dict[str, list[float]]:
+def hopf_speeds(tunes: Mapping[str, ts.TuningStudy]) -> dict[str, list[float]]:
     """The finite ends of each model's unstable ranges at its LIM map's tuning (the paper's for the
     paper model, row 0; the design tuning otherwise, row 1)."""
-    return {m: [v for lo, hi in t["ranges"][0 if m == "paper" else 1] for v in (lo, hi) if np.isfinite(v)]
+    return {m: [v for lo, hi in t.ranges[0 if m == "paper" else 1] for v in (lo, hi) if np.isfinite(v)]
             for m, t in tunes.items()}
 
 
 def numbers(p, conv, own, tunes, crit, cycles, statics, verdicts, N: int, box: float) -> dict[str, str]:
     """Every number of chapter 8's prose, by glue name, as text."""
-    o1, o2 = conv["upwind1"]["order"], conv["upwind2"]["order"]
-    N_conv = list(conv["upwind2"]["N"])
+    o1, o2 = conv["upwind1"].order, conv["upwind2"].order
+    N_conv = list(conv["upwind2"].N)
     worst = ts.study_error(conv, N)
-    first = float((conv["upwind1"]["error"][-1] / conv["upwind1"]["exact"]).max())
-    rigid_cut, rigid_end = cycles["rigid"]["limit"], cycles["rigid"]["ends"]
-    thin = [iv for iv in tunes["paper"]["ranges"][0] if np.isfinite(iv[0]) and iv[0] > tunes["paper"]["v_max"][1]]
+    first = float((conv["upwind1"].error[-1] / conv["upwind1"].exact).max())
+    rigid_cut, rigid_end = cycles["rigid"].limit, cycles["rigid"].ends
+    t_paper, t_string, t_rigid = tunes["paper"], tunes["string"], tunes["rigid"]
+    thin = [iv for iv in t_paper.ranges[0] if np.isfinite(iv[0]) and iv[0] > t_paper.v_max[1]]
     text = {(c["model"], c["conclusion"]): f"{c['verdict'].value}: {c['numbers']}" for c in verdicts}
     out = {
         "order2": f"{o2.min():.1f}-{o2.max():.1f}", "order1": f"{o1.min():.1f}-{o1.max():.1f}",
@@ -199,21 +198,21 @@ def numbers(p, conv, own, tunes, crit, cycles, statics, verdicts, N: int, box: f
         "rigid_limit_dV": f"{np.max(np.abs(rigid_cut[:, 2] - rigid_cut[:, 1])):.2g}",
         "rigid_hopf": ", ".join(f"V = {v:.4g}" for v in np.unique(rigid_cut[:, 1])),
         "rigid_end_load": "-".join(f"{x:,.0f}" for x in sorted({rigid_end[:, 4].min(), rigid_end[:, 4].max()})),
-        "rigid_end_stop": ", ".join(sorted({stop_words(r) for r in cycles["rigid"]["stop_reasons"]})),
+        "rigid_end_stop": ", ".join(sorted({stop_words(r) for r in cycles["rigid"].stop_reasons})),
         "thin_paper": "the paper's tuning" + "".join(f", less its thin unstable interval {lo:.4g} < V < {hi:.4g}"
                                                     for lo, hi in thin),
-        "vmax_paper": f"{tunes['paper']['v_max'][1]:.4f}", "vmax_string": f"{tunes['string']['v_max'][1]:.4f}",
-        "vmax_string_paper_tuning": f"{tunes['string']['v_max'][0]:.4g}",
-        "gamma_string": f"{tunes['string']['gamma'][1]:.3f}", "zeta_string": f"{tunes['string']['zeta_a'][1]:.3f}",
-        "gamma_paper": f"{tunes['paper']['gamma'][0]:.3f}", "zeta_paper": f"{tunes['paper']['zeta_a'][0]:.3f}",
-        "onset_rigid": f"{tunes['rigid']['v_min'][1]:.4g}",
-        "k_a_rigid_ratio": f"{tunes['rigid']['k_a'][1] / p.absorber.k_a:.2f}",
-        "k_box_paper": f"{float(statics['paper']['k_box']):.4f}",
-        "k_box_string": f"{float(statics['string']['k_box']):.4f}",
-        "d_rigid": f"{statics['rigid']['distance'].min():.3f}", "box_radius": f"{box:.3f}",
+        "vmax_paper": f"{t_paper.v_max[1]:.4f}", "vmax_string": f"{t_string.v_max[1]:.4f}",
+        "vmax_string_paper_tuning": f"{t_string.v_max[0]:.4g}",
+        "gamma_string": f"{t_string.gamma[1]:.3f}", "zeta_string": f"{t_string.zeta_a[1]:.3f}",
+        "gamma_paper": f"{t_paper.gamma[0]:.3f}", "zeta_paper": f"{t_paper.zeta_a[0]:.3f}",
+        "onset_rigid": f"{t_rigid.v_min[1]:.4g}",
+        "k_a_rigid_ratio": f"{t_rigid.k_a[1] / p.absorber.k_a:.2f}",
+        "k_box_paper": f"{statics['paper'].k_box:.4f}",
+        "k_box_string": f"{statics['string'].k_box:.4f}",
+        "d_rigid": f"{statics['rigid'].distance.min():.3f}", "box_radius": f"{box:.3f}",
         "k_a_paper": f"{TUNING_V_MAX[0]:.4f}", "c_a_paper": f"{TUNING_V_MAX[1]:.5f}",
-        "k_a_gap": f"{100 * abs(tunes['paper']['k_a'][1] / p.absorber.k_a - 1):.2g} %",
-        "c_a_gap": f"{100 * abs(tunes['paper']['c_a'][1] / p.absorber.c_a - 1):.2g} %",
+        "k_a_gap": f"{100 * abs(t_paper.k_a[1] / p.absorber.k_a - 1):.2g} %",
+        "c_a_gap": f"{100 * abs(t_paper.c_a[1] / p.absorber.c_a - 1):.2g} %",
         "gamma_box": f"[{ts.SETUPS['paper'].gamma[0]:g}, {ts.SETUPS['paper'].gamma[1]:g}]",
         "gamma_box_rigid": f"[{ts.SETUPS['rigid'].gamma[0]:g}, {ts.SETUPS['rigid'].gamma[1]:g}]",
         "exact_rel": f"{100 * ts.EXACT_REL:g} %",
@@ -223,9 +222,9 @@ def numbers(p, conv, own, tunes, crit, cycles, statics, verdicts, N: int, box: f
         "trail_string": f"{bt.BrushTyre.from_magic_formula(p).pneumatic_trail:.3f}", "D_t": f"{p.t_p0:g}",
     }
     out |= {f"own_{m}": ranges_text(iv) if m != "rigid" else f"{iv[0][0]:.3f}" for m, iv in own.items()}
-    out |= {f"kstar_{m}": ", ".join(f"{k:.4f}" for k in c["k_nl_critical"]) for m, c in crit.items()}
+    out |= {f"kstar_{m}": ", ".join(f"{k:.4f}" for k in c.k_nl_critical) for m, c in crit.items()}
     for m in ("paper", "string"):
-        b = cycles[m]["bistable"]
+        b = cycles[m].bistable
         out[f"bistable_{m}"] = ", ".join(f"{lo:.3g}-{hi:.3g}" for _, lo, hi in b[b[:, 0] == 0.0])
     for m in tunes:
         out[f"lim_{m}"] = text[(m, ts.CONCLUSIONS[4])]
