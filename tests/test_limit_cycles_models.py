@@ -131,9 +131,9 @@ def test_the_paper_wheels_bistable_ranges_are_the_same_in_chapters_4_and_8():
     p = ts.nonlinear_tunings(P, {})["paper"]
     ch4 = study.unsafe_sweep(p, [0.0], {}, {}, lc.BRANCH_V_RANGE, "test")[0.0]
     ch8 = ts.cycle_study("paper", p, ts.SETUPS["paper"].bounds, "test", k_nl=[0.0])
-    assert ch8["bistable"][:, 0].tolist() == [0.0] * len(ch4) == [0.0] * 3
-    np.testing.assert_allclose(ch8["bistable"][:, 1:], ch4, rtol=1e-8)
+    assert ch8.bistable[:, 0].tolist() == [0.0] * len(ch4) == [0.0] * 3
+    np.testing.assert_allclose(ch8.bistable[:, 1:], ch4, rtol=1e-8)
     V_H = [h.V for h in hopf.hopf_points(p)]
     assert ch4[0][0] == pytest.approx(0.67945, rel=1e-4) and ch4[0][1] == pytest.approx(V_H[0], rel=1e-9)
     assert [ch4[1][0], ch4[1][1], ch4[2][0]] == pytest.approx(V_H[1:], rel=1e-9)
-    np.testing.assert_allclose(ch8["unstable"], np.array(stability.unstable_intervals(p)), rtol=1e-9)
+    np.testing.assert_allclose(ch8.unstable, np.array(stability.unstable_intervals(p)), rtol=1e-9)
