@@ -7,6 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from made_results import cycle_rows, one_series, sweep_run  # noqa: E402
 
 from shimmylib.compendium import plotting  # noqa: E402
 from shimmylib.compendium.plotting.stability import boundary_segments  # noqa: E402
@@ -151,9 +152,7 @@ def test_log_ticks_label_ratios_as_percentages():
 def test_lim_maps_share_a_given_colour_scale_and_refuse_a_bad_one():
     from shimmylib.compendium.plotting import integrity as plot
 
-    V, k_nl = np.linspace(1.0, 2.0, 3), np.linspace(-0.1, 0.0, 2)
-    panel = {"V": V, "k_nl": k_nl, "radius": np.array([[0.1, 0.2, 0.3], [0.2, 0.4, 0.5]]),
-             "stable": np.ones((2, 3), bool)}
+    panel = one_series(np.linspace(-0.1, 0.0, 2), [[0.1, 0.2, 0.3], [0.2, 0.4, 0.5]], V=np.linspace(1.0, 2.0, 3))
     fig = plot.lim_maps([panel], vmax=2.0)
     assert fig.axes[0].collections[0].get_clim() == (0.0, 2.0)
     assert plot.lim_maps([panel]).axes[0].collections[0].get_clim() == (0.0, 0.5)  # the largest LIM
@@ -164,7 +163,7 @@ def test_lim_maps_share_a_given_colour_scale_and_refuse_a_bad_one():
 
 def _sweep(V):
     V = np.asarray(V, dtype=float)
-    return {"V": V, "kind": np.array(["quasiperiodic"] * V.size), "amplitude": 0.1 + 0.01 * V}
+    return sweep_run(V, ["quasiperiodic"] * V.size, 0.1 + 0.01 * V)
 
 
 @pytest.mark.parametrize("n, legend_in_slot", [(5, True), (4, False), (1, False)])
@@ -252,9 +251,8 @@ def test_lim_map_marks_draw_only_the_hopf_speeds_in_range_and_a_finite_k_box():
 def test_tyre_branches_figure_puts_the_legend_in_the_free_slot():
     import numpy as np
     from shimmylib.compendium.plotting.tyre import branches_figure
-    c = {"k_nl": np.zeros(3), "hopf_V": np.ones(3), "V": np.array([1.0, 2.0, 3.0]),
-         "amplitude": np.array([0.0, 0.1, 0.2]), "stable": np.array([True, True, False]),
-         "valid": np.array([True, True, True])}
+    c = cycle_rows(k_nl=np.zeros(3), hopf_V=np.ones(3), V=[1.0, 2.0, 3.0], amplitude=[0.0, 0.1, 0.2],
+                   stable=[True, True, False])
     fig = branches_figure({"a": c, "b": c, "c": c}, [0.0], {"a": "A", "b": "B", "c": "C"})
     legend_ax = fig.axes[3]
     assert not legend_ax.axison and legend_ax.get_legend() is not None
