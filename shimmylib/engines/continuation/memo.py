@@ -22,10 +22,12 @@ class LastPoint:
     """The value computed at the last ``(u, par)``; empty until :meth:`keep` (and after :meth:`clear`).
 
     ``u`` and ``par`` are 1-D float arrays; they are copied when kept, so the caller may change its
-    own arrays afterwards.
+    own arrays afterwards. The point is recognised by its bytes (one comparison of two byte strings,
+    a fraction of :func:`numpy.array_equal`'s cost: a Newton step asks a dozen times): a point that
+    equals the kept one only as numbers (``-0.0`` for ``0.0``) is computed afresh.
     """
 
-    __slots__ = ("_u", "_par", "_value")
+    __slots__ = ("_u", "_par", "_key", "_value")
 
     def __init__(self) -> None:
         self.clear()
@@ -34,23 +36,27 @@ class LastPoint:
         """Forget the kept value."""
         self._u: np.ndarray | None = None
         self._par: np.ndarray | None = None
+        self._key: tuple[bytes, bytes] | None = None
         self._value: Any = None
 
     def keep(self, u: np.ndarray, par: np.ndarray, value: Any) -> Any:
         """Keep ``value`` as computed at ``(u, par)``; returns it."""
         self._u, self._par, self._value = np.array(u, dtype=float), np.array(par, dtype=float), value
+        self._key = (self._u.tobytes(), self._par.tobytes())
         return value
 
     def at(self, u: np.ndarray, par: np.ndarray) -> Any | None:
         """The kept value if it was computed at exactly ``(u, par)``, else None."""
-        if self._u is None or not (np.array_equal(self._u, u) and np.array_equal(self._par, par)):
+        if self._key is None or np.asarray(u, dtype=float).tobytes() != self._key[0] \
+                or np.asarray(par, dtype=float).tobytes() != self._key[1]:
             return None
         return self._value
 
     def near(self, u: np.ndarray, par: np.ndarray, rtol: float) -> Any | None:
         """The kept value if it was computed at ``par`` and at ``u`` to within ``rtol`` (the largest
         difference relative to ``1 + |u|_inf``), else None."""
-        if self._u is None or self._u.shape != np.shape(u) or not np.array_equal(self._par, par):
+        if self._key is None or self._u.shape != np.shape(u) \
+                or np.asarray(par, dtype=float).tobytes() != self._key[1]:
             return None
         u = np.asarray(u, dtype=float)
         return self._value if np.max(np.abs(u - self._u)) <= rtol * (1 + np.max(np.abs(u))) else None
