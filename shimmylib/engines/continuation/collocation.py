@@ -88,6 +88,31 @@ def _basis(ncol: int, s: Array, derivative: int) -> Array:
     return S @ C
 
 
+def _derivative_zeros(coef: Array) -> Array:
+    """The real zeros of the derivatives of the polynomials ``sum_j coef[i, j] s^j``, ``NaN`` where a
+    zero is complex (or missing: an exactly vanishing leading coefficient lowers the degree); shape
+    ``(k, degree - 1)`` for ``coef`` of shape ``(k, degree + 1)``.
+
+    The eigenvalues of the derivatives' companion matrices, in one call for all polynomials of full
+    degree (what :func:`numpy.roots` computes for one, without its per-call cost); a zero with an
+    imaginary part above 1e-12 counts as complex.
+    """
+    k, m = coef.shape[0], coef.shape[1] - 1
+    zeros = np.full((k, max(m - 1, 0)), np.nan)
+    if m < 2:
+        return zeros
+    d = coef[:, 1:] * np.arange(1, m + 1)  # the derivatives' coefficients, (k, m)
+    full = d[:, -1] != 0
+    companion = np.zeros((int(full.sum()), m - 1, m - 1))
+    companion[:, 1:, :-1] = np.eye(m - 2)
+    companion[:, 0] = -d[full, -2::-1] / d[full, -1:]
+    z = np.linalg.eigvals(companion)
+    zeros[full] = np.where(np.abs(z.imag) < 1e-12, z.real, np.nan)
+    for i in np.flatnonzero(~full):  # a lower degree
+        zeros[i, : m - 2] = _derivative_zeros(coef[i: i + 1, :-1])[0]
+    return zeros
+
+
 def _periodic_spline(tau: Array, y: Array, t: Array) -> Array:
     """The periodic cubic spline through the samples ``y`` (``(n, K + 1)``, ``y[:, K] = y[:, 0]``) at
     the increasing knots ``tau`` (``(K + 1,)``), evaluated at ``t`` (any reals: the period is
@@ -554,20 +579,17 @@ class Collocation:
         k = int(np.argmax(y))
         lo, hi = tau[max(k - 1, 0)], tau[min(k + 1, len(tau) - 1)]
         sign = np.sign(x[component, k]) if absolute else 1.0
-        X = self.split(u)[0][:, component]
-        best = -np.inf
         first = max(int(np.searchsorted(self.mesh, lo, side="right")) - 1, 0)
         last = min(int(np.searchsorted(self.mesh, hi, side="left")), self.ntst)
-        C = _monomial_coefficients(self.ncol)
-        for i in range(first, last):  # the one or two intervals of the bracket
-            coef = sign * (C @ X[i * self.ncol: (i + 1) * self.ncol + 1])  # increasing powers of s
-            a = max((lo - self.mesh[i]) / self.h[i], 0.0)
-            b = min((hi - self.mesh[i]) / self.h[i], 1.0)
-            roots = np.roots(np.polynomial.polynomial.polyder(coef)[::-1])
-            s = np.concatenate([[a, b], roots.real[(np.abs(roots.imag) < 1e-12) & (roots.real > a)
-                                                   & (roots.real < b)]])
-            best = max(best, float(np.max(np.polynomial.polynomial.polyval(s, coef))))
-        return float(max(y[k], best))
+        i = np.arange(first, last)  # the one or two intervals of the bracket
+        nodes = self.split(u)[0][self._node_index[i], component]  # (k, ncol + 1)
+        coef = sign * nodes @ _monomial_coefficients(self.ncol).T  # increasing powers of s, (k, ncol + 1)
+        a = np.maximum((lo - self.mesh[i]) / self.h[i], 0.0)
+        b = np.minimum((hi - self.mesh[i]) / self.h[i], 1.0)
+        s = np.concatenate([a[:, None], b[:, None], _derivative_zeros(coef)], axis=1)  # (k, ncol + 1)
+        s = np.where((s >= a[:, None]) & (s <= b[:, None]), s, a[:, None])  # the zeros outside: a
+        values = (s[:, :, None] ** np.arange(self.ncol + 1) * coef[:, None]).sum(axis=2)
+        return float(max(y[k], values.max()))
 
     # ------------------------------------------------------------------ initial data and meshes
     def from_samples(self, tau: Array, x: Array, T: float, par: Array) -> Array:
