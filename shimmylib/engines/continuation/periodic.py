@@ -190,7 +190,8 @@ class PeriodicOrbitProblem:
         """
         m = self.coll.ncol
         dens = self.coll.monitor(u)
-        size = np.max(np.ptp(self.coll.split(u)[0], axis=0)) + 1e-300
+        X = self.coll.split(u)[0]
+        size = float((X.max(axis=0) - X.min(axis=0)).max()) + 1e-300  # the largest state's range
         return float(np.max((dens * self.coll.h) ** (m + 1)) / math.factorial(m + 1) / size)
 
     def stop(self, u, record) -> tuple[StopReason, str] | None:
