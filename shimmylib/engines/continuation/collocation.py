@@ -203,6 +203,7 @@ class Collocation:
         #: the nodes of every interval, (ntst, ncol + 1), and node by interval, (ncol + 1, ntst)
         self._node_index = np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)
         self._nodes_by_position = np.ascontiguousarray(self._node_index.T)
+        self._border_rows: dict[tuple[int, int], Array] = {}  # see _periodicity_rows
         self.set_mesh(np.linspace(0.0, 1.0, ntst + 1) if mesh is None else mesh)
         self.reference: Array | None = None  # x_ref' at the collocation points, (ntst, ncol, n)
 
@@ -408,6 +409,19 @@ class Collocation:
         return sps.csr_matrix((np.concatenate(d_list), (np.concatenate(r_list), np.concatenate(c_list))),
                               shape=shape)
 
+    def _periodicity_rows(self, k: int, q: int) -> Array:
+        """The border rows of :meth:`factor` with only their constant entries, kept per ``(k, q)``
+        (not to be changed): ``x(0) - x(1)`` in the first ``n`` rows, zero in the phase row and ``k``
+        more rows, over the ``n n_nodes`` node columns and ``q`` more; ``(n + 1 + k, n n_nodes + q)``."""
+        B = self._border_rows.get((k, q))
+        if B is None:
+            n, M = self.n, self.n_nodes
+            B = np.zeros((n + 1 + k, n * M + q))
+            B[:n, :n] = np.eye(n)
+            B[:n, n * (M - 1): n * M] = -np.eye(n)
+            self._border_rows[(k, q)] = B
+        return B
+
     def _phase_row(self) -> Array:
         """Derivative of the phase condition with respect to the node values, ``(n * n_nodes,)``:
         ``d/dX`` of ``sum_i h_i sum_c w_c <x(tau_ic), ref_ic>``; kept for the reference and mesh it
@@ -464,11 +478,11 @@ class Collocation:
             raise ValueError(f"rows must have shape ({q - 1}, {n * M + q}) to make the matrix square, "
                              f"got {rows.shape}")
         J, T, dT, dp = self.linearisation(u, n_par)
-        C = np.concatenate([dT.reshape(N, m * n, 1), np.moveaxis(dp.reshape(n_par, N, m * n), 0, -1),
-                            columns[: n * N * m].reshape(N, m * n, -1)], axis=2)
-        B = np.zeros((n + 1 + rows.shape[0], n * M + q))
-        B[:n, :n] = np.eye(n)
-        B[:n, n * (M - 1): n * M] = -np.eye(n)
+        C = np.empty((N, m * n, q))
+        C[:, :, 0] = dT.reshape(N, m * n)
+        C[:, :, 1: 1 + n_par] = dp.reshape(n_par, N, m * n).transpose(1, 2, 0)
+        C[:, :, 1 + n_par:] = columns[: n * N * m].reshape(N, m * n, -1)
+        B = self._periodicity_rows(rows.shape[0], q).copy()
         B[n, : n * M] = self._phase_row()
         B[: n + 1, n * M + 1 + n_par:] = columns[n * N * m:]
         B[n + 1:] = rows
