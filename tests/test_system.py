@@ -1,6 +1,5 @@
 """The one system interface: exact derivatives of known fields, input checks, the code cache."""
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -106,21 +105,6 @@ def test_numba_rhs_is_the_same_field():
     HOPF.numba_rhs(np.array([0.3, -0.7]), np.array([0.2, 1.5]), out)
     assert np.allclose(out, HOPF.f([0.3, -0.7], [0.2, 1.5]), rtol=1e-15)
     assert codegen.GENERATOR_VERSION >= 1
-
-
-def test_f_jac_of_a_batch_is_compiled_after_the_first_batches_and_the_same():
-    """The generated NumPy code for the first :data:`COMPILED_AFTER` batches, then the compiled loop:
-    the same field and Jacobian to round-off, and each equal to f and jac."""
-    S = dataclasses.replace(HOPF)  # a fresh System: its own count of batches
-    x, par = np.array([[0.3, -1.2, 2.0], [-0.7, 0.4, 0.1]]), np.array([0.2, 1.5])
-    by_numpy = [S.f_jac(x, par) for _ in range(system_module.COMPILED_AFTER)]
-    assert "numba_f_jac" not in S.__dict__
-    f, J = S.f_jac(x, par)
-    assert "numba_f_jac" in S.__dict__
-    np.testing.assert_allclose(f, by_numpy[0][0], rtol=1e-15, atol=1e-15)
-    np.testing.assert_allclose(J, by_numpy[0][1], rtol=1e-15, atol=1e-15)
-    np.testing.assert_allclose(f, S.f(x, par), rtol=1e-15, atol=1e-15)
-    np.testing.assert_allclose(J, S.jac(x, par), rtol=1e-15, atol=1e-15)
 
 
 # --------------------------------------------------------------------------- systems known by their source

@@ -165,31 +165,26 @@ def compile_array(args: Sequence[sp.Symbol] | Callable[[], Sequence[sp.Symbol]],
 
 
 # --------------------------------------------------------------------------- Numba fields
-@functools.lru_cache(maxsize=2)
-def field_signature(batched: bool = False):
-    """The Numba signature of every compiled field ``rhs(x, q, out)``: ``void(float64[::1] x3)``; if
-    ``batched``, ``x`` and ``out`` hold one point per column, ``(n, K)`` and ``(m, K)`` C-contiguous."""
+@functools.lru_cache(maxsize=1)
+def field_signature():
+    """The Numba signature of every compiled field ``rhs(x, q, out)``: ``void(float64[::1] x3)``."""
     from numba import types
 
-    points = types.float64[:, ::1] if batched else types.float64[::1]
-    return types.void(points, types.float64[::1], points)
+    return types.void(types.float64[::1], types.float64[::1], types.float64[::1])
 
 
-def _field_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol],
-                  batched: bool = False) -> str:
-    """Python source of ``rhs(x, q, out)`` for the expressions, with common subexpressions shared; if
-    ``batched``, one loop over the columns of ``x`` and ``out``."""
+def _field_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
+    """Python source of ``rhs(x, q, out)`` for the expressions, with common subexpressions shared."""
     import sympy as sp
     from sympy.printing.pycode import PythonCodePrinter
 
     printer = PythonCodePrinter({"standard": "python3"})
     temps, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_t"))
-    at, pad = (", _k]", "        ") if batched else ("]", "    ")
-    lines = ["import math", "", "", "def rhs(x, q, out):"] + (["    for _k in range(x.shape[1]):"] if batched else [])
-    lines += [f"{pad}{s.name} = x[{i}{at}" for i, s in enumerate(states)]
-    lines += [f"{pad}{s.name} = q[{i}]" for i, s in enumerate(params)]
-    lines += [f"{pad}{t} = {printer.doprint(e)}" for t, e in temps]
-    lines += [f"{pad}out[{i}{at} = {printer.doprint(e)}" for i, e in enumerate(reduced)]
+    lines = ["import math", "", "", "def rhs(x, q, out):"]
+    lines += [f"    {s.name} = x[{i}]" for i, s in enumerate(states)]
+    lines += [f"    {s.name} = q[{i}]" for i, s in enumerate(params)]
+    lines += [f"    {t} = {printer.doprint(e)}" for t, e in temps]
+    lines += [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
     return "\n".join(lines) + "\n"
 
 
@@ -225,10 +220,8 @@ def compile_field(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol],
 
 
 def cached_field(key: Callable[[], str],
-                 build: Callable[[], tuple[Sequence[sp.Expr], Sequence[sp.Symbol], Sequence[sp.Symbol]]],
-                 batched: bool = False) -> Callable:
-    """:func:`compile_field` of ``build()`` (expressions, states, parameters), found on disk by ``key()``;
-    if ``batched``, evaluated at the columns of ``x`` (:func:`field_signature`).
+                 build: Callable[[], tuple[Sequence[sp.Expr], Sequence[sp.Symbol], Sequence[sp.Symbol]]]) -> Callable:
+    """:func:`compile_field` of ``build()`` (expressions, states, parameters), found on disk by ``key()``.
 
     ``key()`` must identify the expressions (e.g. :attr:`shimmylib.engines.system.System.key`); the
     file ``<cache>/numba_fields/field_<hash>.py`` hashes it with this module's source, so that a change
@@ -237,24 +230,23 @@ def cached_field(key: Callable[[], str],
     expression and imports no SymPy. On a miss the file is named by ``key()`` asked again after
     ``build()``, which may have found the first answer stale.
     """
-    return _field(key, lambda: _checked_source(*build(), batched=batched), batched)
+    return _field(key, lambda: _checked_source(*build()))
 
 
-def _field(key: Callable[[], str], source: Callable[[], str], batched: bool = False) -> Callable:
-    """The field of the module named by ``key()`` (and ``batched``), written from ``source()`` if
-    missing or damaged (named by ``key()`` asked again after ``source()``)."""
-    path = _field_path(key(), batched)
+def _field(key: Callable[[], str], source: Callable[[], str]) -> Callable:
+    """The field of the module named by ``key()``, written from ``source()`` if missing or damaged
+    (named by ``key()`` asked again after ``source()``)."""
+    path = _field_path(key())
     if _whole(path):
-        return _jit(path, batched)
+        return _jit(path)
     text = source()
-    path = _field_path(key(), batched)
+    path = _field_path(key())
     atomic_write_text(path, text + f"\n\nKEY = {path.stem!r}\n")
-    return _jit(path, batched)
+    return _jit(path)
 
 
-def _field_path(key: str, batched: bool = False) -> Path:
-    digest = hashlib.sha256((key + ("/batched" if batched else "") + _own_digest()).encode()).hexdigest()
-    return cache_dir() / "numba_fields" / f"field_{digest[:20]}.py"
+def _field_path(key: str) -> Path:
+    return cache_dir() / "numba_fields" / f"field_{hashlib.sha256((key + _own_digest()).encode()).hexdigest()[:20]}.py"
 
 
 @functools.lru_cache(maxsize=1)
@@ -275,27 +267,24 @@ def _whole(path: Path) -> bool:
     return whole
 
 
-def _checked_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol],
-                    batched: bool = False) -> str:
-    """:func:`_field_source`, after checking the lengths (one expression per state, unless ``batched``:
-    any number) and the free symbols (:class:`ValueError`)."""
+def _checked_source(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]) -> str:
+    """:func:`_source`, after checking the lengths and the free symbols (:class:`ValueError`)."""
     import sympy as sp
 
-    if len(exprs) != len(states) and not batched:
+    if len(exprs) != len(states):
         raise ValueError(f"{len(exprs)} expressions for {len(states)} states")
     free = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - set(states) - set(params)
     if free:
         raise ValueError(f"expressions use symbols that are neither states nor parameters: {sorted(map(str, free))}")
-    return _field_source(exprs, states, params, batched)
+    return _field_source(exprs, states, params)
 
 
-def _jit(path: Path, batched: bool = False) -> Callable:
-    """The Numba field ``rhs`` of the generated module at ``path`` (machine code from Numba's disk
-    cache), of :func:`field_signature` ``(batched)``."""
+def _jit(path: Path) -> Callable:
+    """The Numba field ``rhs`` of the generated module at ``path`` (machine code from Numba's disk cache)."""
     import numba
 
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[path.stem] = module  # Numba's disk cache re-imports the module by name
     spec.loader.exec_module(module)
-    return numba.njit(field_signature(batched), cache=True, fastmath=False)(module.rhs)
+    return numba.njit(field_signature(), cache=True, fastmath=False)(module.rhs)

@@ -67,13 +67,12 @@ import dataclasses
 import functools
 import hashlib
 import importlib.metadata
-import itertools
 import json
 import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -89,10 +88,6 @@ __all__ = ["StaleModelError", "StaleModelWarning", "System", "from_source", "fro
 
 #: Environment variable that makes every source-keyed system check its entry against its expressions.
 VERIFY_ENV = "SHIMMYLIB_VERIFY"
-#: Batches of :meth:`System.f_jac` that a process evaluates with the generated NumPy code before it
-#: loads the compiled loop (Numba's import and cached machine code, about 0.3 s once): about 30
-#: points of a cycle branch, so that a short task does not pay for Numba.
-COMPILED_AFTER = 64
 
 #: What a model builder returns: state symbols, parameter symbols and one expression per state.
 Model = tuple["tuple[sp.Symbol, ...]", "tuple[sp.Symbol, ...]", "tuple[sp.Expr, ...]"]
@@ -334,7 +329,6 @@ class System:
             self._code.clear()
             handed = sorted(self._handed | ({"numba_rhs"} & self.__dict__.keys()))
             self.__dict__.pop("numba_rhs", None)
-            self.__dict__.pop("numba_f_jac", None)  # used by f_jac only, not handed out
             self._handed.clear()
             if handed:
                 raise StaleModelError(f"{self.name}: compiled code of the stale expressions {used} "
@@ -377,11 +371,6 @@ class System:
 
         x, _ = self.symbols
         return _derive_by_states(sp.Array(self._jacobian_matrix), x)
-
-    @functools.cached_property
-    def _batches(self) -> Iterator[int]:
-        """Counts this process's batches of :meth:`f_jac` (see :data:`COMPILED_AFTER`)."""
-        return itertools.count()
 
     @functools.cached_property
     def _code(self) -> dict[str, Callable]:
@@ -443,19 +432,8 @@ class System:
     def f_jac(self, x: ArrayLike, par: Sequence[ArrayLike]) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`f` and :meth:`jac` in one generated function, their common subexpressions evaluated
         once (a Newton step of collocation needs both at the same points): shapes ``(n, ...)`` and
-        ``(n, n, ...)``.
-
-        A batch (``x`` of shape ``(n, K)``, scalar parameters) is evaluated by the generated NumPy
-        code for this process's first :data:`COMPILED_AFTER` batches, then by the compiled loop
-        :attr:`numba_f_jac` (a fresh process reaches a branch's first points without importing Numba;
-        a longer branch then evaluates its Newton matrices several times faster)."""
-        x = np.asarray(x, dtype=float)
-        batch = x.ndim == 2 and x.shape[0] == self.n and len(par) == self.k and np.ndim(par) == 1
-        if batch and next(self._batches) >= COMPILED_AFTER:
-            both = np.empty((self.n * (self.n + 1), x.shape[1]))  # the compiled loop
-            self.numba_f_jac(np.ascontiguousarray(x), np.asarray(par, dtype=float), both)
-        else:
-            both = self._eval("fjac", x, par)
+        ``(n, n, ...)``."""
+        both = self._eval("fjac", x, par)
         return both[: self.n], both[self.n:].reshape((self.n, self.n) + both.shape[1:])
 
     def dpar(self, x: ArrayLike, par: Sequence[ArrayLike], name: str) -> np.ndarray:
@@ -482,16 +460,6 @@ class System:
     @functools.cached_property
     def numba_rhs(self) -> Callable:
         """The field as a Numba function ``rhs(x, q, out)`` (float64 ``x`` (n,), ``q`` (k,), ``out`` (n,))."""
-        return self._numba("f")
-
-    @functools.cached_property
-    def numba_f_jac(self) -> Callable:
-        """:meth:`f_jac` as a Numba function ``rhs(x, q, out)`` over the columns of ``x``: float64 ``x``
-        (n, K), ``q`` (k,), ``out`` (n + n n, K) (the field, then the Jacobian row by row), C-contiguous."""
-        return self._numba("fjac")
-
-    def _numba(self, what: str) -> Callable:
-        """The Numba function of the tensor ``what`` (``"f"``: one point, ``"fjac"``: batched)."""
         def build() -> tuple:
             import sympy as sp
 
@@ -499,11 +467,9 @@ class System:
             # plain positional names, so that a state called ``x`` or ``out`` cannot shadow an argument
             xs, qs = sp.symbols(f"_x0:{self.n}"), sp.symbols(f"_q0:{self.k}") if self.k else ()
             rename = dict(zip((*x, *q), (*xs, *qs)))
-            return [e.xreplace(rename) for e in flat_entries(self._symbolic(what))], xs, qs
+            return [e.xreplace(rename) for e in self.exprs], xs, qs
 
-        if what == "f":
-            return cached_field(lambda: self.key, build)
-        return cached_field(lambda: f"{self.key}_{what}", build, batched=True)
+        return cached_field(lambda: self.key, build)
 
 
 def _argument(value: ArrayLike) -> np.ndarray | np.float64:
