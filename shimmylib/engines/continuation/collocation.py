@@ -88,6 +88,31 @@ def _basis(ncol: int, s: Array, derivative: int) -> Array:
     return S @ C
 
 
+def _derivative_zeros(coef: Array) -> Array:
+    """The real zeros of the derivatives of the polynomials ``sum_j coef[i, j] s^j``, ``NaN`` where a
+    zero is complex (or missing: an exactly vanishing leading coefficient lowers the degree); shape
+    ``(k, degree - 1)`` for ``coef`` of shape ``(k, degree + 1)``.
+
+    The eigenvalues of the derivatives' companion matrices, in one call for all polynomials of full
+    degree (what :func:`numpy.roots` computes for one, without its per-call cost); a zero with an
+    imaginary part above 1e-12 counts as complex.
+    """
+    k, m = coef.shape[0], coef.shape[1] - 1
+    zeros = np.full((k, max(m - 1, 0)), np.nan)
+    if m < 2:
+        return zeros
+    d = coef[:, 1:] * np.arange(1, m + 1)  # the derivatives' coefficients, (k, m)
+    full = d[:, -1] != 0
+    companion = np.zeros((int(full.sum()), m - 1, m - 1))
+    companion[:, 1:, :-1] = np.eye(m - 2)
+    companion[:, 0] = -d[full, -2::-1] / d[full, -1:]
+    z = np.linalg.eigvals(companion)
+    zeros[full] = np.where(np.abs(z.imag) < 1e-12, z.real, np.nan)
+    for i in np.flatnonzero(~full):  # a lower degree
+        zeros[i, : m - 2] = _derivative_zeros(coef[i: i + 1, :-1])[0]
+    return zeros
+
+
 def _periodic_spline(tau: Array, y: Array, t: Array) -> Array:
     """The periodic cubic spline through the samples ``y`` (``(n, K + 1)``, ``y[:, K] = y[:, 0]``) at
     the increasing knots ``tau`` (``(K + 1,)``), evaluated at ``t`` (any reals: the period is
@@ -178,6 +203,7 @@ class Collocation:
         #: the nodes of every interval, (ntst, ncol + 1), and node by interval, (ncol + 1, ntst)
         self._node_index = np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)
         self._nodes_by_position = np.ascontiguousarray(self._node_index.T)
+        self._border_rows: dict[tuple[int, int], Array] = {}  # see _periodicity_rows
         self.set_mesh(np.linspace(0.0, 1.0, ntst + 1) if mesh is None else mesh)
         self.reference: Array | None = None  # x_ref' at the collocation points, (ntst, ncol, n)
 
@@ -383,6 +409,19 @@ class Collocation:
         return sps.csr_matrix((np.concatenate(d_list), (np.concatenate(r_list), np.concatenate(c_list))),
                               shape=shape)
 
+    def _periodicity_rows(self, k: int, q: int) -> Array:
+        """The border rows of :meth:`factor` with only their constant entries, kept per ``(k, q)``
+        (not to be changed): ``x(0) - x(1)`` in the first ``n`` rows, zero in the phase row and ``k``
+        more rows, over the ``n n_nodes`` node columns and ``q`` more; ``(n + 1 + k, n n_nodes + q)``."""
+        B = self._border_rows.get((k, q))
+        if B is None:
+            n, M = self.n, self.n_nodes
+            B = np.zeros((n + 1 + k, n * M + q))
+            B[:n, :n] = np.eye(n)
+            B[:n, n * (M - 1): n * M] = -np.eye(n)
+            self._border_rows[(k, q)] = B
+        return B
+
     def _phase_row(self) -> Array:
         """Derivative of the phase condition with respect to the node values, ``(n * n_nodes,)``:
         ``d/dX`` of ``sum_i h_i sum_c w_c <x(tau_ic), ref_ic>``; kept for the reference and mesh it
@@ -439,11 +478,11 @@ class Collocation:
             raise ValueError(f"rows must have shape ({q - 1}, {n * M + q}) to make the matrix square, "
                              f"got {rows.shape}")
         J, T, dT, dp = self.linearisation(u, n_par)
-        C = np.concatenate([dT.reshape(N, m * n, 1), np.moveaxis(dp.reshape(n_par, N, m * n), 0, -1),
-                            columns[: n * N * m].reshape(N, m * n, -1)], axis=2)
-        B = np.zeros((n + 1 + rows.shape[0], n * M + q))
-        B[:n, :n] = np.eye(n)
-        B[:n, n * (M - 1): n * M] = -np.eye(n)
+        C = np.empty((N, m * n, q))
+        C[:, :, 0] = dT.reshape(N, m * n)
+        C[:, :, 1: 1 + n_par] = dp.reshape(n_par, N, m * n).transpose(1, 2, 0)
+        C[:, :, 1 + n_par:] = columns[: n * N * m].reshape(N, m * n, -1)
+        B = self._periodicity_rows(rows.shape[0], q).copy()
         B[n, : n * M] = self._phase_row()
         B[: n + 1, n * M + 1 + n_par:] = columns[n * N * m:]
         B[n + 1:] = rows
@@ -554,20 +593,17 @@ class Collocation:
         k = int(np.argmax(y))
         lo, hi = tau[max(k - 1, 0)], tau[min(k + 1, len(tau) - 1)]
         sign = np.sign(x[component, k]) if absolute else 1.0
-        X = self.split(u)[0][:, component]
-        best = -np.inf
         first = max(int(np.searchsorted(self.mesh, lo, side="right")) - 1, 0)
         last = min(int(np.searchsorted(self.mesh, hi, side="left")), self.ntst)
-        C = _monomial_coefficients(self.ncol)
-        for i in range(first, last):  # the one or two intervals of the bracket
-            coef = sign * (C @ X[i * self.ncol: (i + 1) * self.ncol + 1])  # increasing powers of s
-            a = max((lo - self.mesh[i]) / self.h[i], 0.0)
-            b = min((hi - self.mesh[i]) / self.h[i], 1.0)
-            roots = np.roots(np.polynomial.polynomial.polyder(coef)[::-1])
-            s = np.concatenate([[a, b], roots.real[(np.abs(roots.imag) < 1e-12) & (roots.real > a)
-                                                   & (roots.real < b)]])
-            best = max(best, float(np.max(np.polynomial.polynomial.polyval(s, coef))))
-        return float(max(y[k], best))
+        i = np.arange(first, last)  # the one or two intervals of the bracket
+        nodes = self.split(u)[0][self._node_index[i], component]  # (k, ncol + 1)
+        coef = sign * nodes @ _monomial_coefficients(self.ncol).T  # increasing powers of s, (k, ncol + 1)
+        a = np.maximum((lo - self.mesh[i]) / self.h[i], 0.0)
+        b = np.minimum((hi - self.mesh[i]) / self.h[i], 1.0)
+        s = np.concatenate([a[:, None], b[:, None], _derivative_zeros(coef)], axis=1)  # (k, ncol + 1)
+        s = np.where((s >= a[:, None]) & (s <= b[:, None]), s, a[:, None])  # the zeros outside: a
+        values = (s[:, :, None] ** np.arange(self.ncol + 1) * coef[:, None]).sum(axis=2)
+        return float(max(y[k], values.max()))
 
     # ------------------------------------------------------------------ initial data and meshes
     def from_samples(self, tau: Array, x: Array, T: float, par: Array) -> Array:
