@@ -9,7 +9,7 @@ The modules follow the objects of numerical bifurcation analysis:
 * :mod:`.problem` -- the continuation problem as protocols: the required members and the optional
   capabilities (:class:`ContinuationProblem`; a new problem type implements them);
 * :mod:`.arclength` -- pseudo-arclength predictor-corrector, step control, :class:`StopReason`;
-* :mod:`.records` -- the typed per-point records each problem's ``observe`` returns
+* :mod:`~.continuation.records` -- the typed per-point records each problem's ``observe`` returns
   (:class:`CycleRecord`, :class:`EquilibriumRecord`, ...), kept on the branch and its special points;
 * :mod:`.equilibria` -- branches of equilibria (LP, Hopf, BP), fold and Hopf curves in two parameters
   (cusp and Bogdanov-Takens points);

@@ -211,7 +211,7 @@ class Branch:
     """A computed branch: points, tangents, per-point records, special points, why it ended.
 
     ``points[k]`` and ``tangents[k]`` are unknown vectors (their layout is the problem's);
-    ``records[k]`` is the problem's record there (:mod:`.records`, e.g. a
+    ``records[k]`` is the problem's record there (:mod:`~.continuation.records`, e.g. a
     :class:`~.records.CycleRecord`); ``meshes[k]`` is the problem's discretisation state at that
     point (None for equilibria); ``special`` holds :class:`.events.SpecialPoint` objects in branch
     order; ``status`` says why the branch ended (test it, not the message); ``reason`` is a

@@ -147,7 +147,7 @@ class UserEvent:
         ``"parameter"`` (the continuation parameter, the one the bounds apply to), the name of a
         free parameter of the problem (e.g. ``"a"`` on a curve in ``("a", "b")``), another string:
         that field of the problem's record (e.g. ``"period"``, ``"amplitude"`` of a periodic
-        orbit, :mod:`.records`; it must be a real number), or a callable ``quantity(u, record) -> float``
+        orbit, :mod:`~.continuation.records`; it must be a real number), or a callable ``quantity(u, record) -> float``
         of the unknown vector and the record.
     value : float
         The value of the quantity at the event (same units as the quantity).
@@ -195,7 +195,7 @@ class Observation:
     Attributes
     ----------
     record : object
-        What the problem's ``observe`` returned there (:mod:`.records`; a dict wrapped by
+        What the problem's ``observe`` returned there (:mod:`~.continuation.records`; a dict wrapped by
         :func:`.records.as_record`).
     det_sign : int
         The branch point test: the sign of the bordered Jacobian's determinant.
@@ -228,7 +228,7 @@ class SpecialPoint:
     u, tangent : ndarray
         The solution and unit tangent there.
     record : object
-        The problem's record there (:mod:`.records`, e.g. a :class:`~.records.CycleRecord` with
+        The problem's record there (:mod:`~.continuation.records`, e.g. a :class:`~.records.CycleRecord` with
         the multipliers).
     residual : float
         ``|test function|`` at the returned point (0 for the sign-valued BP test).

@@ -24,7 +24,7 @@ protocol                          used by
                                   restarting and switching from a stored point
 ================================  ====================================================================
 
-Each accepted point's ``observe`` result is its *record*: a frozen dataclass of :mod:`.records`
+Each accepted point's ``observe`` result is its *record*: a frozen dataclass of :mod:`~.continuation.records`
 for the package's problems, stored on the branch (:attr:`.arclength.Branch.records`) and handed
 back to the problem's ``tests``, ``stop``, ``max_step``, ``classify`` and ``normal_form``. A user
 problem may return its own frozen dataclass or a plain dict: a dict is wrapped into a
