@@ -31,9 +31,12 @@ for) at window widths of :data:`WIDTHS` (400, 1000 and 1400 CSS px), and checked
 Only what a reader sees on opening the page is measured: cells collapsed behind a toggle are not.
 Each problem names the page, the window width, the element (tag, id, classes, cell number, nearest
 anchor, text) and the numbers. A screenshot of each page (at 1400 px) is saved as ``<stem>.png``.
+``make test`` measures the API reference's pages (one template, text only) with a lighter plan
+(:func:`page_widths`): all of them at 1000 px, a sample of the largest at every width.
 Used by ``tests/test_book_browser.py``, and from the command line::
 
     python tests/book_browser.py check _build/html --screenshots _build/screenshots
+    python tests/book_browser.py check /tmp/small-book/_build/html --api-sample 8   # make test's plan
     python tests/book_browser.py screenshot _build/html notebooks/reproduction.html \\
         docs/reproduction-page.png
     python tests/book_browser.py build-small /tmp/small-book     # then check /tmp/small-book/_build/html
@@ -79,6 +82,14 @@ WINDOW_HEIGHT = 1000
 MIN_FIGURE_TEXT = 0.8
 #: Width of the screenshots ``check`` saves (CSS px).
 SCREENSHOT_WIDTH = 1400
+#: Where the API reference's pages are (sphinx-autoapi: one page per module, all from one template).
+API_FOLDER = "api"
+#: The one width :func:`page_widths` gives the API pages outside its sample: the narrowest window
+#: where nothing may scroll (its article column, 800 px, is narrower than at 1400 px, 848 px; the
+#: API pages hold text, signatures and tables, no figures, so what overflows at 1400 px overflows here).
+API_WIDTH = 1000
+#: How many API pages, the largest, ``make test`` measures at every width (:func:`page_widths`).
+API_SAMPLE = 8
 #: matplotlib rc keys that size text; the smallest resolved size is the style's smallest font.
 FONT_SIZE_KEYS = ("font.size", "axes.titlesize", "axes.labelsize", "xtick.labelsize", "ytick.labelsize",
                   "legend.fontsize", "legend.title_fontsize", "figure.titlesize", "figure.labelsize")
@@ -562,40 +573,65 @@ def book_pages(root: Path) -> list[Path]:
     return pages
 
 
+def page_widths(pages: list[Path], root: Path, widths: tuple[int, ...] = WIDTHS,
+                api_sample: int | None = None) -> dict[str, tuple[int, ...]]:
+    """The window widths (CSS px) :func:`check_book` measures each page at: ``{page: widths}``,
+    the pages relative to the HTML ``root``.
+
+    With ``api_sample`` None, every page at every one of ``widths``. With a count, the chapters,
+    the landing page and every other page outside :data:`API_FOLDER` still at every width, and the
+    ``api_sample`` largest API pages (by HTML size: the most signatures, tables and long names of
+    the one template they share) too; the other API pages at :data:`API_WIDTH` only (it must be one
+    of ``widths``). Every page is loaded at least once, so the checks on its DOM (images, links, TeX,
+    error cells, reprs, captions) run on every page either way.
+    """
+    if api_sample is not None and API_WIDTH not in widths:
+        raise ValueError(f"widths: {widths} lack API_WIDTH = {API_WIDTH}, the API pages' one width")
+    rels = {page: page.relative_to(root) for page in pages}
+    api = [page for page in pages if rels[page].parts[0] == API_FOLDER]
+    full = set(pages) - set(api) | (set(api) if api_sample is None else
+                                    set(sorted(api, key=lambda p: (-p.stat().st_size, str(p)))[:api_sample]))
+    return {str(rels[page]): tuple(widths) if page in full else (API_WIDTH,) for page in pages}
+
+
 def check_book(root: Path, screenshots: Path | None = None, widths: tuple[int, ...] = WIDTHS,
-               style: dict | None = None) -> dict[str, list[str]]:
-    """Render every page of the book at ``root`` at each of ``widths``; return ``{page: problems}``.
+               style: dict | None = None, api_sample: int | None = None) -> dict[str, list[str]]:
+    """Render every page of the book at ``root`` at each of its widths (:func:`page_widths` of
+    ``widths`` and ``api_sample``; default every page at every width); return ``{page: problems}``.
 
     Pages without problems map to empty lists. ``style`` (matplotlib rcParams; default the book's
     ``STYLE``) gives the smallest figure font and the resolution of images without a ``pHYs`` chunk.
-    With ``screenshots``, a PNG of each page at :data:`SCREENSHOT_WIDTH` is saved there as
-    ``<page stem>.png``.
+    With ``screenshots``, a PNG at :data:`SCREENSHOT_WIDTH` of each page measured at every width
+    (with the default plan: every page) is saved there as ``<page stem>.png``.
     """
     root = Path(root)
     pages = book_pages(root)
     if not pages:
         raise FileNotFoundError(f"no built book at {root}")
+    plan = page_widths(pages, root, widths, api_sample)
     smallest, dpi = style_smallest_font_pt(style), style_dpi(style)
     report: dict[str, list[str]] = {str(page.relative_to(root)): [] for page in pages}
     broken: set[str] = set()  # pages that could not be rendered at some width: not loaded again
-    all_widths = sorted(set(widths) | ({SCREENSHOT_WIDTH} if screenshots else set()))
+    shot = {SCREENSHOT_WIDTH} if screenshots else set()
+    # the pages measured at every width are also shot; the others are loaded at their width only
+    loads = {rel: sorted(set(w) | (shot if w == tuple(widths) else set())) for rel, w in plan.items()}
     with Browser() as browser:
         # every page at one width, then the next: the window is resized once per width, not per page
-        for width in all_widths:
+        for width in sorted(set(widths) | shot):
             for page in pages:
                 rel = str(page.relative_to(root))
-                if rel in broken:
+                if rel in broken or width not in loads[rel]:
                     continue
                 problems = report[rel]
                 try:
                     math = browser.load(page, width)
                     if math.startswith("MathJax"):
                         problems.append(f"[{width} px] {math}")
-                    if width in widths:
+                    if width in plan[rel]:
                         problems += layout_problems(browser.measure(), page, width, smallest, dpi)
                     if width == SCREENSHOT_WIDTH and screenshots is not None:
                         browser.screenshot(Path(screenshots) / f"{page.stem}.png")
-                    if width == all_widths[-1]:  # the problems of the DOM come first
+                    if width == loads[rel][-1]:  # the problems of the DOM come first
                         problems[:0] = page_problems(browser.dom(), page, root)
                 except Exception as exc:  # selenium's errors have no common base besides Exception
                     problems.append(f"could not render: {type(exc).__name__}: {exc}")
@@ -701,6 +737,9 @@ def main(argv: list[str] | None = None) -> int:
     ck.add_argument("html", nargs="?", default=str(ROOT / "_build" / "html"))
     ck.add_argument("--screenshots", default=None, help="folder for a PNG of each page")
     ck.add_argument("--json", default=None, help="also write the report {page: [problems]} to this file")
+    ck.add_argument("--api-sample", type=int, default=None,
+                    help=f"measure only this many API pages, the largest, at every width, the others at "
+                         f"{API_WIDTH} px (make test's plan: {API_SAMPLE}); default: every page at every width")
     sh = sub.add_parser("screenshot", help="save a PNG of one page")
     sh.add_argument("html")
     sh.add_argument("page", help="page path relative to the HTML root, e.g. notebooks/reproduction.html")
@@ -721,7 +760,8 @@ def main(argv: list[str] | None = None) -> int:
         w, h = (int(v) for v in args.size.split("x"))
         print(screenshot(Path(args.html) / args.page, Path(args.out), (w, h)))
         return 0
-    report = check_book(Path(args.html), Path(args.screenshots) if args.screenshots else None)
+    report = check_book(Path(args.html), Path(args.screenshots) if args.screenshots else None,
+                        api_sample=args.api_sample)
     for page, problems in report.items():
         for p in problems:
             print(f"{page}: {p}")

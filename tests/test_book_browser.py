@@ -234,17 +234,40 @@ def _book_html(tmp_path_factory) -> Path:
     return bb.build_small_book(dest)
 
 
+def test_the_api_pages_outside_the_sample_are_measured_at_one_width_and_every_other_page_at_all(tmp_path):
+    sizes = {"intro.html": 5, "notebooks/04_x.html": 9, "api/a/index.html": 30, "api/b/index.html": 10,
+             "api/c/index.html": 20, "api/a/b/index.html": 1}
+    for rel, size in sizes.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("x" * size)
+    pages = sorted(tmp_path / rel for rel in sizes)
+    assert bb.page_widths(pages, tmp_path) == {rel: bb.WIDTHS for rel in sorted(sizes)}
+    plan = bb.page_widths(pages, tmp_path, api_sample=2)
+    assert set(plan) == set(sizes)  # every page is loaded: its DOM is checked
+    assert {rel for rel, w in plan.items() if w == bb.WIDTHS} == {"intro.html", "notebooks/04_x.html",
+                                                                   "api/a/index.html", "api/c/index.html"}
+    assert plan["api/b/index.html"] == plan["api/a/b/index.html"] == (bb.API_WIDTH,)
+    with pytest.raises(ValueError, match="widths"):
+        bb.page_widths(pages, tmp_path, widths=(400, 1400), api_sample=2)
+
+
 @needs_browser
 def test_every_page_of_the_book_renders_cleanly(tmp_path_factory):
+    """Every page's DOM, and its layout at every width -- but for the API pages outside the sample
+    of the largest (:data:`book_browser.API_SAMPLE`), measured at :data:`book_browser.API_WIDTH` only
+    (``python tests/book_browser.py check`` after ``make book`` measures every page at every width)."""
     html = _book_html(tmp_path_factory)
     shots = Path(os.environ.get("SHIMMYLIB_SCREENSHOTS", ROOT / "_build" / "screenshots"))
-    report = bb.check_book(html, shots)
+    report = bb.check_book(html, shots, api_sample=bb.API_SAMPLE)
     assert "intro.html" in report and any(p.startswith("notebooks/") for p in report), sorted(report)
     bad = {page: problems for page, problems in report.items() if problems}
     assert not bad, f"problems in the book at {html}:\n" + "\n".join(
         f"  {page}: {p}" for page, problems in bad.items() for p in problems)
-    for page in report:
-        assert (shots / f"{Path(page).stem}.png").stat().st_size > 10_000  # a page, not a blank image
+    plan = bb.page_widths(bb.book_pages(html), html, api_sample=bb.API_SAMPLE)
+    assert set(plan) == set(report) and sum(w == (bb.API_WIDTH,) for w in plan.values()) > bb.API_SAMPLE
+    for page, widths in plan.items():
+        if widths == bb.WIDTHS:  # a page, not a blank image
+            assert (shots / f"{Path(page).stem}.png").stat().st_size > 10_000
     # the landing page lists the chapters by part, and the API reference as one entry, not its pages
     parts = bb.landing_contents(html / "intro.html")
     links = [href for hrefs in parts.values() for href in hrefs]
