@@ -21,9 +21,12 @@ from pathlib import Path
 BROWSER_TESTS = "test_book_browser.py"
 
 #: Test files and notebooks (file names) that take longest, longest first, as measured on the
-#: 2-core machine (the small book's build and browser check alone take minutes).
+#: 2-core machine, one at a time, with empty caches (issue 24; under load, in seconds: the small book's
+#: build and browser check 450-530, chapter 8 340, chapter 5 140, test_sweep 130, test_any_model
+#: 40-130, chapters 6, 7, 9 and 4 47-61, test_readme 30).
 LONGEST_FIRST = (BROWSER_TESTS, "08_tyre_models.ipynb", "05_quasiperiodicity.ipynb", "test_sweep.py",
-                 "06_integrity.ipynb", "07_design_sweeps.ipynb", "test_readme.py", "09_robust_design.ipynb")
+                 "test_any_model.py", "06_integrity.ipynb", "07_design_sweeps.ipynb", "09_robust_design.ipynb",
+                 "04_continuation.ipynb", "test_readme.py")
 
 
 def longest_first(items: list, order: tuple[str, ...] = LONGEST_FIRST) -> list:
