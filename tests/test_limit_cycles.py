@@ -320,6 +320,8 @@ def test_cached_branch_keeps_its_orbits_and_seeds_a_locus_without_recomputing(li
     assert np.allclose(curve.V, right_fold_curve.V, rtol=1e-10)
     assert np.allclose(curve.turns, right_fold_curve.turns, rtol=1e-10)
     assert np.allclose(curve.orbits, right_fold_curve.orbits, rtol=1e-8, atol=1e-10)
+    again = lc.cached_locus(p, "LPC", 0, 1, (-0.1, 0.03), -1, (0.05, 40.0), "test")  # read back
+    assert again is not curve and _same(again, curve)
 
 
 def _same(a, b) -> bool:

@@ -1033,7 +1033,8 @@ def cached_branch(p: Params, hopf_index: int, V_range: tuple[float, float], qual
 
 def cached_locus(p: Params, kind: PointKind | str, hopf_index: int, point_index: int, k_nl_range: tuple[float, float],
                  direction: int, V_range: tuple[float, float], quality: str = "book", **overrides) -> LocusCurve:
-    """:func:`fold_curve` (``kind='LPC'``) or :func:`ns_curve` (``'NS'``), cached on disk.
+    """:func:`fold_curve` (``kind='LPC'``) or :func:`ns_curve` (``'NS'``) of the paper's wheel, cached on
+    disk as the LocusCurve it is (:func:`shimmylib.runtime.cache.cached_result`).
 
     The curve starts at the ``point_index``-th special point of that kind on the branch of
     :func:`cached_branch` ``(p, hopf_index, V_range, quality)`` (itself cached).
@@ -1053,15 +1054,10 @@ def cached_locus(p: Params, kind: PointKind | str, hopf_index: int, point_index:
             raise ValueError(f"point_index {point_index} is out of range: the branch has {len(candidates)} "
                              f"{kind} point(s)")
         follow = fold_curve if kind is PointKind.LPC else ns_curve
-        c = follow(p, candidates[point_index], k_nl_range, direction, quality, **overrides)
-        return {"V": c.V, "k_nl": c.k_nl, "amplitude": c.amplitude, "period": c.period,
-                "turns": np.array(c.turns, dtype=float).reshape(-1, 2), "status": np.array(c.status.value),
-                "reason": np.array(c.reason), "orbits": c.orbits, "mesh": c.mesh, "ncol": np.array(c.ncol)}
+        curve = follow(p, candidates[point_index], k_nl_range, direction, quality, **overrides)
+        return dataclasses.replace(curve, model=None)  # the paper's wheel
 
-    d = cache.cached_arrays("limit_cycle_locus", description, compute)
-    return LocusCurve(kind=kind, V=d["V"], k_nl=d["k_nl"], amplitude=d["amplitude"], period=d["period"],
-                      turns=[tuple(map(float, t)) for t in d["turns"]], status=StopReason(str(d["status"])),
-                      reason=str(d["reason"]), params=p, orbits=d["orbits"], mesh=d["mesh"], ncol=int(d["ncol"]))
+    return cache.cached_result("limit_cycle_locus", description, compute)
 
 
 # --------------------------------------------------------------------------- the paper's loci (Fig. 8)
