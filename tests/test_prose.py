@@ -27,3 +27,32 @@ def test_scientific_tex_refuses_what_it_cannot_write():
             prose.scientific_tex(bad)
     with pytest.raises(ValueError, match="digits"):
         prose.scientific_tex(1.0, 0)
+
+
+@pytest.mark.parametrize("n, word", [(0, "zero"), (1, "one"), (2, "two"), (5, "five"),
+                                     (12, "twelve"), (13, "13"), (250, "250")])
+def test_count_words_writes_small_counts_as_words_and_large_ones_as_digits(n, word):
+    assert prose.count_words(n) == word
+
+
+def test_count_words_refuses_what_is_not_a_count():
+    for bad in (-1, 2.0, True, "2"):
+        with pytest.raises(ValueError, match="n must"):
+            prose.count_words(bad)
+
+
+@pytest.mark.parametrize("kinds, phrase", [
+    (["supercritical"], "supercritical"),
+    (["supercritical", "supercritical"], "both supercritical"),
+    (["jump"] * 3, "all three jump"),
+    (["jump"] * 14, "all 14 jump"),
+    (["sub", "super"], "one sub and one super"),
+    (["a", "b", "a", "c"], "two a, one b and one c")])
+def test_split_words_says_how_the_kinds_split(kinds, phrase):
+    assert prose.split_words(kinds) == phrase
+
+
+def test_split_words_refuses_an_empty_or_unworded_list():
+    for bad in ([], "jump", ["jump", ""], [1, 2]):
+        with pytest.raises(ValueError, match="kinds"):
+            prose.split_words(bad)
