@@ -1,7 +1,8 @@
 """Results made by hand, for tests of what reads them: LIM maps of one series per cell
 (:class:`~shimmylib.analyses.integrity.LIMGrid`), sweeps by simulation
 (:class:`~shimmylib.analyses.simulate.SweepRun`) and shooting branches
-(:class:`~shimmylib.analyses.simulate.ShootingBranch`), and chapter 8's tuning and cycle studies.
+(:class:`~shimmylib.analyses.simulate.ShootingBranch`), quasiperiodic-motion studies
+(:class:`~shimmylib.analyses.quasi.QuasiStudy`) and chapter 8's tuning and cycle studies.
 Their values are given, not computed."""
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import math
 import numpy as np
 
 from shimmylib.analyses.integrity import LIMGrid
+from shimmylib.analyses.quasi import QuasiStudy
 from shimmylib.analyses.simulate import ShootingBranch, SweepRun
 from shimmylib.analyses.tyre_study import CycleStudy, TuningStudy
 from shimmylib.engines.dynamics import Kind, Status
@@ -71,3 +73,21 @@ def cycle_rows(k_nl=(), amplitude=(), stable=None, valid=None, hopf_V=None, V=No
     return CycleStudy(k_nl=k_nl, hopf_V=points(hopf_V, np.nan).astype(float), V=points(V, np.nan).astype(float),
                       amplitude=np.asarray(amplitude, dtype=float), stable=points(stable, True).astype(bool),
                       valid=points(valid, True).astype(bool), stop_reasons=tuple(stop_reasons), **given)
+
+
+#: The per-softening fields of a :class:`QuasiStudy` and the defaults of :func:`quasi_rows`.
+QUASI_PER_SOFTENING = dict(softenings=[-0.1], torus_width=[1.0], stable_width=[0.0], undecided_width=[0.0],
+                           undecided_stable_width=[0.0], divergent_width=[0.0], step=[0.05], resolution=[0.05],
+                           is_open=[False], rounds=[0], refined=[0], retried=[0])
+
+
+def quasi_rows(unstable_width: float = 2.0, threshold: float = 0.1, **per_softening) -> QuasiStudy:
+    """A quasiperiodic-motion study with no grid speeds and these per-softening fields (lists; by default
+    one softening, -0.1, with a torus width 1, step and resolution 0.05, nothing beside the stable run,
+    undecided or diverging, closed, no runs added or retried)."""
+    per = QUASI_PER_SOFTENING | per_softening
+    types = dict(is_open=bool, rounds=int, refined=int, retried=int)
+    empty = np.zeros(0)
+    return QuasiStudy(k_nl=empty, V=empty, lo=empty, hi=empty, up=(), down=(), amplitude=empty,
+                      **{k: np.array(v, dtype=types.get(k, float)) for k, v in per.items()},
+                      unstable_width=float(unstable_width), threshold=float(threshold), k_nl_grid=empty, ns_outside=0)

@@ -9,12 +9,14 @@ import pytest
 from shimmylib import Absorber, Params
 from shimmylib.analyses import quasi
 from shimmylib.analyses.verdict import Verdict
-from shimmylib.analyses.quasi import (QUASI_GRID, QUASI_THRESHOLD, edge_resolution, quasi_grid, quasi_study, quasi_verdict,
-                                      quasi_windows)
+from shimmylib.analyses.quasi import (QUASI_GRID, QUASI_THRESHOLD, QuasiStudy, edge_resolution, quasi_grid, quasi_study,
+                                      quasi_verdict, quasi_windows)
+from shimmylib.engines.dynamics import Kind
 from shimmylib.engines.intervals import IntervalSet
 from shimmylib.analyses.quasi import _cells, _extend  # the quasi_study rules, tested one by one
 from shimmylib.analyses.simulate import PRESETS
-from made_results import sweep_run
+from shimmylib.runtime import records
+from made_results import QUASI_PER_SOFTENING, quasi_rows, sweep_run
 from toy_models import TwoFrequencies
 
 
@@ -28,26 +30,31 @@ def test_quasi_study_follows_a_torus_beyond_its_first_window(tmp_path, monkeypat
     W = 1.1
     study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, V_ns]], unstable, bounds,
                         "test", x0=[0.05, 0.0, 0.05, 0.0], jobs=1, k_nl=[0.0, -0.1])
-    V, step = study["V"], float(study["k_step"][0])
+    V, step = study.V, float(study.step[0])
     assert step == pytest.approx(2 * QUASI_THRESHOLD * W / 2)  # 3 samples per window at test quality
     # the first window [1.92, 2.14] ended on a torus, so it grew upwards (one round sufficed: the
     # tori beside the stable run then exceed the bound by more than a step)
-    assert study["k_rounds"][0] == 1 and V.max() > V_ns + 2 * QUASI_THRESHOLD * W
+    assert study.rounds[0] == 1 and V.max() > V_ns + 2 * QUASI_THRESHOLD * W
     # the downward sweep starts on the torus and follows it to V = 2; the upward one comes from the
     # cycle, where the second oscillation has died out and regrows too slowly to be seen near V = 2
-    torus = (study["up"] == "quasiperiodic") | (study["down"] == "quasiperiodic")
-    assert list(torus) == list(V > 2.0), (study["up"], study["down"])
+    assert list(study.torus) == list(V > 2.0), (study.up, study.down)
     # the cells reach half a step beyond the last sample, not to the grid's end nor to the bound
     exact = bounds[1] - 2.0  # the torus' true extent within the bounds
-    assert study["k_width"][0] == pytest.approx(V.max() + step / 2 - 2.0, abs=step / 2)
-    assert study["k_width"][0] < exact and study["k_open"][0] == 1.0
-    assert study["k_stable"][0] == pytest.approx(V.max() + step / 2 - 2.1)
-    assert float(study["unstable_width"]) == pytest.approx(W)
+    assert study.torus_width[0] == pytest.approx(V.max() + step / 2 - 2.0, abs=step / 2)
+    assert study.torus_width[0] < exact and study.is_open[0]
+    assert study.stable_width[0] == pytest.approx(V.max() + step / 2 - 2.1)
+    assert study.unstable_width == pytest.approx(W)
     holds, numbers = quasi_verdict(study)
     assert holds is Verdict.FAILS and "k_nl = 0: tori over ≥" in numbers and "edge of the sweep" in numbers
     # the amplitude of the torus is that of the psi cycle, 1
-    np.testing.assert_allclose(study["amplitude"][V > 2.0], 1.0, rtol=1e-3)
-    np.testing.assert_allclose(study["k_nl_grid"], [0.0, -0.1])
+    np.testing.assert_allclose(study.amplitude[V > 2.0], 1.0, rtol=1e-3)
+    np.testing.assert_allclose(study.k_nl_grid, [0.0, -0.1])
+    # the record survives the cache's codec field for field (kinds as Kind, None where not run)
+    again = records.decode(records.encode(study))
+    assert again.up == study.up and again.down == study.down and isinstance(study.up[0], Kind)
+    for field in dataclasses.fields(QuasiStudy):
+        if isinstance(getattr(study, field.name), np.ndarray):
+            np.testing.assert_array_equal(getattr(again, field.name), getattr(study, field.name))
 
 
 def test_refinement_decides_a_torus_that_ends_beside_the_stable_run(tmp_path, monkeypatch):
@@ -63,16 +70,16 @@ def test_refinement_decides_a_torus_that_ends_beside_the_stable_run(tmp_path, mo
     with monkeypatch.context() as m:
         m.setitem(QUASI_GRID, "test", coarse)
         before = quasi_study(*args, **kw)
-    assert before["k_refined"][0] == 0 and before["k_open"][0] == 0.0  # the first window grew once
-    assert before["k_resolution"][0] == pytest.approx(0.06)
+    assert before.refined[0] == 0 and not before.is_open[0]  # the first window grew once
+    assert before.resolution[0] == pytest.approx(0.06)
     assert quasi_verdict(before)[0] is Verdict.UNDECIDED
     study = quasi_study(*args, **kw)
-    assert study["k_refined"][0] >= 1 and study["k_resolution"][0] < 0.06
+    assert study.refined[0] >= 1 and study.resolution[0] < 0.06
     exact = 2.28 - 2.2
-    assert abs(study["k_stable"][0] - exact) <= study["k_resolution"][0] + 1e-12
-    V, torus = study["V"], study["up"] == "quasiperiodic"
+    assert abs(study.stable_width[0] - exact) <= study.resolution[0] + 1e-12
+    V, torus = study.V, np.array([k is Kind.QUASIPERIODIC for k in study.up])
     clear = np.abs(V - 2.0) > 0.05  # at V = 2 the second oscillation decays only algebraically
-    assert list(torus[clear]) == list(((V > 2.0) & (V < 2.28))[clear]), (V, study["up"])
+    assert list(torus[clear]) == list(((V > 2.0) & (V < 2.28))[clear]), (V, study.up)
     holds, numbers = quasi_verdict(study)
     assert holds is Verdict.HOLDS, numbers
     # the same torus beside a stable run twice as wide as the bound allows: decided False
@@ -136,29 +143,29 @@ def test_extend_grows_windows_whose_edges_are_on_a_torus():
 
 def test_quasi_verdict_thresholds_steps_and_undecided_runs():
     """Bound 0.2 (10 % of 2), resolution 0.05: True below 0.15, False from 0.25, None within it."""
-    base = {"unstable_width": np.array(2.0), "threshold": np.array(0.1), "k_k_nl": np.array([-0.1]),
-            "k_width": np.array([1.0]), "k_undecided": np.array([0.0]), "k_undecided_stable": np.array([0.0]),
-            "k_divergent": np.array([0.0]), "k_step": np.array([0.05]), "k_resolution": np.array([0.05]),
-            "k_open": np.array([0.0])}
-    verdict = lambda stable, **extra: quasi_verdict(base | {"k_stable": np.array([stable])} | extra)[0]
+    change = quasi_rows  # W = 2, bound 0.1, resolution 0.05
+    verdict = lambda stable, **extra: quasi_verdict(change(stable_width=[stable], **extra))[0]
     assert verdict(0.1) is Verdict.HOLDS and verdict(0.25) is Verdict.FAILS
     # within the resolution either side of the bound
     assert verdict(0.17) is Verdict.UNDECIDED and verdict(0.23) is Verdict.UNDECIDED
-    assert verdict(0.1, k_undecided_stable=np.array([0.06])) is Verdict.UNDECIDED  # the undecided runs decide
-    assert verdict(0.1, k_open=np.array([1.0])) is Verdict.UNDECIDED  # the torus may reach further
-    assert verdict(0.3, k_open=np.array([1.0])) is Verdict.FAILS  # ... which only adds to a width already too large
-    holds, text = quasi_verdict(base | {"k_stable": np.array([0.3]), "k_open": np.array([1.0])})
+    assert verdict(0.1, undecided_stable_width=[0.06]) is Verdict.UNDECIDED  # the undecided runs decide
+    assert verdict(0.1, is_open=[True]) is Verdict.UNDECIDED  # the torus may reach further
+    assert verdict(0.3, is_open=[True]) is Verdict.FAILS  # ... which only adds to a width already too large
+    holds, text = quasi_verdict(change(stable_width=[0.3], is_open=[True]))
     assert "≥ 50% of the unstable width, ≥ 15.0% ± 2.5% beside" in text
-    none = base | {k: np.zeros(0) for k in base if k.startswith("k_")}
-    assert quasi_verdict(none | {"k_nl_grid": np.array([0.0, -0.05])}) == (
+    none = change(**{k: [] for k in QUASI_PER_SOFTENING})
+    assert quasi_verdict(dataclasses.replace(none, k_nl_grid=np.array([0.0, -0.05]))) == (
         Verdict.NOT_APPLICABLE, "no Neimark-Sacker point on the branches computed at k_nl = 0, -0.05")
     assert quasi_verdict(none)[1] == "no Neimark-Sacker point on the branches computed"
     # NS points but no torus at all, every run decided: a pass would be vacuous
-    holds, text = quasi_verdict(base | {"k_stable": np.array([0.0]), "k_width": np.array([0.0])})
+    holds, text = quasi_verdict(change(torus_width=[0.0]))
     assert holds is Verdict.NOT_APPLICABLE and text.startswith("no attracting torus") and "k_nl = -0.1" in text
     # ... while an undecided run keeps the test applicable
-    assert quasi_verdict(base | {"k_stable": np.array([0.0]), "k_width": np.array([0.0]),
-                                "k_undecided": np.array([0.1])})[1].startswith("k_nl = -0.1")
+    assert quasi_verdict(change(torus_width=[0.0], undecided_width=[0.1]))[1].startswith("k_nl = -0.1")
+    with pytest.raises(ValueError, match="resolution must have one entry per softening"):
+        change(resolution=[0.05, 0.05])
+    with pytest.raises(ValueError, match="up must have one entry per grid speed"):
+        dataclasses.replace(change(), up=(Kind.PERIODIC,))
 
 
 def scripted_sweeps(monkeypatch, kind_at):
@@ -199,9 +206,9 @@ def test_refinement_reruns_undecided_runs_with_patience_and_continues_from_the_n
     assert len(mid) == 1 and mid[0][1][0] == pytest.approx(2.24)
     holds, numbers = quasi_verdict(study)
     if decides:
-        assert study["k_undecided"][0] == 0.0 and holds is Verdict.HOLDS, numbers
+        assert study.undecided_width[0] == 0.0 and holds is Verdict.HOLDS, numbers
     else:
-        assert study["k_undecided_stable"][0] > 0 and holds is Verdict.UNDECIDED, numbers
+        assert study.undecided_stable_width[0] > 0 and holds is Verdict.UNDECIDED, numbers
 
 
 def test_an_undecided_run_at_a_window_edge_keeps_the_window_open(monkeypatch):
@@ -212,7 +219,7 @@ def test_an_undecided_run_at_a_window_edge_keeps_the_window_open(monkeypatch):
                     else "quasiperiodic" if v > 2.05 else "periodic")
     study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, 2.1]], [(1.0, 2.2)],
                         (0.1, 10.0), "test", x0=[0.05, 0.0, 0.05, 0.0], jobs=1)
-    assert study["k_rounds"][0] >= 1 and study["V"].max() > 2.3
+    assert study.rounds[0] >= 1 and study.V.max() > 2.3
     holds, numbers = quasi_verdict(study)
     assert holds is Verdict.FAILS, numbers
 
@@ -221,6 +228,6 @@ def test_no_ns_point_within_the_bounds_is_said_so(monkeypatch):
     calls = scripted_sweeps(monkeypatch, lambda v, s: "periodic")
     study = quasi_study(TwoFrequencies(), Params(absorber=Absorber(0.4, 0.01)), [[0.0, 20.0]], [(1.0, 2.2)],
                         (0.1, 10.0), "test", jobs=1)
-    assert not calls and int(study["ns_outside"]) == 1
+    assert not calls and study.ns_outside == 1
     assert quasi_verdict(study) == (Verdict.NOT_APPLICABLE, "no Neimark-Sacker point on the branches computed "
                                                     "within the speed bounds (1 outside) at k_nl = 0")

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from made_results import cycle_rows, one_series, tuning_rows
+from made_results import QUASI_PER_SOFTENING, cycle_rows, one_series, quasi_rows, tuning_rows
 from shimmylib.analyses import tyre_study as ts
 from shimmylib.analyses.verdict import Verdict
 from shimmylib.engines.continuation import StopReason
@@ -104,3 +104,16 @@ def test_claim_rows_record_the_lim_conclusion_as_its_two_halves():
 def test_hopf_speeds_use_each_lim_maps_tuning():
     tunes = {"paper": _tunes(), "rigid": _tunes(ranges=[[[0.5, np.inf]], [[4.0, np.inf]]])}
     assert tt.hopf_speeds(tunes) == {"paper": [0.6, 6.0], "rigid": [4.0]}
+
+
+def test_quasi_table_gives_the_widths_as_fractions_of_the_unstable_width():
+    two = {k: v * 2 for k, v in QUASI_PER_SOFTENING.items()}  # two softenings, each with the defaults
+    runs = {"paper": quasi_rows(unstable_width=2.0, **two | dict(
+        softenings=[0.0, -0.1], torus_width=[1.0, 0.5], stable_width=[0.2, 0.0], resolution=[0.05, 0.1],
+        refined=[3, 0], retried=[1, 0], is_open=[False, True]))}
+    table = tt.quasi_table(runs)
+    assert table.loc[("paper", 0.0), "torus width / unstable"] == 0.5
+    assert table.loc[("paper", 0.0), "beside stable run / unstable"] == 0.1
+    assert table.loc[("paper", -0.1), "resolution / unstable"] == 0.05
+    assert table.loc[("paper", 0.0), "runs added"] == 3 and table.loc[("paper", 0.0), "runs retried"] == 1
+    assert list(table["open at the sweep's edge"]) == [False, True]

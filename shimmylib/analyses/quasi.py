@@ -31,15 +31,15 @@ from numpy.typing import ArrayLike
 
 from ..engines.checks import choose
 from ..runtime.fanout import fan_out
-from ..engines.dynamics import ClassifySettings
+from ..engines.dynamics import ClassifySettings, Kind
 from ..engines.intervals import IntervalSet
 from ..engines.system import System
 from ..models.parameters import Params, check_params
 from .simulate import PRESETS, SweepRun, restarts, system_sweep
 from .verdict import Verdict
 
-__all__ = ["QUASI_THRESHOLD", "QUASI_GRID", "PATIENCE", "ModelLike", "quasi_windows", "quasi_grid", "edge_resolution",
-           "quasi_study", "quasi_verdict"]
+__all__ = ["QUASI_THRESHOLD", "QUASI_GRID", "PATIENCE", "ModelLike", "QuasiStudy", "quasi_windows", "quasi_grid",
+           "edge_resolution", "quasi_study", "quasi_verdict"]
 
 #: The bound of "quasiperiodic motion is marginal", fixed before any run: the speeds at which an
 #: attracting torus coexists with a linearly stable straight run (speeds the linear analysis would
@@ -67,6 +67,107 @@ class ModelLike(Protocol):
     name: str
     system: System
     par: Callable[[Params, ArrayLike], list]
+
+
+@dataclass(frozen=True)
+class QuasiStudy:
+    """Where the motion is quasiperiodic near a model's Neimark-Sacker points: :func:`quasi_study`'s result.
+
+    Speeds and widths are in the model's speed unit. The grid speeds of all softenings are stacked
+    (``r`` of them, sorted by speed within each softening, the softenings in :attr:`softenings`' order);
+    the per-softening fields have one entry for each of the ``k`` softenings with NS points in the bounds.
+
+    Attributes
+    ----------
+    k_nl, V : ndarray (r,)
+        Each grid speed's softening and speed.
+    lo, hi : ndarray (r,)
+        The speeds its sample stands for (its cell; empty, ``lo == hi == V``, for a probe between windows).
+    up, down : tuple of Kind or None (r,)
+        What the upward and the downward sweep's run there settled on
+        (:class:`~shimmylib.engines.dynamics.Kind`; None for a direction not run).
+    amplitude : ndarray (r,)
+        Largest max ``|psi|`` (rad) of a torus there, NaN if none.
+    softenings : ndarray (k,)
+        The softenings ``k_nl`` studied.
+    torus_width, stable_width : ndarray (k,)
+        Total width of the quasiperiodic cells, and its part where ``x = 0`` is linearly stable.
+    undecided_width, undecided_stable_width : ndarray (k,)
+        Width of the cells with no torus but an undecided run, and its part where ``x = 0`` is stable.
+    divergent_width : ndarray (k,)
+        Width of the cells where a run diverged.
+    step : ndarray (k,)
+        The windows' grid step.
+    resolution : ndarray (k,)
+        :func:`edge_resolution` of ``stable_width``: the larger of the tori's and the tori-or-undecided's.
+    is_open : bool ndarray (k,)
+        Whether a torus (or an undecided run) reaches a window's edge or a probe, so that it may reach
+        beyond the windows (its widths are then lower bounds).
+    rounds, refined, retried : int ndarray (k,)
+        Outward rounds run, speeds added by the refinement, undecided runs run again.
+    unstable_width : float
+        ``W``, the measure of the straight run's unstable speeds within the study's bounds.
+    threshold : float
+        The bound of the verdict, a fraction of ``W`` (:data:`QUASI_THRESHOLD`).
+    k_nl_grid : ndarray (g,)
+        The softenings whose branches were searched for NS points, descending.
+    ns_outside : int
+        NS points outside the study's bounds (not studied).
+    seconds : float
+        Wall time (s) of its computation when it was computed
+        (:func:`~shimmylib.analyses.tyre_study.quasi_studies`); NaN where not timed.
+    """
+
+    k_nl: np.ndarray
+    V: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    up: tuple[Kind | None, ...]
+    down: tuple[Kind | None, ...]
+    amplitude: np.ndarray
+    softenings: np.ndarray
+    torus_width: np.ndarray
+    stable_width: np.ndarray
+    undecided_width: np.ndarray
+    undecided_stable_width: np.ndarray
+    divergent_width: np.ndarray
+    step: np.ndarray
+    resolution: np.ndarray
+    is_open: np.ndarray
+    rounds: np.ndarray
+    refined: np.ndarray
+    retried: np.ndarray
+    unstable_width: float
+    threshold: float
+    k_nl_grid: np.ndarray
+    ns_outside: int
+    seconds: float = math.nan
+
+    def __post_init__(self) -> None:
+        for name in ("k_nl", "lo", "hi", "amplitude", "up", "down"):
+            if len(getattr(self, name)) != len(self.V):
+                raise ValueError(f"{name} must have one entry per grid speed ({len(self.V)}), "
+                                 f"got {len(getattr(self, name))}")
+        for name in ("torus_width", "stable_width", "undecided_width", "undecided_stable_width", "divergent_width",
+                     "step", "resolution", "is_open", "rounds", "refined", "retried"):
+            if len(getattr(self, name)) != len(self.softenings):
+                raise ValueError(f"{name} must have one entry per softening ({len(self.softenings)}), "
+                                 f"got {len(getattr(self, name))}")
+
+    def of_kind(self, kind: Kind | str) -> np.ndarray:
+        """Whether either sweep's run at each grid speed settled on ``kind`` (a
+        :class:`~shimmylib.engines.dynamics.Kind` or its value), bool array ``(r,)``."""
+        return np.array([u == kind or d == kind for u, d in zip(self.up, self.down)], dtype=bool)
+
+    @property
+    def torus(self) -> np.ndarray:
+        """Whether the motion is quasiperiodic at each grid speed (either sweep on a torus), bool ``(r,)``."""
+        return self.of_kind(Kind.QUASIPERIODIC)
+
+    @property
+    def bound(self) -> float:
+        """The verdict's bound on ``stable_width``: ``threshold`` times ``unstable_width`` (speed units)."""
+        return self.threshold * self.unstable_width
 
 
 def quasi_windows(ns_V: ArrayLike, half_width: float, bounds: tuple[float, float]) -> IntervalSet:
@@ -139,7 +240,7 @@ def edge_resolution(V: ArrayLike, fine: ArrayLike, cells: ArrayLike, mask: Array
     ----------
     V, fine, cells, mask : array_like
         Sorted speeds ``(n,)``, which sample a window ``(n,)``, their cells ``(n, 2)`` (as
-        :func:`quasi_study` returns them in ``lo``, ``hi``) and the set measured ``(n,)`` (e.g. the
+        :attr:`QuasiStudy.lo` and ``hi``) and the set measured ``(n,)`` (e.g. the
         speeds on a torus).
     unstable : IntervalSet
         Where the straight run is linearly unstable.
@@ -292,7 +393,7 @@ def _refinement(s: _Sweeps, m: _Measure, unstable: IntervalSet, min_gap: float
 def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: ArrayLike, unstable: Sequence[tuple[float, float]],
                 bounds: tuple[float, float], quality: str = "book", *, x0: ArrayLike | None = None,
                 jobs: int | None = None, use_cache: bool = True,
-                k_nl: Sequence[float] | None = None) -> dict[str, np.ndarray]:
+                k_nl: Sequence[float] | None = None) -> QuasiStudy:
     """Where is the motion quasiperiodic near each Neimark-Sacker point? Sweeps by simulation, any model.
 
     For each softening with located NS points, velocity sweeps (continuation by simulation:
@@ -334,7 +435,7 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
     p : Params
         The wheel and absorber (``k_nl`` is replaced by each softening of ``ns``).
     ns : array_like (m, 2)
-        ``(k_nl, V)`` of the located NS points (``cycle_study(...)["ns"]``); may be empty.
+        ``(k_nl, V)`` of the located NS points (``cycle_study(...).ns``); may be empty.
     unstable : sequence of (low, high)
         The speed ranges where ``x = 0`` is linearly unstable (``k_nl`` does not change them).
     bounds : (low, high)
@@ -353,20 +454,9 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
 
     Returns
     -------
-    dict of ndarray
-        Per grid speed (flattened over the softenings): ``k_nl``, ``V``, ``lo``, ``hi`` (its cell;
-        empty for a probe), ``up``, ``down`` (kinds; ``""`` for a direction not run), ``amplitude``
-        (largest max ``|psi|`` of a torus there, NaN if none).
-        Per softening (``k``-prefixed, one entry each): ``k_k_nl``, ``k_width`` (total width of the
-        quasiperiodic cells), ``k_stable`` (their part where ``x = 0`` is linearly stable),
-        ``k_undecided`` (cells with no torus but an undecided run), ``k_undecided_stable``,
-        ``k_divergent`` (cells where a run diverged), ``k_step`` (the windows' grid step),
-        ``k_resolution`` (:func:`edge_resolution` of ``k_stable``, the larger of the tori's and the
-        tori-or-undecided's), ``k_open`` (1.0 where the torus may reach beyond the windows, else 0.0),
-        ``k_rounds`` (outward rounds run), ``k_refined`` (speeds added by the refinement) and
-        ``k_retried`` (undecided runs run again).
-        Scalars: ``unstable_width`` (``W``: the measure of the unstable speeds within ``bounds``), ``threshold`` (:data:`QUASI_THRESHOLD`),
-        ``ns_outside`` (NS points outside ``bounds``, not studied); ``k_nl_grid`` (the softenings searched).
+    QuasiStudy
+        Per grid speed its cell and the kinds of its runs, per softening the measured widths, their
+        resolution and whether the range is open, and the unstable width ``W``.
     """
     check_params(p)
     choose(QUASI_GRID, quality)
@@ -463,46 +553,47 @@ def quasi_study(model: ModelLike | Callable[[], ModelLike], p: Params, ns: Array
             m = _measure(s, step, bounds, clipped)
             s.is_open = _extend(windows[k], s.V, s.fine, m.qp | m.undecided, 0.0, bounds, step)[1]
 
-    rows = {key: [] for key in ("k_nl", "V", "lo", "hi", "up", "down", "amplitude")}
-    per = {key: [] for key in ("k_k_nl", "k_width", "k_stable", "k_undecided", "k_undecided_stable",
-                               "k_divergent", "k_step", "k_resolution", "k_open", "k_rounds", "k_refined",
-                               "k_retried")}
-    for k in [k for k in softenings if k in result]:
-        s = result[k]
-        m = _measure(s, step, bounds, clipped)
-        amp = np.fmax.reduce([np.where(s.kinds[d] == "quasiperiodic", s.amps[d], np.nan) for d in ("up", "down")])
-        for key, val in (("k_nl", np.full(s.V.size, k)), ("V", s.V), ("lo", m.cells[:, 0]), ("hi", m.cells[:, 1]),
-                         ("up", s.kinds["up"].astype(str)), ("down", s.kinds["down"].astype(str)),
-                         ("amplitude", amp)):
-            rows[key].append(val)
-        divergent = s.of_kind("divergent")
-        for key, val in (("k_k_nl", k), ("k_width", m.width), ("k_stable", m.stable),
-                         ("k_undecided", IntervalSet(m.cells[m.undecided]).measure),
-                         ("k_undecided_stable", m.undecided_stable),
-                         ("k_divergent", IntervalSet(m.cells[divergent]).measure), ("k_step", step),
-                         ("k_resolution", m.resolution), ("k_open", float(s.is_open)),
-                         ("k_rounds", float(s.rounds)), ("k_refined", float(s.refined)),
-                         ("k_retried", float(s.retried.sum()))):
-            per[key].append(val)
-    out = {key: np.concatenate(v) if v else np.zeros(0) for key, v in rows.items()}
-    out |= {key: np.array(v, dtype=float) for key, v in per.items()}
+    studied = [k for k in softenings if k in result]
+    s_of, m_of = [result[k] for k in studied], [_measure(result[k], step, bounds, clipped) for k in studied]
+
+    def stacked(parts: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def kinds(d: str) -> tuple[Kind | None, ...]:
+        return tuple(Kind(kind) if kind else None for s in s_of for kind in s.kinds[d])
+
+    def per(values: list, dtype: type = float) -> np.ndarray:
+        return np.array(values, dtype=dtype)
+
+    amps = [np.fmax.reduce([np.where(s.kinds[d] == "quasiperiodic", s.amps[d], np.nan) for d in ("up", "down")])
+            for s in s_of]
     searched = np.array(sorted(set(softenings) | set(k_nl if k_nl is not None else []), reverse=True), dtype=float)
-    return out | {"unstable_width": np.array(W), "threshold": np.array(QUASI_THRESHOLD), "k_nl_grid": searched,
-                  "ns_outside": np.array(outside)}
+    return QuasiStudy(
+        k_nl=stacked([np.full(s.V.size, k) for k, s in zip(studied, s_of)]), V=stacked([s.V for s in s_of]),
+        lo=stacked([m.cells[:, 0] for m in m_of]), hi=stacked([m.cells[:, 1] for m in m_of]),
+        up=kinds("up"), down=kinds("down"), amplitude=stacked(amps), softenings=per(studied),
+        torus_width=per([m.width for m in m_of]), stable_width=per([m.stable for m in m_of]),
+        undecided_width=per([IntervalSet(m.cells[m.undecided]).measure for m in m_of]),
+        undecided_stable_width=per([m.undecided_stable for m in m_of]),
+        divergent_width=per([IntervalSet(m.cells[s.of_kind("divergent")]).measure for s, m in zip(s_of, m_of)]),
+        step=per([step] * len(studied)), resolution=per([m.resolution for m in m_of]),
+        is_open=per([s.is_open for s in s_of], bool), rounds=per([s.rounds for s in s_of], int),
+        refined=per([s.refined for s in s_of], int), retried=per([int(s.retried.sum()) for s in s_of], int),
+        unstable_width=float(W), threshold=QUASI_THRESHOLD, k_nl_grid=searched, ns_outside=outside)
 
 
-def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[Verdict, str]:
+def quasi_verdict(study: QuasiStudy) -> tuple[Verdict, str]:
     """Is quasiperiodic motion marginal? ``(verdict, numbers)`` from a :func:`quasi_study` result.
 
     Marginal (fixed before the runs, after the paper's argument that its tori lie where the straight
     run is already unsafe): at every softening, the speeds with an attracting torus where ``x = 0`` is
     linearly stable cover less than :data:`QUASI_THRESHOLD` of the unstable width ``W``. A measured
-    width beside the stable run is uncertain by its sampling error ``r`` (``k_resolution``,
+    width beside the stable run is uncertain by its sampling error ``r`` (``resolution``,
     :func:`edge_resolution`), so:
 
     * ``FAILS`` when at some softening the tori beside the stable run cover at least
       ``QUASI_THRESHOLD W + r`` (an open range only adds to it);
-    * ``HOLDS`` when at every softening the range is closed (``k_open`` 0) and the tori, with every
+    * ``HOLDS`` when at every softening the range is closed (not ``is_open``) and the tori, with every
       undecided run there counted as a torus, stay below ``QUASI_THRESHOLD W - r``;
     * ``UNDECIDED`` otherwise: within the resolution of the bound, undecided runs decide, or a torus range is
       open (the width then reads "≥").
@@ -513,31 +604,29 @@ def quasi_verdict(study: Mapping[str, np.ndarray]) -> tuple[Verdict, str]:
     ``numbers`` gives, per softening, the total torus width and its part beside the stable straight
     run (with its resolution), each as a fraction of the unstable width.
     """
-    W, thr = float(study["unstable_width"]), float(study["threshold"])
-    ks = study["k_k_nl"]
+    W, thr, ks = study.unstable_width, study.threshold, study.softenings
     if ks.size == 0:
-        grid = study.get("k_nl_grid", np.zeros(0))
-        at = f" at k_nl = {', '.join(f'{k:g}' for k in grid)}" if np.size(grid) else ""
-        outside = int(study.get("ns_outside", 0))
-        where = f" within the speed bounds ({outside} outside)" if outside else ""
+        grid = study.k_nl_grid
+        at = f" at k_nl = {', '.join(f'{k:g}' for k in grid)}" if grid.size else ""
+        where = f" within the speed bounds ({study.ns_outside} outside)" if study.ns_outside else ""
         return Verdict.NOT_APPLICABLE, f"no Neimark-Sacker point on the branches computed{where}{at}"
-    res, is_open = study["k_resolution"], study.get("k_open", np.zeros(ks.size)) > 0
-    stable, doubt = study["k_stable"], study["k_stable"] + study["k_undecided_stable"]
-    if not np.any(study["k_width"] > 0) and not np.any(study["k_undecided"] > 0):
+    res, is_open = study.resolution, study.is_open
+    stable, doubt = study.stable_width, study.stable_width + study.undecided_stable_width
+    if not np.any(study.torus_width > 0) and not np.any(study.undecided_width > 0):
         return Verdict.NOT_APPLICABLE, (f"no attracting torus near the Neimark-Sacker points at k_nl = "
                       f"{', '.join(f'{k:g}' for k in ks)} (every run decided): nothing to be marginal")
-    verdict = (Verdict.FAILS if np.any(stable - res >= thr * W) else
-               Verdict.HOLDS if np.all(~is_open & (doubt + res < thr * W)) else Verdict.UNDECIDED)
+    verdict = (Verdict.FAILS if np.any(stable - res >= study.bound) else
+               Verdict.HOLDS if np.all(~is_open & (doubt + res < study.bound)) else Verdict.UNDECIDED)
     parts = []
     for j, k in enumerate(ks):
         at_least = "≥ " if is_open[j] else ""
-        text = (f"k_nl = {k:g}: tori over {at_least}{study['k_width'][j] / W:.0%} of the unstable width, "
+        text = (f"k_nl = {k:g}: tori over {at_least}{study.torus_width[j] / W:.0%} of the unstable width, "
                 f"{at_least}{stable[j] / W:.1%} ± {res[j] / W:.1%} beside the stable run")
-        if study["k_undecided"][j] > 0:
-            text += f" ({study['k_undecided'][j] / W:.0%} undecided)"
-        if study["k_divergent"][j] > 0:
-            text += f" ({study['k_divergent'][j] / W:.0%} diverging)"
+        if study.undecided_width[j] > 0:
+            text += f" ({study.undecided_width[j] / W:.0%} undecided)"
+        if study.divergent_width[j] > 0:
+            text += f" ({study.divergent_width[j] / W:.0%} diverging)"
         if is_open[j]:
             text += " (torus or undecided run at the edge of the sweep)"
         parts.append(text)
-    return verdict, "; ".join(parts) + f" (bound {thr:.0%}; V step {float(np.max(study['k_step'])):.2g})"
+    return verdict, "; ".join(parts) + f" (bound {thr:.0%}; V step {float(np.max(study.step)):.2g})"

@@ -53,7 +53,7 @@ from . import hopf, integrity, stability, tuning
 from . import limit_cycles as lc
 from .integrity_study import fig10_axes
 from .stability import unstable_speeds
-from .quasi import quasi_study
+from .quasi import QuasiStudy, quasi_study
 from .verdict import Verdict
 
 __all__ = [
@@ -938,7 +938,8 @@ def cycle_studies(tunings: dict[str, Params], quality: str = "book") -> dict[str
                        functools.partial(cycle_study, m, q, SETUPS[m].bounds, quality)) for m, q in tunings.items()}
 
 
-def quasi_studies(tunings: dict[str, Params], cycles: dict[str, CycleStudy], quality: str = "book") -> dict[str, dict]:
+def quasi_studies(tunings: dict[str, Params], cycles: dict[str, CycleStudy], quality: str = "book"
+                  ) -> dict[str, QuasiStudy]:
     """:func:`shimmylib.analyses.quasi.quasi_study` near each model's Neimark-Sacker points at the tuning
     of its cycle branches (``cycles``, :func:`cycle_studies` of the same ``tunings``), with ``seconds``
     (its wall time here)."""
@@ -948,7 +949,7 @@ def quasi_studies(tunings: dict[str, Params], cycles: dict[str, CycleStudy], qua
         r = quasi_study(functools.partial(model, m, _preset(quality)["N"]), q, cycles[m].ns,
                         IntervalSet(cycles[m].unstable), SETUPS[m].bounds, quality,
                         k_nl=_preset(quality)["k_nl"])
-        out[m] = dict(r) | {"seconds": np.array(time.perf_counter() - start)}
+        out[m] = dataclasses.replace(r, seconds=time.perf_counter() - start)
     return out
 
 

@@ -17,7 +17,7 @@ from ..analyses import integrity
 from ..analyses import limit_cycles as lc
 from ..analyses import tyre_study as ts
 from ..models import brush_tyre as bt
-from ..analyses.quasi import QUASI_THRESHOLD
+from ..analyses.quasi import QUASI_THRESHOLD, QuasiStudy
 from ..analyses.verdict import Verdict
 from ..engines.continuation import StopReason
 from ..models.paper import FIG10_K_NL, TUNING_V_MAX
@@ -121,16 +121,16 @@ def rigid_ends_table(c: ts.CycleStudy) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("k_nl")
 
 
-def quasi_table(runs: Mapping[str, Mapping[str, np.ndarray]]) -> pd.DataFrame:
+def quasi_table(runs: Mapping[str, QuasiStudy]) -> pd.DataFrame:
     """Per model and softening: torus width and its part beside the stable run, with their sampling
     resolution (fractions of the unstable width), runs added and retried, and an open edge."""
-    rows = [{"model": m, "k_nl": k, "torus width / unstable": w / r["unstable_width"],
-             "beside stable run / unstable": s / r["unstable_width"],
-             "resolution / unstable": e / r["unstable_width"], "runs added": int(n), "runs retried": int(t),
+    rows = [{"model": m, "k_nl": k, "torus width / unstable": w / r.unstable_width,
+             "beside stable run / unstable": s / r.unstable_width,
+             "resolution / unstable": e / r.unstable_width, "runs added": int(n), "runs retried": int(t),
              "open at the sweep's edge": bool(o)}
             for m, r in runs.items()
-            for k, w, s, e, n, t, o in zip(r["k_k_nl"], r["k_width"], r["k_stable"], r["k_resolution"],
-                                           r["k_refined"], r["k_retried"], r["k_open"])]
+            for k, w, s, e, n, t, o in zip(r.softenings, r.torus_width, r.stable_width, r.resolution,
+                                           r.refined, r.retried, r.is_open)]
     columns = ["model", "k_nl", "torus width / unstable", "beside stable run / unstable", "resolution / unstable",
                "runs added", "runs retried", "open at the sweep's edge"]
     return pd.DataFrame(rows, columns=columns).set_index(["model", "k_nl"])
